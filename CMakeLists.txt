@@ -1,0 +1,58 @@
+cmake_minimum_required(VERSION 3.25)
+project(posedb VERSION 0.1.0 DESCRIPTION "Pose database for robotic pick and place" LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(POSEDB_WERROR "Treat compiler warnings as errors" ON)
+option(POSEDB_BUILD_TESTS "Build the tests" ON)
+option(POSEDB_BUILD_BENCH "Build the benchmarks" ON)
+
+add_compile_options(-Wall -Wextra)
+if(POSEDB_WERROR)
+  add_compile_options(-Werror)
+endif()
+
+# Third-party libraries, all from Debian's packages (../shared/DEBIAN-PACKAGES.md). They are
+# found here, once, so that every layer's target can name them; each is linked PRIVATE by the
+# one layer that owns it (STYLE.md rule 3).
+find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(assimp REQUIRED)
+find_package(CGAL REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet-float64)
+
+include(cmake/PosedbLibrary.cmake)
+
+# Layers, lowest first (DESIGN.md section 4): each folder is one library target.
+add_subdirectory(core)
+add_subdirectory(geometry)
+add_subdirectory(jobs)
+add_subdirectory(api)
+add_subdirectory(server)
+
+# Shapes, STL writing and paths shared by the tests and the benchmarks' data generators.
+set(POSEDB_TESTDATA_DIR "${PROJECT_SOURCE_DIR}/../shared/testdata" CACHE PATH
+    "Folder with the shared test meshes and manifest.tsv")
+if(POSEDB_BUILD_TESTS OR POSEDB_BUILD_BENCH)
+  add_subdirectory(tests/support)
+endif()
+
+if(POSEDB_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(POSEDB_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,3 @@
+posedb_library(NAME core
+  SRCS status.cc logging.cc
+  DEPS Threads::Threads)

@@ -1,0 +1,44 @@
+#pragma once
+
+#include <sstream>
+#include <string>
+#include <string_view>
+
+// One-line structured logging to stderr: "2026-12-12T13:58:32.123Z INFO job 12 running".
+// Thread-safe: each line is written with one write(2).
+namespace posedb::core {
+
+enum class LogLevel { kDebug = 0, kInfo, kWarning, kError };
+
+// Lines below `level` are dropped. Default kInfo; POSEDB_LOG_LEVEL=debug|info|warning|error.
+void SetLogLevel(LogLevel level);
+LogLevel GetLogLevel();
+
+void LogLine(LogLevel level, std::string_view message);
+
+namespace internal {
+// Collects one line with operator<< and emits it when destroyed.
+class LogMessage {
+ public:
+  explicit LogMessage(LogLevel level) : level_(level) {}
+  LogMessage(const LogMessage&) = delete;
+  LogMessage& operator=(const LogMessage&) = delete;
+  ~LogMessage() { LogLine(level_, stream_.str()); }
+  template <typename T>
+  LogMessage& operator<<(const T& value) {
+    stream_ << value;
+    return *this;
+  }
+
+ private:
+  LogLevel level_;
+  std::ostringstream stream_;
+};
+}  // namespace internal
+
+}  // namespace posedb::core
+
+#define POSEDB_LOG(severity)                                                            \
+  if (::posedb::core::LogLevel::k##severity < ::posedb::core::GetLogLevel()) {          \
+  } else                                                                                \
+    ::posedb::core::internal::LogMessage(::posedb::core::LogLevel::k##severity)

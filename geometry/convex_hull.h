@@ -1,0 +1,26 @@
+#pragma once
+
+#include <span>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/result.h"
+#include "geometry/mesh.h"
+
+// The convex hull of a point set (CGAL's convex_hull_3 with exact predicates behind this
+// interface: the only file that includes CGAL is convex_hull.cc).
+namespace posedb::geometry {
+
+struct ConvexHull {
+  std::vector<Eigen::Vector3d> vertices;  // p_M, mm: extreme points only
+  std::vector<int> source_index;          // index of each hull vertex in the input points
+  std::vector<Triangle> triangles;        // outward, counter-clockwise seen from outside
+};
+
+// Convex hull of `points`. Duplicates are allowed. kInvalidArgument "zero_volume" when the
+// points span less than three dimensions (fewer than four points, all collinear or coplanar,
+// relative to their extent). Thread-safe.
+core::Result<ConvexHull> ConvexHullOf(std::span<const Eigen::Vector3d> points);
+
+}  // namespace posedb::geometry

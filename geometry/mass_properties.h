@@ -1,0 +1,38 @@
+#pragma once
+
+#include <string_view>
+
+#include <Eigen/Core>
+
+#include "core/result.h"
+#include "geometry/mesh.h"
+
+// Mass properties of a homogeneous solid bounded by a closed triangle mesh.
+namespace posedb::geometry {
+
+// Steel, the DESIGN default: 7.85 g/cm^3.
+inline constexpr double kDefaultDensityKgPerM3 = 7850.0;
+
+// Where the mass properties came from: the closed mesh itself, or its convex hull when the
+// mesh does not bound a solid.
+enum class MassSource { kMesh, kHull };
+std::string_view MassSourceName(MassSource source);
+
+struct MassProperties {
+  MassSource source = MassSource::kMesh;
+  double volume_mm3 = 0;
+  double mass_kg = 0;
+  Eigen::Vector3d center_of_mass_mm = Eigen::Vector3d::Zero();  // p_M
+  // Inertia tensor about the centre of mass, model-frame axes, kg mm^2.
+  Eigen::Matrix3d inertia_kg_mm2 = Eigen::Matrix3d::Zero();
+};
+
+// Exact polyhedral integration over the triangles (divergence theorem; Mirtich 1996, "Fast and
+// accurate computation of polyhedral mass properties", in Eberly's form). The mesh must be
+// closed and consistently oriented with outward normals; a negative total volume is reported
+// as kFailedPrecondition "inside_out" so callers can flip and retry. kInvalidArgument
+// "zero_volume" when the volume is not positive beyond round-off. Thread-safe.
+core::Result<MassProperties> SolidMassProperties(const TriangleMesh& mesh,
+                                                 double density_kg_per_m3);
+
+}  // namespace posedb::geometry

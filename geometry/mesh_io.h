@@ -1,0 +1,55 @@
+#pragma once
+
+#include <cstddef>
+#include <string>
+#include <string_view>
+
+#include "core/result.h"
+#include "geometry/mesh.h"
+
+// Mesh files in, welded triangle meshes in millimetres out (assimp behind this interface).
+namespace posedb::geometry {
+
+enum class LengthUnit { kMillimetre, kCentimetre, kMetre, kInch };
+
+// "mm", "cm", "m", "in" (also "inch"). kInvalidArgument (reason "unit") otherwise.
+core::Result<LengthUnit> ParseLengthUnit(std::string_view text);
+std::string_view LengthUnitName(LengthUnit unit);
+double MillimetresPerUnit(LengthUnit unit);
+
+// Whether the parser may open files that a mesh refers to (an OBJ's mtllib, a glTF's .bin).
+enum class ExternalFiles { kDeny, kAllowBesideFile };
+
+struct LoadOptions {
+  LengthUnit unit = LengthUnit::kMillimetre;
+  // File extension without the dot ("stl", "glb"); empty: detect from the content.
+  std::string format_hint;
+  ExternalFiles external_files = ExternalFiles::kDeny;
+  // Directory that relative references resolve against when external files are allowed.
+  std::string base_directory;
+  // Inputs beyond these are refused with kResourceExhausted (reason "too_large").
+  std::size_t max_bytes = std::size_t{1} << 30;
+  std::size_t max_triangles = 20'000'000;
+  // Coordinates (after scaling) beyond this magnitude are refused (reason "too_large").
+  double max_coordinate_mm = 1.0e7;
+};
+
+// Parses a mesh from memory. Welds vertices at equal positions, drops triangles with a
+// repeated vertex, applies the scene graph's transforms, scales to mm, and analyses topology.
+// Errors (code, reason):
+//   kInvalidArgument "empty_file"       the input has no bytes (or only whitespace)
+//   kInvalidArgument "unsupported_format" no reader recognises the content or extension
+//   kInvalidArgument "unreadable"       a reader recognised the format but could not parse it
+//   kInvalidArgument "no_triangles"     parsed, but there is not one triangle (points, lines)
+//   kInvalidArgument "non_finite"       a coordinate is NaN or infinite
+//   kInvalidArgument "zero_volume"      all points are coplanar (or collinear, or one point)
+//   kResourceExhausted "too_large"      beyond the limits in `options`
+// Runs the parser in this process: callers that must survive parser crashes use
+// jobs/mesh_parse_sandbox.h. Thread-safe.
+core::Result<LoadedMesh> ReadMeshFromMemory(std::string_view bytes, const LoadOptions& options);
+
+// Reads `path` and parses it as ReadMeshFromMemory does; the format hint defaults to the
+// file's extension. kNotFound (reason "file_not_found") when the file cannot be opened.
+core::Result<LoadedMesh> ReadMeshFile(const std::string& path, LoadOptions options);
+
+}  // namespace posedb::geometry

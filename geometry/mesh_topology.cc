@@ -1,0 +1,1 @@
+// Implemented by the mesh-loading work (issue 2).

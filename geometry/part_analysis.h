@@ -1,0 +1,41 @@
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/result.h"
+#include "geometry/convex_hull.h"
+#include "geometry/mass_properties.h"
+#include "geometry/mesh.h"
+#include "geometry/stable_poses.h"
+
+// The geometry pipeline for one part: mass properties, hull, stable poses (DESIGN.md section 2,
+// steps 2-9). The CLI, the jobs and the tests all call this.
+namespace posedb::geometry {
+
+struct PartOptions {
+  double density_kg_per_m3 = kDefaultDensityKgPerM3;
+  PoseOptions poses;
+};
+
+struct PartTimings {
+  double mass_ms = 0;
+  double hull_ms = 0;
+  double poses_ms = 0;
+};
+
+struct PartAnalysis {
+  LoadedMesh loaded;  // mesh as analysed (oriented outward where that could be decided)
+  MassProperties mass;
+  ConvexHull hull;
+  PoseAnalysis poses;
+  std::vector<std::string> warnings;  // mesh report warnings plus those of each step
+  PartTimings timings;
+};
+
+// Runs the pipeline on a loaded mesh. A mesh that does not bound a solid (open, non-manifold
+// beyond repair) takes its mass properties from the hull, with a warning. Errors come from the
+// steps: zero_volume, com_outside_hull, invalid options. Thread-safe.
+core::Result<PartAnalysis> AnalyzePart(LoadedMesh loaded, const PartOptions& options);
+
+}  // namespace posedb::geometry

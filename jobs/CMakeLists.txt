@@ -1,0 +1,3 @@
+posedb_library(NAME jobs
+  SRCS mesh_parse_sandbox.cc
+  DEPS posedb::geometry posedb::core)

@@ -1,0 +1,52 @@
+#pragma once
+
+#include <cstddef>
+#include <string>
+#include <string_view>
+
+#include "core/result.h"
+#include "geometry/mesh.h"
+#include "geometry/mesh_io.h"
+
+// Parsing untrusted mesh files in a child process (DESIGN.md section 7), so that a parser that
+// crashes, loops or eats memory fails one load, never the caller.
+namespace posedb::jobs {
+
+struct SandboxLimits {
+  std::size_t address_space_bytes = std::size_t{4} << 30;  // RLIMIT_AS of the child
+  int cpu_seconds = 60;                                     // RLIMIT_CPU of the child
+  int wall_ms = 120'000;                                    // killed after this long
+};
+
+enum class SandboxLaunch {
+  // fork() only: cheap, but only safe from a process that has one thread (the CLI).
+  kFork,
+  // fork() and exec `helper_binary kParseMeshSubcommand`: safe from a multi-threaded server.
+  kForkExec,
+};
+
+struct SandboxOptions {
+  SandboxLaunch launch = SandboxLaunch::kForkExec;
+  std::string helper_binary = "/proc/self/exe";
+  SandboxLimits limits;
+};
+
+// The hidden subcommand that runs the child side: `posedb __parse-mesh`.
+inline constexpr std::string_view kParseMeshSubcommand = "__parse-mesh";
+
+// Parses `bytes` with geometry::ReadMeshFromMemory in a child process with the limits of
+// `sandbox`: no file descriptors but its pipes, an empty working directory, and no filesystem
+// access from the parser unless `options.external_files` allows files beside the mesh.
+// Errors: those of ReadMeshFromMemory, unchanged; kInvalidArgument "parser_crashed" when the
+// parser died of a signal; kResourceExhausted "parser_memory_limit" when it ran out of memory;
+// kDeadlineExceeded "parser_timeout" past the CPU or wall-clock limit; kInternal
+// "sandbox_failed" when the child could not be started. Thread-safe with kForkExec.
+core::Result<geometry::LoadedMesh> LoadMeshIsolated(std::string_view bytes,
+                                                    const geometry::LoadOptions& options,
+                                                    const SandboxOptions& sandbox);
+
+// The child side of kForkExec: reads one request from stdin, writes the reply to stdout.
+// Returns the process exit code.
+int RunMeshParseChild();
+
+}  // namespace posedb::jobs

@@ -1,0 +1,41 @@
+// posedb: the pose-database server and its offline subcommands.
+
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "jobs/mesh_parse_sandbox.h"
+#include "server/cli_common.h"
+#include "server/cli_poses.h"
+
+namespace {
+
+constexpr std::string_view kUsage =
+    "usage: posedb <command> [options]\n"
+    "\n"
+    "commands:\n"
+    "  poses MESH     stable poses of a part (--json for the JSON document)\n"
+    "  version        print the version\n"
+    "\n"
+    "Run 'posedb <command> --help' for a command's options.\n";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  if (args.empty() || args[0] == "help" || args[0] == "--help" || args[0] == "-h") {
+    std::fputs(kUsage.data(), args.empty() ? stderr : stdout);
+    return args.empty() ? posedb::server::kExitUsage : 0;
+  }
+  const std::string command = args[0];
+  args.erase(args.begin());
+  if (command == posedb::jobs::kParseMeshSubcommand) return posedb::jobs::RunMeshParseChild();
+  if (command == "version" || command == "--version") {
+    std::printf("posedb %s\n", POSEDB_VERSION);
+    return 0;
+  }
+  if (command == "poses") return posedb::server::RunPosesCommand(args);
+  return posedb::server::UsageError("unknown command '" + command + "' (see 'posedb help')");
+}

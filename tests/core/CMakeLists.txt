@@ -1,0 +1,3 @@
+posedb_test(NAME core_tests
+  SRCS status_test.cc
+  DEPS posedb::core)

@@ -1,0 +1,8 @@
+add_library(posedb_test_support STATIC test_paths.cc shapes.cc stl_writer.cc)
+add_library(posedb::test_support ALIAS posedb_test_support)
+target_include_directories(posedb_test_support PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(posedb_test_support PUBLIC posedb::geometry posedb::core)
+target_compile_definitions(posedb_test_support PRIVATE
+  POSEDB_TESTDATA_DIR="${POSEDB_TESTDATA_DIR}"
+  POSEDB_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
+  POSEDB_BINARY="$<TARGET_FILE:posedb>")

@@ -1,0 +1,60 @@
+#pragma once
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+// Where the tests find their data and the posedb binary, and scratch directories.
+namespace posedb::testing {
+
+// ../shared/testdata (the curated third-party meshes and manifest.tsv).
+std::string SharedTestdataDir();
+// A file under ../shared/testdata/meshes, e.g. SharedMesh("debian-cgal-data/corner.off").
+std::string SharedMesh(std::string_view relative_path);
+// A file under tests/data.
+std::string TestDataFile(std::string_view name);
+// The built posedb executable.
+std::string PosedbBinary();
+
+std::string ReadFileBytes(const std::string& path);
+void WriteFileBytes(const std::string& path, std::string_view bytes);
+
+// A fresh directory under $TMPDIR, removed with its contents on destruction.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::string& path() const { return path_; }
+  std::string File(std::string_view name) const { return path_ + "/" + std::string(name); }
+
+ private:
+  std::string path_;
+};
+
+// One row of ../shared/testdata/manifest.tsv: the expected facts about one file.
+struct ManifestRow {
+  std::string path;   // relative to the testdata folder: "meshes/..."
+  std::string group;
+  std::string format;
+  std::string role;
+  std::string status;  // "OK" or "ERROR"
+  int vertices = -1;   // -1 where the manifest has no number
+  int triangles = -1;
+  int degenerate = -1;
+  int boundary = -1;
+  int nonmanifold = -1;
+  int misoriented = -1;
+  int components = -1;
+  int hull_vertices = -1;
+  std::string closed;    // "yes" / "no" / ""
+  std::string oriented;
+  double volume = 0;
+  std::string assimp;    // "ok", "fail", "CRASH(-11)", ...
+  std::string purpose;
+};
+
+std::vector<ManifestRow> ReadManifest();
+
+}  // namespace posedb::testing
