@@ -1,1 +1,118 @@
-// Work in progress.
+#include "api/pose_json.h"
+
+#include <cmath>
+
+namespace posedb::api {
+namespace {
+
+// Round-off below a picometre or a 1e-12 probability prints as 0, and never as -0.
+double Clean(double value) { return std::abs(value) < 1e-12 ? 0.0 : value; }
+
+}  // namespace
+
+nlohmann::ordered_json Vector3Json(const Eigen::Vector3d& v) {
+  return nlohmann::ordered_json::array({Clean(v.x()), Clean(v.y()), Clean(v.z())});
+}
+
+nlohmann::ordered_json MatrixJson(const Eigen::Matrix4d& m) {
+  nlohmann::ordered_json rows = nlohmann::ordered_json::array();
+  for (int r = 0; r < 4; ++r) {
+    rows.push_back({Clean(m(r, 0)), Clean(m(r, 1)), Clean(m(r, 2)), Clean(m(r, 3))});
+  }
+  return rows;
+}
+
+nlohmann::ordered_json Matrix3Json(const Eigen::Matrix3d& m) {
+  nlohmann::ordered_json rows = nlohmann::ordered_json::array();
+  for (int r = 0; r < 3; ++r) rows.push_back({Clean(m(r, 0)), Clean(m(r, 1)), Clean(m(r, 2))});
+  return rows;
+}
+
+nlohmann::ordered_json MeshReportJson(const geometry::MeshReport& report) {
+  return {
+      {"format", report.format},
+      {"vertices", report.vertices},
+      {"triangles", report.triangles},
+      {"input_triangles", report.input_triangles},
+      {"degenerate_triangles", report.degenerate_triangles},
+      {"bodies", report.bodies},
+      {"boundary_edges", report.boundary_edges},
+      {"nonmanifold_edges", report.nonmanifold_edges},
+      {"misoriented_edges", report.misoriented_edges},
+      {"closed", report.closed},
+      {"oriented", report.oriented},
+      {"watertight", report.watertight},
+      {"warnings", report.warnings},
+  };
+}
+
+nlohmann::ordered_json MassJson(const geometry::MassProperties& mass) {
+  return {
+      {"source", std::string(geometry::MassSourceName(mass.source))},
+      {"volume_mm3", mass.volume_mm3},
+      {"mass_kg", mass.mass_kg},
+      {"center_of_mass_mm", Vector3Json(mass.center_of_mass_mm)},
+      {"inertia_kg_mm2", Matrix3Json(mass.inertia_kg_mm2)},
+  };
+}
+
+nlohmann::ordered_json PoseJson(const geometry::Pose& pose) {
+  nlohmann::ordered_json polygon = nlohmann::ordered_json::array();
+  for (const Eigen::Vector3d& p : pose.support_polygon_M) polygon.push_back(Vector3Json(p));
+  nlohmann::ordered_json family = nlohmann::ordered_json::array();
+  for (const Eigen::Vector3d& n : pose.family_normals_M) family.push_back(Vector3Json(n));
+  return {
+      {"index", pose.index},
+      {"normal", Vector3Json(pose.normal_M)},
+      {"transform", MatrixJson(pose.X_RM.matrix())},
+      {"probability", Clean(pose.probability)},
+      {"com_height_mm", pose.com_height_mm},
+      {"tilt_deg", pose.tilt_deg},
+      {"energy_barrier_mm", pose.energy_barrier_mm},
+      {"energy_barrier_mj", pose.energy_barrier_mj},
+      {"potential_energy_mj", pose.potential_energy_mj},
+      {"support_area_mm2", pose.support_area_mm2},
+      {"support_polygon_mm", polygon},
+      {"family_size", static_cast<int>(pose.family_normals_M.size())},
+      {"family_normals", family},
+      {"symmetry_class", pose.symmetry_class},
+  };
+}
+
+nlohmann::ordered_json PoseOptionsJson(const geometry::PartOptions& options) {
+  const geometry::PoseOptions& o = options.poses;
+  return {
+      {"density_kg_m3", options.density_kg_per_m3},
+      {"normal_tol_deg", o.normal_tol_deg},
+      {"min_tilt_deg", o.min_tilt_deg},
+      {"min_probability", o.min_probability},
+      {"max_poses", o.max_poses},
+      {"family_tilt_deg", o.family_tilt_deg},
+  };
+}
+
+nlohmann::ordered_json PartAnalysisJson(const geometry::PartAnalysis& analysis,
+                                const geometry::PartOptions& options) {
+  nlohmann::ordered_json poses = nlohmann::ordered_json::array();
+  for (const geometry::Pose& pose : analysis.poses.poses) poses.push_back(PoseJson(pose));
+  const geometry::EquilibriumCounts& eq = analysis.poses.equilibria;
+  return {
+      {"mesh", MeshReportJson(analysis.loaded.report)},
+      {"hull",
+       {{"vertices", analysis.hull.vertices.size()},
+        {"triangles", analysis.hull.triangles.size()},
+        {"faces", analysis.poses.faces}}},
+      {"mass", MassJson(analysis.mass)},
+      {"equilibria",
+       {{"stable", eq.stable},
+        {"saddle", eq.saddle},
+        {"unstable", eq.unstable},
+        {"poincare_hopf", eq.PoincareHopfHolds()},
+        {"removed_poses", analysis.poses.removed_poses}}},
+      {"poses", poses},
+      {"options", PoseOptionsJson(options)},
+      {"warnings", analysis.warnings},
+  };
+}
+
+}  // namespace posedb::api

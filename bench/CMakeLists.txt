@@ -1,1 +1,11 @@
-# Benchmarks: see bench/RESULTS.md
+find_package(benchmark REQUIRED)
+
+# Writes the benchmark meshes (binary STL) into a folder: real parts from ../shared/testdata and
+# generated ones of known size.
+add_executable(make_bench_meshes make_bench_meshes.cc)
+target_link_libraries(make_bench_meshes PRIVATE posedb::test_support posedb::geometry)
+
+# In-process timing of the geometry pipeline, stage by stage.
+add_executable(poses_benchmark poses_benchmark.cc)
+target_link_libraries(poses_benchmark PRIVATE posedb::geometry posedb::test_support
+                      benchmark::benchmark)

@@ -1,1 +1,369 @@
-// Work in progress.
+// The only file that includes CGAL (STYLE.md rule 3): CGAL's Convex_hull_3 is GPL-3.0-or-later.
+#include "geometry/convex_hull.h"
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+#include <unordered_map>
+
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Surface_mesh.h>
+#include <CGAL/Triangulation_3.h>
+#include <CGAL/convex_hull_3.h>
+#include <CGAL/convex_hull_3_to_face_graph.h>
+
+namespace posedb::geometry {
+namespace {
+
+using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+using CgalPoint = Kernel::Point_3;
+using CgalMesh = CGAL::Surface_mesh<CgalPoint>;
+using Triangulation = CGAL::Triangulation_3<Kernel>;
+using Eigen::Vector3d;
+
+// Relative thickness below which a point set counts as flat: far below float32 resolution of
+// any real part, far above the round-off of a truly planar one.
+constexpr double kFlatTolerance = 1e-9;
+// Relative distance within which a hull point counts as lying on a plane of its neighbours:
+// float32 coordinates (STL) carry about 1e-7 of relative round-off.
+constexpr double kCornerTolerance = 1e-7;
+
+int FarthestAlong(std::span<const Vector3d> points, const Vector3d& direction) {
+  int best = 0;
+  double best_value = -1e300;
+  for (size_t i = 0; i < points.size(); ++i) {
+    const double value = points[i].dot(direction);
+    if (value > best_value) {
+      best_value = value;
+      best = static_cast<int>(i);
+    }
+  }
+  return best;
+}
+
+int FarthestFrom(std::span<const Vector3d> points, const Vector3d& from) {
+  int best = 0;
+  double best_distance = -1;
+  for (size_t i = 0; i < points.size(); ++i) {
+    const double d = (points[i] - from).squaredNorm();
+    if (d > best_distance) {
+      best_distance = d;
+      best = static_cast<int>(i);
+    }
+  }
+  return best;
+}
+
+// Checks that the points span three dimensions, by growing a simplex of extreme points.
+core::Status CheckFullDimensional(std::span<const Vector3d> points) {
+  if (points.size() < 4) {
+    return core::InvalidArgumentError("zero_volume",
+                                      "fewer than four distinct points: the part has no volume");
+  }
+  const Vector3d p0 = points[FarthestFrom(points, points[0])];
+  const Vector3d p1 = points[FarthestFrom(points, p0)];
+  const double extent = (p1 - p0).norm();
+  if (!(extent > 0)) {
+    return core::InvalidArgumentError("zero_volume", "all points coincide: the part has no volume");
+  }
+  const Vector3d axis = (p1 - p0) / extent;
+  double best_line = -1;
+  Vector3d p2 = p0;
+  for (const Vector3d& p : points) {
+    const double d = (p - p0).cross(axis).norm();
+    if (d > best_line) {
+      best_line = d;
+      p2 = p;
+    }
+  }
+  if (best_line <= kFlatTolerance * extent) {
+    return core::InvalidArgumentError("zero_volume",
+                                      "all points are collinear: the part has no volume");
+  }
+  const Vector3d normal = (p1 - p0).cross(p2 - p0).normalized();
+  double thickness = 0;
+  for (const Vector3d& p : points) thickness = std::max(thickness, std::abs((p - p0).dot(normal)));
+  if (thickness <= kFlatTolerance * extent) {
+    return core::InvalidArgumentError("zero_volume",
+                                      "all points are coplanar: the part has no volume");
+  }
+  return core::OkStatus();
+}
+
+struct CoordinateHash {
+  size_t operator()(const Vector3d& p) const {
+    size_t h = 1469598103934665603ull;
+    for (int k = 0; k < 3; ++k) {
+      const double value = p[k] + 0.0;  // -0 and +0 hash alike
+      std::uint64_t bits;
+      std::memcpy(&bits, &value, sizeof bits);
+      h = (h ^ bits) * 1099511628211ull;
+    }
+    return h;
+  }
+};
+
+
+// Directions of a 26-sided discrete orientation polytope: the extreme input points along them
+// span a polytope inside the hull, and points well inside it cannot be hull vertices.
+std::vector<Vector3d> FilterDirections() {
+  std::vector<Vector3d> directions;
+  for (int x = -1; x <= 1; ++x) {
+    for (int y = -1; y <= 1; ++y) {
+      for (int z = -1; z <= 1; ++z) {
+        if (x != 0 || y != 0 || z != 0) directions.push_back(Vector3d(x, y, z).normalized());
+      }
+    }
+  }
+  return directions;
+}
+
+// Akl-Toussaint pre-filter: the points that may be on the hull. Conservative: a point is
+// dropped only when it is inside every plane of the inner polytope by a clear margin.
+std::vector<Vector3d> HullCandidates(std::span<const Vector3d> points, double extent) {
+  std::vector<CgalPoint> extremes;
+  for (const Vector3d& d : FilterDirections()) {
+    const Vector3d& p = points[FarthestAlong(points, d)];
+    extremes.emplace_back(p.x(), p.y(), p.z());
+  }
+  CgalMesh inner;
+  CGAL::convex_hull_3(extremes.begin(), extremes.end(), inner);
+  std::vector<std::pair<Vector3d, double>> planes;
+  const double margin = 1e-9 * extent;
+  for (CgalMesh::Face_index f : inner.faces()) {
+    std::vector<Vector3d> corner;
+    for (CgalMesh::Vertex_index v : inner.vertices_around_face(inner.halfedge(f))) {
+      const CgalPoint& p = inner.point(v);
+      corner.emplace_back(p.x(), p.y(), p.z());
+    }
+    const Vector3d n = (corner[1] - corner[0]).cross(corner[2] - corner[0]);
+    if (n.norm() <= 0) continue;
+    const Vector3d unit = n.normalized();
+    planes.emplace_back(unit, unit.dot(corner[0]) - margin);
+  }
+  if (planes.size() < 4) return std::vector<Vector3d>(points.begin(), points.end());
+  std::vector<Vector3d> candidates;
+  for (const Vector3d& p : points) {
+    bool inside = true;
+    for (const auto& [n, offset] : planes) {
+      if (n.dot(p) >= offset) {
+        inside = false;
+        break;
+      }
+    }
+    if (!inside) candidates.push_back(p);
+  }
+  return candidates;
+}
+
+// Whether many points lie exactly on one axis-aligned extreme plane (the caps of an
+// axis-aligned cylinder, a plate's faces): there CGAL 5.5's quickhull is quadratic in the
+// number of points in convex position on that plane, while a 3D triangulation is not.
+bool ManyOnAnAxisPlane(const std::vector<Vector3d>& points) {
+  constexpr int kLimit = 48;
+  for (int axis = 0; axis < 3; ++axis) {
+    double lo = 1e300, hi = -1e300;
+    for (const Vector3d& p : points) {
+      lo = std::min(lo, p[axis]);
+      hi = std::max(hi, p[axis]);
+    }
+    int on_lo = 0, on_hi = 0;
+    for (const Vector3d& p : points) {
+      on_lo += p[axis] == lo;
+      on_hi += p[axis] == hi;
+    }
+    if (on_lo > kLimit || on_hi > kLimit) return true;
+  }
+  return false;
+}
+
+// The hull surface of `points`, triangulated, possibly with points inside its faces and edges:
+// quickhull in general, a 3D triangulation where quickhull would degrade.
+CgalMesh HullSurface(const std::vector<Vector3d>& points) {
+  std::vector<CgalPoint> cgal_points;
+  cgal_points.reserve(points.size());
+  for (const Vector3d& p : points) cgal_points.emplace_back(p.x(), p.y(), p.z());
+  CgalMesh surface;
+  if (ManyOnAnAxisPlane(points)) {
+    Triangulation triangulation(cgal_points.begin(), cgal_points.end());
+    CGAL::convex_hull_3_to_face_graph(triangulation, surface);
+  } else {
+    CGAL::convex_hull_3(cgal_points.begin(), cgal_points.end(), surface);
+  }
+  return surface;
+}
+
+// Plane of a surface triangle, unit normal and offset.
+std::pair<Vector3d, double> PlaneOf(const CgalMesh& surface, CgalMesh::Face_index f) {
+  std::vector<Vector3d> p;
+  for (CgalMesh::Vertex_index v : surface.vertices_around_face(surface.halfedge(f))) {
+    const CgalPoint& q = surface.point(v);
+    p.emplace_back(q.x(), q.y(), q.z());
+  }
+  const Vector3d n = (p[1] - p[0]).cross(p[2] - p[0]);
+  const Vector3d unit = n.norm() > 0 ? Vector3d(n.normalized()) : Vector3d::Zero();
+  return {unit, unit.dot(p[0])};
+}
+
+double MaxDistance(const CgalMesh& surface, CgalMesh::Face_index f,
+                   const std::pair<Vector3d, double>& plane) {
+  double worst = 0;
+  for (CgalMesh::Vertex_index v : surface.vertices_around_face(surface.halfedge(f))) {
+    const CgalPoint& q = surface.point(v);
+    worst = std::max(worst, std::abs(plane.first.dot(Vector3d(q.x(), q.y(), q.z())) -
+                                     plane.second));
+  }
+  return worst;
+}
+
+// The surface's vertices that are corners: on three or more distinct planes. Planes closer
+// than `tol` count as one, so float round-off on a flat or a straight edge makes no corner.
+std::vector<Vector3d> Corners(const CgalMesh& surface, double tol) {
+  std::vector<std::pair<Vector3d, double>> planes(surface.number_of_faces());
+  for (CgalMesh::Face_index f : surface.faces()) planes[f.idx()] = PlaneOf(surface, f);
+  std::vector<Vector3d> corners;
+  for (CgalMesh::Vertex_index v : surface.vertices()) {
+    std::vector<CgalMesh::Face_index> faces;
+    for (CgalMesh::Face_index f : surface.faces_around_target(surface.halfedge(v))) {
+      if (f != CgalMesh::null_face()) faces.push_back(f);
+    }
+    int changes = 0;
+    for (size_t i = 0; i < faces.size(); ++i) {
+      const CgalMesh::Face_index a = faces[i], b = faces[(i + 1) % faces.size()];
+      const bool same_plane = MaxDistance(surface, b, planes[a.idx()]) <= tol &&
+                              MaxDistance(surface, a, planes[b.idx()]) <= tol;
+      if (!same_plane) ++changes;
+    }
+    if (changes >= 3) {
+      const CgalPoint& p = surface.point(v);
+      corners.emplace_back(p.x(), p.y(), p.z());
+    }
+  }
+  return corners;
+}
+
+// Rotates a triangle so that its smallest index comes first (orientation kept).
+Triangle Rotated(const Triangle& t) {
+  const int k = t[0] < t[1] ? (t[0] < t[2] ? 0 : 2) : (t[1] < t[2] ? 1 : 2);
+  return Triangle{t[k], t[(k + 1) % 3], t[(k + 2) % 3]};
+}
+
+// The hull as a canonical triangulation, independent of the order in which CGAL happened to
+// build it (its quickhull keys sets by address): vertices sorted by coordinates, every exactly
+// planar face fanned from its smallest vertex, triangles sorted.
+ConvexHull Canonical(const CgalMesh& mesh) {
+  ConvexHull hull;
+  std::vector<int> order(mesh.number_of_vertices());
+  std::vector<Vector3d> position(mesh.number_of_vertices());
+  for (CgalMesh::Vertex_index v : mesh.vertices()) {
+    const CgalPoint& p = mesh.point(v);
+    position[v.idx()] = Vector3d(p.x(), p.y(), p.z());
+  }
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](int a, int b) {
+    return std::lexicographical_compare(position[a].data(), position[a].data() + 3,
+                                        position[b].data(), position[b].data() + 3);
+  });
+  std::vector<int> rank(order.size());
+  for (size_t i = 0; i < order.size(); ++i) {
+    rank[order[i]] = static_cast<int>(i);
+    hull.vertices.push_back(position[order[i]]);
+  }
+  // Group triangles into exactly planar faces over shared edges.
+  std::vector<int> face_of(mesh.number_of_faces(), -1);
+  int face_count = 0;
+  for (CgalMesh::Face_index seed : mesh.faces()) {
+    if (face_of[seed.idx()] >= 0) continue;
+    const CgalMesh::Halfedge_index h0 = mesh.halfedge(seed);
+    const CgalPoint& a = mesh.point(mesh.source(h0));
+    const CgalPoint& b = mesh.point(mesh.target(h0));
+    const CgalPoint& c = mesh.point(mesh.target(mesh.next(h0)));
+    std::vector<CgalMesh::Face_index> stack{seed};
+    face_of[seed.idx()] = face_count;
+    while (!stack.empty()) {
+      const CgalMesh::Face_index f = stack.back();
+      stack.pop_back();
+      for (CgalMesh::Halfedge_index h : mesh.halfedges_around_face(mesh.halfedge(f))) {
+        const CgalMesh::Face_index g = mesh.face(mesh.opposite(h));
+        if (g == CgalMesh::null_face() || face_of[g.idx()] >= 0) continue;
+        const CgalPoint& far = mesh.point(mesh.target(mesh.next(mesh.opposite(h))));
+        if (!CGAL::coplanar(a, b, c, far)) continue;
+        face_of[g.idx()] = face_count;
+        stack.push_back(g);
+      }
+    }
+    ++face_count;
+  }
+  // Each face's boundary loop, fanned from its smallest vertex.
+  std::vector<std::vector<std::pair<int, int>>> boundary(face_count);
+  for (CgalMesh::Face_index f : mesh.faces()) {
+    for (CgalMesh::Halfedge_index h : mesh.halfedges_around_face(mesh.halfedge(f))) {
+      const CgalMesh::Face_index g = mesh.face(mesh.opposite(h));
+      if (g != CgalMesh::null_face() && face_of[g.idx()] == face_of[f.idx()]) continue;
+      boundary[face_of[f.idx()]].emplace_back(rank[mesh.source(h).idx()],
+                                              rank[mesh.target(h).idx()]);
+    }
+  }
+  for (auto& edges : boundary) {
+    std::unordered_map<int, int> next;
+    int start = edges[0].first;
+    for (const auto& [from, to] : edges) {
+      next[from] = to;
+      start = std::min(start, from);
+    }
+    std::vector<int> loop{start};
+    for (int v = next[start]; v != start && loop.size() <= edges.size(); v = next[v]) {
+      loop.push_back(v);
+    }
+    for (size_t k = 1; k + 1 < loop.size(); ++k) {
+      hull.triangles.push_back(Triangle{loop[0], loop[k], loop[k + 1]});
+    }
+  }
+  for (Triangle& t : hull.triangles) t = Rotated(t);
+  std::sort(hull.triangles.begin(), hull.triangles.end());
+  return hull;
+}
+
+}  // namespace
+
+core::Result<ConvexHull> ConvexHullOf(std::span<const Vector3d> points, HullPoints which) {
+  for (const Vector3d& p : points) {
+    if (!p.allFinite()) {
+      return core::InvalidArgumentError("non_finite", "a point has a NaN or infinite coordinate");
+    }
+  }
+  POSEDB_RETURN_IF_ERROR(CheckFullDimensional(points));
+  Vector3d lo = points[0], hi = points[0];
+  for (const Vector3d& p : points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+
+  CgalMesh hull_mesh;
+  try {
+    // Triangulate the candidates' hull, keep its corners, and triangulate those alone: the
+    // result has extreme points only, as qhull and the paper count hull vertices.
+    const double extent = (hi - lo).norm();
+    hull_mesh = HullSurface(HullCandidates(points, extent));
+    if (which == HullPoints::kCorners) {
+      const std::vector<Vector3d> corners = Corners(hull_mesh, kCornerTolerance * extent);
+      if (corners.size() < hull_mesh.number_of_vertices()) hull_mesh = HullSurface(corners);
+    }
+  } catch (const std::exception& e) {
+    return core::InternalError("convex_hull", std::string("CGAL hull failed: ") + e.what());
+  }
+
+  ConvexHull hull = Canonical(hull_mesh);
+  // Hull vertices are exact copies of input points: map them back to the first such input.
+  std::unordered_map<Vector3d, int, CoordinateHash> first_index;
+  first_index.reserve(points.size());
+  for (size_t i = 0; i < points.size(); ++i) first_index.emplace(points[i], static_cast<int>(i));
+  for (const Vector3d& q : hull.vertices) {
+    auto it = first_index.find(q);
+    hull.source_index.push_back(it != first_index.end() ? it->second : -1);
+  }
+  return hull;
+}
+
+}  // namespace posedb::geometry

@@ -29,8 +29,9 @@ struct MeshReport {
   int boundary_edges = 0;      // edges used by one triangle
   int nonmanifold_edges = 0;   // edges used by more than two triangles
   int misoriented_edges = 0;   // two-triangle edges traversed twice in the same direction
+  int flipped_triangles = 0;   // reversed by the loader to face outward (OrientOutward)
   bool closed = false;         // no boundary and no non-manifold edge
-  bool oriented = false;       // closed and every edge traversed once each way
+  bool oriented = false;       // closed, every edge traversed once each way, volume > 0
   bool watertight = false;     // closed and oriented: the mesh bounds a solid as it stands
   std::vector<std::string> warnings;
 };

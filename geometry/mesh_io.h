@@ -18,7 +18,12 @@ std::string_view LengthUnitName(LengthUnit unit);
 double MillimetresPerUnit(LengthUnit unit);
 
 // Whether the parser may open files that a mesh refers to (an OBJ's mtllib, a glTF's .bin).
+// kDeny: nothing but the bytes given. kAllowBesideFile: relative names inside
+// `base_directory` (no absolute paths, no "..").
 enum class ExternalFiles { kDeny, kAllowBesideFile };
+
+// Whether the loader turns closed shells outward (OrientOutward) or keeps the file's winding.
+enum class Orientation { kOutward, kAsInFile };
 
 struct LoadOptions {
   LengthUnit unit = LengthUnit::kMillimetre;
@@ -27,6 +32,7 @@ struct LoadOptions {
   ExternalFiles external_files = ExternalFiles::kDeny;
   // Directory that relative references resolve against when external files are allowed.
   std::string base_directory;
+  Orientation orientation = Orientation::kOutward;
   // Inputs beyond these are refused with kResourceExhausted (reason "too_large").
   std::size_t max_bytes = std::size_t{1} << 30;
   std::size_t max_triangles = 20'000'000;
@@ -35,7 +41,12 @@ struct LoadOptions {
 };
 
 // Parses a mesh from memory. Welds vertices at equal positions, drops triangles with a
-// repeated vertex, applies the scene graph's transforms, scales to mm, and analyses topology.
+// repeated vertex and vertices no triangle uses, applies the scene graph's transforms, scales
+// to mm, orients closed shells outward (unless options.orientation says otherwise), and
+// analyses topology; the report describes the mesh returned, its warnings what was changed.
+// Points and lines are ignored. The format comes from `format_hint` when assimp has a reader
+// for it, else from the content; when the hinted reader fails and the content is recognised
+// as another format, that reader is used (with a warning).
 // Errors (code, reason):
 //   kInvalidArgument "empty_file"       the input has no bytes (or only whitespace)
 //   kInvalidArgument "unsupported_format" no reader recognises the content or extension
@@ -44,12 +55,14 @@ struct LoadOptions {
 //   kInvalidArgument "non_finite"       a coordinate is NaN or infinite
 //   kInvalidArgument "zero_volume"      all points are coplanar (or collinear, or one point)
 //   kResourceExhausted "too_large"      beyond the limits in `options`
+//   kResourceExhausted "out_of_memory"  an allocation failed while parsing
 // Runs the parser in this process: callers that must survive parser crashes use
 // jobs/mesh_parse_sandbox.h. Thread-safe.
 core::Result<LoadedMesh> ReadMeshFromMemory(std::string_view bytes, const LoadOptions& options);
 
 // Reads `path` and parses it as ReadMeshFromMemory does; the format hint defaults to the
-// file's extension. kNotFound (reason "file_not_found") when the file cannot be opened.
+// file's extension (lower case), the base directory to the file's directory. kNotFound
+// (reason "file_not_found") when the file cannot be opened. Thread-safe.
 core::Result<LoadedMesh> ReadMeshFile(const std::string& path, LoadOptions options);
 
 }  // namespace posedb::geometry

@@ -1,1 +1,86 @@
-// Work in progress.
+#include "geometry/part_analysis.h"
+
+#include "core/stopwatch.h"
+#include "geometry/mesh_topology.h"
+
+namespace posedb::geometry {
+namespace {
+
+// Mass properties of the solid the mesh bounds, when it bounds one; otherwise an explanation.
+core::Result<MassProperties> MeshMass(TriangleMesh& mesh, const MeshReport& report,
+                                      double density, std::vector<std::string>& warnings) {
+  if (report.boundary_edges > 0 || report.triangles == 0) {
+    return core::FailedPreconditionError(
+        "not_closed", "the mesh is not closed (" + std::to_string(report.boundary_edges) +
+                          " boundary edges)");
+  }
+  // The loader orients closed shells already; meshes built in memory may still need it.
+  const int flipped = report.oriented ? 0 : OrientOutward(mesh);
+  if (flipped > 0) {
+    warnings.push_back(std::to_string(flipped) +
+                       " triangles were flipped so that the mesh is oriented outward");
+  }
+  core::Result<MassProperties> mass = SolidMassProperties(mesh, density);
+  if (!mass.ok() && mass.status().reason() == "inside_out") {
+    for (Triangle& t : mesh.triangles) std::swap(t[1], t[2]);
+    warnings.push_back("the mesh was inside out (normals pointing inwards); it was flipped");
+    mass = SolidMassProperties(mesh, density);
+  }
+  return mass;
+}
+
+TriangleMesh HullMesh(const ConvexHull& hull) {
+  return TriangleMesh{hull.vertices, hull.triangles};
+}
+
+bool StrictlyInside(const ConvexHull& hull, const Eigen::Vector3d& point) {
+  for (const Triangle& t : hull.triangles) {
+    const Eigen::Vector3d& a = hull.vertices[t[0]];
+    const Eigen::Vector3d n = (hull.vertices[t[1]] - a).cross(hull.vertices[t[2]] - a);
+    if (n.dot(point - a) >= 0) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+core::Result<PartAnalysis> AnalyzePart(LoadedMesh loaded, const PartOptions& options) {
+  POSEDB_RETURN_IF_ERROR(ValidatePoseOptions(options.poses));
+  if (!(options.density_kg_per_m3 > 0)) {
+    return core::InvalidArgumentError("density", "density must be positive");
+  }
+  PartAnalysis analysis;
+  analysis.warnings = loaded.report.warnings;
+  core::Stopwatch watch;
+
+  std::vector<std::string> mass_warnings;
+  core::Result<MassProperties> mesh_mass =
+      MeshMass(loaded.mesh, loaded.report, options.density_kg_per_m3, mass_warnings);
+  analysis.timings.mass_ms = watch.Lap();
+
+  POSEDB_ASSIGN_OR_RETURN(analysis.hull, ConvexHullOf(loaded.mesh.vertices));
+  analysis.timings.hull_ms = watch.Lap();
+
+  if (mesh_mass.ok() && StrictlyInside(analysis.hull, mesh_mass->center_of_mass_mm)) {
+    analysis.mass = *mesh_mass;
+    analysis.warnings.insert(analysis.warnings.end(), mass_warnings.begin(), mass_warnings.end());
+  } else {
+    const std::string why = mesh_mass.ok() ? "its centre of mass falls outside its hull"
+                                           : mesh_mass.status().message();
+    POSEDB_ASSIGN_OR_RETURN(analysis.mass,
+                            SolidMassProperties(HullMesh(analysis.hull), options.density_kg_per_m3));
+    analysis.mass.source = MassSource::kHull;
+    analysis.warnings.push_back("mass properties come from the convex hull, not the mesh: " + why);
+  }
+  analysis.timings.mass_ms += watch.Lap();
+
+  POSEDB_ASSIGN_OR_RETURN(analysis.poses,
+                          StablePoses(analysis.hull, analysis.mass, options.poses));
+  analysis.timings.poses_ms = watch.Lap();
+  analysis.warnings.insert(analysis.warnings.end(), analysis.poses.warnings.begin(),
+                           analysis.poses.warnings.end());
+  analysis.loaded = std::move(loaded);
+  return analysis;
+}
+
+}  // namespace posedb::geometry

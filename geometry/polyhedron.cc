@@ -1,1 +1,339 @@
-// Work in progress.
+#include "geometry/polyhedron.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <numbers>
+#include <numeric>
+#include <unordered_map>
+
+namespace posedb::geometry {
+namespace {
+
+using Eigen::Vector3d;
+
+std::uint64_t EdgeKey(int a, int b) {
+  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a)) << 32) |
+         static_cast<std::uint32_t>(b);
+}
+
+// Smallest tolerance ever used: float32 coordinates of one CAD plane scatter normals by ~1e-5 rad.
+constexpr double kMinMergeTolDeg = 0.01;
+
+struct TriangleAdjacency {
+  std::vector<std::array<int, 3>> across;  // across[t][k]: triangle across edge (t[k], t[k+1])
+};
+
+TriangleAdjacency AdjacencyOf(const std::vector<Triangle>& triangles) {
+  std::unordered_map<std::uint64_t, int> owner;
+  owner.reserve(triangles.size() * 3);
+  for (size_t t = 0; t < triangles.size(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      owner[EdgeKey(triangles[t][k], triangles[t][(k + 1) % 3])] = static_cast<int>(t);
+    }
+  }
+  TriangleAdjacency adjacency;
+  adjacency.across.resize(triangles.size());
+  for (size_t t = 0; t < triangles.size(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      auto it = owner.find(EdgeKey(triangles[t][(k + 1) % 3], triangles[t][k]));
+      adjacency.across[t][k] = it == owner.end() ? -1 : it->second;
+    }
+  }
+  return adjacency;
+}
+
+// Triangles reachable from `seed` over unassigned triangles whose normal is within the cone
+// around `reference`. Degenerate triangles join but do not spread the face.
+std::vector<int> GrowFace(int seed, const Vector3d& reference, double cos_tol,
+                          const std::vector<Vector3d>& normals, const std::vector<bool>& degenerate,
+                          const TriangleAdjacency& adjacency, std::vector<int>& face_of,
+                          int face_id) {
+  std::vector<int> members{seed};
+  face_of[seed] = face_id;
+  for (size_t next = 0; next < members.size(); ++next) {
+    const int t = members[next];
+    if (degenerate[t] && t != seed) continue;
+    for (int neighbor : adjacency.across[t]) {
+      if (neighbor < 0 || face_of[neighbor] != -1) continue;
+      if (!degenerate[neighbor] && normals[neighbor].dot(reference) < cos_tol) continue;
+      face_of[neighbor] = face_id;
+      members.push_back(neighbor);
+    }
+  }
+  return members;
+}
+
+Vector3d AreaWeightedNormal(const std::vector<int>& members, const std::vector<Vector3d>& normals,
+                            const std::vector<double>& areas, double* total_area) {
+  Vector3d sum = Vector3d::Zero();
+  double area = 0;
+  for (int t : members) {
+    sum += areas[t] * normals[t];
+    area += areas[t];
+  }
+  if (total_area != nullptr) *total_area = area;
+  return sum.norm() > 0 ? Vector3d(sum.normalized()) : normals[members[0]];
+}
+
+}  // namespace
+
+std::vector<MergedFace> MergeHullTriangles(const ConvexHull& hull, double tol_deg) {
+  const size_t n = hull.triangles.size();
+  std::vector<Vector3d> normals(n);
+  std::vector<double> areas(n);
+  double largest_area = 0;
+  for (size_t t = 0; t < n; ++t) {
+    const Triangle& tri = hull.triangles[t];
+    const Vector3d cross = (hull.vertices[tri[1]] - hull.vertices[tri[0]])
+                               .cross(hull.vertices[tri[2]] - hull.vertices[tri[0]]);
+    areas[t] = cross.norm() / 2;
+    normals[t] = areas[t] > 0 ? Vector3d(cross.normalized()) : Vector3d::UnitZ();
+    largest_area = std::max(largest_area, areas[t]);
+  }
+  std::vector<bool> degenerate(n);
+  for (size_t t = 0; t < n; ++t) degenerate[t] = areas[t] <= 1e-14 * largest_area;
+
+  std::vector<int> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return areas[a] > areas[b]; });
+
+  const double cos_tol =
+      std::cos(std::max(tol_deg, kMinMergeTolDeg) * std::numbers::pi / 180.0);
+  const TriangleAdjacency adjacency = AdjacencyOf(hull.triangles);
+  std::vector<int> face_of(n, -1);
+  std::vector<MergedFace> faces;
+  for (int seed : order) {
+    if (face_of[seed] != -1) continue;
+    const int id = static_cast<int>(faces.size());
+    // Grow around the seed's normal, then once more around the mean normal of that first
+    // guess, so a scanned face is not judged by one noisy seed triangle.
+    std::vector<int> first =
+        GrowFace(seed, normals[seed], cos_tol, normals, degenerate, adjacency, face_of, id);
+    const Vector3d mean = AreaWeightedNormal(first, normals, areas, nullptr);
+    for (int t : first) face_of[t] = -1;
+    MergedFace face;
+    face.triangles = GrowFace(seed, mean, cos_tol, normals, degenerate, adjacency, face_of, id);
+    face.normal = AreaWeightedNormal(face.triangles, normals, areas, &face.area_mm2);
+    faces.push_back(std::move(face));
+  }
+  return faces;
+}
+
+namespace {
+
+// Union-find over dual triangles whose polar vertices coincide.
+int FindRoot(std::vector<int>& parent, int i) {
+  while (parent[i] != i) {
+    parent[i] = parent[parent[i]];
+    i = parent[i];
+  }
+  return i;
+}
+
+Vector3d NewellNormal(const std::vector<Vector3d>& vertices, const std::vector<int>& cycle) {
+  Vector3d normal = Vector3d::Zero();
+  for (size_t k = 0; k < cycle.size(); ++k) {
+    normal += vertices[cycle[k]].cross(vertices[cycle[(k + 1) % cycle.size()]]);
+  }
+  return normal;
+}
+
+// Removes vertices that lie on fewer than three faces (they sit inside an edge) and renumbers.
+void DropEdgeVertices(ConvexPolyhedron& poly) {
+  for (bool changed = true; changed;) {
+    changed = false;
+    std::vector<int> degree(poly.vertices.size(), 0);
+    for (const auto& face : poly.faces) {
+      for (int v : face) ++degree[v];
+    }
+    for (auto& face : poly.faces) {
+      const size_t before = face.size();
+      std::erase_if(face, [&](int v) { return degree[v] < 3; });
+      changed |= face.size() != before;
+    }
+    // Faces that shrank below a triangle are degenerate: drop them and look again.
+    for (size_t f = 0; f < poly.faces.size();) {
+      if (poly.faces[f].size() >= 3) {
+        ++f;
+        continue;
+      }
+      poly.faces.erase(poly.faces.begin() + static_cast<long>(f));
+      poly.normals.erase(poly.normals.begin() + static_cast<long>(f));
+      poly.heights.erase(poly.heights.begin() + static_cast<long>(f));
+      poly.source.erase(poly.source.begin() + static_cast<long>(f));
+      changed = true;
+    }
+  }
+  std::vector<int> renumber(poly.vertices.size(), -1);
+  std::vector<Vector3d> kept;
+  for (auto& face : poly.faces) {
+    for (int& v : face) {
+      if (renumber[v] < 0) {
+        renumber[v] = static_cast<int>(kept.size());
+        kept.push_back(poly.vertices[v]);
+      }
+      v = renumber[v];
+    }
+  }
+  poly.vertices = std::move(kept);
+}
+
+}  // namespace
+
+core::Result<ConvexPolyhedron> PolyhedronFromPlanes(const std::vector<Vector3d>& normals,
+                                                    const std::vector<double>& heights,
+                                                    double merge_tol) {
+  std::vector<Vector3d> dual_points(normals.size());
+  for (size_t i = 0; i < normals.size(); ++i) {
+    if (!(heights[i] > 0)) {
+      return core::FailedPreconditionError("com_outside_hull",
+                                           "the centre of mass is not inside the convex hull");
+    }
+    dual_points[i] = normals[i] / heights[i];
+  }
+  POSEDB_ASSIGN_OR_RETURN(const ConvexHull dual, ConvexHullOf(dual_points, HullPoints::kSurface));
+
+  // Each dual triangle is one polar vertex y with y . q = 1 for its three points q.
+  const size_t triangle_count = dual.triangles.size();
+  std::vector<Vector3d> polar(triangle_count);
+  for (size_t t = 0; t < triangle_count; ++t) {
+    const Vector3d& a = dual.vertices[dual.triangles[t][0]];
+    const Vector3d normal = (dual.vertices[dual.triangles[t][1]] - a)
+                                .cross(dual.vertices[dual.triangles[t][2]] - a);
+    polar[t] = normal / normal.dot(a);
+  }
+
+  // Coinciding polar vertices (four or more planes through one point) become one vertex.
+  std::unordered_map<std::uint64_t, int> edge_owner;
+  for (size_t t = 0; t < triangle_count; ++t) {
+    for (int k = 0; k < 3; ++k) {
+      edge_owner[EdgeKey(dual.triangles[t][k], dual.triangles[t][(k + 1) % 3])] =
+          static_cast<int>(t);
+    }
+  }
+  std::vector<int> parent(triangle_count);
+  std::iota(parent.begin(), parent.end(), 0);
+  for (size_t t = 0; t < triangle_count; ++t) {
+    for (int k = 0; k < 3; ++k) {
+      auto it = edge_owner.find(EdgeKey(dual.triangles[t][(k + 1) % 3], dual.triangles[t][k]));
+      if (it == edge_owner.end()) {
+        return core::InternalError("polyhedron", "the dual hull is not closed");
+      }
+      if ((polar[t] - polar[it->second]).norm() <= merge_tol) {
+        parent[FindRoot(parent, static_cast<int>(t))] = FindRoot(parent, it->second);
+      }
+    }
+  }
+  ConvexPolyhedron poly;
+  std::vector<int> vertex_of(triangle_count, -1);
+  for (size_t t = 0; t < triangle_count; ++t) {
+    const int root = FindRoot(parent, static_cast<int>(t));
+    if (vertex_of[root] < 0) {
+      vertex_of[root] = static_cast<int>(poly.vertices.size());
+      poly.vertices.push_back(Vector3d::Zero());
+    }
+    vertex_of[t] = vertex_of[root];
+    poly.vertices[vertex_of[t]] += polar[t];
+  }
+  std::vector<int> count(poly.vertices.size(), 0);
+  for (size_t t = 0; t < triangle_count; ++t) ++count[vertex_of[t]];
+  for (size_t v = 0; v < poly.vertices.size(); ++v) poly.vertices[v] /= count[v];
+
+  // Around each dual point (one plane), its triangles in order give the polar face's cycle.
+  std::vector<int> corner_triangle(dual.vertices.size(), -1);
+  std::vector<int> corner_slot(dual.vertices.size(), -1);
+  for (size_t t = 0; t < triangle_count; ++t) {
+    for (int k = 0; k < 3; ++k) {
+      corner_triangle[dual.triangles[t][k]] = static_cast<int>(t);
+      corner_slot[dual.triangles[t][k]] = k;
+    }
+  }
+  for (size_t d = 0; d < dual.vertices.size(); ++d) {
+    if (corner_triangle[d] < 0) continue;
+    std::vector<int> cycle;
+    int t = corner_triangle[d], k = corner_slot[d];
+    for (size_t guard = 0; guard <= triangle_count; ++guard) {
+      const int v = vertex_of[t];
+      if (cycle.empty() || cycle.back() != v) cycle.push_back(v);
+      const int previous = dual.triangles[t][(k + 2) % 3];
+      auto it = edge_owner.find(EdgeKey(static_cast<int>(d), previous));
+      if (it == edge_owner.end()) return core::InternalError("polyhedron", "broken dual ring");
+      t = it->second;
+      k = 0;
+      while (dual.triangles[t][k] != static_cast<int>(d)) ++k;
+      if (t == corner_triangle[d]) break;
+    }
+    while (cycle.size() > 1 && cycle.front() == cycle.back()) cycle.pop_back();
+    if (cycle.size() < 3) continue;
+    const int plane = dual.source_index[d];
+    if (NewellNormal(poly.vertices, cycle).dot(normals[plane]) < 0) {
+      std::reverse(cycle.begin(), cycle.end());
+    }
+    poly.faces.push_back(std::move(cycle));
+    poly.normals.push_back(normals[plane]);
+    poly.heights.push_back(heights[plane]);
+    poly.source.push_back(plane);
+  }
+  DropEdgeVertices(poly);
+  return poly;
+}
+
+core::Result<PolyhedronTopology> BuildTopology(const ConvexPolyhedron& poly) {
+  std::unordered_map<std::uint64_t, std::pair<int, int>> edge_at;
+  size_t directed = 0;
+  for (size_t f = 0; f < poly.faces.size(); ++f) {
+    const auto& face = poly.faces[f];
+    for (size_t k = 0; k < face.size(); ++k) {
+      const auto key = EdgeKey(face[k], face[(k + 1) % face.size()]);
+      if (!edge_at.emplace(key, std::make_pair(static_cast<int>(f), static_cast<int>(k))).second) {
+        return core::InternalError("polyhedron", "an edge is used twice in the same direction");
+      }
+      ++directed;
+    }
+  }
+  PolyhedronTopology topology;
+  topology.neighbor.resize(poly.faces.size());
+  std::vector<std::pair<int, int>> first_corner(poly.vertices.size(), {-1, -1});
+  for (size_t f = 0; f < poly.faces.size(); ++f) {
+    const auto& face = poly.faces[f];
+    topology.neighbor[f].resize(face.size());
+    for (size_t k = 0; k < face.size(); ++k) {
+      auto it = edge_at.find(EdgeKey(face[(k + 1) % face.size()], face[k]));
+      if (it == edge_at.end()) return core::InternalError("polyhedron", "an edge has no twin");
+      topology.neighbor[f][k] = it->second.first;
+      if (first_corner[face[k]].first < 0) {
+        first_corner[face[k]] = {static_cast<int>(f), static_cast<int>(k)};
+      }
+    }
+  }
+  topology.vertex_faces.resize(poly.vertices.size());
+  topology.vertex_neighbors.resize(poly.vertices.size());
+  for (size_t v = 0; v < poly.vertices.size(); ++v) {
+    auto [f, k] = first_corner[v];
+    if (f < 0) return core::InternalError("polyhedron", "a vertex lies on no face");
+    const auto start = first_corner[v];
+    for (size_t guard = 0; guard <= poly.faces.size(); ++guard) {
+      const auto& face = poly.faces[f];
+      const int previous = face[(k + face.size() - 1) % face.size()];
+      topology.vertex_faces[v].push_back(f);
+      topology.vertex_neighbors[v].push_back(previous);
+      std::tie(f, k) = edge_at.at(EdgeKey(static_cast<int>(v), previous));
+      if (std::make_pair(f, k) == start) break;
+    }
+    if (topology.vertex_faces[v].size() < 3) {
+      return core::InternalError("polyhedron", "a vertex lies on fewer than three faces");
+    }
+  }
+  topology.edge_count = static_cast<int>(directed / 2);
+  const long euler = static_cast<long>(poly.vertices.size()) - topology.edge_count +
+                     static_cast<long>(poly.faces.size());
+  if (euler != 2) {
+    return core::InternalError("polyhedron", "the faces do not bound a sphere (V - E + F = " +
+                                                 std::to_string(euler) + ")");
+  }
+  return topology;
+}
+
+}  // namespace posedb::geometry

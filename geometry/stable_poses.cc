@@ -1,1 +1,406 @@
-// Work in progress.
+#include "geometry/stable_poses.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <numeric>
+#include <sstream>
+
+#include "geometry/capture_regions.h"
+#include "geometry/polyhedron.h"
+#include "geometry/pose_frame.h"
+#include "geometry/symmetry.h"
+
+namespace posedb::geometry {
+namespace {
+
+using Eigen::Vector3d;
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr double kGravity = 9.80665;  // m/s^2
+
+// How a face of the merged polyhedron holds the part up (ALGORITHMS.md section 2).
+struct FaceStability {
+  bool stable = false;
+  std::vector<double> edge_distance;  // in-plane distance from the COM projection to each edge
+  double area_mm2 = 0;
+};
+
+FaceStability StabilityOf(const ConvexPolyhedron& poly, int f, double eps) {
+  FaceStability s;
+  const auto& face = poly.faces[f];
+  const Vector3d& n = poly.normals[f];
+  const Vector3d p = poly.heights[f] * n;
+  double margin = 1e300;
+  Vector3d area_vector = Vector3d::Zero();
+  for (size_t k = 0; k < face.size(); ++k) {
+    const Vector3d& a = poly.vertices[face[k]];
+    const Vector3d& b = poly.vertices[face[(k + 1) % face.size()]];
+    const double d = (b - a).cross(p - a).dot(n) / (b - a).norm();
+    s.edge_distance.push_back(d);
+    margin = std::min(margin, d);
+    area_vector += a.cross(b);
+  }
+  s.area_mm2 = std::abs(area_vector.dot(n)) / 2;
+  s.stable = margin > eps;
+  return s;
+}
+
+double TiltRad(double distance, double height) { return std::atan2(distance, height); }
+double BarrierMm(double distance, double height) {
+  return std::sqrt(height * height + distance * distance) - height;
+}
+
+// A candidate pose: one stable face, or a neutral family of them.
+struct Candidate {
+  std::vector<int> faces;
+  int representative = -1;
+  double probability = 0;
+  double tilt_rad = std::numbers::pi / 2;  // smallest tilt that leaves the candidate
+  double barrier_mm = 0;
+  // The ways out: (COM rise, face beyond the edge) for every edge leaving the candidate,
+  // easiest first.
+  std::vector<std::pair<double, int>> exits;
+};
+
+int FindRoot(std::vector<int>& parent, int i) {
+  while (parent[i] != i) i = parent[i] = parent[parent[i]];
+  return i;
+}
+
+// Neutral families (ALGORITHMS.md section 4): adjacent stable faces of equal COM height with
+// a small tilt from one to the other are one pose.
+std::vector<Candidate> GroupFamilies(const ConvexPolyhedron& poly, const PolyhedronTopology& topo,
+                                     const std::vector<FaceStability>& stability,
+                                     const PoseOptions& options, double size) {
+  const size_t nf = poly.faces.size();
+  const double max_tilt = options.family_tilt_deg * kDeg;
+  const double height_tol = options.family_height_tol * size;
+  // Candidate joins, closest heights first; a family's heights never spread beyond the
+  // tolerance, so a slowly curving surface (an elliptic cylinder) cannot chain into one pose.
+  struct Join {
+    double height_gap;
+    int f, g;
+  };
+  std::vector<Join> joins;
+  for (size_t f = 0; f < nf; ++f) {
+    if (!stability[f].stable) continue;
+    for (size_t k = 0; k < poly.faces[f].size(); ++k) {
+      const int g = topo.neighbor[f][k];
+      if (g <= static_cast<int>(f) || !stability[g].stable) continue;
+      const auto& ring = topo.neighbor[g];
+      const size_t back = std::find(ring.begin(), ring.end(), static_cast<int>(f)) - ring.begin();
+      if (back >= ring.size()) continue;
+      if (TiltRad(stability[f].edge_distance[k], poly.heights[f]) > max_tilt) continue;
+      if (TiltRad(stability[g].edge_distance[back], poly.heights[g]) > max_tilt) continue;
+      joins.push_back({std::abs(poly.heights[f] - poly.heights[g]), static_cast<int>(f), g});
+    }
+  }
+  std::stable_sort(joins.begin(), joins.end(),
+                   [](const Join& a, const Join& b) { return a.height_gap < b.height_gap; });
+  std::vector<int> parent(nf);
+  std::iota(parent.begin(), parent.end(), 0);
+  std::vector<double> lowest(poly.heights), highest(poly.heights);
+  for (const Join& join : joins) {
+    const int a = FindRoot(parent, join.f), b = FindRoot(parent, join.g);
+    if (a == b) continue;
+    const double lo = std::min(lowest[a], lowest[b]), hi = std::max(highest[a], highest[b]);
+    if (hi - lo > height_tol) continue;
+    parent[a] = b;
+    lowest[b] = lo;
+    highest[b] = hi;
+  }
+  std::vector<int> candidate_of(nf, -1);
+  std::vector<Candidate> candidates;
+  for (size_t f = 0; f < nf; ++f) {
+    if (!stability[f].stable) continue;
+    const int root = FindRoot(parent, static_cast<int>(f));
+    if (candidate_of[root] < 0) {
+      candidate_of[root] = static_cast<int>(candidates.size());
+      candidates.emplace_back();
+    }
+    candidates[candidate_of[root]].faces.push_back(static_cast<int>(f));
+  }
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    Candidate& c = candidates[i];
+    c.representative = c.faces[0];
+    for (int f : c.faces) {
+      const int r = c.representative;
+      if (poly.heights[f] < poly.heights[r] - 1e-12 * size ||
+          (std::abs(poly.heights[f] - poly.heights[r]) <= 1e-12 * size &&
+           stability[f].area_mm2 > stability[r].area_mm2)) {
+        c.representative = f;
+      }
+    }
+    double min_barrier = 1e300;
+    for (int f : c.faces) {
+      for (size_t k = 0; k < poly.faces[f].size(); ++k) {
+        const int g = topo.neighbor[f][k];
+        if (candidate_of[FindRoot(parent, g)] == static_cast<int>(i) && stability[g].stable) {
+          continue;
+        }
+        const double d = stability[f].edge_distance[k];
+        const double barrier = BarrierMm(d, poly.heights[f]);
+        c.tilt_rad = std::min(c.tilt_rad, TiltRad(d, poly.heights[f]));
+        min_barrier = std::min(min_barrier, barrier);
+        c.exits.emplace_back(barrier, g);
+      }
+    }
+    std::stable_sort(c.exits.begin(), c.exits.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    c.barrier_mm = min_barrier < 1e300 ? min_barrier : 0;
+  }
+  return candidates;
+}
+
+// The polyhedron bounded by the planes of the hull's faces merged within `tol_deg`, in
+// coordinates relative to the COM `c`.
+core::Result<ConvexPolyhedron> FacePolyhedron(const ConvexHull& hull, const Vector3d& c,
+                                              double tol_deg, double size) {
+  std::vector<std::vector<int>> adjacent(hull.vertices.size());
+  for (const Triangle& t : hull.triangles) {
+    for (int k = 0; k < 3; ++k) adjacent[t[k]].push_back(t[(k + 1) % 3]);
+  }
+  std::vector<Vector3d> normals;
+  std::vector<double> heights;
+  for (const MergedFace& face : MergeHullTriangles(hull, tol_deg)) {
+    // The supporting plane with the face's mean normal: hill-climb on the hull's vertex graph
+    // from a vertex of the face (on a convex hull a local maximum of n . p is the maximum).
+    int v = hull.triangles[face.triangles[0]][0];
+    double best = face.normal.dot(hull.vertices[v]);
+    for (bool climbed = true; climbed;) {
+      climbed = false;
+      for (int w : adjacent[v]) {
+        const double value = face.normal.dot(hull.vertices[w]);
+        if (value > best) {
+          best = value;
+          v = w;
+          climbed = true;
+        }
+      }
+    }
+    const double offset = best - face.normal.dot(c);
+    if (!(offset > 1e-9 * size)) {
+      return core::FailedPreconditionError(
+          "com_outside_hull", "the centre of mass lies on or outside the convex hull");
+    }
+    normals.push_back(face.normal);
+    heights.push_back(offset);
+  }
+  return PolyhedronFromPlanes(normals, heights, 1e-9 * size);
+}
+
+double SumOver(const std::vector<int>& faces, const std::vector<double>& probability) {
+  double sum = 0;
+  for (int f : faces) sum += probability[f];
+  return sum;
+}
+
+// Which candidates survive min_tilt_deg, min_probability and max_poses (at least one does).
+std::vector<bool> KeptCandidates(const std::vector<Candidate>& candidates,
+                                 const PoseOptions& options) {
+  std::vector<int> order(candidates.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    return candidates[a].probability > candidates[b].probability;
+  });
+  std::vector<bool> kept(candidates.size(), false);
+  int count = 0;
+  for (int i : order) {
+    const Candidate& c = candidates[i];
+    const bool micro = c.tilt_rad < options.min_tilt_deg * kDeg ||
+                       c.probability < options.min_probability;
+    const bool over_limit = options.max_poses > 0 && count >= options.max_poses;
+    if (!micro && !over_limit) {
+      kept[i] = true;
+      ++count;
+    }
+  }
+  if (count == 0 && !order.empty()) kept[order[0]] = true;
+  return kept;
+}
+
+// Where each candidate's probability ends up once the removed ones hand theirs on
+// (ALGORITHMS.md section 4): a removed candidate tips over its easiest edge that leads out of
+// its own basin, and the part then rolls wherever the flow takes the face beyond that edge.
+// Exact without a second flow, because removing a sink changes only what happens after a
+// motion reaches it. A candidate with no way out, or a removal cycle, stays a pose.
+std::vector<double> HandOver(const std::vector<Candidate>& candidates, std::vector<bool>& kept,
+                             const FlowResult& flow, size_t face_count) {
+  std::vector<int> candidate_of_face(face_count, -1);
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    for (int f : candidates[i].faces) candidate_of_face[f] = static_cast<int>(i);
+  }
+  auto destination = [&](int i) {
+    for (const auto& [barrier, beyond] : candidates[i].exits) {
+      const int sink = flow.outcome[beyond];
+      const int next = sink >= 0 ? candidate_of_face[sink] : -1;
+      if (next >= 0 && next != i) return next;
+    }
+    return -1;
+  };
+  std::vector<double> final_probability(candidates.size(), 0.0);
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    int j = static_cast<int>(i);
+    std::vector<bool> visited(candidates.size(), false);
+    while (!kept[j]) {
+      visited[j] = true;
+      const int next = destination(j);
+      if (next < 0 || visited[next]) {
+        kept[j] = true;
+        break;
+      }
+      j = next;
+    }
+    final_probability[j] += candidates[i].probability;
+  }
+  return final_probability;
+}
+
+std::string Percent(double fraction) {
+  std::ostringstream text;
+  text.precision(3);
+  text << fraction * 100 << "%";
+  return text.str();
+}
+
+}  // namespace
+
+core::Status ValidatePoseOptions(const PoseOptions& o) {
+  auto bad = [](const char* name, const std::string& rule) {
+    return core::InvalidArgumentError(name, std::string(name) + " " + rule);
+  };
+  if (!(o.normal_tol_deg >= 0 && o.normal_tol_deg <= 45)) {
+    return bad("normal_tol_deg", "must be between 0 and 45 degrees");
+  }
+  if (!(o.min_tilt_deg >= 0 && o.min_tilt_deg < 90)) {
+    return bad("min_tilt_deg", "must be between 0 and 90 degrees");
+  }
+  if (!(o.min_probability >= 0 && o.min_probability < 1)) {
+    return bad("min_probability", "must be at least 0 and below 1");
+  }
+  if (o.max_poses < 0) return bad("max_poses", "must not be negative (0 keeps all)");
+  if (!(o.family_tilt_deg >= 0 && o.family_tilt_deg < 90)) {
+    return bad("family_tilt_deg", "must be between 0 and 90 degrees");
+  }
+  if (!(o.family_height_tol >= 0 && o.family_height_tol < 1)) {
+    return bad("family_height_tol", "must be at least 0 and below 1");
+  }
+  return core::OkStatus();
+}
+
+core::Result<PoseAnalysis> StablePoses(const ConvexHull& hull, const MassProperties& mass,
+                                       const PoseOptions& options) {
+  POSEDB_RETURN_IF_ERROR(ValidatePoseOptions(options));
+  const Vector3d& c = mass.center_of_mass_mm;
+  double size = 0;
+  for (const Vector3d& p : hull.vertices) size = std::max(size, (p - c).norm());
+  if (!(size > 0)) return core::InvalidArgumentError("zero_volume", "the hull has no extent");
+
+  // Steps 4-5: planar faces, and the convex polyhedron their planes bound around the COM.
+  POSEDB_ASSIGN_OR_RETURN(const ConvexPolyhedron poly,
+                          FacePolyhedron(hull, c, options.normal_tol_deg, size));
+  POSEDB_ASSIGN_OR_RETURN(const PolyhedronTopology topo, BuildTopology(poly));
+
+  PoseAnalysis analysis;
+  analysis.faces = static_cast<int>(poly.faces.size());
+  std::vector<FaceStability> stability;
+  std::vector<bool> stable;
+  for (size_t f = 0; f < poly.faces.size(); ++f) {
+    stability.push_back(StabilityOf(poly, static_cast<int>(f), 1e-9 * size));
+    stable.push_back(stability.back().stable);
+  }
+  analysis.stable_faces = static_cast<int>(std::count(stable.begin(), stable.end(), true));
+  analysis.equilibria = CountEquilibria(poly, topo, stable);
+  if (!analysis.equilibria.PoincareHopfHolds()) {
+    analysis.warnings.push_back("equilibrium counts break Poincare-Hopf (stable " +
+                                std::to_string(analysis.equilibria.stable) + ", saddle " +
+                                std::to_string(analysis.equilibria.saddle) + ", unstable " +
+                                std::to_string(analysis.equilibria.unstable) +
+                                "): the part has degenerate equilibria");
+  }
+  if (analysis.stable_faces == 0) {
+    return core::InternalError("no_stable_face", "no face of the hull is stable");
+  }
+
+  // Steps 6-8: families, capture regions, and micro-equilibria handing their regions on.
+  std::vector<Candidate> candidates = GroupFamilies(poly, topo, stability, options, size);
+  const FlowResult flow = QuasiStaticFlow(poly, topo, FlowSetup{stable});
+  for (Candidate& cand : candidates) cand.probability = SumOver(cand.faces, flow.probability);
+  std::vector<bool> kept = KeptCandidates(candidates, options);
+  const std::vector<double> final_probability =
+      HandOver(candidates, kept, flow, poly.faces.size());
+  analysis.removed_poses = static_cast<int>(std::count(kept.begin(), kept.end(), false));
+  if (flow.lost > 1e-6) {
+    analysis.warnings.push_back("capture regions: " + Percent(flow.lost) +
+                                " of orientations could not be followed to a pose");
+  }
+
+  // Step 9: the poses, their frames and measures.
+  std::vector<Vector3d> hull_M(hull.vertices.begin(), hull.vertices.end());
+  std::vector<int> tie_index(hull.source_index.begin(), hull.source_index.end());
+  double total = 0;
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    if (!kept[i]) continue;
+    const Candidate& cand = candidates[i];
+    const int f = cand.representative;
+    Pose pose;
+    pose.normal_M = poly.normals[f];
+    pose.probability = final_probability[i];
+    total += pose.probability;
+    pose.com_height_mm = poly.heights[f];
+    pose.tilt_deg = cand.tilt_rad / kDeg;
+    pose.energy_barrier_mm = cand.barrier_mm;
+    pose.energy_barrier_mj = mass.mass_kg * kGravity * cand.barrier_mm;
+    pose.potential_energy_mj = mass.mass_kg * kGravity * poly.heights[f];
+    pose.support_area_mm2 = stability[f].area_mm2;
+    for (int v : poly.faces[f]) pose.support_polygon_M.push_back(poly.vertices[v] + c);
+    for (int member : cand.faces) pose.family_normals_M.push_back(poly.normals[member]);
+    pose.X_RM = RestFrame(pose.normal_M, hull_M, tie_index, c, size);
+    analysis.poses.push_back(std::move(pose));
+  }
+  if (total > 0) {
+    for (Pose& pose : analysis.poses) pose.probability /= total;
+  }
+
+  // Symmetric poses get one class and, as the exact answer has it, one probability.
+  std::vector<Eigen::Isometry3d> frames;
+  for (const Pose& pose : analysis.poses) frames.push_back(pose.X_RM);
+  const std::vector<int> classes = SymmetryClasses(frames, hull_M, 1e-3 * size);
+  std::vector<double> class_sum(analysis.poses.size(), 0.0);
+  std::vector<int> class_count(analysis.poses.size(), 0);
+  for (size_t i = 0; i < analysis.poses.size(); ++i) {
+    class_sum[classes[i]] += analysis.poses[i].probability;
+    ++class_count[classes[i]];
+  }
+  for (size_t i = 0; i < analysis.poses.size(); ++i) {
+    analysis.poses[i].probability = class_sum[classes[i]] / class_count[classes[i]];
+  }
+
+  std::vector<int> order(analysis.poses.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    const Pose &pa = analysis.poses[a], &pb = analysis.poses[b];
+    if (std::abs(pa.probability - pb.probability) > 1e-12) return pa.probability > pb.probability;
+    if (std::abs(pa.com_height_mm - pb.com_height_mm) > 1e-9 * size) {
+      return pa.com_height_mm < pb.com_height_mm;
+    }
+    return std::lexicographical_compare(pa.normal_M.data(), pa.normal_M.data() + 3,
+                                        pb.normal_M.data(), pb.normal_M.data() + 3);
+  });
+  std::vector<Pose> sorted;
+  std::vector<int> class_remap(analysis.poses.size(), -1);
+  int next_class = 0;
+  for (int i : order) {
+    Pose pose = std::move(analysis.poses[i]);
+    if (class_remap[classes[i]] < 0) class_remap[classes[i]] = next_class++;
+    pose.symmetry_class = class_remap[classes[i]];
+    pose.index = static_cast<int>(sorted.size());
+    sorted.push_back(std::move(pose));
+  }
+  analysis.poses = std::move(sorted);
+  return analysis;
+}
+
+}  // namespace posedb::geometry

@@ -24,9 +24,11 @@ struct PoseOptions {
   // Keep at most this many poses, the most probable (0: all).
   int max_poses = 0;
   // Adjacent stable faces of equal COM height form one neutral family (a faceted cylinder's
-  // side) when the tilt from one to the other is below this angle.
-  double family_tilt_deg = 6.0;
-  // Relative to the part's size (largest distance from the COM to a hull vertex).
+  // side) when the tilt from one to the other is below this angle: 10 degrees makes an 18-gon
+  // prism or finer one rolling side, and keeps a 16-gon's sides (11.25 degrees) apart.
+  double family_tilt_deg = 10.0;
+  // A family's COM heights spread at most this fraction of the part's size (the largest
+  // distance from the COM to a hull vertex).
   double family_height_tol = 0.005;
 };
 

@@ -1,15 +1,673 @@
-// Placeholder until the mesh-loading work lands (issue 2).
 #include "jobs/mesh_parse_sandbox.h"
 
-namespace posedb::jobs {
+#include <fcntl.h>
+#include <malloc.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
+#include <sys/time.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
-core::Result<geometry::LoadedMesh> LoadMeshIsolated(std::string_view bytes,
-                                                    const geometry::LoadOptions& options,
-                                                    const SandboxOptions& sandbox) {
-  (void)sandbox;
-  return geometry::ReadMeshFromMemory(bytes, options);
+#include <cerrno>
+#include <chrono>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <new>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace posedb::jobs {
+namespace {
+
+using geometry::LoadedMesh;
+using geometry::LoadOptions;
+
+// ---------------------------------------------------------------------------------------------
+// Wire format: one request, one reply, each framed by a magic word and a version; the reply
+// ends with an end mark, so a child that dies half-way leaves a reply that does not decode.
+// Both sides are this binary, so numbers travel in host byte order.
+
+constexpr std::uint32_t kRequestMagic = 0x51424450;  // "PDBQ"
+constexpr std::uint32_t kReplyMagic = 0x52424450;    // "PDBR"
+constexpr std::uint32_t kEndMark = 0x21444E45;       // "END!"
+constexpr std::uint32_t kVersion = 1;
+constexpr std::size_t kMaxHeaderBytes = 1 << 16;
+constexpr std::uint8_t kReplyStatus = 0;
+constexpr std::uint8_t kReplyMesh = 1;
+
+class Writer {
+ public:
+  template <typename T>
+  void Put(T value) {
+    const auto* p = reinterpret_cast<const char*>(&value);
+    out_.append(p, sizeof(T));
+  }
+  void PutString(std::string_view text) {
+    Put<std::uint32_t>(static_cast<std::uint32_t>(text.size()));
+    out_.append(text);
+  }
+  void PutBytes(const void* data, std::size_t size) {
+    out_.append(static_cast<const char*>(data), size);
+  }
+  std::string& str() { return out_; }
+
+ private:
+  std::string out_;
+};
+
+// Reads what Writer wrote; any short or malformed field sets failed() for good.
+class Reader {
+ public:
+  explicit Reader(std::string_view in) : in_(in) {}
+  template <typename T>
+  T Get() {
+    T value{};
+    if (!Take(&value, sizeof(T))) return T{};
+    return value;
+  }
+  std::string GetString() {
+    const std::uint32_t size = Get<std::uint32_t>();
+    if (failed_ || size > in_.size() - pos_) {
+      failed_ = true;
+      return "";
+    }
+    std::string text(in_.substr(pos_, size));
+    pos_ += size;
+    return text;
+  }
+  bool Take(void* out, std::size_t size) {
+    if (failed_ || size > in_.size() - pos_) {
+      failed_ = true;
+      return false;
+    }
+    std::memcpy(out, in_.data() + pos_, size);
+    pos_ += size;
+    return true;
+  }
+  std::size_t remaining() const { return in_.size() - pos_; }
+  bool failed() const { return failed_; }
+
+ private:
+  std::string_view in_;
+  std::size_t pos_ = 0;
+  bool failed_ = false;
+};
+
+// The request without the mesh bytes, which follow it on the wire (never copied into it).
+std::string EncodeRequestHeader(const LoadOptions& options, const SandboxLimits& limits,
+                                std::size_t byte_count) {
+  Writer header;
+  header.Put<std::uint8_t>(static_cast<std::uint8_t>(options.unit));
+  header.Put<std::uint8_t>(static_cast<std::uint8_t>(options.external_files));
+  header.Put<std::uint8_t>(static_cast<std::uint8_t>(options.orientation));
+  header.PutString(options.format_hint);
+  header.PutString(options.base_directory);
+  header.Put<std::uint64_t>(options.max_bytes);
+  header.Put<std::uint64_t>(options.max_triangles);
+  header.Put<double>(options.max_coordinate_mm);
+  header.Put<std::uint64_t>(limits.address_space_bytes);
+  Writer frame;
+  frame.Put<std::uint32_t>(kRequestMagic);
+  frame.Put<std::uint32_t>(kVersion);
+  frame.Put<std::uint32_t>(static_cast<std::uint32_t>(header.str().size()));
+  frame.PutBytes(header.str().data(), header.str().size());
+  frame.Put<std::uint64_t>(byte_count);
+  return std::move(frame.str());
 }
 
-int RunMeshParseChild() { return 1; }
+struct RequestHeader {
+  LoadOptions options;
+  std::uint64_t address_space_bytes = 0;
+};
+
+bool DecodeRequestHeader(std::string_view bytes, RequestHeader& out) {
+  Reader in(bytes);
+  const auto unit = in.Get<std::uint8_t>();
+  const auto external = in.Get<std::uint8_t>();
+  const auto orientation = in.Get<std::uint8_t>();
+  if (unit > static_cast<int>(geometry::LengthUnit::kInch) ||
+      external > static_cast<int>(geometry::ExternalFiles::kAllowBesideFile) ||
+      orientation > static_cast<int>(geometry::Orientation::kAsInFile)) {
+    return false;
+  }
+  out.options.unit = static_cast<geometry::LengthUnit>(unit);
+  out.options.external_files = static_cast<geometry::ExternalFiles>(external);
+  out.options.orientation = static_cast<geometry::Orientation>(orientation);
+  out.options.format_hint = in.GetString();
+  out.options.base_directory = in.GetString();
+  out.options.max_bytes = in.Get<std::uint64_t>();
+  out.options.max_triangles = in.Get<std::uint64_t>();
+  out.options.max_coordinate_mm = in.Get<double>();
+  out.address_space_bytes = in.Get<std::uint64_t>();
+  return !in.failed() && in.remaining() == 0;
+}
+
+std::string EncodeStatusReply(const core::Status& status) {
+  Writer out;
+  out.Put<std::uint32_t>(kReplyMagic);
+  out.Put<std::uint32_t>(kVersion);
+  out.Put<std::uint8_t>(kReplyStatus);
+  out.Put<std::uint32_t>(static_cast<std::uint32_t>(status.code()));
+  out.PutString(status.reason());
+  out.PutString(status.message());
+  out.Put<std::uint32_t>(kEndMark);
+  return std::move(out.str());
+}
+
+std::string EncodeMeshReply(const LoadedMesh& loaded) {
+  Writer out;
+  out.Put<std::uint32_t>(kReplyMagic);
+  out.Put<std::uint32_t>(kVersion);
+  out.Put<std::uint8_t>(kReplyMesh);
+  const auto& mesh = loaded.mesh;
+  out.Put<std::uint64_t>(mesh.vertices.size());
+  for (const Eigen::Vector3d& p : mesh.vertices) out.PutBytes(p.data(), 3 * sizeof(double));
+  out.Put<std::uint64_t>(mesh.triangles.size());
+  for (const geometry::Triangle& t : mesh.triangles) {
+    const std::int32_t v[3] = {t[0], t[1], t[2]};
+    out.PutBytes(v, sizeof(v));
+  }
+  const auto& r = loaded.report;
+  out.PutString(r.format);
+  for (int value :
+       {r.input_triangles, r.vertices, r.triangles, r.degenerate_triangles, r.bodies,
+        r.boundary_edges, r.nonmanifold_edges, r.misoriented_edges, r.flipped_triangles}) {
+    out.Put<std::int32_t>(value);
+  }
+  for (bool flag : {r.closed, r.oriented, r.watertight}) out.Put<std::uint8_t>(flag ? 1 : 0);
+  out.Put<std::uint32_t>(static_cast<std::uint32_t>(r.warnings.size()));
+  for (const std::string& w : r.warnings) out.PutString(w);
+  out.Put<std::uint32_t>(kEndMark);
+  return std::move(out.str());
+}
+
+core::Status BadReply(std::string_view why) {
+  return core::InternalError("sandbox_bad_reply", "the mesh parser's reply is " + std::string(why));
+}
+
+core::Result<LoadedMesh> DecodeMesh(Reader& in) {
+  LoadedMesh loaded;
+  const auto vertex_count = in.Get<std::uint64_t>();
+  if (in.failed() || vertex_count > in.remaining() / (3 * sizeof(double))) {
+    return BadReply("truncated");
+  }
+  loaded.mesh.vertices.resize(vertex_count);
+  for (Eigen::Vector3d& p : loaded.mesh.vertices) in.Take(p.data(), 3 * sizeof(double));
+  const auto triangle_count = in.Get<std::uint64_t>();
+  if (in.failed() || triangle_count > in.remaining() / (3 * sizeof(std::int32_t))) {
+    return BadReply("truncated");
+  }
+  loaded.mesh.triangles.resize(triangle_count);
+  for (geometry::Triangle& t : loaded.mesh.triangles) {
+    std::int32_t v[3];
+    in.Take(v, sizeof(v));
+    for (int k = 0; k < 3; ++k) {
+      if (v[k] < 0 || static_cast<std::uint64_t>(v[k]) >= vertex_count) {
+        return BadReply("garbled (a triangle index is out of range)");
+      }
+      t[k] = v[k];
+    }
+  }
+  auto& r = loaded.report;
+  r.format = in.GetString();
+  for (int* field :
+       {&r.input_triangles, &r.vertices, &r.triangles, &r.degenerate_triangles, &r.bodies,
+        &r.boundary_edges, &r.nonmanifold_edges, &r.misoriented_edges, &r.flipped_triangles}) {
+    *field = in.Get<std::int32_t>();
+  }
+  for (bool* flag : {&r.closed, &r.oriented, &r.watertight}) *flag = in.Get<std::uint8_t>() != 0;
+  const auto warning_count = in.Get<std::uint32_t>();
+  for (std::uint32_t i = 0; i < warning_count && !in.failed(); ++i) {
+    r.warnings.push_back(in.GetString());
+  }
+  if (in.failed()) return BadReply("truncated");
+  return loaded;
+}
+
+core::Result<LoadedMesh> DecodeReply(std::string_view bytes) {
+  Reader in(bytes);
+  if (in.Get<std::uint32_t>() != kReplyMagic || in.Get<std::uint32_t>() != kVersion) {
+    return BadReply(bytes.empty() ? "empty" : "garbled (bad magic)");
+  }
+  const auto kind = in.Get<std::uint8_t>();
+  core::Result<LoadedMesh> result = BadReply("garbled (unknown kind)");
+  if (kind == kReplyStatus) {
+    const auto code = in.Get<std::uint32_t>();
+    std::string reason = in.GetString();
+    std::string message = in.GetString();
+    if (in.failed()) return BadReply("truncated");
+    if (code == 0 || code > static_cast<std::uint32_t>(core::StatusCode::kDataLoss)) {
+      return BadReply("garbled (bad status code)");
+    }
+    result =
+        core::Status(static_cast<core::StatusCode>(code), std::move(reason), std::move(message));
+  } else if (kind == kReplyMesh) {
+    result = DecodeMesh(in);
+    if (!result.ok()) return result;
+  }
+  if (in.Get<std::uint32_t>() != kEndMark || in.remaining() != 0) return BadReply("truncated");
+  return result;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The child side.
+
+bool ReadExactly(int fd, void* out, std::size_t size) {
+  auto* p = static_cast<char*>(out);
+  while (size > 0) {
+    const ssize_t n = ::read(fd, p, size);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    p += n;
+    size -= static_cast<std::size_t>(n);
+  }
+  return true;
+}
+
+// Writes all of `data`; MSG_NOSIGNAL where fd is a socket, so a vanished parent is an error
+// here rather than a SIGPIPE.
+bool WriteAll(int fd, std::string_view data) {
+  bool socket = true;
+  while (!data.empty()) {
+    ssize_t n = socket ? ::send(fd, data.data(), data.size(), MSG_NOSIGNAL)
+                       : ::write(fd, data.data(), data.size());
+    if (n < 0 && errno == ENOTSOCK) {
+      socket = false;
+      continue;
+    }
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    data.remove_prefix(static_cast<std::size_t>(n));
+  }
+  return true;
+}
+
+core::Status ChildMemoryLimit() {
+  return core::ResourceExhaustedError("parser_memory_limit",
+                                      "the mesh parser ran out of memory (its address-space "
+                                      "limit) on this file");
+}
+
+// The address-space limit starts once the helper is mapped and before the mesh is read: it
+// bounds the parse, whatever the size of the helper binary.
+void LimitAddressSpace(std::uint64_t bytes) {
+  if (bytes == 0) return;
+  const rlimit limit = {bytes, bytes};
+  ::setrlimit(RLIMIT_AS, &limit);
+}
+
+// Parses and writes the reply to out_fd; `memory_reply` is sent, without allocating, when
+// memory runs out. Returns the exit code.
+int ParseAndReply(std::string_view bytes, const LoadOptions& options, int out_fd,
+                  const std::string& memory_reply) {
+  try {
+    std::string reply;
+    {
+      core::Result<LoadedMesh> loaded = geometry::ReadMeshFromMemory(bytes, options);
+      if (!loaded.ok() && loaded.status().reason() == "out_of_memory") {
+        loaded = ChildMemoryLimit();
+      }
+      reply = loaded.ok() ? EncodeMeshReply(*loaded) : EncodeStatusReply(loaded.status());
+    }
+    return WriteAll(out_fd, reply) ? 0 : 3;
+  } catch (const std::bad_alloc&) {
+    return WriteAll(out_fd, memory_reply) ? 0 : 3;
+  }
+}
+
+int BadRequest(int out_fd, std::string_view what) {
+  WriteAll(out_fd, EncodeStatusReply(core::InternalError(
+                       "sandbox_bad_request", "the mesh parser got " + std::string(what))));
+  return 2;
+}
+
+// Reads one request from in_fd, parses, writes the reply to out_fd. Returns the exit code.
+int ServeParseRequest(int in_fd, int out_fd) {
+  // Made before anything can run out of memory, so the answer to that needs no allocation.
+  const std::string memory_reply = EncodeStatusReply(ChildMemoryLimit());
+  std::uint32_t prefix[3] = {0, 0, 0};
+  if (!ReadExactly(in_fd, prefix, sizeof(prefix)) || prefix[0] != kRequestMagic ||
+      prefix[1] != kVersion || prefix[2] > kMaxHeaderBytes) {
+    return BadRequest(out_fd, "no valid request");
+  }
+  std::string header_bytes(prefix[2], '\0');
+  RequestHeader header;
+  std::uint64_t byte_count = 0;
+  if (!ReadExactly(in_fd, header_bytes.data(), header_bytes.size()) ||
+      !DecodeRequestHeader(header_bytes, header) ||
+      !ReadExactly(in_fd, &byte_count, sizeof(byte_count)) ||
+      byte_count > header.options.max_bytes) {
+    return BadRequest(out_fd, "a garbled request");
+  }
+  LimitAddressSpace(header.address_space_bytes);
+  std::string bytes;
+  try {
+    bytes.resize(byte_count);
+  } catch (const std::bad_alloc&) {
+    return WriteAll(out_fd, memory_reply) ? 0 : 3;
+  }
+  if (!ReadExactly(in_fd, bytes.data(), bytes.size())) {
+    return BadRequest(out_fd, "a truncated request");
+  }
+  return ParseAndReply(bytes, header.options, out_fd, memory_reply);
+}
+
+// stdout carries the reply; anything else printed there would corrupt it, so the reply goes
+// to a private copy and stdout itself to stderr (/dev/null in the sandbox). -1 on failure.
+int TakeStdoutForReply() {
+  const int reply_fd = ::fcntl(1, F_DUPFD_CLOEXEC, 3);
+  if (reply_fd >= 0) ::dup2(2, 1);
+  return reply_fd;
+}
+
+// Everything the child needs between fork and exec, prepared before fork: afterwards only
+// async-signal-safe calls are allowed (the parent may have other threads holding locks).
+struct ChildPlan {
+  int socket_fd = -1;
+  const char* directory = "/";
+  int cpu_seconds = 0;
+  int max_fd = 1 << 20;
+  pid_t parent = 0;
+  const char* helper = nullptr;  // null: no exec (kFork)
+  char* const* argv = nullptr;
+};
+
+// Runs in the child right after fork. Calls only async-signal-safe functions: dup2, open,
+// close, fcntl, chdir, sigaction, sigprocmask, execv, _exit, and the plain system calls
+// setrlimit, prctl and close_range, which glibc forwards without locking or allocating.
+void PrepareChild(const ChildPlan& plan) {
+  // Parse with default signal dispositions, so that a crash is a crash.
+  struct sigaction dfl;
+  std::memset(&dfl, 0, sizeof(dfl));
+  dfl.sa_handler = SIG_DFL;
+  for (int sig = 1; sig < NSIG; ++sig) ::sigaction(sig, &dfl, nullptr);
+  sigset_t none;
+  ::sigemptyset(&none);
+  ::sigprocmask(SIG_SETMASK, &none, nullptr);
+  // Die with the parent thread.
+  ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+  if (::getppid() != plan.parent) ::_exit(126);
+
+  // fd 0 and 1: the socket; fd 2: /dev/null; nothing else.
+  int fd = plan.socket_fd;
+  if (fd < 3) fd = ::fcntl(fd, F_DUPFD, 3);
+  if (fd < 0 || ::dup2(fd, 0) < 0 || ::dup2(fd, 1) < 0) ::_exit(125);
+  const int null_fd = ::open("/dev/null", O_RDWR);  // 2 or above: 0 and 1 are taken
+  if (null_fd < 0 || ::dup2(null_fd, 2) < 0) ::_exit(125);
+  if (::close_range(3, ~0U, 0) != 0) {
+    for (int i = 3; i < plan.max_fd; ++i) ::close(i);
+  }
+
+  // No core files, no file writes, bounded CPU. (The address-space limit is set by the child
+  // once it runs: see LimitAddressSpace.)
+  const rlimit no_core = {0, 0};
+  ::setrlimit(RLIMIT_CORE, &no_core);
+  const rlimit no_files = {0, 0};
+  ::setrlimit(RLIMIT_FSIZE, &no_files);
+  if (plan.cpu_seconds > 0) {
+    const rlimit cpu = {static_cast<rlim_t>(plan.cpu_seconds),
+                        static_cast<rlim_t>(plan.cpu_seconds) + 1};
+    ::setrlimit(RLIMIT_CPU, &cpu);
+  }
+  // An empty working directory: relative paths reach nothing.
+  if (::chdir(plan.directory) != 0 && ::chdir("/") != 0) ::_exit(125);
+
+  if (plan.helper != nullptr) {
+    ::execv(plan.helper, plan.argv);
+    ::_exit(127);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The parent side.
+
+using Clock = std::chrono::steady_clock;
+
+int MillisecondsUntil(Clock::time_point deadline) {
+  const auto left =
+      std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
+  return left <= 0 ? 0 : static_cast<int>(std::min<long long>(left, 1 << 30));
+}
+
+// An empty private directory for the child's working directory; "/" when none can be made.
+class ScratchDirectory {
+ public:
+  ScratchDirectory() {
+    const char* base = std::getenv("TMPDIR");
+    std::string pattern =
+        std::string(base != nullptr && *base != '\0' ? base : "/tmp") + "/posedb-parse-XXXXXX";
+    if (::mkdtemp(pattern.data()) != nullptr) path_ = std::move(pattern);
+  }
+  ~ScratchDirectory() {
+    if (path_.empty()) return;
+    std::error_code ignored;
+    std::filesystem::remove_all(path_, ignored);
+  }
+  ScratchDirectory(const ScratchDirectory&) = delete;
+  ScratchDirectory& operator=(const ScratchDirectory&) = delete;
+  const char* c_str() const { return path_.empty() ? "/" : path_.c_str(); }
+
+ private:
+  std::string path_;
+};
+
+struct ChildOutcome {
+  std::string reply;
+  bool reply_too_large = false;
+  bool wall_timeout = false;
+  int wait_status = 0;
+  bool reaped = false;
+  double cpu_seconds = 0;
+};
+
+// Sends the request and collects the reply with one poll loop (no thread), so that neither
+// side can block on a full socket buffer; then reaps the child. Kills it at the deadline.
+ChildOutcome Converse(pid_t pid, int fd, std::string_view header, std::string_view bytes,
+                      std::size_t max_reply, Clock::time_point deadline) {
+  constexpr auto kExitGrace = std::chrono::seconds(2);
+  ChildOutcome out;
+  ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) | O_NONBLOCK);
+  std::string_view pending[2] = {header, bytes};
+  int segment = 0;
+  bool writing = true;
+  char buffer[1 << 16];
+  for (;;) {
+    while (writing && segment < 2 && pending[segment].empty()) ++segment;
+    if (writing && segment == 2) {
+      ::shutdown(fd, SHUT_WR);
+      writing = false;
+    }
+    pollfd p = {fd, static_cast<short>(POLLIN | (writing ? POLLOUT : 0)), 0};
+    const int ready = ::poll(&p, 1, MillisecondsUntil(deadline));
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready == 0) {
+      out.wall_timeout = true;
+      break;
+    }
+    if (ready < 0) break;
+    if (writing && (p.revents & POLLOUT) != 0) {
+      const ssize_t n =
+          ::send(fd, pending[segment].data(), pending[segment].size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+      if (n > 0) {
+        pending[segment].remove_prefix(static_cast<std::size_t>(n));
+      } else if (n < 0 && errno != EAGAIN && errno != EINTR) {
+        writing = false;  // the child has gone; read what it said
+      }
+    }
+    if ((p.revents & (POLLIN | POLLHUP | POLLERR)) != 0) {
+      const ssize_t n = ::recv(fd, buffer, sizeof(buffer), MSG_DONTWAIT);
+      if (n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR)) break;
+      if (n > 0) out.reply.append(buffer, static_cast<std::size_t>(n));
+      if (out.reply.size() > max_reply) {
+        out.reply_too_large = true;
+        break;
+      }
+    }
+  }
+  ::close(fd);
+
+  // Reap the child; one that misbehaved, or lingers past the deadline, is killed. A child
+  // that has closed its socket is exiting: it gets a short grace, not the whole deadline.
+  if (out.wall_timeout || out.reply_too_large) ::kill(pid, SIGKILL);
+  deadline = std::min(deadline, Clock::now() + kExitGrace);
+  rusage usage;
+  for (;;) {
+    const pid_t r = ::wait4(pid, &out.wait_status, WNOHANG, &usage);
+    if (r == pid) {
+      out.reaped = true;
+      break;
+    }
+    if (r < 0 && errno != EINTR) break;  // ECHILD: someone reaps for us (SIGCHLD ignored)
+    if (MillisecondsUntil(deadline) == 0) {
+      out.wall_timeout = true;  // only reported when the reply is incomplete
+      ::kill(pid, SIGKILL);
+      while (::wait4(pid, &out.wait_status, 0, &usage) < 0 && errno == EINTR) {
+      }
+      out.reaped = true;
+      break;
+    }
+    ::poll(nullptr, 0, 1);
+  }
+  if (out.reaped) {
+    out.cpu_seconds = static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+                      1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+  }
+  return out;
+}
+
+std::string SignalName(int sig) {
+  const char* description = ::sigdescr_np(sig);
+  return "signal " + std::to_string(sig) +
+         (description != nullptr ? std::string(": ") + description : std::string());
+}
+
+// Why there is no usable reply, from how the child ended.
+core::Status FailureOf(const ChildOutcome& out, const SandboxOptions& sandbox,
+                       const core::Status& reply_error) {
+  if (out.wall_timeout) {
+    const int ms = sandbox.limits.wall_ms;
+    const std::string limit =
+        ms % 1000 == 0 ? std::to_string(ms / 1000) + " s" : std::to_string(ms) + " ms";
+    return core::DeadlineExceededError(
+        "parser_timeout", "the mesh parser did not finish within " + limit + " on this file");
+  }
+  if (out.reaped && WIFSIGNALED(out.wait_status)) {
+    const int sig = WTERMSIG(out.wait_status);
+    const bool cpu_spent =
+        sandbox.limits.cpu_seconds > 0 && out.cpu_seconds >= sandbox.limits.cpu_seconds - 0.5;
+    if (sig == SIGXCPU || (sig == SIGKILL && cpu_spent)) {
+      return core::DeadlineExceededError("parser_timeout",
+                                         "the mesh parser used up its " +
+                                             std::to_string(sandbox.limits.cpu_seconds) +
+                                             " s of CPU time on this file");
+    }
+    if (sig == SIGKILL) {
+      return core::ResourceExhaustedError(
+          "parser_memory_limit",
+          "the mesh parser was killed (signal 9), most likely out of memory, on this file");
+    }
+    return core::InvalidArgumentError(
+        "parser_crashed", "the mesh parser crashed (" + SignalName(sig) + ") on this file");
+  }
+  if (out.reaped && WIFEXITED(out.wait_status) &&
+      (WEXITSTATUS(out.wait_status) == 127 || WEXITSTATUS(out.wait_status) == 125)) {
+    return core::InternalError(
+        "sandbox_failed", "could not start the mesh parser '" + sandbox.helper_binary +
+                              "' (exit code " + std::to_string(WEXITSTATUS(out.wait_status)) + ")");
+  }
+  if (out.reply_too_large) return BadReply("larger than any mesh within the limits");
+  return reply_error;
+}
+
+}  // namespace
+
+core::Result<LoadedMesh> LoadMeshIsolated(std::string_view bytes, const LoadOptions& options,
+                                          const SandboxOptions& sandbox) {
+  if (bytes.size() > options.max_bytes) {
+    // The parser's first check, made here: no need to ship a gigabyte to a child to hear it.
+    return geometry::ReadMeshFromMemory(bytes, options);
+  }
+  // The child works in another directory: make the base directory absolute first.
+  LoadOptions sent = options;
+  if (!sent.base_directory.empty()) {
+    std::error_code error;
+    const auto absolute = std::filesystem::absolute(sent.base_directory, error);
+    if (!error) sent.base_directory = absolute.string();
+  }
+  const std::string header = EncodeRequestHeader(sent, sandbox.limits, bytes.size());
+  const std::size_t max_reply =
+      (std::size_t{1} << 20) + 84 * std::min<std::size_t>(options.max_triangles, 1u << 28);
+
+  int fds[2];
+  if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, fds) != 0) {
+    return core::InternalError("sandbox_failed",
+                               std::string("socketpair failed: ") + std::strerror(errno));
+  }
+  ScratchDirectory directory;
+  const std::string subcommand(kParseMeshSubcommand);
+  std::vector<char*> argv = {const_cast<char*>(sandbox.helper_binary.c_str()),
+                             const_cast<char*>(subcommand.c_str()), nullptr};
+  ChildPlan plan;
+  plan.socket_fd = fds[1];
+  plan.directory = directory.c_str();
+  plan.cpu_seconds = sandbox.limits.cpu_seconds;
+  plan.max_fd = static_cast<int>(std::min<long>(::sysconf(_SC_OPEN_MAX), 1 << 20));
+  plan.parent = ::getpid();
+  if (sandbox.launch == SandboxLaunch::kForkExec) {
+    plan.helper = sandbox.helper_binary.c_str();
+    plan.argv = argv.data();
+  }
+
+  // Signals stay blocked across fork so that no handler of ours runs in the child before it
+  // resets them; the mask of this thread only, restored at once.
+  sigset_t all, previous;
+  ::sigfillset(&all);
+  ::pthread_sigmask(SIG_SETMASK, &all, &previous);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    PrepareChild(plan);
+    // kFork: this process is single-threaded by contract, so ordinary code may run here. The
+    // mesh and the options are in this copy of the caller's memory: no request to read.
+    const std::string memory_reply = EncodeStatusReply(ChildMemoryLimit());
+    const int reply_fd = TakeStdoutForReply();
+    if (reply_fd < 0) ::_exit(2);
+    // Give the caller's free heap back: the parse then gets fresh zero pages instead of
+    // copying the caller's pages on write (measured: a third faster for a 54k-triangle STL).
+    ::malloc_trim(0);
+    LimitAddressSpace(sandbox.limits.address_space_bytes);
+    ::_exit(ParseAndReply(bytes, sent, reply_fd, memory_reply));
+  }
+  const int fork_errno = errno;
+  ::pthread_sigmask(SIG_SETMASK, &previous, nullptr);
+  ::close(fds[1]);
+  if (pid < 0) {
+    ::close(fds[0]);
+    return core::InternalError("sandbox_failed",
+                               std::string("fork failed: ") + std::strerror(fork_errno));
+  }
+
+  const Clock::time_point deadline =
+      Clock::now() + std::chrono::milliseconds(std::max(sandbox.limits.wall_ms, 1));
+  // A forked child has the request already; an exec'ed one reads it from the socket.
+  const bool send_request = sandbox.launch == SandboxLaunch::kForkExec;
+  const ChildOutcome outcome =
+      Converse(pid, fds[0], send_request ? std::string_view(header) : std::string_view(),
+               send_request ? bytes : std::string_view(), max_reply, deadline);
+  core::Result<LoadedMesh> reply = DecodeReply(outcome.reply);
+  if (reply.ok() || reply.status().reason() != "sandbox_bad_reply") return reply;
+  return FailureOf(outcome, sandbox, reply.status());
+}
+
+int RunMeshParseChild() {
+  const int reply_fd = TakeStdoutForReply();
+  if (reply_fd < 0) return 2;
+  return ServeParseRequest(0, reply_fd);
+}
 
 }  // namespace posedb::jobs

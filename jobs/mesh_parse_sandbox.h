@@ -35,12 +35,25 @@ struct SandboxOptions {
 inline constexpr std::string_view kParseMeshSubcommand = "__parse-mesh";
 
 // Parses `bytes` with geometry::ReadMeshFromMemory in a child process with the limits of
-// `sandbox`: no file descriptors but its pipes, an empty working directory, and no filesystem
-// access from the parser unless `options.external_files` allows files beside the mesh.
+// `sandbox`: no file descriptors but its socket, an empty working directory, no core files,
+// no file writes, and no filesystem access from the parser unless `options.external_files`
+// allows files beside the mesh. RLIMIT_CPU is set between fork and exec; RLIMIT_AS is set by
+// the child itself before it reads the mesh, so that a limit sized for parsing does not stop
+// the helper binary from being mapped (the limit counts the helper's own mappings too). A
+// kFork child starts as a copy of the caller, so it may also reuse memory the caller has
+// mapped but freed; the limit bounds what it maps beyond that.
+// The request (kForkExec only: a kFork child finds the bytes and options in its copy of the
+// caller's memory) and the reply travel over one AF_UNIX socket pair, written and read by one
+// poll loop with MSG_NOSIGNAL: a child that dies never raises SIGPIPE in the caller, and no
+// process signal disposition is changed (the calling thread's mask is blocked across fork
+// only).
 // Errors: those of ReadMeshFromMemory, unchanged; kInvalidArgument "parser_crashed" when the
-// parser died of a signal; kResourceExhausted "parser_memory_limit" when it ran out of memory;
-// kDeadlineExceeded "parser_timeout" past the CPU or wall-clock limit; kInternal
-// "sandbox_failed" when the child could not be started. Thread-safe with kForkExec.
+// parser died of a signal; kResourceExhausted "parser_memory_limit" when it ran out of memory
+// (a failed allocation, or killed by SIGKILL before its CPU limit); kDeadlineExceeded
+// "parser_timeout" past the CPU or wall-clock limit; kInternal "sandbox_failed" when the
+// child could not be started, "sandbox_bad_reply" when its reply is truncated or garbled.
+// The child is always reaped. Thread-safe with kForkExec; kFork only from a process with one
+// thread.
 core::Result<geometry::LoadedMesh> LoadMeshIsolated(std::string_view bytes,
                                                     const geometry::LoadOptions& options,
                                                     const SandboxOptions& sandbox);

@@ -4,6 +4,12 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "geometry/mesh_io.h"
+#include "jobs/mesh_parse_sandbox.h"
 
 namespace posedb::server {
 
@@ -98,6 +104,70 @@ std::string OptionsHelp(const std::vector<OptionSpec>& specs) {
     text += left + " " + spec.help + "\n";
   }
   return text;
+}
+
+std::vector<OptionSpec> PartOptionSpecs() {
+  return {
+      {"unit", true, "length unit of the file: mm (default), cm, m, in"},
+      {"format", true, "file format when the extension does not tell (stl, obj, ply, ...)"},
+      {"density", true, "density in kg/m^3 (default 7850, steel)"},
+      {"normal-tol-deg", true, "merge hull triangles within this angle (default 2)"},
+      {"min-tilt-deg", true, "drop poses that topple below this tilt (default 1)"},
+      {"min-probability", true, "drop poses less likely than this (default 0)"},
+      {"max-poses", true, "keep only the N most probable poses (default: all)"},
+      {"family-tilt-deg", true, "join rolling faces within this tilt (default 10)"},
+  };
+}
+
+core::Result<geometry::PartOptions> PartOptionsFrom(const ParsedArgs& args) {
+  geometry::PartOptions options;
+  geometry::PoseOptions& poses = options.poses;
+  POSEDB_ASSIGN_OR_RETURN(options.density_kg_per_m3,
+                          args.GetDouble("density", options.density_kg_per_m3));
+  POSEDB_ASSIGN_OR_RETURN(poses.normal_tol_deg,
+                          args.GetDouble("normal-tol-deg", poses.normal_tol_deg));
+  POSEDB_ASSIGN_OR_RETURN(poses.min_tilt_deg, args.GetDouble("min-tilt-deg", poses.min_tilt_deg));
+  POSEDB_ASSIGN_OR_RETURN(poses.min_probability,
+                          args.GetDouble("min-probability", poses.min_probability));
+  POSEDB_ASSIGN_OR_RETURN(poses.max_poses, args.GetInt("max-poses", poses.max_poses));
+  POSEDB_ASSIGN_OR_RETURN(poses.family_tilt_deg,
+                          args.GetDouble("family-tilt-deg", poses.family_tilt_deg));
+  if (!(options.density_kg_per_m3 > 0)) {
+    return core::InvalidArgumentError("density", "--density must be positive");
+  }
+  POSEDB_RETURN_IF_ERROR(geometry::ValidatePoseOptions(poses));
+  return options;
+}
+
+core::Result<geometry::LoadOptions> LoadOptionsFrom(const ParsedArgs& args) {
+  geometry::LoadOptions options;
+  const auto unit = geometry::ParseLengthUnit(args.Get("unit").value_or("mm"));
+  if (!unit.ok()) {
+    return core::InvalidArgumentError("unit", "--unit must be mm, cm, m or in, not '" +
+                                                  args.Get("unit").value_or("") + "'");
+  }
+  options.unit = *unit;
+  options.format_hint = args.Get("format").value_or("");
+  return options;
+}
+
+core::Result<geometry::LoadedMesh> LoadMeshFile(const std::string& path,
+                                                geometry::LoadOptions options) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return core::NotFoundError("file_not_found", "cannot open " + path);
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  if (options.format_hint.empty()) {
+    std::string extension = std::filesystem::path(path).extension().string();
+    if (!extension.empty()) extension.erase(0, 1);
+    for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    options.format_hint = extension;
+  }
+  options.external_files = geometry::ExternalFiles::kAllowBesideFile;
+  options.base_directory = std::filesystem::absolute(path).parent_path().string();
+  jobs::SandboxOptions sandbox;
+  sandbox.launch = jobs::SandboxLaunch::kFork;
+  return jobs::LoadMeshIsolated(bytes.str(), options, sandbox);
 }
 
 }  // namespace posedb::server

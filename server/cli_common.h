@@ -8,6 +8,9 @@
 
 #include "core/result.h"
 #include "core/status.h"
+#include "geometry/mesh.h"
+#include "geometry/mesh_io.h"
+#include "geometry/part_analysis.h"
 
 // What every posedb subcommand shares: option parsing and one-line errors.
 namespace posedb::server {
@@ -48,5 +51,18 @@ class ParsedArgs {
 
 // "  --name VALUE  help" lines for a command's --help.
 std::string OptionsHelp(const std::vector<OptionSpec>& specs);
+
+// The options every command that analyses a mesh takes: --unit, --format and pose options.
+std::vector<OptionSpec> PartOptionSpecs();
+core::Result<geometry::PartOptions> PartOptionsFrom(const ParsedArgs& args);
+
+// --unit and --format; kInvalidArgument naming the option.
+core::Result<geometry::LoadOptions> LoadOptionsFrom(const ParsedArgs& args);
+
+// Reads and parses a mesh file in a child process (a parser crash becomes an error line, not a
+// crash of posedb). The format defaults to the extension; files beside the mesh (a glTF's
+// .bin) may be read.
+core::Result<geometry::LoadedMesh> LoadMeshFile(const std::string& path,
+                                                geometry::LoadOptions options);
 
 }  // namespace posedb::server

@@ -8,7 +8,9 @@
 
 #include "jobs/mesh_parse_sandbox.h"
 #include "server/cli_common.h"
+#include "server/cli_drop.h"
 #include "server/cli_poses.h"
+#include "server/cli_render.h"
 
 namespace {
 
@@ -17,6 +19,8 @@ constexpr std::string_view kUsage =
     "\n"
     "commands:\n"
     "  poses MESH     stable poses of a part (--json for the JSON document)\n"
+    "  render MESH    top-view images of every pose (--out DIR)\n"
+    "  drop MESH      validate the poses with a simulated drop test\n"
     "  version        print the version\n"
     "\n"
     "Run 'posedb <command> --help' for a command's options.\n";
@@ -37,5 +41,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (command == "poses") return posedb::server::RunPosesCommand(args);
+  if (command == "render") return posedb::server::RunRenderCommand(args);
+  if (command == "drop") return posedb::server::RunDropCommand(args);
   return posedb::server::UsageError("unknown command '" + command + "' (see 'posedb help')");
 }

@@ -1,1 +1,353 @@
+#include "jobs/mesh_parse_sandbox.h"
+
+#include <dirent.h>
+#include <sys/wait.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <filesystem>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
 #include <gtest/gtest.h>
+
+#include "geometry/mesh_io.h"
+#include "tests/support/shapes.h"
+#include "tests/support/stl_writer.h"
+#include "tests/support/test_paths.h"
+
+namespace posedb::jobs {
+namespace {
+
+using core::StatusCode;
+using geometry::LoadedMesh;
+using geometry::LoadOptions;
+using testing::ReadFileBytes;
+using testing::SharedMesh;
+
+SandboxOptions Launch(SandboxLaunch launch) {
+  SandboxOptions sandbox;
+  sandbox.launch = launch;
+  sandbox.helper_binary = testing::PosedbBinary();
+  return sandbox;
+}
+
+const char* Name(SandboxLaunch launch) {
+  return launch == SandboxLaunch::kFork ? "fork" : "fork+exec";
+}
+
+LoadOptions Hinted(const std::string& path) {
+  LoadOptions options;
+  options.format_hint = std::filesystem::path(path).extension().string();
+  return options;
+}
+
+// No child of this process is left, running or as a zombie.
+bool NoChildrenLeft() {
+  int status = 0;
+  return ::waitpid(-1, &status, WNOHANG) < 0 && errno == ECHILD;
+}
+
+int OpenFileDescriptors() {
+  int count = 0;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc/self/fd")) {
+    (void)entry;
+    ++count;
+  }
+  return count;
+}
+
+// About 200,000 triangles, 10 MB of binary STL: long enough to parse that limits bite.
+const std::string& LargeStl() {
+  static const std::string stl = testing::EncodeBinaryStl(testing::UvSphere(50, 300, 340));
+  return stl;
+}
+
+void ExpectSameMesh(const LoadedMesh& a, const LoadedMesh& b) {
+  EXPECT_EQ(a.mesh.vertices, b.mesh.vertices);
+  EXPECT_EQ(a.mesh.triangles, b.mesh.triangles);
+  EXPECT_EQ(a.report.format, b.report.format);
+  EXPECT_EQ(a.report.input_triangles, b.report.input_triangles);
+  EXPECT_EQ(a.report.vertices, b.report.vertices);
+  EXPECT_EQ(a.report.triangles, b.report.triangles);
+  EXPECT_EQ(a.report.degenerate_triangles, b.report.degenerate_triangles);
+  EXPECT_EQ(a.report.bodies, b.report.bodies);
+  EXPECT_EQ(a.report.boundary_edges, b.report.boundary_edges);
+  EXPECT_EQ(a.report.nonmanifold_edges, b.report.nonmanifold_edges);
+  EXPECT_EQ(a.report.misoriented_edges, b.report.misoriented_edges);
+  EXPECT_EQ(a.report.flipped_triangles, b.report.flipped_triangles);
+  EXPECT_EQ(a.report.closed, b.report.closed);
+  EXPECT_EQ(a.report.oriented, b.report.oriented);
+  EXPECT_EQ(a.report.watertight, b.report.watertight);
+  EXPECT_EQ(a.report.warnings, b.report.warnings);
+}
+
+constexpr SandboxLaunch kLaunches[] = {SandboxLaunch::kForkExec, SandboxLaunch::kFork};
+
+TEST(MeshParseSandboxTest, FilesThatCrashAssimpFailCleanly) {
+  // The manifest's CRASH rows, and the two that crash assimp on other post-processing paths.
+  std::vector<std::string> crashing;
+  const std::vector<std::string> fragile = {
+      "meshes/trimesh-models/pyramids.3mf",
+      "meshes/3mf-consortium-samples/MUSTFAIL_NonUTF_Encoding.3mf"};
+  for (const testing::ManifestRow& row : testing::ReadManifest()) {
+    if (row.assimp.rfind("CRASH", 0) == 0) crashing.push_back(row.path);
+  }
+  ASSERT_EQ(crashing.size(), 6u);
+  // A clean answer for the fragile two: whatever assimp makes of them, it is one of these.
+  const std::set<std::string> clean = {"parser_crashed", "parser_memory_limit", "unreadable",
+                                       "no_triangles"};
+  for (SandboxLaunch launch : kLaunches) {
+    for (const std::string& path : crashing) {
+      SCOPED_TRACE(path + " by " + Name(launch));
+      const std::string bytes = ReadFileBytes(testing::SharedTestdataDir() + "/" + path);
+      const auto loaded = LoadMeshIsolated(bytes, Hinted(path), Launch(launch));
+      ASSERT_FALSE(loaded.ok());
+      EXPECT_EQ(loaded.status().code(), StatusCode::kInvalidArgument);
+      EXPECT_EQ(loaded.status().reason(), "parser_crashed") << loaded.status();
+      EXPECT_NE(loaded.status().message().find("the mesh parser crashed (signal "),
+                std::string::npos)
+          << loaded.status();
+    }
+    for (const std::string& path : fragile) {
+      SCOPED_TRACE(path + " by " + Name(launch));
+      const std::string bytes = ReadFileBytes(testing::SharedTestdataDir() + "/" + path);
+      const auto loaded = LoadMeshIsolated(bytes, Hinted(path), Launch(launch));
+      ASSERT_FALSE(loaded.ok());
+      EXPECT_TRUE(clean.count(loaded.status().reason())) << loaded.status();
+    }
+  }
+  EXPECT_TRUE(NoChildrenLeft());
+}
+
+TEST(MeshParseSandboxTest, GivesTheSameMeshAsInProcess) {
+  for (const std::string& path : std::vector<std::string>{
+           "debian-prusaslicer-shapes/M3x10_screw.stl", "converted-formats/lbracket.3mf",
+           "debian-cgal-data/beam.off", "trimesh-models/idler_riser.STL"}) {
+    const std::string bytes = ReadFileBytes(SharedMesh(path));
+    const auto expected = geometry::ReadMeshFromMemory(bytes, Hinted(path));
+    ASSERT_TRUE(expected.ok()) << expected.status();
+    for (SandboxLaunch launch : kLaunches) {
+      SCOPED_TRACE(path + " by " + Name(launch));
+      const auto loaded = LoadMeshIsolated(bytes, Hinted(path), Launch(launch));
+      ASSERT_TRUE(loaded.ok()) << loaded.status();
+      ExpectSameMesh(*loaded, *expected);
+    }
+  }
+  EXPECT_TRUE(NoChildrenLeft());
+}
+
+TEST(MeshParseSandboxTest, PassesTheParsersErrorsThroughUnchanged) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"debian-openscad-testdata/stl/toomanyvertices.stl", "unreadable"},
+      {"debian-openscad-testdata/stl/empty2.stl", "no_triangles"},
+      {"debian-assimp-testmodels/invalid/OutOfMemory.off", "unreadable"},
+      {"debian-assimp-testmodels/STL/triangle.stl", "zero_volume"},
+      {"debian-assimp-testmodels/invalid/empty.obj", "empty_file"}};
+  for (const auto& [path, reason] : cases) {
+    const std::string bytes = ReadFileBytes(SharedMesh(path));
+    const auto expected = geometry::ReadMeshFromMemory(bytes, Hinted(path));
+    for (SandboxLaunch launch : kLaunches) {
+      SCOPED_TRACE(path + " by " + Name(launch));
+      const auto loaded = LoadMeshIsolated(bytes, Hinted(path), Launch(launch));
+      ASSERT_FALSE(loaded.ok());
+      EXPECT_EQ(loaded.status().reason(), reason);
+      EXPECT_EQ(loaded.status(), expected.status());
+    }
+  }
+}
+
+TEST(MeshParseSandboxTest, FilesBesideTheMeshAreReadable) {
+  // The child works in an empty directory; the base directory still reaches the .bin.
+  const std::string gltf =
+      SharedMesh("debian-assimp-testmodels/glTF2/BoxTextured-glTF/BoxTextured.gltf");
+  LoadOptions options;
+  options.format_hint = "gltf";
+  options.external_files = geometry::ExternalFiles::kAllowBesideFile;
+  options.base_directory = std::filesystem::path(gltf).parent_path().string();
+  for (SandboxLaunch launch : kLaunches) {
+    SCOPED_TRACE(Name(launch));
+    const auto loaded = LoadMeshIsolated(ReadFileBytes(gltf), options, Launch(launch));
+    ASSERT_TRUE(loaded.ok()) << loaded.status();
+    EXPECT_EQ(loaded->report.vertices, 8);
+    EXPECT_TRUE(loaded->report.watertight);
+    // Denied, the same file cannot be read.
+    LoadOptions denied = options;
+    denied.external_files = geometry::ExternalFiles::kDeny;
+    const auto refused = LoadMeshIsolated(ReadFileBytes(gltf), denied, Launch(launch));
+    ASSERT_FALSE(refused.ok());
+    EXPECT_EQ(refused.status().reason(), "unreadable");
+  }
+}
+
+TEST(MeshParseSandboxTest, TinyWallClockLimitTimesOut) {
+  for (SandboxLaunch launch : kLaunches) {
+    SCOPED_TRACE(Name(launch));
+    SandboxOptions sandbox = Launch(launch);
+    sandbox.limits.wall_ms = 1;
+    const auto loaded = LoadMeshIsolated(LargeStl(), LoadOptions(), sandbox);
+    ASSERT_FALSE(loaded.ok());
+    EXPECT_EQ(loaded.status().code(), StatusCode::kDeadlineExceeded);
+    EXPECT_EQ(loaded.status().reason(), "parser_timeout") << loaded.status();
+  }
+  EXPECT_TRUE(NoChildrenLeft());
+}
+
+core::Result<LoadedMesh> LoadWithin16Megabytes(SandboxLaunch launch) {
+  SandboxOptions sandbox = Launch(launch);
+  // Less than the helper's own mappings (about 20 MB): the 10 MB request cannot even be read,
+  // whatever the helper grows to.
+  sandbox.limits.address_space_bytes = std::size_t{16} << 20;
+  return LoadMeshIsolated(LargeStl(), LoadOptions(), sandbox);
+}
+
+bool IsMemoryLimit(const core::Result<LoadedMesh>& loaded) {
+  return !loaded.ok() && loaded.status().code() == StatusCode::kResourceExhausted &&
+         loaded.status().reason() == "parser_memory_limit" &&
+         loaded.status().message().find("memory") != std::string::npos;
+}
+
+TEST(MeshParseSandboxTest, SmallAddressSpaceIsAMemoryLimit) {
+  const auto exec = LoadWithin16Megabytes(SandboxLaunch::kForkExec);
+  EXPECT_TRUE(IsMemoryLimit(exec)) << exec.status();
+  // A forked child may reuse memory that this process has mapped and freed (the malloc arenas
+  // of threads that earlier tests ran), which no new limit takes away: the fork case runs in a
+  // fresh copy of this test binary ("threadsafe" death tests re-execute it).
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  EXPECT_EXIT(::_exit(IsMemoryLimit(LoadWithin16Megabytes(SandboxLaunch::kFork)) ? 0 : 1),
+              ::testing::ExitedWithCode(0), "");
+  // The same mesh within the default limits loads.
+  const auto loaded = LoadMeshIsolated(LargeStl(), LoadOptions(), Launch(SandboxLaunch::kFork));
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  EXPECT_TRUE(loaded->report.watertight);
+  EXPECT_TRUE(NoChildrenLeft());
+}
+
+TEST(MeshParseSandboxTest, FourThreadsLoadAtOnce) {
+  const std::vector<std::string> paths = {
+      "debian-prusaslicer-shapes/M3x10_screw.stl", "converted-formats/lbracket.glb",
+      "debian-cgal-data/cube-shuffled.off", "3mf-consortium-samples/core_cylinder.3mf"};
+  std::vector<std::string> bytes;
+  std::vector<LoadedMesh> expected;
+  for (const std::string& path : paths) {
+    bytes.push_back(ReadFileBytes(SharedMesh(path)));
+    auto loaded = geometry::ReadMeshFromMemory(bytes.back(), Hinted(path));
+    ASSERT_TRUE(loaded.ok()) << loaded.status();
+    expected.push_back(*loaded);
+  }
+  std::vector<int> failures(4, 0);
+  std::vector<std::thread> threads;
+  threads.reserve(4);
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&, t] {
+      for (int round = 0; round < 3; ++round) {
+        const std::size_t i = (t + round) % paths.size();
+        const auto loaded =
+            LoadMeshIsolated(bytes[i], Hinted(paths[i]), Launch(SandboxLaunch::kForkExec));
+        if (!loaded.ok() || loaded->mesh.vertices != expected[i].mesh.vertices ||
+            loaded->mesh.triangles != expected[i].mesh.triangles) {
+          ++failures[t];
+        }
+      }
+    });
+  }
+  for (std::thread& thread : threads) thread.join();
+  for (int t = 0; t < 4; ++t) EXPECT_EQ(failures[t], 0) << "thread " << t;
+  EXPECT_TRUE(NoChildrenLeft());
+}
+
+TEST(MeshParseSandboxTest, AMissingHelperFailsToStart) {
+  SandboxOptions sandbox = Launch(SandboxLaunch::kForkExec);
+  sandbox.helper_binary = "/nonexistent/posedb";
+  const auto loaded = LoadMeshIsolated(LargeStl(), LoadOptions(), sandbox);
+  ASSERT_FALSE(loaded.ok());
+  EXPECT_EQ(loaded.status().code(), StatusCode::kInternal);
+  EXPECT_EQ(loaded.status().reason(), "sandbox_failed") << loaded.status();
+  EXPECT_TRUE(NoChildrenLeft());
+}
+
+TEST(MeshParseSandboxTest, AHelperThatQuitsOrBabblesIsABadReply) {
+  // /bin/true exits without reading the 10 MB request: writing to it must not raise SIGPIPE
+  // here. /bin/echo writes its argument where the reply belongs.
+  for (const std::string& helper : std::vector<std::string>{"/bin/true", "/bin/echo"}) {
+    SCOPED_TRACE(helper);
+    SandboxOptions sandbox = Launch(SandboxLaunch::kForkExec);
+    sandbox.helper_binary = helper;
+    const auto loaded = LoadMeshIsolated(LargeStl(), LoadOptions(), sandbox);
+    ASSERT_FALSE(loaded.ok());
+    EXPECT_EQ(loaded.status().code(), StatusCode::kInternal);
+    EXPECT_EQ(loaded.status().reason(), "sandbox_bad_reply") << loaded.status();
+  }
+  EXPECT_TRUE(NoChildrenLeft());
+}
+
+// A stand-in helper: a shell script, so that each way of dying can be staged.
+std::string HelperScript(const testing::TempDir& dir, const std::string& body) {
+  std::string path = dir.File("helper.sh");
+  testing::WriteFileBytes(path, "#!/bin/sh\n" + body + "\n");
+  std::filesystem::permissions(path, std::filesystem::perms::owner_all);
+  return path;
+}
+
+TEST(MeshParseSandboxTest, EachWayOfDyingHasItsOwnReason) {
+  testing::TempDir dir;
+  struct Case {
+    std::string body;
+    int cpu_seconds;
+    StatusCode code;
+    std::string reason;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      // RLIMIT_CPU: SIGXCPU after one second of CPU.
+      {"while :; do :; done", 1, StatusCode::kDeadlineExceeded, "parser_timeout", "CPU time"},
+      {"kill -SEGV $$", 60, StatusCode::kInvalidArgument, "parser_crashed",
+       "(signal 11: Segmentation fault)"},
+      {"kill -ABRT $$", 60, StatusCode::kInvalidArgument, "parser_crashed", "(signal 6: Aborted)"},
+      // SIGKILL before the CPU limit: what the kernel's out-of-memory killer does.
+      {"kill -KILL $$", 60, StatusCode::kResourceExhausted, "parser_memory_limit", "signal 9"},
+      {"exit 0", 60, StatusCode::kInternal, "sandbox_bad_reply", "reply"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.body);
+    SandboxOptions sandbox = Launch(SandboxLaunch::kForkExec);
+    sandbox.helper_binary = HelperScript(dir, c.body);
+    sandbox.limits.cpu_seconds = c.cpu_seconds;
+    sandbox.limits.wall_ms = 30'000;
+    const auto loaded = LoadMeshIsolated(LargeStl(), LoadOptions(), sandbox);
+    ASSERT_FALSE(loaded.ok());
+    EXPECT_EQ(loaded.status().code(), c.code) << loaded.status();
+    EXPECT_EQ(loaded.status().reason(), c.reason) << loaded.status();
+    EXPECT_NE(loaded.status().message().find(c.message), std::string::npos) << loaded.status();
+  }
+  EXPECT_TRUE(NoChildrenLeft());
+}
+
+TEST(MeshParseSandboxTest, LeavesNoFileDescriptorsOrDirectoriesBehind) {
+  testing::TempDir scratch;
+  const char* old_tmpdir = std::getenv("TMPDIR");
+  const std::string saved = old_tmpdir != nullptr ? old_tmpdir : "";
+  ::setenv("TMPDIR", scratch.path().c_str(), 1);
+  const int fds_before = OpenFileDescriptors();
+  const std::string bytes = ReadFileBytes(SharedMesh("converted-formats/lbracket.ply"));
+  for (SandboxLaunch launch : kLaunches) {
+    EXPECT_TRUE(LoadMeshIsolated(bytes, Hinted("x.ply"), Launch(launch)).ok());
+    SandboxOptions tiny = Launch(launch);
+    tiny.limits.wall_ms = 1;
+    EXPECT_FALSE(LoadMeshIsolated(LargeStl(), LoadOptions(), tiny).ok());
+  }
+  const int fds_after = OpenFileDescriptors();
+  if (old_tmpdir != nullptr) {
+    ::setenv("TMPDIR", saved.c_str(), 1);
+  } else {
+    ::unsetenv("TMPDIR");
+  }
+  EXPECT_EQ(fds_after, fds_before);
+  EXPECT_TRUE(std::filesystem::is_empty(scratch.path()));
+  EXPECT_TRUE(NoChildrenLeft());
+}
+
+}  // namespace
+}  // namespace posedb::jobs

@@ -1,1 +1,130 @@
+// The posedb binary's `poses` subcommand, run as a user runs it.
+#include <cmath>
+#include <string>
+
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "tests/support/shapes.h"
+#include "tests/support/stl_writer.h"
+#include "tests/support/subprocess.h"
+#include "tests/support/test_paths.h"
+
+namespace posedb {
+namespace {
+
+using testing::PosedbBinary;
+using testing::RunCommand;
+
+int LineCount(const std::string& text) {
+  int lines = 0;
+  for (char c : text) lines += c == '\n';
+  return lines;
+}
+
+TEST(CliPosesTest, JsonHasTheDocumentedShape) {
+  testing::TempDir dir;
+  const std::string path = dir.File("box.stl");
+  testing::WriteBinaryStl(path, testing::Box(30, 20, 10));
+  const auto run = RunCommand({PosedbBinary(), "poses", path, "--json"});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const nlohmann::json doc = nlohmann::json::parse(run.out);
+  for (const char* key : {"mesh", "hull", "mass", "poses", "timing_ms"}) {
+    EXPECT_TRUE(doc.contains(key)) << key;
+  }
+  for (const char* key : {"vertices", "triangles", "bodies", "watertight", "warnings"}) {
+    EXPECT_TRUE(doc["mesh"].contains(key)) << key;
+  }
+  EXPECT_EQ(doc["mesh"]["vertices"], 8);
+  EXPECT_EQ(doc["mesh"]["triangles"], 12);
+  EXPECT_EQ(doc["mesh"]["watertight"], true);
+  EXPECT_EQ(doc["hull"]["vertices"], 8);
+  EXPECT_EQ(doc["hull"]["faces"], 6);
+  EXPECT_EQ(doc["mass"]["source"], "mesh");
+  EXPECT_NEAR(doc["mass"]["volume_mm3"].get<double>(), 6000, 1e-6);
+  EXPECT_NEAR(doc["mass"]["mass_kg"].get<double>(), 0.0471, 1e-9);
+  EXPECT_EQ(doc["mass"]["inertia_kg_mm2"].size(), 3u);
+  for (const char* key : {"load", "mass", "hull", "poses", "total"}) {
+    EXPECT_GE(doc["timing_ms"][key].get<double>(), 0.0) << key;
+  }
+  ASSERT_EQ(doc["poses"].size(), 6u);
+  double sum = 0, previous = 1;
+  for (const auto& pose : doc["poses"]) {
+    for (const char* key : {"index", "normal", "transform", "probability", "com_height_mm",
+                            "tilt_deg", "support_area_mm2", "support_polygon_mm", "family_size",
+                            "family_normals"}) {
+      EXPECT_TRUE(pose.contains(key)) << key;
+    }
+    ASSERT_EQ(pose["transform"].size(), 4u);
+    EXPECT_EQ(pose["transform"][3], nlohmann::json::array({0, 0, 0, 1}));
+    EXPECT_LE(pose["probability"].get<double>(), previous);
+    previous = pose["probability"].get<double>();
+    sum += previous;
+  }
+  EXPECT_NEAR(sum, 1.0, 1e-9);
+  EXPECT_NEAR(doc["poses"][0]["support_area_mm2"].get<double>(), 600, 1e-6);
+}
+
+TEST(CliPosesTest, TableNamesEveryPose) {
+  testing::TempDir dir;
+  const std::string path = dir.File("nut.stl");
+  testing::WriteAsciiStl(path, testing::HexNut(13, 6.5, 8));
+  const auto run = RunCommand({PosedbBinary(), "poses", path});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("8 poses in"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("watertight"), std::string::npos);
+}
+
+TEST(CliPosesTest, UnitScalesTheMassProperties) {
+  testing::TempDir dir;
+  const std::string path = dir.File("cube.stl");
+  testing::WriteBinaryStl(path, testing::Box(1, 1, 1));
+  const auto run = RunCommand({PosedbBinary(), "poses", path, "--unit", "cm", "--json"});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NEAR(nlohmann::json::parse(run.out)["mass"]["volume_mm3"].get<double>(), 1000, 1e-6);
+}
+
+TEST(CliPosesTest, BadInputsGiveOneReadableLineAndANonZeroExit) {
+  testing::TempDir dir;
+  testing::WriteFileBytes(dir.File("empty.stl"), "");
+  testing::WriteFileBytes(dir.File("noise.bin"), std::string(1000, '\x07'));
+  struct Case {
+    std::vector<std::string> args;
+    int exit_code;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {{"poses", dir.File("missing.stl")}, 1, "cannot open"},
+      {{"poses", dir.File("empty.stl")}, 1, "empty"},
+      {{"poses", dir.File("noise.bin")}, 1, "no mesh reader recognises"},
+      {{"poses", dir.File("empty.stl"), "--unit", "furlong"}, 2, "--unit"},
+      {{"poses", dir.File("empty.stl"), "--max-poses", "many"}, 2, "max-poses"},
+      {{"poses", dir.File("empty.stl"), "--normal-tol-deg", "-4"}, 2, "normal_tol_deg"},
+      {{"poses", dir.File("empty.stl"), "--frobnicate"}, 2, "unknown option"},
+      {{"poses"}, 2, "exactly one"},
+      {{"teleport"}, 2, "unknown command"},
+  };
+  for (const Case& c : cases) {
+    std::vector<std::string> argv = {PosedbBinary()};
+    argv.insert(argv.end(), c.args.begin(), c.args.end());
+    const auto run = RunCommand(argv);
+    SCOPED_TRACE(c.args.back());
+    EXPECT_EQ(run.exit_code, c.exit_code);
+    EXPECT_EQ(LineCount(run.err), 1) << run.err;
+    EXPECT_NE(run.err.find(c.message), std::string::npos) << run.err;
+    EXPECT_TRUE(run.out.empty());
+  }
+}
+
+TEST(CliPosesTest, ParserCrashIsAnErrorLineNotACrash) {
+  // Debian's assimp 5.2.5 segfaults on this valid 3MF file (../shared/testdata/README.md).
+  const std::string crasher =
+      testing::SharedMesh("3mf-consortium-samples/MUSTPASS_PartsRelationships.3mf");
+  const auto run = RunCommand({PosedbBinary(), "poses", crasher});
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_EQ(LineCount(run.err), 1) << run.err;
+  EXPECT_NE(run.err.find("crashed"), std::string::npos) << run.err;
+}
+
+}  // namespace
+}  // namespace posedb
