@@ -1,3 +1,14 @@
+posedb_embed(embedded_sources OpenApiYaml ${PROJECT_SOURCE_DIR}/openapi.yaml)
+posedb_embed(embedded_sources DashboardHtml ${PROJECT_SOURCE_DIR}/web/index.html)
+
 posedb_library(NAME api
-  SRCS pose_json.cc
-  DEPS posedb::geometry posedb::jobs posedb::core nlohmann_json::nlohmann_json)
+  SRCS
+    pose_json.cc
+    model_options.cc
+    problem.cc
+    metrics.cc
+    resource_json.cc
+    api_server.cc
+    ${embedded_sources}
+  DEPS posedb::jobs posedb::storage posedb::geometry posedb::core nlohmann_json::nlohmann_json
+  PRIVATE_DEPS PkgConfig::HTTPLIB)

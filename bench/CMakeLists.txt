@@ -9,3 +9,10 @@ target_link_libraries(make_bench_meshes PRIVATE posedb::test_support posedb::geo
 add_executable(poses_benchmark poses_benchmark.cc)
 target_link_libraries(poses_benchmark PRIVATE posedb::geometry posedb::test_support
                       benchmark::benchmark)
+
+# Top views, overview and contact sheet on OSMesa, one core: ms per pose image and per part.
+if(TARGET posedb_render)
+  add_executable(render_benchmark render_benchmark.cc)
+  target_link_libraries(render_benchmark PRIVATE posedb::render posedb::geometry
+                        posedb::test_support benchmark::benchmark)
+endif()

@@ -32,3 +32,19 @@ function(posedb_test)
     DISCOVERY_TIMEOUT 60
     PROPERTIES LABELS "${labels}" TIMEOUT 600)
 endfunction()
+
+# posedb_embed(OUT_VAR SYMBOL file ...): generates one .cc per file defining
+# `std::string_view posedb::embedded::<SYMBOL>()`, rebuilt when the file changes; appends the
+# generated sources to OUT_VAR. SYMBOL is followed by an index for each further file.
+function(posedb_embed out_var symbol input)
+  get_filename_component(input_abs "${input}" ABSOLUTE)
+  set(output "${CMAKE_CURRENT_BINARY_DIR}/embedded_${symbol}.cc")
+  add_custom_command(
+    OUTPUT "${output}"
+    COMMAND ${CMAKE_COMMAND} -DINPUT=${input_abs} -DOUTPUT=${output} -DSYMBOL=${symbol}
+            -P ${PROJECT_SOURCE_DIR}/cmake/embed_file.cmake
+    DEPENDS "${input_abs}" ${PROJECT_SOURCE_DIR}/cmake/embed_file.cmake
+    COMMENT "Embedding ${input}"
+    VERBATIM)
+  set(${out_var} ${${out_var}} "${output}" PARENT_SCOPE)
+endfunction()

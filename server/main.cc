@@ -11,6 +11,7 @@
 #include "server/cli_drop.h"
 #include "server/cli_poses.h"
 #include "server/cli_render.h"
+#include "server/cli_serve.h"
 
 namespace {
 
@@ -18,6 +19,7 @@ constexpr std::string_view kUsage =
     "usage: posedb <command> [options]\n"
     "\n"
     "commands:\n"
+    "  serve          the HTTP API and job workers (--db FILE --port N)\n"
     "  poses MESH     stable poses of a part (--json for the JSON document)\n"
     "  render MESH    top-view images of every pose (--out DIR)\n"
     "  drop MESH      validate the poses with a simulated drop test\n"
@@ -40,6 +42,7 @@ int main(int argc, char** argv) {
     std::printf("posedb %s\n", POSEDB_VERSION);
     return 0;
   }
+  if (command == "serve") return posedb::server::RunServeCommand(args);
   if (command == "poses") return posedb::server::RunPosesCommand(args);
   if (command == "render") return posedb::server::RunRenderCommand(args);
   if (command == "drop") return posedb::server::RunDropCommand(args);

@@ -14,3 +14,15 @@ add_subdirectory(server)
 # The layer graph of DESIGN.md section 4, checked on every test run.
 add_test(NAME LayerIncludes COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-layers)
 set_tests_properties(LayerIncludes PROPERTIES LABELS unit)
+
+# openapi.yaml lints clean and the real server's responses match it (Node; scripts/test runs
+# `npm ci` in tests/contract first).
+find_program(NODE_EXECUTABLE node)
+if(NODE_EXECUTABLE)
+  add_test(NAME ContractOpenApi
+           COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/contract/openapi.test.mjs)
+  set_tests_properties(ContractOpenApi PROPERTIES
+    ENVIRONMENT "POSEDB_BINARY=$<TARGET_FILE:posedb>"
+    LABELS integration
+    TIMEOUT 300)
+endif()

@@ -2,3 +2,8 @@ posedb_test(NAME cli_tests
   SRCS cli_poses_test.cc
   DEPS posedb::test_support nlohmann_json::nlohmann_json
   LABELS integration)
+
+posedb_test(NAME server_tests
+  SRCS server_test.cc
+  DEPS posedb::test_support nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
+  LABELS integration)

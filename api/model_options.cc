@@ -1,0 +1,135 @@
+#include "api/model_options.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+
+#include "api/pose_json.h"
+
+namespace posedb::api {
+namespace {
+
+core::Status BadParameter(const std::string& name, const std::string& rule) {
+  return core::InvalidArgumentError(name, "query parameter '" + name + "' " + rule);
+}
+
+core::Result<double> NumberParam(const ParamLookup& lookup, const std::string& name,
+                                 double fallback) {
+  const std::optional<std::string> text = lookup(name);
+  if (!text) return fallback;
+  char* end = nullptr;
+  errno = 0;
+  const double value = std::strtod(text->c_str(), &end);
+  if (text->empty() || *end != '\0' || errno != 0 || !std::isfinite(value)) {
+    return BadParameter(name, "must be a number, not '" + *text + "'");
+  }
+  return value;
+}
+
+// The file formats posedb accepts by name (assimp reads more, detected from the content).
+bool KnownFormat(const std::string& format) {
+  static const char* const kFormats[] = {"stl", "obj", "ply", "off", "3mf", "gltf", "glb",
+                                         "dae", "fbx", "amf", "3ds", "x3d", "x", "ifc"};
+  for (const char* known : kFormats) {
+    if (format == known) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+core::Result<jobs::ModelOptions> ModelOptionsFromParams(const ParamLookup& lookup) {
+  jobs::ModelOptions options;
+  if (const auto unit = lookup("unit")) {
+    const auto parsed = geometry::ParseLengthUnit(*unit);
+    if (!parsed.ok()) return BadParameter("unit", "must be mm, cm, m or in, not '" + *unit + "'");
+    options.load.unit = *parsed;
+  }
+  if (const auto format = lookup("format")) {
+    std::string lower;
+    for (char c : *format) lower += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (!lower.empty() && lower[0] == '.') lower.erase(0, 1);
+    if (!KnownFormat(lower)) {
+      return core::InvalidArgumentError("unsupported_format",
+                                        "format '" + *format + "' is not a mesh format posedb reads");
+    }
+    options.load.format_hint = lower;
+  }
+  geometry::PartOptions& part = options.part;
+  geometry::PoseOptions& poses = part.poses;
+  POSEDB_ASSIGN_OR_RETURN(part.density_kg_per_m3,
+                          NumberParam(lookup, "density", part.density_kg_per_m3));
+  if (!(part.density_kg_per_m3 > 0)) return BadParameter("density", "must be positive");
+  POSEDB_ASSIGN_OR_RETURN(poses.normal_tol_deg,
+                          NumberParam(lookup, "normal_tol_deg", poses.normal_tol_deg));
+  POSEDB_ASSIGN_OR_RETURN(poses.min_tilt_deg,
+                          NumberParam(lookup, "min_tilt_deg", poses.min_tilt_deg));
+  POSEDB_ASSIGN_OR_RETURN(poses.min_probability,
+                          NumberParam(lookup, "min_probability", poses.min_probability));
+  POSEDB_ASSIGN_OR_RETURN(poses.family_tilt_deg,
+                          NumberParam(lookup, "family_tilt_deg", poses.family_tilt_deg));
+  POSEDB_ASSIGN_OR_RETURN(const double max_poses, NumberParam(lookup, "max_poses", 0));
+  if (max_poses != std::floor(max_poses) || max_poses < 0 || max_poses > 1e6) {
+    return BadParameter("max_poses", "must be a whole number, 0 for all");
+  }
+  poses.max_poses = static_cast<int>(max_poses);
+  const core::Status valid = geometry::ValidatePoseOptions(poses);
+  if (!valid.ok()) return BadParameter(valid.reason(), valid.message().substr(valid.reason().size() + 1));
+  return options;
+}
+
+std::string ModelOptionsJson(const jobs::ModelOptions& options) {
+  const geometry::PoseOptions& poses = options.part.poses;
+  nlohmann::ordered_json json = {
+      {"unit", std::string(geometry::LengthUnitName(options.load.unit))},
+      {"format", options.load.format_hint},
+      {"density_kg_m3", options.part.density_kg_per_m3},
+      {"normal_tol_deg", poses.normal_tol_deg},
+      {"min_tilt_deg", poses.min_tilt_deg},
+      {"min_probability", poses.min_probability},
+      {"max_poses", poses.max_poses},
+      {"family_tilt_deg", poses.family_tilt_deg},
+  };
+  return json.dump();
+}
+
+core::Result<jobs::ModelOptions> ModelOptionsFromJson(const std::string& text) {
+  try {
+    const nlohmann::json json = nlohmann::json::parse(text);
+    jobs::ModelOptions options;
+    POSEDB_ASSIGN_OR_RETURN(options.load.unit,
+                            geometry::ParseLengthUnit(json.value("unit", std::string("mm"))));
+    options.load.format_hint = json.value("format", std::string());
+    geometry::PartOptions& part = options.part;
+    part.density_kg_per_m3 = json.value("density_kg_m3", part.density_kg_per_m3);
+    geometry::PoseOptions& poses = part.poses;
+    poses.normal_tol_deg = json.value("normal_tol_deg", poses.normal_tol_deg);
+    poses.min_tilt_deg = json.value("min_tilt_deg", poses.min_tilt_deg);
+    poses.min_probability = json.value("min_probability", poses.min_probability);
+    poses.max_poses = json.value("max_poses", poses.max_poses);
+    poses.family_tilt_deg = json.value("family_tilt_deg", poses.family_tilt_deg);
+    return options;
+  } catch (const nlohmann::json::exception& e) {
+    return core::DataLossError("options_json", std::string("stored options unreadable: ") + e.what());
+  }
+}
+
+core::Result<jobs::ModelOptions> JsonResultCodec::DecodeModelOptions(const std::string& json) const {
+  return ModelOptionsFromJson(json);
+}
+
+std::string JsonResultCodec::EncodeSummary(const geometry::PartAnalysis& analysis,
+                                           const geometry::PartOptions& options) const {
+  nlohmann::ordered_json summary = PartAnalysisJson(analysis, options);
+  summary.erase("poses");
+  summary["timing_ms"] = {{"mass", analysis.timings.mass_ms},
+                          {"hull", analysis.timings.hull_ms},
+                          {"poses", analysis.timings.poses_ms}};
+  return summary.dump();
+}
+
+std::string JsonResultCodec::EncodePose(const geometry::Pose& pose) const {
+  return PoseJson(pose).dump();
+}
+
+}  // namespace posedb::api

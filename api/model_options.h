@@ -1,0 +1,36 @@
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "core/result.h"
+#include "jobs/result_codec.h"
+
+// A model's computation options: from query parameters in, canonical JSON out (stored with the
+// model, part of its de-duplication key), and back.
+namespace posedb::api {
+
+// Looks a query parameter up; nullopt when absent.
+using ParamLookup = std::function<std::optional<std::string>(const std::string& name)>;
+
+// unit, format, density (kg/m^3), normal_tol_deg, min_tilt_deg, min_probability, max_poses,
+// family_tilt_deg. kInvalidArgument with the parameter's name as reason.
+core::Result<jobs::ModelOptions> ModelOptionsFromParams(const ParamLookup& lookup);
+
+// Canonical: fixed key order and number formatting, so equal options give equal text.
+std::string ModelOptionsJson(const jobs::ModelOptions& options);
+core::Result<jobs::ModelOptions> ModelOptionsFromJson(const std::string& json);
+
+// The ResultCodec the jobs write with (pose JSON as `posedb poses --json`).
+class JsonResultCodec final : public jobs::ResultCodec {
+ public:
+  core::Result<jobs::ModelOptions> DecodeModelOptions(const std::string& json) const override;
+  std::string EncodeSummary(const geometry::PartAnalysis& analysis,
+                            const geometry::PartOptions& options) const override;
+  std::string EncodePose(const geometry::Pose& pose) const override;
+};
+
+}  // namespace posedb::api

@@ -1,0 +1,37 @@
+# posedb: multi-stage build on Debian 12. Build context: the repository root
+#   docker build -f docker/Dockerfile -t posedb .
+FROM debian:12 AS build
+ENV DEBIAN_FRONTEND=noninteractive
+RUN apt-get update \
+ && apt-get install -y --no-install-recommends \
+      build-essential cmake ninja-build pkg-config ca-certificates \
+      libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev libassimp-dev libcgal-dev \
+      libgmp-dev libmpfr-dev libeigen3-dev libosmesa6-dev libopencv-dev libbullet-dev \
+ && rm -rf /var/lib/apt/lists/*
+WORKDIR /src
+COPY . .
+RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release \
+      -DPOSEDB_BUILD_TESTS=OFF -DPOSEDB_BUILD_BENCH=OFF \
+ && cmake --build /build --target posedb \
+ && strip /build/server/posedb
+
+# The runtime image: the shared libraries posedb links, no compilers, no -dev packages.
+FROM debian:12-slim
+ENV DEBIAN_FRONTEND=noninteractive
+RUN apt-get update \
+ && apt-get install -y --no-install-recommends \
+      libcpp-httplib0.11 libsqlite3-0 libassimp5 libgmp10 libmpfr6 libosmesa6 \
+      libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406 libopencv-calib3d406 \
+      libbullet3.24 curl \
+ && rm -rf /var/lib/apt/lists/* \
+ && useradd --system --uid 10001 --home-dir /var/lib/posedb --shell /usr/sbin/nologin posedb \
+ && mkdir -p /var/lib/posedb && chown posedb:posedb /var/lib/posedb
+COPY --from=build /build/server/posedb /usr/local/bin/posedb
+USER posedb
+WORKDIR /var/lib/posedb
+VOLUME ["/var/lib/posedb"]
+EXPOSE 8080
+HEALTHCHECK --interval=30s --timeout=3s CMD curl -fsS http://127.0.0.1:8080/healthz || exit 1
+# SIGTERM drains: running jobs get their grace period, leases go back, the WAL is checkpointed.
+STOPSIGNAL SIGTERM
+ENTRYPOINT ["posedb", "serve", "--db", "/var/lib/posedb/posedb.sqlite", "--bind", "0.0.0.0", "--port", "8080"]

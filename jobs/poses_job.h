@@ -1,0 +1,22 @@
+#pragma once
+
+#include <string>
+
+#include "jobs/job_context.h"
+#include "jobs/mesh_parse_sandbox.h"
+#include "jobs/result_codec.h"
+
+// The poses job: parse the stored upload in a sandbox, analyse it, render every pose, and
+// write it all in one transaction (DESIGN.md section 2 steps 1-10, section 7).
+namespace posedb::jobs {
+
+struct PosesJobOptions {
+  SandboxOptions sandbox;  // kForkExec from the multi-threaded server
+};
+
+// Runs one poses job to completion through `context`. Errors decide retry or failure (see
+// worker_pool.h). Thread-safe: one call per worker thread at a time.
+core::Status RunPosesJob(JobContext& context, const ResultCodec& codec,
+                         const PosesJobOptions& options);
+
+}  // namespace posedb::jobs

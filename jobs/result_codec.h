@@ -1,0 +1,31 @@
+#pragma once
+
+#include <string>
+
+#include "core/result.h"
+#include "geometry/mesh_io.h"
+#include "geometry/part_analysis.h"
+
+// How jobs write their results down and read their parameters: the API's JSON codecs, handed
+// in by the server, so that jobs/ needs no JSON library and both speak the same field names
+// (api/ owns the codecs, DESIGN.md section 4).
+namespace posedb::jobs {
+
+struct ModelOptions {
+  geometry::LoadOptions load;
+  geometry::PartOptions part;
+};
+
+class ResultCodec {
+ public:
+  virtual ~ResultCodec() = default;
+  // A model's stored options (unit, format, density, pose options).
+  virtual core::Result<ModelOptions> DecodeModelOptions(const std::string& json) const = 0;
+  // The analysis without its poses: mesh report, hull, mass, equilibria, warnings.
+  virtual std::string EncodeSummary(const geometry::PartAnalysis& analysis,
+                                    const geometry::PartOptions& options) const = 0;
+  // One pose as the CLI prints it.
+  virtual std::string EncodePose(const geometry::Pose& pose) const = 0;
+};
+
+}  // namespace posedb::jobs

@@ -1,0 +1,205 @@
+#include "jobs/worker_pool.h"
+
+#include <algorithm>
+
+#include "core/logging.h"
+#include "core/stopwatch.h"
+
+namespace posedb::jobs {
+namespace {
+
+std::string ErrorJson(const core::Status& status) {
+  // Titles for people; the detail is the status message, which never carries exception text
+  // from third-party code (STYLE.md rule 14 stops those at the adapters).
+  std::string title;
+  switch (status.code()) {
+    case core::StatusCode::kInvalidArgument: title = "Invalid input"; break;
+    case core::StatusCode::kFailedPrecondition: title = "Cannot compute"; break;
+    case core::StatusCode::kResourceExhausted: title = "Too large"; break;
+    case core::StatusCode::kDeadlineExceeded: title = "Took too long"; break;
+    default: title = "Internal error"; break;
+  }
+  auto escape = [](const std::string& text) {
+    std::string out;
+    for (char c : text) {
+      if (c == '"' || c == '\\') {
+        out += '\\';
+        out += c;
+      } else if (static_cast<unsigned char>(c) < 0x20) {
+        out += ' ';
+      } else {
+        out += c;
+      }
+    }
+    return out;
+  };
+  return "{\"title\":\"" + escape(title) + "\",\"detail\":\"" + escape(status.message()) +
+         "\",\"reason\":\"" + escape(status.reason()) + "\"}";
+}
+
+}  // namespace
+
+bool Retryable(const core::Status& status, int attempt) {
+  const std::string& reason = status.reason();
+  if (reason == "parser_crashed" || reason == "parser_timeout" ||
+      reason == "parser_memory_limit") {
+    return attempt < 2;
+  }
+  switch (status.code()) {
+    case core::StatusCode::kUnavailable:
+    case core::StatusCode::kInternal:
+    case core::StatusCode::kDeadlineExceeded:
+    case core::StatusCode::kDataLoss:
+      return true;
+    default:
+      return false;
+  }
+}
+
+storage::TimestampMs RetryDelayMs(int attempt) {
+  return std::min<storage::TimestampMs>(60'000, 1000LL << std::clamp(attempt - 1, 0, 6));
+}
+
+WorkerPool::WorkerPool(storage::Store& store, std::map<storage::JobType, JobHandler> handlers,
+                       WorkerPoolOptions options, JobObserver observer)
+    : store_(store),
+      handlers_(std::move(handlers)),
+      options_(std::move(options)),
+      observer_(std::move(observer)) {}
+
+WorkerPool::~WorkerPool() { Drain(std::chrono::milliseconds(0)); }
+
+core::Status WorkerPool::Start() {
+  POSEDB_ASSIGN_OR_RETURN(const int requeued, store_.RequeueExpired(options_.clock()));
+  if (requeued > 0) POSEDB_LOG(Info) << "requeued " << requeued << " jobs with expired leases";
+  started_ = true;
+  for (int i = 0; i < options_.workers; ++i) threads_.emplace_back([this, i] { WorkerLoop(i); });
+  heartbeat_ = std::thread([this] { HeartbeatLoop(); });
+  return core::OkStatus();
+}
+
+void WorkerPool::Wake() { wake_.notify_one(); }
+
+void WorkerPool::Drain(std::chrono::milliseconds grace) {
+  if (!started_ || drained_) return;
+  drained_ = true;
+  {
+    std::unique_lock<std::mutex> lock(mu_);
+    stopping_ = true;
+    wake_.notify_all();
+    // Running jobs may finish within the grace period.
+    wake_.wait_for(lock, grace, [&] { return active_.empty(); });
+    for (auto& [id, context] : active_) context->MarkInterrupted();
+  }
+  wake_.notify_all();
+  for (std::thread& t : threads_) t.join();
+  heartbeat_.join();
+  // Whatever was interrupted goes back to the queue for the next start.
+  for (int i = 0; i < options_.workers; ++i) {
+    const auto released = store_.ReleaseLeases(
+        options_.instance_id + "/" + std::to_string(i), options_.clock());
+    if (released.ok() && *released > 0) {
+      POSEDB_LOG(Info) << "handed " << *released << " interrupted job(s) back to the queue";
+    }
+  }
+}
+
+void WorkerPool::WorkerLoop(int index) {
+  const std::string owner = options_.instance_id + "/" + std::to_string(index);
+  for (;;) {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (stopping_) return;
+    }
+    auto lease = store_.ClaimJob(owner, options_.clock(), options_.lease_ms);
+    if (lease.ok() && lease->has_value()) {
+      RunJob(lease->value());
+      continue;
+    }
+    if (!lease.ok()) POSEDB_LOG(Warning) << "claiming a job failed: " << lease.status();
+    std::unique_lock<std::mutex> lock(mu_);
+    if (stopping_) return;
+    wake_.wait_for(lock, options_.idle_poll);
+  }
+}
+
+void WorkerPool::RunJob(const storage::Lease& lease) {
+  JobContext context(store_, lease, options_.clock, options_.lease_ms);
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    active_[lease.job.id] = &context;
+  }
+  ++running_;
+  core::Stopwatch watch;
+  Emit(lease.job, "running", "attempt " + std::to_string(lease.attempt), 0);
+
+  core::Status status;
+  auto handler = handlers_.find(lease.job.type);
+  if (handler == handlers_.end()) {
+    status = core::InternalError("no_handler", "no handler for this job type");
+  } else {
+    try {
+      status = handler->second(context);
+    } catch (const std::exception&) {
+      status = core::InternalError("exception", "the job handler threw an exception");
+    }
+  }
+  const double seconds = watch.ElapsedMs() / 1000;
+  const storage::TimestampMs now = options_.clock();
+  if (status.ok()) {
+    Emit(lease.job, "succeeded", "", seconds);
+  } else if (status.reason() == "lease_lost") {
+    Emit(lease.job, "lost", status.message(), seconds);
+  } else if (status.reason() == "interrupted") {
+    // Its lease goes back to the queue when the drain completes.
+    Emit(lease.job, "interrupted", "", seconds);
+  } else if (status.code() == core::StatusCode::kCancelled) {
+    const core::Status written = store_.AcknowledgeCancel(lease, now);
+    Emit(lease.job, "canceled", written.ok() ? "" : written.ToString(), seconds);
+  } else {
+    const bool retry = Retryable(status, lease.attempt) && lease.attempt < lease.job.max_attempts;
+    const core::Status written = store_.FailJob(lease, ErrorJson(status), retry,
+                                                now + RetryDelayMs(lease.attempt), now);
+    Emit(lease.job, retry ? "retry" : "failed", status.ToString(), seconds);
+    if (!written.ok()) POSEDB_LOG(Warning) << "recording the failure: " << written;
+  }
+  --running_;
+  std::lock_guard<std::mutex> lock(mu_);
+  active_.erase(lease.job.id);
+  wake_.notify_all();
+}
+
+void WorkerPool::HeartbeatLoop() {
+  for (;;) {
+    std::vector<JobContext*> contexts;
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      wake_.wait_for(lock, options_.heartbeat, [&] { return stopping_ && active_.empty(); });
+      if (stopping_ && active_.empty()) return;
+      for (auto& [id, context] : active_) contexts.push_back(context);
+      // Renewals happen under the lock so a context cannot finish while it is renewed.
+      for (JobContext* context : contexts) {
+        const auto status = store_.RenewLease(context->lease(), context->last_progress(),
+                                              options_.clock(), options_.lease_ms);
+        if (!status.ok()) continue;
+        if (*status == storage::LeaseStatus::kCancelRequested) context->MarkCanceled();
+        if (*status == storage::LeaseStatus::kLost) context->MarkLost();
+      }
+    }
+    const auto requeued = store_.RequeueExpired(options_.clock());
+    if (requeued.ok() && *requeued > 0) {
+      POSEDB_LOG(Info) << "requeued " << *requeued << " jobs with expired leases";
+      wake_.notify_all();
+    }
+  }
+}
+
+void WorkerPool::Emit(const storage::JobRecord& job, const std::string& transition,
+                      const std::string& detail, double seconds) {
+  POSEDB_LOG(Info) << "job " << job.id << " (" << storage::JobTypeName(job.type) << ", model "
+                   << job.model_id << ") " << transition << (detail.empty() ? "" : ": ")
+                   << detail;
+  if (observer_) observer_(JobEvent{&job, transition, detail, seconds});
+}
+
+}  // namespace posedb::jobs

@@ -1,0 +1,92 @@
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "core/status.h"
+#include "jobs/job_context.h"
+#include "storage/store.h"
+
+// The worker pool (DESIGN.md section 7): N threads claim jobs from the database with a lease,
+// run their handler, and end them succeeded, failed (after retries with back-off) or
+// canceled. A heartbeat renews the leases of running jobs and requeues expired ones.
+namespace posedb::jobs {
+
+// Runs one job; ends it through JobContext::CompletePoses/CompleteDrops on success, or returns
+// the error that decides between retry and failure (see RetryDecision).
+using JobHandler = std::function<core::Status(JobContext& context)>;
+
+struct WorkerPoolOptions {
+  int workers = 2;
+  std::string instance_id;  // lease owner prefix: unique per process
+  storage::TimestampMs lease_ms = 15'000;
+  std::chrono::milliseconds heartbeat{3'000};
+  std::chrono::milliseconds idle_poll{500};
+  Clock clock = WallClockMs;
+};
+
+// What the pool tells the outside about job transitions (logging, metrics).
+struct JobEvent {
+  const storage::JobRecord* job;
+  std::string transition;  // "running", "succeeded", "retry", "failed", "canceled", "lost"
+  std::string detail;
+  double seconds = 0;
+};
+using JobObserver = std::function<void(const JobEvent& event)>;
+
+// Whether a failed attempt is worth another: transient errors are, invalid input is not, and
+// a parser that crashed or ran out of its limits gets one more try only.
+bool Retryable(const core::Status& status, int attempt);
+// Back-off before attempt `attempt + 1`: 1 s, 2 s, 4 s, ... at most 60 s.
+storage::TimestampMs RetryDelayMs(int attempt);
+
+class WorkerPool {
+ public:
+  WorkerPool(storage::Store& store, std::map<storage::JobType, JobHandler> handlers,
+             WorkerPoolOptions options, JobObserver observer = nullptr);
+  ~WorkerPool();
+  WorkerPool(const WorkerPool&) = delete;
+  WorkerPool& operator=(const WorkerPool&) = delete;
+
+  // Requeues expired leases, then starts the workers and the heartbeat.
+  core::Status Start();
+  // A job was queued: wakes an idle worker instead of waiting for its next poll.
+  void Wake();
+  // Stops claiming, waits up to `grace` for running jobs, then cancels the rest in process and
+  // hands their leases back to the queue. Idempotent.
+  void Drain(std::chrono::milliseconds grace);
+
+  int running_jobs() const { return running_.load(); }
+
+ private:
+  void WorkerLoop(int index);
+  void HeartbeatLoop();
+  void RunJob(const storage::Lease& lease);
+  void Emit(const storage::JobRecord& job, const std::string& transition,
+            const std::string& detail, double seconds);
+
+  storage::Store& store_;
+  const std::map<storage::JobType, JobHandler> handlers_;
+  const WorkerPoolOptions options_;
+  const JobObserver observer_;
+
+  std::mutex mu_;
+  std::condition_variable wake_;
+  bool stopping_ = false;                        // GUARDED_BY(mu_)
+  std::map<std::string, JobContext*> active_;    // GUARDED_BY(mu_): job id -> its context
+  std::atomic<int> running_{0};
+  std::vector<std::thread> threads_;
+  std::thread heartbeat_;
+  bool started_ = false;
+  bool drained_ = false;
+};
+
+}  // namespace posedb::jobs

@@ -1,0 +1,146 @@
+#include "server/cli_serve.h"
+
+#include <pthread.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <thread>
+
+#include "api/api_server.h"
+#include "api/model_options.h"
+#include "core/logging.h"
+#include "jobs/poses_job.h"
+#include "jobs/worker_pool.h"
+#include "server/cli_common.h"
+#include "storage/sqlite_store.h"
+#include "storage/store.h"
+
+namespace posedb::server {
+namespace {
+
+constexpr char kHelp[] =
+    "usage: posedb serve [options]\n"
+    "\n"
+    "Serves the HTTP API and runs the job workers on one SQLite database. SIGTERM or SIGINT\n"
+    "drains: no new requests or jobs, running jobs get a grace period, then exit 0.\n"
+    "\n"
+    "options:\n";
+
+std::vector<OptionSpec> Specs() {
+  return {
+      {"db", true, "SQLite database file (default ./posedb.sqlite)"},
+      {"port", true, "TCP port (default 8080; 0 picks a free one)"},
+      {"bind", true, "address to listen on (default 127.0.0.1)"},
+      {"workers", true, "job worker threads (default: the number of cores)"},
+      {"max-upload-mb", true, "largest accepted upload in MiB (default 256)"},
+      {"grace-s", true, "seconds running jobs get to finish on shutdown (default 20)"},
+      {"help", false, "show this help"},
+  };
+}
+
+// Blocks SIGTERM and SIGINT in every thread (threads inherit the mask) so one thread can take
+// them with sigwait and shut down in an orderly way.
+sigset_t BlockShutdownSignals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  return set;
+}
+
+std::string InstanceId() {
+  char host[64] = "host";
+  gethostname(host, sizeof host - 1);
+  return std::string(host) + ":" + std::to_string(getpid()) + ":" + storage::NewId("w").substr(2, 6);
+}
+
+}  // namespace
+
+int RunServeCommand(const std::vector<std::string>& raw_args) {
+  const std::vector<OptionSpec> specs = Specs();
+  const auto args = ParsedArgs::Parse(raw_args, specs);
+  if (!args.ok()) return UsageError(args.status().message());
+  if (args->Has("help")) {
+    std::printf("%s%s", kHelp, OptionsHelp(specs).c_str());
+    return 0;
+  }
+  if (!args->positional().empty()) return UsageError("serve takes no positional arguments");
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const auto port = args->GetInt("port", 8080);
+  const auto workers = args->GetInt("workers", cores);
+  const auto max_upload_mb = args->GetInt("max-upload-mb", 256);
+  const auto grace_s = args->GetInt("grace-s", 20);
+  for (const auto* value : {&port, &workers, &max_upload_mb, &grace_s}) {
+    if (!value->ok()) return UsageError(value->status().message());
+  }
+  if (*port < 0 || *port > 65535) return UsageError("--port must be from 0 to 65535");
+  if (*workers < 0 || *workers > 256) return UsageError("--workers must be from 0 to 256");
+  if (*max_upload_mb < 1) return UsageError("--max-upload-mb must be at least 1");
+  const std::string db_path = args->Get("db").value_or("posedb.sqlite");
+
+  const sigset_t signals = BlockShutdownSignals();
+  auto store = storage::OpenSqliteStore(db_path);
+  if (!store.ok()) return Failure(store.status().WithContext(db_path));
+
+  const api::JsonResultCodec codec;
+  jobs::PosesJobOptions poses_options;
+  std::map<storage::JobType, jobs::JobHandler> handlers;
+  handlers[storage::JobType::kPoses] = [&codec, &poses_options](jobs::JobContext& context) {
+    return jobs::RunPosesJob(context, codec, poses_options);
+  };
+  jobs::WorkerPoolOptions pool_options;
+  pool_options.workers = *workers;
+  pool_options.instance_id = InstanceId();
+  std::unique_ptr<api::ApiServer> api_server;
+  jobs::WorkerPool pool(**store, std::move(handlers), pool_options,
+                        [&api_server](const jobs::JobEvent& event) {
+                          if (api_server) {
+                            api_server->metrics().CountJob(
+                                std::string(storage::JobTypeName(event.job->type)),
+                                event.transition);
+                          }
+                        });
+
+  api::ApiOptions api_options;
+  api_options.bind = args->Get("bind").value_or("127.0.0.1");
+  api_options.port = *port;
+  api_options.max_upload_bytes = static_cast<std::size_t>(*max_upload_mb) << 20;
+  api::ApiHooks hooks;
+  hooks.job_queued = [&pool] { pool.Wake(); };
+  hooks.busy_workers = [&pool] { return pool.running_jobs(); };
+  hooks.workers = *workers;
+  api_server = std::make_unique<api::ApiServer>(**store, api_options, hooks);
+  if (const core::Status bound = api_server->Bind(); !bound.ok()) return Failure(bound);
+  if (const core::Status started = pool.Start(); !started.ok()) return Failure(started);
+  POSEDB_LOG(Info) << "posedb serving http://" << api_options.bind << ":" << api_server->port()
+                   << " on " << db_path << " with " << *workers << " workers";
+  // Tests and scripts read the port from this line when they ask for port 0.
+  std::printf("listening on %s:%d\n", api_options.bind.c_str(), api_server->port());
+  std::fflush(stdout);
+
+  std::thread signal_thread([&signals, &api_server] {
+    int signal_number = 0;
+    sigwait(&signals, &signal_number);
+    POSEDB_LOG(Info) << "signal " << signal_number << ": draining";
+    api_server->Stop();
+  });
+  const bool served = api_server->Serve();
+  if (!served) {
+    // Serve() also returns when Stop() ran; only a failure without a signal is an error.
+    POSEDB_LOG(Warning) << "the listener stopped";
+  }
+  pool.Drain(std::chrono::seconds(*grace_s));
+  if (const core::Status checkpoint = (*store)->Checkpoint(); !checkpoint.ok()) {
+    POSEDB_LOG(Warning) << "WAL checkpoint: " << checkpoint;
+  }
+  // The signal thread has returned when Serve() ended by Stop(); otherwise wake it.
+  pthread_kill(signal_thread.native_handle(), SIGTERM);
+  signal_thread.join();
+  POSEDB_LOG(Info) << "posedb stopped";
+  return 0;
+}
+
+}  // namespace posedb::server

@@ -1,0 +1,121 @@
+#include "storage/schema.h"
+
+namespace posedb::storage {
+
+const std::vector<std::string_view>& Migrations() {
+  static const std::vector<std::string_view> migrations = {
+      // 1: models, poses, renders, jobs, drop runs, cameras.
+      R"sql(
+CREATE TABLE models (
+  id TEXT PRIMARY KEY,
+  name TEXT NOT NULL,
+  status TEXT NOT NULL,
+  format TEXT NOT NULL,
+  unit TEXT NOT NULL,
+  options_json TEXT NOT NULL,
+  sha256 TEXT NOT NULL,
+  size_bytes INTEGER NOT NULL,
+  original BLOB NOT NULL,
+  summary_json TEXT NOT NULL DEFAULT '',
+  pose_count INTEGER NOT NULL DEFAULT 0,
+  error_json TEXT NOT NULL DEFAULT '',
+  created_ms INTEGER NOT NULL,
+  updated_ms INTEGER NOT NULL,
+  UNIQUE (sha256, unit, format, options_json)
+);
+CREATE INDEX models_created ON models (created_ms DESC, id);
+
+CREATE TABLE poses (
+  model_id TEXT NOT NULL REFERENCES models (id) ON DELETE CASCADE,
+  idx INTEGER NOT NULL,
+  probability REAL NOT NULL,
+  normal_x REAL NOT NULL, normal_y REAL NOT NULL, normal_z REAL NOT NULL,
+  t00 REAL NOT NULL, t01 REAL NOT NULL, t02 REAL NOT NULL, t03 REAL NOT NULL,
+  t10 REAL NOT NULL, t11 REAL NOT NULL, t12 REAL NOT NULL, t13 REAL NOT NULL,
+  t20 REAL NOT NULL, t21 REAL NOT NULL, t22 REAL NOT NULL, t23 REAL NOT NULL,
+  t30 REAL NOT NULL, t31 REAL NOT NULL, t32 REAL NOT NULL, t33 REAL NOT NULL,
+  com_height_mm REAL NOT NULL,
+  tilt_deg REAL NOT NULL,
+  support_area_mm2 REAL NOT NULL,
+  symmetry_class INTEGER NOT NULL,
+  family_size INTEGER NOT NULL,
+  json TEXT NOT NULL,
+  PRIMARY KEY (model_id, idx)
+) WITHOUT ROWID;
+
+CREATE TABLE renders (
+  model_id TEXT NOT NULL REFERENCES models (id) ON DELETE CASCADE,
+  pose_index INTEGER NOT NULL,
+  kind TEXT NOT NULL,
+  png BLOB NOT NULL,
+  sha256 TEXT NOT NULL,
+  width INTEGER NOT NULL,
+  height INTEGER NOT NULL,
+  px_per_mm REAL NOT NULL,
+  origin_u REAL NOT NULL,
+  origin_v REAL NOT NULL,
+  PRIMARY KEY (model_id, pose_index, kind)
+);
+
+CREATE TABLE jobs (
+  id TEXT PRIMARY KEY,
+  type TEXT NOT NULL,
+  model_id TEXT REFERENCES models (id) ON DELETE SET NULL,
+  state TEXT NOT NULL,
+  progress REAL NOT NULL DEFAULT 0,
+  attempts INTEGER NOT NULL DEFAULT 0,
+  max_attempts INTEGER NOT NULL,
+  lease_owner TEXT NOT NULL DEFAULT '',
+  lease_expires_ms INTEGER NOT NULL DEFAULT 0,
+  not_before_ms INTEGER NOT NULL DEFAULT 0,
+  cancel_requested INTEGER NOT NULL DEFAULT 0,
+  params_json TEXT NOT NULL DEFAULT '{}',
+  result_json TEXT NOT NULL DEFAULT '',
+  error_json TEXT NOT NULL DEFAULT '',
+  created_ms INTEGER NOT NULL,
+  started_ms INTEGER NOT NULL DEFAULT 0,
+  finished_ms INTEGER NOT NULL DEFAULT 0
+);
+CREATE INDEX jobs_runnable ON jobs (state, not_before_ms, created_ms);
+CREATE INDEX jobs_model ON jobs (model_id);
+CREATE INDEX jobs_created ON jobs (created_ms DESC, id);
+
+CREATE TABLE drop_runs (
+  id TEXT PRIMARY KEY,
+  model_id TEXT NOT NULL REFERENCES models (id) ON DELETE CASCADE,
+  job_id TEXT NOT NULL,
+  drops INTEGER NOT NULL,
+  type_i INTEGER NOT NULL,
+  type_ii INTEGER NOT NULL,
+  tv_distance REAL NOT NULL,
+  seconds REAL NOT NULL,
+  params_json TEXT NOT NULL,
+  result_json TEXT NOT NULL,
+  created_ms INTEGER NOT NULL
+);
+CREATE INDEX drop_runs_model ON drop_runs (model_id, created_ms);
+
+CREATE TABLE drop_counts (
+  drop_id TEXT NOT NULL REFERENCES drop_runs (id) ON DELETE CASCADE,
+  pose_index INTEGER NOT NULL,
+  count INTEGER NOT NULL,
+  frequency REAL NOT NULL,
+  ci_low REAL NOT NULL,
+  ci_high REAL NOT NULL,
+  probability REAL NOT NULL,
+  PRIMARY KEY (drop_id, pose_index)
+) WITHOUT ROWID;
+
+CREATE TABLE cameras (
+  id TEXT PRIMARY KEY,
+  name TEXT NOT NULL,
+  calibration_json TEXT NOT NULL,
+  created_ms INTEGER NOT NULL,
+  updated_ms INTEGER NOT NULL
+);
+)sql",
+  };
+  return migrations;
+}
+
+}  // namespace posedb::storage

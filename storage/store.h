@@ -1,0 +1,126 @@
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/result.h"
+#include "storage/records.h"
+
+// The persistence interface of posedb (DESIGN.md section 6). SQLite implements it today
+// (storage/sqlite_store.h); a PostgreSQL backend can follow without anything above storage
+// changing. Every method is thread-safe and atomic. Errors: kNotFound for unknown ids,
+// kResourceExhausted "disk_full", kUnavailable "busy", kDataLoss "corrupt", kInternal.
+namespace posedb::storage {
+
+struct NewModel {
+  ModelRecord model;       // id, name, format, unit, options_json, sha256, size_bytes
+  std::string original;    // the upload, byte for byte
+  JobRecord job;           // the poses job to queue with it
+};
+
+struct CreatedModel {
+  ModelRecord model;
+  JobRecord job;
+  bool created = false;    // false: the same bytes with the same options existed already
+};
+
+struct Page {
+  int limit = 50;
+  int offset = 0;
+};
+
+// A claimed job: the record and the attempt whose fence every later write must carry.
+struct Lease {
+  JobRecord job;
+  std::string owner;
+  int attempt = 0;
+};
+
+// The outcome of a lease renewal.
+enum class LeaseStatus { kHeld, kLost, kCancelRequested };
+
+struct QueueCounts {
+  int queued = 0;
+  int running = 0;
+  int succeeded = 0;
+  int failed = 0;
+  int canceled = 0;
+};
+
+class Store {
+ public:
+  virtual ~Store() = default;
+
+  // Models.
+  // Stores the upload and queues its job, or returns the model that has the same sha256 and
+  // options already (with its latest job).
+  virtual core::Result<CreatedModel> CreateModel(const NewModel& model) = 0;
+  virtual core::Result<ModelRecord> GetModel(const std::string& id) = 0;
+  virtual core::Result<std::vector<ModelRecord>> ListModels(const Page& page) = 0;
+  virtual core::Result<int> CountModels() = 0;
+  // Removes the model and everything derived from it; its unfinished jobs are canceled.
+  virtual core::Status DeleteModel(const std::string& id) = 0;
+  virtual core::Result<std::string> GetOriginal(const std::string& model_id) = 0;
+
+  // Poses and pictures.
+  virtual core::Result<std::vector<PoseRecord>> ListPoses(const std::string& model_id) = 0;
+  virtual core::Result<PoseRecord> GetPose(const std::string& model_id, int index) = 0;
+  virtual core::Result<RenderRecord> GetRender(const std::string& model_id, int pose_index,
+                                               const std::string& kind) = 0;
+  // Every render of a model without its PNG bytes: kinds, sizes, scales, hashes.
+  virtual core::Result<std::vector<RenderRecord>> ListRenders(const std::string& model_id) = 0;
+
+  // Jobs: queued -> running -> succeeded | failed | canceled (DESIGN.md section 7).
+  virtual core::Result<JobRecord> EnqueueJob(const JobRecord& job) = 0;
+  virtual core::Result<JobRecord> GetJob(const std::string& id) = 0;
+  virtual core::Result<std::vector<JobRecord>> ListJobs(const Page& page,
+                                                        const std::string& model_id) = 0;
+  virtual core::Result<QueueCounts> CountJobs() = 0;
+  // Claims the oldest runnable queued job for `owner` in one statement, or nullopt.
+  virtual core::Result<std::optional<Lease>> ClaimJob(const std::string& owner,
+                                                      TimestampMs now_ms,
+                                                      TimestampMs lease_ms) = 0;
+  // Extends the lease and records progress; only the holder of `lease` can.
+  virtual core::Result<LeaseStatus> RenewLease(const Lease& lease, double progress,
+                                               TimestampMs now_ms, TimestampMs lease_ms) = 0;
+  // Fenced completions: kFailedPrecondition "lease_lost" when the lease is no longer held
+  // (expired and requeued, canceled, deleted), and nothing is written.
+  virtual core::Status CompletePosesJob(const Lease& lease, const PosesJobResults& results,
+                                        TimestampMs now_ms) = 0;
+  virtual core::Status CompleteDropJob(const Lease& lease, const DropJobResults& results,
+                                       TimestampMs now_ms) = 0;
+  // A failed attempt: requeued after `retry_at_ms` while attempts remain and `retryable`,
+  // otherwise failed for good (and its model too, for a poses job).
+  virtual core::Status FailJob(const Lease& lease, const std::string& error_json, bool retryable,
+                               TimestampMs retry_at_ms, TimestampMs now_ms) = 0;
+  // The worker saw the cancel request: the job ends canceled.
+  virtual core::Status AcknowledgeCancel(const Lease& lease, TimestampMs now_ms) = 0;
+  // Queued jobs are canceled at once; running ones get a request their worker honours at its
+  // next progress point. Returns the job as it is now. kFailedPrecondition when already final.
+  virtual core::Result<JobRecord> CancelJob(const std::string& id, TimestampMs now_ms) = 0;
+  // Running jobs whose lease ran out go back to the queue (or fail past their attempts).
+  virtual core::Result<int> RequeueExpired(TimestampMs now_ms) = 0;
+  // Running jobs of `owner` go back to the queue at once (a draining worker hands them back).
+  virtual core::Result<int> ReleaseLeases(const std::string& owner, TimestampMs now_ms) = 0;
+
+  // Drop tests.
+  virtual core::Result<DropRunRecord> GetDropRun(const std::string& id) = 0;
+  virtual core::Result<std::vector<DropRunRecord>> ListDropRuns(const std::string& model_id) = 0;
+
+  // Cameras.
+  virtual core::Result<CameraRecord> CreateCamera(const CameraRecord& camera) = 0;
+  virtual core::Result<CameraRecord> GetCamera(const std::string& id) = 0;
+  virtual core::Result<std::vector<CameraRecord>> ListCameras() = 0;
+  virtual core::Result<CameraRecord> UpdateCamera(const CameraRecord& camera) = 0;
+  virtual core::Status DeleteCamera(const std::string& id) = 0;
+
+  // Maintenance: flush the write-ahead log into the main file (on shutdown).
+  virtual core::Status Checkpoint() = 0;
+};
+
+// A fresh random id with a type prefix: "m_3f9c2a7b1d4e8f60" (16 hex digits of randomness).
+std::string NewId(std::string_view prefix);
+
+}  // namespace posedb::storage

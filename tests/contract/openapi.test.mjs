@@ -1,0 +1,156 @@
+// Contract test: openapi.yaml lints clean, and the real posedb server's responses validate
+// against the schemas it declares for each operation and status.
+// Usage: POSEDB_BINARY=build/server/posedb node tests/contract/openapi.test.mjs
+import { spawn, spawnSync } from 'node:child_process';
+import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join, dirname } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import assert from 'node:assert/strict';
+import { test, after } from 'node:test';
+import yaml from 'js-yaml';
+import Ajv2020 from 'ajv/dist/2020.js';
+import addFormats from 'ajv-formats';
+
+const here = dirname(fileURLToPath(import.meta.url));
+const root = join(here, '..', '..');
+const binary = process.env.POSEDB_BINARY ?? join(root, 'build', 'server', 'posedb');
+const specText = readFileSync(join(root, 'openapi.yaml'), 'utf8');
+const spec = yaml.load(specText);
+
+const ajv = new Ajv2020({ strict: false, allErrors: true });
+addFormats(ajv);
+ajv.addSchema({ ...spec, $id: 'openapi' });
+
+// The JSON schema of `method path` answering `status`.
+function responseSchema(path, method, status) {
+  const operation = spec.paths[path]?.[method];
+  assert.ok(operation, `openapi.yaml has no ${method} ${path}`);
+  let response = operation.responses[String(status)];
+  assert.ok(response, `openapi.yaml declares no ${status} for ${method} ${path}`);
+  if (response.$ref) response = spec.components.responses[response.$ref.split('/').pop()];
+  const [type, media] = Object.entries(response.content ?? {})[0] ?? [];
+  return { type, schema: media?.schema };
+}
+
+function validate(path, method, res, body) {
+  const { type, schema } = responseSchema(path, method, res.status);
+  if (!schema) return;
+  assert.equal(res.headers.get('content-type').split(';')[0], type, `${method} ${path}`);
+  const check = ajv.compile({ $ref: 'openapi#' + pointer(schema) });
+  assert.ok(check(body), `${method} ${path} ${res.status}: ${ajv.errorsText(check.errors)}\n${JSON.stringify(body).slice(0, 400)}`);
+}
+
+// A JSON pointer to `schema` inside the spec (inline schemas are found by identity).
+function pointer(schema) {
+  const seen = new Map();
+  const walk = (node, at) => {
+    if (node && typeof node === 'object') {
+      seen.set(node, at);
+      for (const [key, value] of Object.entries(node)) {
+        walk(value, `${at}/${String(key).replaceAll('~', '~0').replaceAll('/', '~1')}`);
+      }
+    }
+  };
+  walk(spec, '');
+  if (schema.$ref) return schema.$ref.slice(1);
+  return seen.get(schema);
+}
+
+let server;
+let base;
+const dir = mkdtempSync(join(tmpdir(), 'posedb-contract-'));
+
+async function startServer() {
+  server = spawn(binary, ['serve', '--db', join(dir, 'db.sqlite'), '--port', '0'], {
+    stdio: ['ignore', 'pipe', 'ignore'],
+  });
+  const line = await new Promise((resolve, reject) => {
+    let text = '';
+    const timer = setTimeout(() => reject(new Error('posedb serve did not start')), 20000);
+    server.stdout.on('data', (chunk) => {
+      text += chunk;
+      if (text.includes('\n')) {
+        clearTimeout(timer);
+        resolve(text);
+      }
+    });
+    server.on('exit', () => reject(new Error('posedb serve exited')));
+  });
+  base = `http://127.0.0.1:${line.trim().split(':').pop()}`;
+}
+
+after(() => {
+  server?.kill('SIGTERM');
+  rmSync(dir, { recursive: true, force: true });
+});
+
+// A binary STL box, 30 x 20 x 10 mm.
+function boxStl() {
+  const v = [[0, 0, 0], [30, 0, 0], [0, 20, 0], [30, 20, 0], [0, 0, 10], [30, 0, 10], [0, 20, 10], [30, 20, 10]];
+  const faces = [[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]];
+  const buffer = Buffer.alloc(84 + 50 * faces.length);
+  buffer.writeUInt32LE(faces.length, 80);
+  faces.forEach((face, i) => {
+    face.forEach((index, corner) => {
+      v[index].forEach((c, k) => buffer.writeFloatLE(c, 84 + 50 * i + 12 + 12 * corner + 4 * k));
+    });
+  });
+  return buffer;
+}
+
+async function call(method, path, { body, query = '', template = path } = {}) {
+  const res = await fetch(base + path + query, { method, body });
+  const text = await res.text();
+  const json = text && res.headers.get('content-type')?.includes('json') ? JSON.parse(text) : text;
+  validate(template, method.toLowerCase(), res, json);
+  return { res, json };
+}
+
+test('openapi.yaml lints clean with the recommended rules', () => {
+  const redocly = join(here, 'node_modules', '.bin', 'redocly');
+  const run = spawnSync(redocly, ['lint', join(root, 'openapi.yaml'), '--config', join(root, 'redocly.yaml')], {
+    encoding: 'utf8',
+  });
+  assert.equal(run.status, 0, run.stdout + run.stderr);
+  assert.match(run.stdout + run.stderr, /Your API description is valid/);
+});
+
+test('responses carry the fields openapi.yaml declares', async () => {
+  await startServer();
+  const served = await fetch(base + '/openapi.yaml').then((r) => r.text());
+  assert.equal(served, specText, 'the server serves the same openapi.yaml');
+
+  const upload = await call('POST', '/v1/models', { body: boxStl(), query: '?name=box' });
+  assert.equal(upload.res.status, 202);
+  const jobId = upload.json.job.id;
+  const modelId = upload.json.model.id;
+  let job;
+  for (let i = 0; i < 600; ++i) {
+    job = (await call('GET', `/v1/jobs/${jobId}`, { template: '/v1/jobs/{id}' })).json;
+    if (['succeeded', 'failed', 'canceled'].includes(job.state)) break;
+    await new Promise((r) => setTimeout(r, 50));
+  }
+  assert.equal(job.state, 'succeeded');
+  const again = await call('POST', '/v1/models', { body: boxStl(), query: '?name=box' });
+  assert.equal(again.res.status, 200);
+
+  await call('GET', '/v1/models');
+  const model = await call('GET', `/v1/models/${modelId}`, { template: '/v1/models/{id}' });
+  assert.equal(model.json.status, 'ready');
+  const poses = await call('GET', `/v1/models/${modelId}/poses`, { template: '/v1/models/{id}/poses' });
+  assert.equal(poses.json.poses.length, 6);
+  await call('GET', `/v1/models/${modelId}/poses/0`, { template: '/v1/models/{id}/poses/{index}' });
+  await call('GET', '/v1/jobs');
+  await call('GET', '/healthz');
+
+  // Problems.
+  assert.equal((await call('GET', '/v1/models/m_nope', { template: '/v1/models/{id}' })).res.status, 404);
+  assert.equal((await call('GET', '/v1/models', { query: '?limit=-1' })).res.status, 400);
+  assert.equal((await call('POST', '/v1/models', { body: 'not a mesh at all' })).res.status, 415);
+  assert.equal((await call('POST', '/v1/models', { body: '' })).res.status, 422);
+  assert.equal((await call('GET', `/v1/jobs/j_nope`, { template: '/v1/jobs/{id}' })).res.status, 404);
+  assert.equal((await call('DELETE', `/v1/jobs/${jobId}`, { template: '/v1/jobs/{id}' })).res.status, 409);
+  const removed = await fetch(`${base}/v1/models/${modelId}`, { method: 'DELETE' });
+  assert.equal(removed.status, 204);
+});

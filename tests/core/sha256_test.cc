@@ -1,0 +1,33 @@
+#include "core/sha256.h"
+
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace posedb::core {
+namespace {
+
+TEST(Sha256Test, MatchesTheFipsTestVectors) {
+  EXPECT_EQ(Sha256Hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+  EXPECT_EQ(Sha256Hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  EXPECT_EQ(Sha256Hex("abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq"),
+            "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
+  EXPECT_EQ(Sha256Hex(std::string(1000000, 'a')),
+            "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
+}
+
+TEST(Sha256Test, IncrementalUpdatesEqualOneShot) {
+  const std::string text(1000, 'x');
+  Sha256 hash;
+  for (size_t i = 0; i < text.size(); i += 7) hash.Update(std::string_view(text).substr(i, 7));
+  std::string hex;
+  for (auto byte : hash.Digest()) {
+    char two[3];
+    std::snprintf(two, sizeof two, "%02x", byte);
+    hex += two;
+  }
+  EXPECT_EQ(hex, Sha256Hex(text));
+}
+
+}  // namespace
+}  // namespace posedb::core

@@ -1,0 +1,327 @@
+// posedb serve, run as a user runs it: the real binary on a free port with a temporary
+// database, spoken to over HTTP.
+#include <signal.h>
+
+#include <chrono>
+#include <set>
+#include <string>
+#include <thread>
+
+// Eigen (through shapes.h) before httplib: OpenSSL's headers, which httplib pulls in, define
+// macros that break Eigen's templates when they come first.
+#include "tests/support/server_process.h"
+#include "tests/support/shapes.h"
+#include "tests/support/stl_writer.h"
+#include "tests/support/subprocess.h"
+#include "tests/support/test_paths.h"
+
+#include <gtest/gtest.h>
+#include <httplib.h>
+#include <nlohmann/json.hpp>
+
+namespace posedb {
+namespace {
+
+using nlohmann::json;
+using testing::ServerProcess;
+
+std::string BoxStl(double x = 30, double y = 20, double z = 10) {
+  return testing::EncodeBinaryStl(testing::Box(x, y, z));
+}
+
+json Body(const httplib::Result& result) {
+  EXPECT_TRUE(result) << "no response";
+  return result ? json::parse(result->body) : json();
+}
+
+// Polls the job until it is final; returns its last state.
+json WaitForJob(httplib::Client& client, const std::string& job_id, int seconds = 60) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
+  json job;
+  while (std::chrono::steady_clock::now() < deadline) {
+    auto res = client.Get("/v1/jobs/" + job_id);
+    if (res && res->status == 200) {
+      job = json::parse(res->body);
+      const std::string state = job["state"];
+      if (state == "succeeded" || state == "failed" || state == "canceled") return job;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return job;
+}
+
+void ExpectProblem(const httplib::Result& res, int status, const std::string& detail_part) {
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, status) << res->body;
+  EXPECT_EQ(res->get_header_value("Content-Type"), "application/problem+json") << res->body;
+  const json problem = json::parse(res->body);
+  EXPECT_EQ(problem["status"], status);
+  for (const char* key : {"type", "title", "detail"}) EXPECT_TRUE(problem.contains(key)) << key;
+  EXPECT_NE(problem["detail"].get<std::string>().find(detail_part), std::string::npos)
+      << problem.dump();
+}
+
+class ServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    db_ = dir_.File("posedb.sqlite");
+    server_ = std::make_unique<ServerProcess>(db_);
+    client_ = std::make_unique<httplib::Client>("127.0.0.1", server_->port());
+    client_->set_read_timeout(60, 0);
+  }
+
+  // Uploads `bytes` raw; returns the 202 body.
+  json Upload(const std::string& bytes, const std::string& query = "name=part&unit=mm") {
+    auto res = client_->Post("/v1/models?" + query, bytes, "application/octet-stream");
+    EXPECT_TRUE(res);
+    EXPECT_TRUE(res->status == 202 || res->status == 200) << res->body;
+    return json::parse(res->body);
+  }
+
+  testing::TempDir dir_;
+  std::string db_;
+  std::unique_ptr<ServerProcess> server_;
+  std::unique_ptr<httplib::Client> client_;
+};
+
+TEST_F(ServerTest, RawUploadIsComputedAndItsPosesEqualTheCli) {
+  const std::string stl = BoxStl();
+  auto res = client_->Post("/v1/models?name=box&unit=mm", stl, "application/octet-stream");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 202) << res->body;
+  const json created = json::parse(res->body);
+  const std::string job_id = created["job"]["id"];
+  EXPECT_EQ(res->get_header_value("Location"), "/v1/jobs/" + job_id);
+  EXPECT_EQ(created["model"]["status"], "queued");
+  EXPECT_EQ(created["job"]["type"], "poses");
+
+  const json job = WaitForJob(*client_, job_id);
+  ASSERT_EQ(job["state"], "succeeded") << job.dump();
+  EXPECT_DOUBLE_EQ(job["progress"].get<double>(), 1.0);
+  EXPECT_EQ(job["attempts"], 1);
+  const std::string model_id = created["model"]["id"];
+  const json model = Body(client_->Get("/v1/models/" + model_id));
+  EXPECT_EQ(model["status"], "ready");
+  EXPECT_EQ(model["pose_count"], 6);
+  EXPECT_EQ(model["mesh"]["vertices"], 8);
+  EXPECT_NEAR(model["mass"]["volume_mm3"].get<double>(), 6000, 1e-6);
+
+  const json poses = Body(client_->Get("/v1/models/" + model_id + "/poses"));
+  ASSERT_EQ(poses["poses"].size(), 6u);
+  // The same file through the CLI gives the same poses.
+  const std::string path = dir_.File("box.stl");
+  testing::WriteFileBytes(path, stl);
+  const auto cli = testing::RunCommand({testing::PosedbBinary(), "poses", path, "--json"});
+  ASSERT_EQ(cli.exit_code, 0) << cli.err;
+  const json cli_poses = json::parse(cli.out)["poses"];
+  ASSERT_EQ(cli_poses.size(), 6u);
+  for (size_t i = 0; i < 6; ++i) {
+    const json& api = poses["poses"][i];
+    EXPECT_EQ(api["index"], cli_poses[i]["index"]);
+    EXPECT_EQ(api["probability"], cli_poses[i]["probability"]);
+    EXPECT_EQ(api["transform"], cli_poses[i]["transform"]);
+    EXPECT_EQ(api["normal"], cli_poses[i]["normal"]);
+    EXPECT_EQ(api["id"], model_id + "-p" + std::to_string(i));
+  }
+  const json one = Body(client_->Get("/v1/models/" + model_id + "/poses/3"));
+  EXPECT_EQ(one["transform"], cli_poses[3]["transform"]);
+}
+
+TEST_F(ServerTest, MultipartUploadTakesNameAndFormatFromTheFile) {
+  httplib::MultipartFormDataItems items = {
+      {"file", testing::EncodeAsciiStl(testing::HexNut(13, 6.5, 8)), "nut-m8.stl",
+       "application/octet-stream"}};
+  auto res = client_->Post("/v1/models", items);
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 202) << res->body;
+  const json created = json::parse(res->body);
+  EXPECT_EQ(created["model"]["name"], "nut-m8");
+  EXPECT_EQ(created["model"]["format"], "stl");
+  EXPECT_EQ(WaitForJob(*client_, created["job"]["id"])["state"], "succeeded");
+  EXPECT_EQ(Body(client_->Get("/v1/models/" + created["model"]["id"].get<std::string>()))
+                ["pose_count"],
+            8);
+}
+
+TEST_F(ServerTest, OriginalDownloadsByteForByteWithAStrongETag) {
+  const std::string stl = BoxStl(12, 7, 3);
+  const json created = Upload(stl);
+  const std::string id = created["model"]["id"];
+  auto res = client_->Get("/v1/models/" + id + "/mesh");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 200);
+  EXPECT_EQ(res->body, stl);
+  const std::string etag = res->get_header_value("ETag");
+  EXPECT_EQ(etag, "\"" + created["model"]["sha256"].get<std::string>() + "\"");
+  auto again = client_->Get("/v1/models/" + id + "/mesh", {{"If-None-Match", etag}});
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->status, 304);
+  EXPECT_TRUE(again->body.empty());
+}
+
+TEST_F(ServerTest, SameBytesAndOptionsReturnTheExistingModel) {
+  const json first = Upload(BoxStl());
+  auto res = client_->Post("/v1/models?name=part&unit=mm", BoxStl(), "application/octet-stream");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 200);
+  const json second = json::parse(res->body);
+  EXPECT_EQ(second["model"]["id"], first["model"]["id"]);
+  EXPECT_EQ(second["created"], false);
+  const json other_unit = Upload(BoxStl(), "unit=cm");
+  EXPECT_NE(other_unit["model"]["id"], first["model"]["id"]);
+}
+
+TEST_F(ServerTest, ListsPageAndDeleteRemovesEverything) {
+  std::vector<std::string> ids;
+  for (int i = 1; i <= 3; ++i) ids.push_back(Upload(BoxStl(10 + i, 5, 5))["model"]["id"]);
+  const json page = Body(client_->Get("/v1/models?limit=2"));
+  EXPECT_EQ(page["total"], 3);
+  EXPECT_EQ(page["models"].size(), 2u);
+  EXPECT_EQ(page["next"], "/v1/models?limit=2&offset=2");
+  auto removed = client_->Delete("/v1/models/" + ids[0]);
+  ASSERT_TRUE(removed);
+  EXPECT_EQ(removed->status, 204);
+  ExpectProblem(client_->Get("/v1/models/" + ids[0]), 404, "not found");
+  ExpectProblem(client_->Get("/v1/models/" + ids[0] + "/poses/0"), 404, "not found");
+  ExpectProblem(client_->Get("/v1/models/" + ids[0] + "/mesh"), 404, "not found");
+  ExpectProblem(client_->Delete("/v1/models/" + ids[0]), 404, "not found");
+  EXPECT_EQ(Body(client_->Get("/v1/models"))["total"], 2);
+}
+
+TEST_F(ServerTest, BadInputsGetTheirStatusAndLoseNothing) {
+  const json kept = Upload(BoxStl());
+  ExpectProblem(client_->Post("/v1/models", std::string(2000, '\x07'), "application/octet-stream"),
+                415, "no mesh reader");
+  ExpectProblem(client_->Post("/v1/models", "", "application/octet-stream"), 422, "empty");
+  ExpectProblem(client_->Post("/v1/models",
+                              "solid x\n facet normal 0 0 1\n outer loop\n vertex 0 0 blah\n",
+                              "application/octet-stream"),
+                422, "");
+  ExpectProblem(client_->Post("/v1/models?unit=furlong", BoxStl(), "application/octet-stream"),
+                400, "'unit'");
+  ExpectProblem(client_->Post("/v1/models?max_poses=lots", BoxStl(), "application/octet-stream"),
+                400, "'max_poses'");
+  ExpectProblem(client_->Post("/v1/models?format=docx", BoxStl(), "application/octet-stream"),
+                415, "docx");
+  ExpectProblem(client_->Get("/v1/models?limit=0"), 400, "'limit'");
+  ExpectProblem(client_->Get("/v1/models/m_0123456789abcdef"), 404, "not found");
+  ExpectProblem(client_->Get("/v1/jobs/j_0123456789abcdef"), 404, "not found");
+  ExpectProblem(client_->Get("/v1/nowhere"), 404, "/v1/nowhere");
+  const std::string model_id = kept["model"]["id"];
+  ExpectProblem(client_->Get("/v1/models/" + model_id + "/poses/0/image.png?kind=xray"), 400,
+                "'kind'");
+  // A file that crashes Debian's assimp 5.2.5: contained in the parser's child process.
+  const std::string crasher = testing::ReadFileBytes(
+      testing::SharedMesh("3mf-consortium-samples/MUSTPASS_PartsRelationships.3mf"));
+  ExpectProblem(client_->Post("/v1/models?format=3mf", crasher, "application/octet-stream"), 422,
+                "crashed");
+  auto health = client_->Get("/healthz");
+  ASSERT_TRUE(health);
+  EXPECT_EQ(health->status, 200);
+  EXPECT_EQ(Body(client_->Get("/v1/models"))["total"], 1);
+}
+
+TEST_F(ServerTest, RequestsThatCouldDesynchroniseAConnectionAreRefused) {
+  httplib::Headers headers = {{"Content-Length", "5"}};
+  // A GET with a body, then a Range request: both answered with problems.
+  auto with_body = client_->Get("/v1/models", {{"Transfer-Encoding", "chunked"}});
+  ASSERT_TRUE(with_body);
+  EXPECT_EQ(with_body->status, 400);
+  auto ranged = client_->Get("/v1/models", {{"Range", "bytes=0-10"}});
+  ASSERT_TRUE(ranged);
+  EXPECT_EQ(ranged->status, 416);
+  auto encoded = client_->Post("/v1/models", {{"Content-Encoding", "gzip"}}, BoxStl(),
+                               "application/octet-stream");
+  ASSERT_TRUE(encoded);
+  EXPECT_EQ(encoded->status, 415);
+}
+
+TEST_F(ServerTest, CancelEndsAQueuedJob) {
+  // Stop the workers from taking it: a second server with no workers on another database.
+  ServerProcess idle(dir_.File("idle.sqlite"), {"--workers", "0"});
+  httplib::Client client("127.0.0.1", idle.port());
+  auto res = client.Post("/v1/models", BoxStl(), "application/octet-stream");
+  ASSERT_TRUE(res);
+  const std::string job_id = json::parse(res->body)["job"]["id"];
+  auto canceled = client.Delete("/v1/jobs/" + job_id);
+  ASSERT_TRUE(canceled);
+  EXPECT_EQ(canceled->status, 200);
+  EXPECT_EQ(json::parse(canceled->body)["state"], "canceled");
+  ExpectProblem(client.Delete("/v1/jobs/" + job_id), 409, "already");
+}
+
+TEST_F(ServerTest, MetricsCountRequestsByRoute) {
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(client_->Get("/healthz"));
+  // Requests are counted when their response has gone out: poll until the third is.
+  const std::string line = "posedb_http_requests_total{route=\"/healthz\",method=\"GET\",status=\"200\"} 3";
+  std::string body;
+  for (int attempt = 0; attempt < 50 && body.find(line) == std::string::npos; ++attempt) {
+    auto res = client_->Get("/metrics");
+    ASSERT_TRUE(res);
+    EXPECT_EQ(res->get_header_value("Content-Type"), "text/plain; version=0.0.4");
+    body = res->body;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_NE(body.find(line), std::string::npos) << body;
+  EXPECT_NE(body.find("posedb_queue_depth"), std::string::npos);
+  EXPECT_NE(body.find("posedb_http_request_duration_seconds_bucket{route=\"/healthz\""),
+            std::string::npos);
+}
+
+TEST(ServerRestartTest, EverythingSurvivesARestart) {
+  testing::TempDir dir;
+  const std::string db = dir.File("posedb.sqlite");
+  std::string model_id;
+  json poses_before;
+  {
+    ServerProcess server(db);
+    httplib::Client client("127.0.0.1", server.port());
+    auto res = client.Post("/v1/models?name=keep", BoxStl(), "application/octet-stream");
+    ASSERT_TRUE(res);
+    const json created = json::parse(res->body);
+    model_id = created["model"]["id"];
+    ASSERT_EQ(WaitForJob(client, created["job"]["id"])["state"], "succeeded");
+    poses_before = json::parse(client.Get("/v1/models/" + model_id + "/poses")->body);
+    EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
+  }
+  ServerProcess server(db);
+  httplib::Client client("127.0.0.1", server.port());
+  const json poses_after = json::parse(client.Get("/v1/models/" + model_id + "/poses")->body);
+  EXPECT_EQ(poses_after, poses_before);
+  EXPECT_EQ(json::parse(client.Get("/v1/models/" + model_id)->body)["name"], "keep");
+}
+
+TEST(ServerRestartTest, SigkillDuringJobsLosesNoJob) {
+  testing::TempDir dir;
+  const std::string db = dir.File("posedb.sqlite");
+  std::vector<std::string> jobs;
+  {
+    ServerProcess server(db, {"--workers", "1"});
+    httplib::Client client("127.0.0.1", server.port());
+    for (int i = 0; i < 6; ++i) {
+      // Cylinders of many segments keep the worker busy for a while.
+      const std::string stl = testing::EncodeBinaryStl(testing::Cylinder(10 + i, 30, 2048));
+      auto res = client.Post("/v1/models", stl, "application/octet-stream");
+      ASSERT_TRUE(res);
+      ASSERT_EQ(res->status, 202);
+      jobs.push_back(json::parse(res->body)["job"]["id"]);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    EXPECT_EQ(server.Stop(SIGKILL), 128 + SIGKILL);
+  }
+  // Short leases would not help here: the restarted server must wait out the old ones.
+  ServerProcess server(db, {"--workers", "2"});
+  httplib::Client client("127.0.0.1", server.port());
+  std::set<std::string> models;
+  for (const std::string& job_id : jobs) {
+    const json job = WaitForJob(client, job_id, 120);
+    EXPECT_EQ(job["state"], "succeeded") << job.dump();
+    models.insert(job["model_id"].get<std::string>());
+  }
+  EXPECT_EQ(models.size(), jobs.size());
+  const json all = json::parse(client.Get("/v1/jobs?limit=100")->body);
+  EXPECT_EQ(all["jobs"].size(), jobs.size()) << "no job duplicated";
+}
+
+}  // namespace
+}  // namespace posedb

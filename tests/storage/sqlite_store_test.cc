@@ -1,0 +1,306 @@
+#include "storage/sqlite_store.h"
+
+#include <sqlite3.h>
+
+#include <atomic>
+#include <set>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "tests/support/test_paths.h"
+
+namespace posedb::storage {
+namespace {
+
+constexpr TimestampMs kNow = 1'800'000'000'000;
+constexpr TimestampMs kLease = 10'000;
+
+class SqliteStoreTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    path_ = dir_.File("posedb.sqlite");
+    auto store = OpenSqliteStore(path_);
+    ASSERT_TRUE(store.ok()) << store.status();
+    store_ = std::move(*store);
+  }
+
+  NewModel Upload(const std::string& bytes, const std::string& options = R"({"a":1})") {
+    NewModel in;
+    in.model.id = NewId("m");
+    in.model.name = "bracket";
+    in.model.format = "stl";
+    in.model.unit = "mm";
+    in.model.options_json = options;
+    in.model.sha256 = "sha-of-" + bytes;
+    in.model.size_bytes = static_cast<std::int64_t>(bytes.size());
+    in.model.created_ms = kNow;
+    in.original = bytes;
+    in.job.id = NewId("j");
+    in.job.type = JobType::kPoses;
+    in.job.model_id = in.model.id;
+    in.job.created_ms = kNow;
+    in.job.max_attempts = 2;
+    return in;
+  }
+
+  Lease Claim(const std::string& owner, TimestampMs now = kNow) {
+    auto lease = store_->ClaimJob(owner, now, kLease);
+    EXPECT_TRUE(lease.ok()) << lease.status();
+    EXPECT_TRUE(lease->has_value());
+    return lease->value();
+  }
+
+  PosesJobResults Results(const std::string& model_id, int poses) {
+    PosesJobResults results;
+    results.summary_json = R"({"mesh":{}})";
+    for (int i = 0; i < poses; ++i) {
+      PoseRecord pose;
+      pose.model_id = model_id;
+      pose.index = i;
+      pose.probability = 1.0 / poses;
+      pose.transform[0] = pose.transform[5] = pose.transform[10] = pose.transform[15] = 1;
+      pose.transform[3] = 0.5 * i;
+      pose.json = "{\"index\":" + std::to_string(i) + "}";
+      results.poses.push_back(pose);
+      RenderRecord render;
+      render.model_id = model_id;
+      render.pose_index = i;
+      render.kind = "mask";
+      render.png = std::string("\x89PNG\0\1", 6) + std::to_string(i);
+      render.sha256 = "h" + std::to_string(i);
+      render.width = 64;
+      render.height = 48;
+      render.px_per_mm = 4;
+      render.origin_u = 32;
+      render.origin_v = 24;
+      results.renders.push_back(render);
+    }
+    results.job_result_json = R"({"poses":2})";
+    return results;
+  }
+
+  testing::TempDir dir_;
+  std::string path_;
+  std::unique_ptr<Store> store_;
+};
+
+TEST_F(SqliteStoreTest, FreshDatabaseIsMigratedAndReopens) {
+  store_.reset();
+  auto again = OpenSqliteStore(path_);
+  ASSERT_TRUE(again.ok()) << again.status();
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+  sqlite3_stmt* stmt = nullptr;
+  sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &stmt, nullptr);
+  ASSERT_EQ(sqlite3_step(stmt), SQLITE_ROW);
+  EXPECT_EQ(sqlite3_column_int(stmt, 0), LatestSchemaVersion());
+  sqlite3_finalize(stmt);
+  sqlite3_close(db);
+}
+
+TEST_F(SqliteStoreTest, DatabaseFromANewerBinaryRefusesToOpen) {
+  store_.reset();
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+  const std::string sql = "PRAGMA user_version = " + std::to_string(LatestSchemaVersion() + 1);
+  ASSERT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(db);
+  auto store = OpenSqliteStore(path_);
+  ASSERT_FALSE(store.ok());
+  EXPECT_EQ(store.status().reason(), "schema_too_new");
+}
+
+TEST_F(SqliteStoreTest, UploadKeepsTheOriginalBytesAndQueuesAJob) {
+  const std::string bytes("solid x\0\xff binary", 17);
+  auto created = store_->CreateModel(Upload(bytes));
+  ASSERT_TRUE(created.ok()) << created.status();
+  EXPECT_TRUE(created->created);
+  EXPECT_EQ(created->model.status, ModelStatus::kQueued);
+  EXPECT_EQ(created->job.state, JobState::kQueued);
+  EXPECT_EQ(created->job.model_id, created->model.id);
+  auto original = store_->GetOriginal(created->model.id);
+  ASSERT_TRUE(original.ok());
+  EXPECT_EQ(*original, bytes);
+  EXPECT_EQ(store_->GetModel("m_nope").status().code(), core::StatusCode::kNotFound);
+}
+
+TEST_F(SqliteStoreTest, SameBytesAndOptionsReturnTheExistingModel) {
+  auto first = store_->CreateModel(Upload("abc"));
+  auto again = store_->CreateModel(Upload("abc"));
+  auto other_options = store_->CreateModel(Upload("abc", R"({"a":2})"));
+  ASSERT_TRUE(again.ok() && other_options.ok());
+  EXPECT_FALSE(again->created);
+  EXPECT_EQ(again->model.id, first->model.id);
+  EXPECT_EQ(again->job.id, first->job.id);
+  EXPECT_TRUE(other_options->created);
+  EXPECT_EQ(*store_->CountModels(), 2);
+}
+
+TEST_F(SqliteStoreTest, ListPagesNewestFirst) {
+  for (int i = 0; i < 5; ++i) {
+    NewModel in = Upload("m" + std::to_string(i));
+    in.model.created_ms = kNow + i;
+    ASSERT_TRUE(store_->CreateModel(in).ok());
+  }
+  auto page = store_->ListModels(Page{2, 1});
+  ASSERT_TRUE(page.ok());
+  ASSERT_EQ(page->size(), 2u);
+  EXPECT_EQ((*page)[0].created_ms, kNow + 3);
+  EXPECT_EQ((*page)[1].created_ms, kNow + 2);
+}
+
+TEST_F(SqliteStoreTest, CompletedJobWritesPosesRendersAndModelInOneGo) {
+  auto created = store_->CreateModel(Upload("part"));
+  const Lease lease = Claim("worker-1");
+  EXPECT_EQ(lease.attempt, 1);
+  EXPECT_EQ(store_->GetModel(created->model.id)->status, ModelStatus::kComputing);
+  ASSERT_TRUE(store_->CompletePosesJob(lease, Results(created->model.id, 3), kNow + 5).ok());
+  auto model = store_->GetModel(created->model.id);
+  EXPECT_EQ(model->status, ModelStatus::kReady);
+  EXPECT_EQ(model->pose_count, 3);
+  auto poses = store_->ListPoses(created->model.id);
+  ASSERT_EQ(poses->size(), 3u);
+  EXPECT_DOUBLE_EQ((*poses)[2].transform[3], 1.0);
+  EXPECT_EQ((*poses)[1].json, "{\"index\":1}");
+  auto render = store_->GetRender(created->model.id, 2, "mask");
+  ASSERT_TRUE(render.ok());
+  EXPECT_EQ(render->png, std::string("\x89PNG\0\1", 6) + "2");
+  EXPECT_EQ(render->width, 64);
+  auto job = store_->GetJob(lease.job.id);
+  EXPECT_EQ(job->state, JobState::kSucceeded);
+  EXPECT_DOUBLE_EQ(job->progress, 1.0);
+  EXPECT_EQ(job->result_json, R"({"poses":2})");
+}
+
+TEST_F(SqliteStoreTest, AStaleWorkerCannotOverwriteARerun) {
+  auto created = store_->CreateModel(Upload("part"));
+  const Lease stale = Claim("worker-1");
+  // The lease runs out; the job is requeued and claimed again by another worker.
+  EXPECT_EQ(*store_->RequeueExpired(kNow + kLease + 1), 1);
+  const Lease fresh = Claim("worker-2", kNow + kLease + 2);
+  EXPECT_EQ(fresh.attempt, 2);
+  EXPECT_EQ(*store_->RenewLease(stale, 0.5, kNow + kLease + 3, kLease), LeaseStatus::kLost);
+  const core::Status late = store_->CompletePosesJob(stale, Results(created->model.id, 5), kNow);
+  EXPECT_EQ(late.reason(), "lease_lost");
+  EXPECT_TRUE(store_->ListPoses(created->model.id)->empty());
+  ASSERT_TRUE(store_->CompletePosesJob(fresh, Results(created->model.id, 2), kNow).ok());
+  EXPECT_EQ(store_->ListPoses(created->model.id)->size(), 2u);
+}
+
+TEST_F(SqliteStoreTest, ConcurrentWorkersClaimEveryJobExactlyOnce) {
+  for (int i = 0; i < 40; ++i) ASSERT_TRUE(store_->CreateModel(Upload("p" + std::to_string(i))).ok());
+  std::mutex mu;
+  std::multiset<std::string> claimed;
+  std::vector<std::thread> workers;
+  for (int w = 0; w < 4; ++w) {
+    workers.emplace_back([&, w] {
+      for (;;) {
+        auto lease = store_->ClaimJob("w" + std::to_string(w), kNow, kLease);
+        ASSERT_TRUE(lease.ok()) << lease.status();
+        if (!lease->has_value()) return;
+        std::lock_guard<std::mutex> lock(mu);
+        claimed.insert(lease->value().job.id);
+      }
+    });
+  }
+  for (auto& t : workers) t.join();
+  EXPECT_EQ(claimed.size(), 40u);
+  EXPECT_EQ(std::set<std::string>(claimed.begin(), claimed.end()).size(), 40u);
+}
+
+TEST_F(SqliteStoreTest, FailuresRetryWithBackOffThenFailTheModel) {
+  auto created = store_->CreateModel(Upload("part"));  // max_attempts 2
+  Lease first = Claim("w");
+  ASSERT_TRUE(store_->FailJob(first, R"({"title":"x"})", true, kNow + 1000, kNow).ok());
+  EXPECT_EQ(store_->GetJob(first.job.id)->state, JobState::kQueued);
+  EXPECT_FALSE(store_->ClaimJob("w", kNow + 999, kLease)->has_value());  // backing off
+  Lease second = Claim("w", kNow + 1000);
+  EXPECT_EQ(second.attempt, 2);
+  ASSERT_TRUE(store_->FailJob(second, R"({"title":"y"})", true, kNow + 2000, kNow).ok());
+  EXPECT_EQ(store_->GetJob(first.job.id)->state, JobState::kFailed);
+  auto model = store_->GetModel(created->model.id);
+  EXPECT_EQ(model->status, ModelStatus::kFailed);
+  EXPECT_EQ(model->error_json, R"({"title":"y"})");
+}
+
+TEST_F(SqliteStoreTest, CancelStopsQueuedJobsAtOnceAndAsksRunningOnes) {
+  auto a = store_->CreateModel(Upload("a"));
+  auto b = store_->CreateModel(Upload("b"));
+  const Lease running = Claim("w");
+  const std::string queued_id = running.job.id == a->job.id ? b->job.id : a->job.id;
+  EXPECT_EQ(store_->CancelJob(queued_id, kNow)->state, JobState::kCanceled);
+  EXPECT_EQ(store_->CancelJob(running.job.id, kNow)->cancel_requested, true);
+  EXPECT_EQ(*store_->RenewLease(running, 0.3, kNow, kLease), LeaseStatus::kCancelRequested);
+  ASSERT_TRUE(store_->AcknowledgeCancel(running, kNow).ok());
+  EXPECT_EQ(store_->GetJob(running.job.id)->state, JobState::kCanceled);
+  EXPECT_EQ(store_->CancelJob(running.job.id, kNow).status().reason(), "job_finished");
+}
+
+TEST_F(SqliteStoreTest, DeletingAModelRemovesItsDataAndCancelsItsJob) {
+  auto created = store_->CreateModel(Upload("part"));
+  const Lease lease = Claim("w");
+  ASSERT_TRUE(store_->DeleteModel(created->model.id).ok());
+  EXPECT_EQ(store_->GetModel(created->model.id).status().code(), core::StatusCode::kNotFound);
+  EXPECT_EQ(store_->GetRender(created->model.id, 0, "mask").status().code(),
+            core::StatusCode::kNotFound);
+  EXPECT_EQ(store_->GetJob(lease.job.id)->state, JobState::kCanceled);
+  EXPECT_EQ(store_->CompletePosesJob(lease, Results(created->model.id, 1), kNow).reason(),
+            "lease_lost");
+  EXPECT_EQ(store_->DeleteModel(created->model.id).code(), core::StatusCode::kNotFound);
+}
+
+TEST_F(SqliteStoreTest, ReleasedLeasesGoBackToTheQueue) {
+  ASSERT_TRUE(store_->CreateModel(Upload("part")).ok());
+  const Lease lease = Claim("draining-worker");
+  EXPECT_EQ(*store_->ReleaseLeases("draining-worker", kNow), 1);
+  EXPECT_EQ(store_->GetJob(lease.job.id)->state, JobState::kQueued);
+  EXPECT_EQ(Claim("next").attempt, 2);
+}
+
+TEST_F(SqliteStoreTest, DropRunsAndCamerasRoundTrip) {
+  auto created = store_->CreateModel(Upload("part"));
+  ASSERT_TRUE(store_->CompletePosesJob(Claim("w"), Results(created->model.id, 2), kNow).ok());
+  JobRecord drop_job;
+  drop_job.id = NewId("j");
+  drop_job.type = JobType::kDrops;
+  drop_job.model_id = created->model.id;
+  drop_job.created_ms = kNow + 1;
+  ASSERT_TRUE(store_->EnqueueJob(drop_job).ok());
+  const Lease lease = Claim("w", kNow + 2);
+  EXPECT_EQ(lease.job.type, JobType::kDrops);
+  DropJobResults results;
+  results.run.id = NewId("d");
+  results.run.model_id = created->model.id;
+  results.run.drops = 100;
+  results.run.type_ii = 1;
+  results.run.result_json = R"({"drops":100})";
+  results.run.counts = {{0, 60, 0.6, 0.5, 0.7, 0.55}, {1, 39, 0.39, 0.3, 0.49, 0.45}};
+  ASSERT_TRUE(store_->CompleteDropJob(lease, results, kNow + 3).ok());
+  auto run = store_->GetDropRun(results.run.id);
+  ASSERT_TRUE(run.ok());
+  EXPECT_EQ(run->counts.size(), 2u);
+  EXPECT_EQ(run->counts[1].count, 39);
+  EXPECT_EQ(run->type_ii, 1);
+  EXPECT_EQ(store_->ListDropRuns(created->model.id)->size(), 1u);
+
+  CameraRecord camera{NewId("c"), "cell-3", R"({"mm_per_px":0.2})", kNow, kNow};
+  ASSERT_TRUE(store_->CreateCamera(camera).ok());
+  camera.name = "cell-4";
+  camera.updated_ms = kNow + 9;
+  EXPECT_EQ(store_->UpdateCamera(camera)->name, "cell-4");
+  EXPECT_EQ(store_->ListCameras()->size(), 1u);
+  ASSERT_TRUE(store_->DeleteCamera(camera.id).ok());
+  EXPECT_EQ(store_->GetCamera(camera.id).status().code(), core::StatusCode::kNotFound);
+}
+
+TEST(NewIdTest, IdsArePrefixedAndDistinct) {
+  std::set<std::string> ids;
+  for (int i = 0; i < 1000; ++i) ids.insert(NewId("m"));
+  EXPECT_EQ(ids.size(), 1000u);
+  EXPECT_EQ(ids.begin()->substr(0, 2), "m_");
+  EXPECT_EQ(ids.begin()->size(), 18u);
+}
+
+}  // namespace
+}  // namespace posedb::storage

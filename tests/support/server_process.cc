@@ -1,0 +1,89 @@
+#include "tests/support/server_process.h"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <stdexcept>
+#include <thread>
+
+#include "tests/support/test_paths.h"
+
+namespace posedb::testing {
+
+ServerProcess::ServerProcess(const std::string& db_path, const std::vector<std::string>& extra_args) {
+  log_path_ = db_path + ".log";
+  int out[2];
+  if (::pipe2(out, O_CLOEXEC) != 0) throw std::runtime_error("pipe failed");
+  std::vector<std::string> argv = {PosedbBinary(), "serve", "--db", db_path, "--port", "0"};
+  argv.insert(argv.end(), extra_args.begin(), extra_args.end());
+  std::vector<char*> args;
+  for (std::string& arg : argv) args.push_back(arg.data());
+  args.push_back(nullptr);
+  pid_ = ::fork();
+  if (pid_ < 0) throw std::runtime_error("fork failed");
+  if (pid_ == 0) {
+    const int log = ::open(log_path_.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    ::dup2(out[1], STDOUT_FILENO);
+    if (log >= 0) ::dup2(log, STDERR_FILENO);
+    ::execv(args[0], args.data());
+    ::_exit(127);
+  }
+  ::close(out[1]);
+  std::string line;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (line.find('\n') == std::string::npos) {
+    const int left = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(
+                                          deadline - std::chrono::steady_clock::now())
+                                          .count());
+    pollfd fd{out[0], POLLIN, 0};
+    if (left <= 0 || ::poll(&fd, 1, left) <= 0) break;
+    char buffer[256];
+    const ssize_t n = ::read(out[0], buffer, sizeof buffer);
+    if (n <= 0) break;
+    line.append(buffer, static_cast<size_t>(n));
+  }
+  ::close(out[0]);
+  const size_t colon = line.rfind(':');
+  if (line.rfind("listening on ", 0) != 0 || colon == std::string::npos) {
+    Stop(SIGKILL);
+    throw std::runtime_error("posedb serve did not start: " + Log());
+  }
+  port_ = std::stoi(line.substr(colon + 1));
+}
+
+ServerProcess::~ServerProcess() {
+  if (!exited_) Stop(SIGTERM);
+}
+
+int ServerProcess::Stop(int signal) {
+  if (exited_) return -1;
+  ::kill(pid_, signal);
+  int status = 0;
+  for (int i = 0; i < 3000; ++i) {
+    const pid_t done = ::waitpid(pid_, &status, WNOHANG);
+    if (done == pid_) {
+      exited_ = true;
+      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ::kill(pid_, SIGKILL);
+  ::waitpid(pid_, &status, 0);
+  exited_ = true;
+  return 128 + SIGKILL;
+}
+
+std::string ServerProcess::Log() const {
+  try {
+    return ReadFileBytes(log_path_);
+  } catch (const std::exception&) {
+    return "";
+  }
+}
+
+}  // namespace posedb::testing
