@@ -9,6 +9,10 @@ posedb_library(NAME api
     metrics.cc
     resource_json.cc
     api_server.cc
+    http_util.cc
+    routes_system.cc
+    routes_models.cc
+    routes_jobs.cc
     ${embedded_sources}
   DEPS posedb::jobs posedb::storage posedb::geometry posedb::core nlohmann_json::nlohmann_json
   PRIVATE_DEPS PkgConfig::HTTPLIB)

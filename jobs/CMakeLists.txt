@@ -1,3 +1,3 @@
 posedb_library(NAME jobs
   SRCS mesh_parse_sandbox.cc job_context.cc worker_pool.cc poses_job.cc
-  DEPS posedb::geometry posedb::storage posedb::core)
+  DEPS posedb::render posedb::geometry posedb::storage posedb::core)

@@ -1,8 +1,12 @@
 #include "jobs/poses_job.h"
 
+#include <memory>
+
 #include <Eigen/Geometry>
 
+#include "core/sha256.h"
 #include "geometry/part_analysis.h"
+#include "render/renderer.h"
 
 namespace posedb::jobs {
 namespace {
@@ -25,6 +29,61 @@ storage::PoseRecord PoseRecordOf(const std::string& model_id, const geometry::Po
   record.family_size = static_cast<int>(pose.family_normals_M.size());
   record.json = codec.EncodePose(pose);
   return record;
+}
+
+storage::RenderRecord RenderRecordOf(const std::string& model_id, int pose_index,
+                                    std::string kind, std::string png,
+                                    const render::RenderInfo& info) {
+  storage::RenderRecord record;
+  record.model_id = model_id;
+  record.pose_index = pose_index;
+  record.kind = std::move(kind);
+  record.sha256 = core::Sha256Hex(png);
+  record.png = std::move(png);
+  record.width = info.width_px;
+  record.height = info.height_px;
+  record.px_per_mm = info.px_per_mm;
+  record.origin_u = info.origin_px.x();
+  record.origin_v = info.origin_px.y();
+  return record;
+}
+
+// The offscreen renderer of this worker thread: a GL context belongs to the thread that made
+// it (render/renderer.h), and making one costs a few milliseconds.
+core::Result<render::Renderer*> ThreadRenderer() {
+  thread_local std::unique_ptr<render::Renderer> renderer;
+  if (!renderer) {
+    POSEDB_ASSIGN_OR_RETURN(renderer, render::CreateOsMesaRenderer());
+  }
+  return renderer.get();
+}
+
+// Every picture of the part as records: three per pose, the overview and the contact sheet.
+core::Result<std::vector<storage::RenderRecord>> RenderRecords(
+    const std::string& model_id, const geometry::PartAnalysis& analysis,
+    const render::PartRenderOptions& options) {
+  POSEDB_ASSIGN_OR_RETURN(render::Renderer * renderer, ThreadRenderer());
+  POSEDB_ASSIGN_OR_RETURN(const render::PartRenders renders,
+                          render::RenderPart(*renderer, analysis, options));
+  POSEDB_ASSIGN_OR_RETURN(render::PartPngs pngs, render::EncodePartRenders(renders));
+  std::vector<storage::RenderRecord> records;
+  for (size_t i = 0; i < pngs.poses.size(); ++i) {
+    render::PosePngs& pose = pngs.poses[i];
+    const int index = analysis.poses.poses[i].index;
+    records.push_back(RenderRecordOf(model_id, index, "shaded", std::move(pose.shaded), pose.info));
+    records.push_back(RenderRecordOf(model_id, index, "mask", std::move(pose.mask), pose.info));
+    records.push_back(RenderRecordOf(model_id, index, "height", std::move(pose.height), pose.info));
+  }
+  render::RenderInfo overview;
+  overview.width_px = renders.overview.width;
+  overview.height_px = renders.overview.height;
+  records.push_back(RenderRecordOf(model_id, -1, "overview", std::move(pngs.overview), overview));
+  render::RenderInfo sheet;
+  sheet.width_px = renders.contact_sheet.width;
+  sheet.height_px = renders.contact_sheet.height;
+  records.push_back(
+      RenderRecordOf(model_id, -1, "contact-sheet", std::move(pngs.contact_sheet), sheet));
+  return records;
 }
 
 }  // namespace
@@ -52,8 +111,10 @@ core::Status RunPosesJob(JobContext& context, const ResultCodec& codec,
   for (const geometry::Pose& pose : analysis.poses.poses) {
     results.poses.push_back(PoseRecordOf(model.id, pose, codec));
   }
+  POSEDB_ASSIGN_OR_RETURN(results.renders, RenderRecords(model.id, analysis, options.render));
   results.job_result_json = "{\"model_id\":\"" + model.id +
-                            "\",\"poses\":" + std::to_string(results.poses.size()) + "}";
+                            "\",\"poses\":" + std::to_string(results.poses.size()) +
+                            ",\"images\":" + std::to_string(results.renders.size()) + "}";
   POSEDB_RETURN_IF_ERROR(context.Progress(0.95));
   return context.CompletePoses(results);
 }

@@ -5,5 +5,5 @@ posedb_test(NAME cli_tests
 
 posedb_test(NAME server_tests
   SRCS server_test.cc
-  DEPS posedb::test_support nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
+  DEPS posedb::test_support nlohmann_json::nlohmann_json PkgConfig::HTTPLIB ${OpenCV_LIBS}
   LABELS integration)

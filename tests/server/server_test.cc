@@ -16,7 +16,9 @@
 #include "tests/support/test_paths.h"
 
 #include <gtest/gtest.h>
-#include <httplib.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "api/httplib_include.h"
 #include <nlohmann/json.hpp>
 
 namespace posedb {
@@ -125,6 +127,47 @@ TEST_F(ServerTest, RawUploadIsComputedAndItsPosesEqualTheCli) {
   }
   const json one = Body(client_->Get("/v1/models/" + model_id + "/poses/3"));
   EXPECT_EQ(one["transform"], cli_poses[3]["transform"]);
+}
+
+TEST_F(ServerTest, EveryImageDecodesWithItsDeclaredSize) {
+  const json created = Upload(testing::EncodeBinaryStl(testing::LBracket(50, 30, 5, 20)));
+  ASSERT_EQ(WaitForJob(*client_, created["job"]["id"])["state"], "succeeded");
+  const std::string id = created["model"]["id"];
+  const json poses = Body(client_->Get("/v1/models/" + id + "/poses"))["poses"];
+  ASSERT_EQ(poses.size(), 5u);
+  for (const json& pose : poses) {
+    const json& render = pose["render"];
+    EXPECT_GT(render["px_per_mm"].get<double>(), 0);
+    for (const char* kind : {"shaded", "mask", "height"}) {
+      const std::string url = pose["images"][kind];
+      auto res = client_->Get(url);
+      ASSERT_TRUE(res);
+      ASSERT_EQ(res->status, 200) << url;
+      EXPECT_EQ(res->get_header_value("Content-Type"), "image/png");
+      const std::vector<uchar> bytes(res->body.begin(), res->body.end());
+      const cv::Mat image = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
+      ASSERT_FALSE(image.empty()) << url;
+      EXPECT_EQ(image.cols, render["width"]);
+      EXPECT_EQ(image.rows, render["height"]);
+      EXPECT_EQ(image.depth(), std::string(kind) == "height" ? CV_16U : CV_8U) << kind;
+      if (std::string(kind) == "mask") {
+        // The mask is exact: 0 or 255, and the part covers some of it.
+        EXPECT_EQ(cv::countNonZero(image == 0) + cv::countNonZero(image == 255),
+                  image.rows * image.cols);
+        EXPECT_GT(cv::countNonZero(image), 1000);
+      }
+      auto cached = client_->Get(url, {{"If-None-Match", res->get_header_value("ETag")}});
+      ASSERT_TRUE(cached);
+      EXPECT_EQ(cached->status, 304);
+    }
+  }
+  for (const char* picture : {"/overview.png", "/contact-sheet.png"}) {
+    auto res = client_->Get("/v1/models/" + id + picture);
+    ASSERT_TRUE(res);
+    ASSERT_EQ(res->status, 200) << picture;
+    const std::vector<uchar> bytes(res->body.begin(), res->body.end());
+    EXPECT_GT(cv::imdecode(bytes, cv::IMREAD_COLOR).cols, 200) << picture;
+  }
 }
 
 TEST_F(ServerTest, MultipartUploadTakesNameAndFormatFromTheFile) {

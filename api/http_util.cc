@@ -1,0 +1,84 @@
+#include "api/http_util.h"
+
+#include <random>
+
+namespace posedb::api {
+
+using httplib::Request;
+using httplib::Response;
+using Json = nlohmann::ordered_json;
+
+RequestScope& CurrentRequest() {
+  thread_local RequestScope scope;
+  return scope;
+}
+
+
+void ReplyJson(Response& res, int status, const Json& body) {
+  res.status = status;
+  res.set_content(body.dump(), "application/json");
+}
+
+void ReplyProblem(Response& res, const Problem& problem) {
+  res.status = problem.status;
+  res.set_content(ProblemBody(problem), std::string(kProblemJson));
+}
+
+void ReplyStatus(Response& res, const core::Status& status) {
+  ReplyProblem(res, ProblemFor(status));
+}
+
+std::optional<std::string> Param(const Request& req, const std::string& name) {
+  if (!req.has_param(name)) return std::nullopt;
+  return req.get_param_value(name);
+}
+
+core::Result<int> IntParam(const Request& req, const std::string& name, int fallback, int lo,
+                           int hi) {
+  const auto text = Param(req, name);
+  if (!text) return fallback;
+  char* end = nullptr;
+  const long value = std::strtol(text->c_str(), &end, 10);
+  if (text->empty() || *end != '\0' || value < lo || value > hi) {
+    return core::InvalidArgumentError(name, "query parameter '" + name + "' must be an integer from " +
+                                                std::to_string(lo) + " to " + std::to_string(hi));
+  }
+  return static_cast<int>(value);
+}
+
+std::string RandomHex(int bytes) {
+  thread_local std::random_device device;
+  std::string hex;
+  static constexpr char kHex[] = "0123456789abcdef";
+  for (int i = 0; i < bytes; ++i) {
+    const unsigned value = device() & 0xff;
+    hex += kHex[value >> 4];
+    hex += kHex[value & 0xf];
+  }
+  return hex;
+}
+
+// Strong ETag validation: 304 when the client already has these bytes.
+bool NotModified(const Request& req, Response& res, const std::string& sha256) {
+  const std::string etag = "\"" + sha256 + "\"";
+  res.set_header("ETag", etag);
+  res.set_header("Cache-Control", "no-cache");
+  const std::string wanted = req.get_header_value("If-None-Match");
+  if (!wanted.empty() && (wanted == etag || wanted == "*")) {
+    res.status = 304;
+    return true;
+  }
+  return false;
+}
+
+
+httplib::Server::Handler Wrap(std::string route_label, StatusHandler handler) {
+  return [route_label = std::move(route_label), handler = std::move(handler)](const Request& req,
+                                                                            Response& res) {
+    CurrentRequest().route = route_label;
+    const core::Status status = handler(req, res);
+    if (!status.ok()) ReplyStatus(res, status);
+  };
+}
+
+}  // namespace posedb::api

@@ -1,0 +1,50 @@
+#pragma once
+
+#include <chrono>
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "api/httplib_include.h"
+#include <nlohmann/json.hpp>
+
+#include "api/problem.h"
+#include "core/result.h"
+
+// What every route handler shares: replies, query parameters, ETags, and the wrapper that
+// labels a route for metrics and turns a Status into problem+json. Internal to api/.
+namespace posedb::api {
+
+// cpp-httplib keeps its listening socket protected; the backlog it passes to listen(2) is a
+// compile-time 5 in Debian's build, so posedb calls listen(2) again with its own.
+class HttpServer : public httplib::Server {
+ public:
+  int listening_socket() const { return svr_sock_; }
+};
+
+// Per-request bookkeeping: a server thread serves one request at a time.
+struct RequestScope {
+  std::chrono::steady_clock::time_point start;
+  std::string route = "unmatched";
+};
+RequestScope& CurrentRequest();
+
+void ReplyJson(httplib::Response& res, int status, const nlohmann::ordered_json& body);
+void ReplyProblem(httplib::Response& res, const Problem& problem);
+void ReplyStatus(httplib::Response& res, const core::Status& status);
+
+std::optional<std::string> Param(const httplib::Request& req, const std::string& name);
+// An integer query parameter in [lo, hi]; kInvalidArgument naming it otherwise.
+core::Result<int> IntParam(const httplib::Request& req, const std::string& name, int fallback,
+                           int lo, int hi);
+
+// Sets the strong ETag of `sha256`; true (and a 304) when the client has these bytes.
+bool NotModified(const httplib::Request& req, httplib::Response& res, const std::string& sha256);
+
+std::string RandomHex(int bytes);
+
+// A handler that returns a Status; errors become problem+json.
+using StatusHandler = std::function<core::Status(const httplib::Request&, httplib::Response&)>;
+httplib::Server::Handler Wrap(std::string route_label, StatusHandler handler);
+
+}  // namespace posedb::api

@@ -1,0 +1,15 @@
+# Render depends on geometry and core. OSMesa lives only in osmesa_renderer.cc, OpenGL only in
+# the .cc files of this folder, OpenCV (PNG encoding, text) only here and in vision/
+# (STYLE.md rule 3).
+posedb_library(NAME render
+  SRCS
+    gl_renderer.cc
+    osmesa_renderer.cc
+    top_view.cc
+    overview.cc
+    contact_sheet.cc
+    png.cc
+    part_renders.cc
+  DEPS posedb::geometry posedb::core Eigen3::Eigen
+  PRIVATE_DEPS PkgConfig::OSMESA ${OpenCV_LIBS})
+target_include_directories(posedb_render PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -1,0 +1,79 @@
+#pragma once
+
+#include <span>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "core/result.h"
+#include "geometry/stable_poses.h"
+#include "render/image.h"
+#include "render/renderer.h"
+
+// Orthographic top views of a part in its poses: what a camera straight above the table sees
+// (DESIGN.md section 3). These images are what matching compares against, so their geometry is
+// exact: a pixel is part of the silhouette exactly when its centre is covered.
+namespace posedb::render {
+
+// How big the pictures are. Give a scale, a size, both, or neither:
+//   px_per_mm only      the size follows: the largest pose plus the margin on each side;
+//   width_px x height_px the scale follows: the largest pose fits inside the margins;
+//   both                fixed; kInvalidArgument "does_not_fit" when the largest pose does not;
+//   neither             the scale that makes the longer image side `fit_px`.
+// Every pose of a part gets the same scale and the same image size.
+struct TopViewOptions {
+  double px_per_mm = 0;  // 0: chosen
+  int width_px = 0;      // 0 (with height_px 0): chosen
+  int height_px = 0;
+  int margin_px = 8;
+  int fit_px = 512;
+};
+
+// Scale and placement of one picture (DESIGN.md section 3): rest-frame point (x, y) lies at the
+// continuous pixel position (u0 + x * px_per_mm, v0 - y * px_per_mm), the image's top-left
+// corner being (0, 0) and pixel centres at half-integers. The rest-frame origin (below the COM)
+// is at origin_px. Image +x is rest +x, image +y (down) is rest -y: never mirrored.
+struct RenderInfo {
+  int width_px = 0;
+  int height_px = 0;
+  double px_per_mm = 0;
+  Eigen::Vector2d origin_px = Eigen::Vector2d::Zero();  // (u0, v0)
+};
+
+// The continuous pixel position of rest-frame point p_R (its z is ignored).
+Eigen::Vector2d PixelOf(const RenderInfo& info, const Eigen::Vector3d& p_R);
+
+// One RenderInfo per pose, in the order of `poses`: one scale and size for all, each pose's
+// projected hull (pose.X_RM * hull_M) centred in its picture. kInvalidArgument "no_poses" for
+// an empty hull or pose list, "bad_scale" for a scale that is not positive and finite,
+// "bad_size" for a size given on one side only, a negative margin, or a side outside
+// [2 * margin + 1, kMaxImageSide] (also when the scale asks for one), "does_not_fit" (above).
+// Thread-safe.
+core::Result<std::vector<RenderInfo>> PlanTopViews(std::span<const Eigen::Vector3d> hull_M,
+                                                   std::span<const geometry::Pose> poses,
+                                                   const TopViewOptions& options);
+
+// The orthographic camera of `info`, looking down -z of the rest frame, with depth 0 at
+// z = z_max_mm and 1 at z = z_min_mm.
+Camera TopViewCamera(const RenderInfo& info, double z_min_mm, double z_max_mm);
+
+// The three pictures of one pose, all from one exact (not antialiased) draw.
+struct TopView {
+  RenderInfo info;
+  // Lambert plus ambient, white part, light from above (tilted a little toward the image's
+  // top-left, so slopes read): 8-bit gray on black; zero exactly where `mask` is zero.
+  GrayImage shaded;
+  // 255 where the part covers the pixel centre, else 0.
+  GrayImage mask;
+  // Height of the visible surface above the table (rest-frame z) in units of 0.01 mm, rounded:
+  // 0 where `mask` is 0, at least 1 where it is 255, clamped at 65535 (655.35 mm).
+  HeightImage height;
+};
+
+// Draws `mesh` (uploaded to `renderer`) moved into the rest frame by X_RM. Errors as
+// Renderer::Draw. Thread-safety: the renderer's (renderer.h).
+core::Result<TopView> RenderTopView(Renderer& renderer, const MeshHandle& mesh,
+                                    const Eigen::Isometry3d& X_RM, const RenderInfo& info);
+
+}  // namespace posedb::render

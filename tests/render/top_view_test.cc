@@ -1,0 +1,260 @@
+// Top views measured against geometry: areas, heights, the analytic silhouette of every pose,
+// and where the rest-frame origin falls (DESIGN.md section 3).
+#include "render/top_view.h"
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <set>
+
+#include <gtest/gtest.h>
+
+#include "geometry/part_analysis.h"
+#include "tests/render/picture_checks.h"
+#include "tests/support/shapes.h"
+
+namespace posedb::render {
+namespace {
+
+namespace shapes = ::posedb::testing;
+using testing::AnalyzeShape;
+using testing::CountNonZero;
+using testing::IoU;
+
+// Renders every pose of `analysis` with `options`; one upload of the mesh.
+std::vector<TopView> RenderAll(Renderer& renderer, const geometry::PartAnalysis& analysis,
+                               const TopViewOptions& options) {
+  const auto infos = PlanTopViews(analysis.hull.vertices, analysis.poses.poses, options);
+  EXPECT_TRUE(infos.ok()) << infos.status();
+  if (!infos.ok()) return {};
+  const auto mesh = renderer.AddMesh(analysis.loaded.mesh, {}, {});
+  EXPECT_TRUE(mesh.ok()) << mesh.status();
+  if (!mesh.ok()) return {};
+  std::vector<TopView> views;
+  for (size_t i = 0; i < infos->size(); ++i) {
+    auto view = RenderTopView(renderer, *mesh, analysis.poses.poses[i].X_RM, (*infos)[i]);
+    EXPECT_TRUE(view.ok()) << view.status();
+    if (view.ok()) views.push_back(std::move(*view));
+  }
+  return views;
+}
+
+// Which rest-frame axis the box stands on: its height is the edge along the support normal.
+double BoxHeightMm(const Eigen::Vector3d& normal_M) {
+  const Eigen::Vector3d n = normal_M.cwiseAbs();
+  return n.x() > 0.99 ? 30 : n.y() > 0.99 ? 20 : 10;
+}
+
+class BoxTopViewTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    analysis_ = AnalyzeShape(shapes::Box(30, 20, 10));
+    ASSERT_EQ(analysis_.poses.poses.size(), 6u);
+    renderer_ = testing::NewRenderer();
+    ASSERT_NE(renderer_, nullptr);
+    views_ = RenderAll(*renderer_, analysis_, {.px_per_mm = 10});
+    ASSERT_EQ(views_.size(), 6u);
+  }
+  geometry::PartAnalysis analysis_;
+  std::unique_ptr<Renderer> renderer_;
+  std::vector<TopView> views_;
+};
+
+TEST_F(BoxTopViewTest, MaskAreaIsTheFootprintInEveryPose) {
+  // Footprint seen from above: the two edges other than the height, at 10 px/mm.
+  const std::map<int, int> expected_px = {{10, 300 * 200}, {20, 300 * 100}, {30, 200 * 100}};
+  for (size_t i = 0; i < views_.size(); ++i) {
+    const double h = BoxHeightMm(analysis_.poses.poses[i].normal_M);
+    const int area = CountNonZero(views_[i].mask);
+    EXPECT_NEAR(area, expected_px.at(static_cast<int>(h)),
+                0.01 * expected_px.at(static_cast<int>(h)))
+        << "pose " << i << " height " << h;
+    // The pixel rule makes an axis-aligned rectangle of whole pixels exact.
+    EXPECT_EQ(area, expected_px.at(static_cast<int>(h))) << "pose " << i;
+  }
+}
+
+TEST_F(BoxTopViewTest, TallestPosesReadTheirHeightOnTop) {
+  int checked_10mm = 0;
+  for (size_t i = 0; i < views_.size(); ++i) {
+    const int expected =
+        static_cast<int>(std::lround(BoxHeightMm(analysis_.poses.poses[i].normal_M) * 100));
+    std::set<int> values;
+    for (size_t p = 0; p < views_[i].height.pixels.size(); ++p) {
+      if (views_[i].mask.pixels[p] != 0) {
+        values.insert(views_[i].height.pixels[p]);
+      } else {
+        EXPECT_EQ(views_[i].height.pixels[p], 0);
+      }
+    }
+    EXPECT_EQ(values, std::set<int>{expected}) << "pose " << i;
+    checked_10mm += expected == 1000;
+  }
+  EXPECT_EQ(checked_10mm, 2);  // both 10 mm high poses (normal +z and -z) read 10.00 mm
+}
+
+TEST_F(BoxTopViewTest, OriginPixelIsWhereTheCentreOfMassProjects) {
+  for (size_t i = 0; i < views_.size(); ++i) {
+    const TopView& view = views_[i];
+    const Eigen::Vector3d com_R = analysis_.poses.poses[i].X_RM * analysis_.mass.center_of_mass_mm;
+    const Eigen::Vector2d com_px = PixelOf(view.info, com_R);
+    EXPECT_NEAR((com_px - view.info.origin_px).norm(), 0, 1e-6);
+    // For a box the COM is above the middle of the footprint: the mask's centroid.
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    int n = 0;
+    for (int v = 0; v < view.mask.height; ++v) {
+      for (int u = 0; u < view.mask.width; ++u) {
+        if (view.mask.at(u, v) == 0) continue;
+        sum += Eigen::Vector2d(u + 0.5, v + 0.5);
+        ++n;
+      }
+    }
+    EXPECT_NEAR((sum / n - view.info.origin_px).norm(), 0, 0.5) << "pose " << i;
+  }
+}
+
+TEST_F(BoxTopViewTest, OneScaleAndSizeForAllPosesWithTheLongEdgeAlongX) {
+  for (const TopView& view : views_) {
+    EXPECT_EQ(view.info.px_per_mm, 10);
+    EXPECT_EQ(view.info.width_px, 300 + 2 * 8);
+    EXPECT_EQ(view.info.height_px, 200 + 2 * 8);
+  }
+  // The canonical frame puts the principal axis along +x: 300 px wide, 200 px tall.
+  const TopView& flat = views_[0];
+  ASSERT_EQ(BoxHeightMm(analysis_.poses.poses[0].normal_M), 10);
+  int columns = 0, rows = 0;
+  for (int u = 0; u < flat.mask.width; ++u) columns += flat.mask.at(u, flat.mask.height / 2) != 0;
+  for (int v = 0; v < flat.mask.height; ++v) rows += flat.mask.at(flat.mask.width / 2, v) != 0;
+  EXPECT_EQ(columns, 300);
+  EXPECT_EQ(rows, 200);
+}
+
+TEST_F(BoxTopViewTest, ShadedIsNonBlackExactlyOnTheMask) {
+  for (const TopView& view : views_) {
+    for (size_t p = 0; p < view.mask.pixels.size(); ++p) {
+      EXPECT_EQ(view.shaded.pixels[p] != 0, view.mask.pixels[p] != 0);
+      EXPECT_TRUE(view.mask.pixels[p] == 0 || view.mask.pixels[p] == 255);
+    }
+  }
+}
+
+class LBracketTopViewTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    analysis_ = AnalyzeShape(shapes::LBracket(50, 30, 5, 20));
+    ASSERT_GE(analysis_.poses.poses.size(), 4u);
+    renderer_ = testing::NewRenderer();
+    ASSERT_NE(renderer_, nullptr);
+    views_ = RenderAll(*renderer_, analysis_, {.px_per_mm = 10});
+    ASSERT_EQ(views_.size(), analysis_.poses.poses.size());
+  }
+  geometry::PartAnalysis analysis_;
+  std::unique_ptr<Renderer> renderer_;
+  std::vector<TopView> views_;
+};
+
+// The mask equals the analytic projection (computed here from X_RM, px_per_mm and origin_px
+// alone): any mirroring, rotation or offset in the renderer would break it.
+TEST_F(LBracketTopViewTest, MaskIsTheAnalyticProjectionInEveryPose) {
+  const auto& poses = analysis_.poses.poses;
+  for (size_t i = 0; i < views_.size(); ++i) {
+    SCOPED_TRACE("pose " + std::to_string(i));
+    const GrayImage silhouette =
+        testing::ProjectedSilhouette(analysis_.loaded.mesh, poses[i].X_RM, views_[i].info);
+    const GrayImage hull =
+        testing::ProjectedConvexHull(analysis_.hull.vertices, poses[i].X_RM, views_[i].info);
+    const double iou_mesh = IoU(views_[i].mask, silhouette);
+    const double iou_hull = IoU(views_[i].mask, hull);
+    std::printf("pose %zu normal (%.2f %.2f %.2f): IoU mesh %.5f hull %.5f mirrored %.3f\n", i,
+                poses[i].normal_M.x(), poses[i].normal_M.y(), poses[i].normal_M.z(), iou_mesh,
+                iou_hull, IoU(testing::Mirrored(views_[i].mask), silhouette));
+    EXPECT_GT(iou_mesh, 0.999);
+    // Lying on an end face (normal along x) the L profile itself shows: its concave corner
+    // covers 375 of the hull's 937.5 mm^2. In every other pose the silhouette is convex.
+    if (std::abs(poses[i].normal_M.x()) > 0.99) {
+      EXPECT_NEAR(iou_hull, 375 / 937.5, 0.01);
+      EXPECT_NEAR(CountNonZero(views_[i].mask), 375 * 100, 0.01 * 375 * 100);
+      // The profile is asymmetric, so a mirrored picture would not match.
+      EXPECT_LT(IoU(testing::Mirrored(views_[i].mask), silhouette), 0.9);
+    } else {
+      EXPECT_GT(iou_hull, 0.99);
+    }
+  }
+}
+
+TEST_F(LBracketTopViewTest, HeightsAreTheAnalyticTopSurface) {
+  for (size_t i = 0; i < views_.size(); ++i) {
+    const HeightImage expected = testing::ProjectedHeights(
+        analysis_.loaded.mesh, analysis_.poses.poses[i].X_RM, views_[i].info);
+    int covered = 0, exact = 0;
+    for (size_t p = 0; p < expected.pixels.size(); ++p) {
+      if (views_[i].mask.pixels[p] == 0 || expected.pixels[p] == 0) continue;
+      ++covered;
+      exact += std::abs(views_[i].height.pixels[p] - expected.pixels[p]) <= 1;
+    }
+    ASSERT_GT(covered, 1000);
+    // Only pixel centres on a step's edge may see the lower side of the step.
+    EXPECT_GT(exact, 0.995 * covered) << "pose " << i;
+  }
+}
+
+TEST(TopViewPlanTest, SizeGivenFitsTheLargestPoseInsideTheMargins) {
+  const geometry::PartAnalysis a = AnalyzeShape(shapes::Box(30, 20, 10));
+  const auto infos = PlanTopViews(a.hull.vertices, a.poses.poses,
+                                  {.width_px = 400, .height_px = 300, .margin_px = 8});
+  ASSERT_TRUE(infos.ok()) << infos.status();
+  for (const RenderInfo& info : *infos) {
+    EXPECT_EQ(info.width_px, 400);
+    EXPECT_EQ(info.height_px, 300);
+    // 30 mm along x into 384 px limits the scale (20 mm into 284 px would allow more).
+    EXPECT_DOUBLE_EQ(info.px_per_mm, 384.0 / 30);
+  }
+}
+
+TEST(TopViewPlanTest, NeitherScaleNorSizeMakesTheLongerSideFitPx) {
+  const geometry::PartAnalysis a = AnalyzeShape(shapes::Box(30, 20, 10));
+  const auto infos = PlanTopViews(a.hull.vertices, a.poses.poses, {.fit_px = 256});
+  ASSERT_TRUE(infos.ok()) << infos.status();
+  EXPECT_EQ((*infos)[0].width_px, 256);
+  EXPECT_EQ((*infos)[0].height_px, 8 + 160 + 8);
+  EXPECT_DOUBLE_EQ((*infos)[0].px_per_mm, 240.0 / 30);
+}
+
+TEST(TopViewPlanTest, BadOptionsAreRefusedWithTheirReason) {
+  const geometry::PartAnalysis a = AnalyzeShape(shapes::Box(30, 20, 10));
+  const auto& hull = a.hull.vertices;
+  const auto& poses = a.poses.poses;
+  const auto reason = [&](const TopViewOptions& o) {
+    const auto r = PlanTopViews(hull, poses, o);
+    EXPECT_FALSE(r.ok());
+    if (!r.ok()) {
+      EXPECT_EQ(r.status().code(), core::StatusCode::kInvalidArgument);
+    }
+    return r.ok() ? std::string("ok") : r.status().reason();
+  };
+  EXPECT_EQ(reason({.px_per_mm = -1}), "bad_scale");
+  EXPECT_EQ(reason({.px_per_mm = NAN}), "bad_scale");
+  EXPECT_EQ(reason({.width_px = 100}), "bad_size");
+  EXPECT_EQ(reason({.width_px = 10, .height_px = 10, .margin_px = 8}), "bad_size");
+  EXPECT_EQ(reason({.px_per_mm = 1000}), "bad_size");  // 30,000 px wide
+  EXPECT_EQ(reason({.px_per_mm = 10, .width_px = 200, .height_px = 200}), "does_not_fit");
+  const auto empty = PlanTopViews(hull, {}, {});
+  ASSERT_FALSE(empty.ok());
+  EXPECT_EQ(empty.status().reason(), "no_poses");
+}
+
+TEST(TopViewCameraTest, MapsRestPointsToTheirDocumentedPixels) {
+  RenderInfo info{.width_px = 200, .height_px = 100, .px_per_mm = 4, .origin_px = {60.25, 70.5}};
+  const Camera camera = TopViewCamera(info, -1, 9);
+  const Eigen::Vector3d p_R(5, 3, 4);
+  const Eigen::Vector4d clip = camera.clip_from_world * p_R.homogeneous();
+  const double u = (clip.x() / clip.w() + 1) / 2 * info.width_px;
+  const double v = (1 - clip.y() / clip.w()) / 2 * info.height_px;
+  EXPECT_NEAR(u, 60.25 + 5 * 4, 1e-12);
+  EXPECT_NEAR(v, 70.5 - 3 * 4, 1e-12);
+  EXPECT_NEAR((clip.z() / clip.w() + 1) / 2, (9 - 4) / 10.0, 1e-12);  // depth 0 at the top
+}
+
+}  // namespace
+}  // namespace posedb::render
