@@ -494,8 +494,9 @@ components:
         type: {type: string, enum: [poses, drops]}
         state: {type: string, enum: [queued, running, succeeded, failed, canceled]}
         progress: {type: number, minimum: 0, maximum: 1}
-        attempts: {type: integer}
-        max_attempts: {type: integer}
+        attempts: {type: integer, description: Claims so far (retries and requeues after a lost worker).}
+        failures: {type: integer, description: Attempts that ended in an error.}
+        max_attempts: {type: integer, description: Failures allowed before the job fails.}
         cancel_requested: {type: boolean}
         error: {$ref: '#/components/schemas/ErrorSummary'}
         model_id: {type: [string, 'null']}

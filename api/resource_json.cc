@@ -66,6 +66,7 @@ nlohmann::ordered_json JobJson(const storage::JobRecord& j) {
       {"state", std::string(storage::JobStateName(j.state))},
       {"progress", j.progress},
       {"attempts", j.attempts},
+      {"failures", j.failures},
       {"max_attempts", j.max_attempts},
       {"cancel_requested", j.cancel_requested},
       {"error", error},

@@ -145,7 +145,7 @@ core::Status HandleUpload(RouteContext& ctx, const Request& req, Response& res,
   in.job.id = storage::NewId("j");
   in.job.type = storage::JobType::kPoses;
   in.job.model_id = in.model.id;
-  in.job.max_attempts = 3;
+  in.job.max_attempts = 5;
   in.job.created_ms = now;
   POSEDB_ASSIGN_OR_RETURN(const storage::CreatedModel created, ctx.store.CreateModel(in));
   if (created.created && ctx.hooks.job_queued) ctx.hooks.job_queued();

@@ -16,3 +16,10 @@ if(TARGET posedb_render)
   target_link_libraries(render_benchmark PRIVATE posedb::render posedb::geometry
                         posedb::test_support benchmark::benchmark)
 endif()
+
+# Drop-test throughput (physics/, Bullet): drops per second for 100- and 500-vertex hulls.
+if(TARGET posedb_physics)
+  add_executable(drop_benchmark drop_benchmark.cc)
+  target_link_libraries(drop_benchmark PRIVATE posedb::physics posedb::geometry
+                        posedb::test_support benchmark::benchmark)
+endif()

@@ -1,5 +1,8 @@
 #include "geometry/part_analysis.h"
 
+#include <future>
+#include <utility>
+
 #include "core/stopwatch.h"
 #include "geometry/mesh_topology.h"
 
@@ -53,13 +56,22 @@ core::Result<PartAnalysis> AnalyzePart(LoadedMesh loaded, const PartOptions& opt
   analysis.warnings = loaded.report.warnings;
   core::Stopwatch watch;
 
+  // The hull needs only the vertices, which orienting the mesh leaves alone: compute it on a
+  // second core meanwhile.
+  auto hull_task = std::async(std::launch::async, [&vertices = loaded.mesh.vertices] {
+    core::Stopwatch hull_watch;
+    core::Result<ConvexHull> hull = ConvexHullOf(vertices);
+    return std::make_pair(std::move(hull), hull_watch.ElapsedMs());
+  });
   std::vector<std::string> mass_warnings;
   core::Result<MassProperties> mesh_mass =
       MeshMass(loaded.mesh, loaded.report, options.density_kg_per_m3, mass_warnings);
   analysis.timings.mass_ms = watch.Lap();
-
-  POSEDB_ASSIGN_OR_RETURN(analysis.hull, ConvexHullOf(loaded.mesh.vertices));
-  analysis.timings.hull_ms = watch.Lap();
+  auto [hull, hull_ms] = hull_task.get();
+  POSEDB_RETURN_IF_ERROR(hull.status());
+  analysis.hull = std::move(*hull);
+  analysis.timings.hull_ms = hull_ms;
+  watch.Lap();
 
   if (mesh_mass.ok() && StrictlyInside(analysis.hull, mesh_mass->center_of_mass_mm)) {
     analysis.mass = *mesh_mass;

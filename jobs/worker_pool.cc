@@ -39,11 +39,11 @@ std::string ErrorJson(const core::Status& status) {
 
 }  // namespace
 
-bool Retryable(const core::Status& status, int attempt) {
+bool Retryable(const core::Status& status, int failures_before) {
   const std::string& reason = status.reason();
   if (reason == "parser_crashed" || reason == "parser_timeout" ||
       reason == "parser_memory_limit") {
-    return attempt < 2;
+    return failures_before == 0;
   }
   switch (status.code()) {
     case core::StatusCode::kUnavailable:
@@ -157,7 +157,8 @@ void WorkerPool::RunJob(const storage::Lease& lease) {
     const core::Status written = store_.AcknowledgeCancel(lease, now);
     Emit(lease.job, "canceled", written.ok() ? "" : written.ToString(), seconds);
   } else {
-    const bool retry = Retryable(status, lease.attempt) && lease.attempt < lease.job.max_attempts;
+    const bool retry =
+        Retryable(status, lease.job.failures) && lease.job.failures + 1 < lease.job.max_attempts;
     const core::Status written = store_.FailJob(lease, ErrorJson(status), retry,
                                                 now + RetryDelayMs(lease.attempt), now);
     Emit(lease.job, retry ? "retry" : "failed", status.ToString(), seconds);

@@ -42,9 +42,10 @@ struct JobEvent {
 };
 using JobObserver = std::function<void(const JobEvent& event)>;
 
-// Whether a failed attempt is worth another: transient errors are, invalid input is not, and
-// a parser that crashed or ran out of its limits gets one more try only.
-bool Retryable(const core::Status& status, int attempt);
+// Whether a failed attempt is worth another, given the failures before it: transient errors
+// are, invalid input is not, and a parser that crashed or ran out of its limits gets one more
+// try only.
+bool Retryable(const core::Status& status, int failures_before);
 // Back-off before attempt `attempt + 1`: 1 s, 2 s, 4 s, ... at most 60 s.
 storage::TimestampMs RetryDelayMs(int attempt);
 

@@ -11,5 +11,7 @@ posedb_library(NAME render
     png.cc
     part_renders.cc
   DEPS posedb::geometry posedb::core Eigen3::Eigen
-  PRIVATE_DEPS PkgConfig::OSMESA ${OpenCV_LIBS})
+  PRIVATE_DEPS opencv_core opencv_imgproc PNG::PNG ${CMAKE_DL_LIBS})
+# OSMesa's headers only: the library is opened at run time (osmesa_renderer.cc).
+target_include_directories(posedb_render PRIVATE ${OSMESA_INCLUDE_DIRS})
 target_include_directories(posedb_render PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -1,12 +1,10 @@
 #include "render/png.h"
 
-#include <exception>
+#include <png.h>
+
+#include <csetjmp>
+#include <string>
 #include <vector>
-
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
-#include "render/opencv_image.h"
 
 namespace posedb::render {
 namespace {
@@ -24,42 +22,51 @@ core::Status CheckImage(const Image<T, kChannels>& image) {
   return core::OkStatus();
 }
 
-core::Result<std::string> Encode(const cv::Mat& mat) {
-  std::vector<unsigned char> bytes;
-  try {
-    if (!cv::imencode(".png", mat, bytes,
-                      {cv::IMWRITE_PNG_COMPRESSION, kCompressionLevel, cv::IMWRITE_PNG_STRATEGY,
-                       cv::IMWRITE_PNG_STRATEGY_DEFAULT})) {
-      return core::InternalError("png_encode", "the PNG encoder failed");
-    }
-  } catch (const std::exception& e) {
-    return core::InternalError("png_encode", std::string("the PNG encoder failed: ") + e.what());
+void AppendToString(png_structp png, png_bytep data, png_size_t length) {
+  auto* out = static_cast<std::string*>(png_get_io_ptr(png));
+  out->append(reinterpret_cast<const char*>(data), length);
+}
+
+void NoFlush(png_structp) {}
+
+// libpng directly rather than OpenCV's imgcodecs: imgcodecs pulls in GDAL and a hundred more
+// libraries that cost every posedb process about 170 ms to load.
+template <typename T, int kChannels>
+core::Result<std::string> Encode(const Image<T, kChannels>& image) {
+  POSEDB_RETURN_IF_ERROR(CheckImage(image));
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+  if (png == nullptr) return core::InternalError("png_encode", "libpng could not start");
+  png_infop info = png_create_info_struct(png);
+  std::string out;
+  // Row pointers live outside the setjmp scope so a longjmp cannot skip their destructors.
+  std::vector<png_bytep> rows(static_cast<size_t>(image.height));
+  if (info == nullptr || setjmp(png_jmpbuf(png))) {
+    png_destroy_write_struct(&png, &info);
+    return core::InternalError("png_encode", "the PNG encoder failed");
   }
-  return std::string(bytes.begin(), bytes.end());
+  png_set_write_fn(png, &out, AppendToString, NoFlush);
+  png_set_compression_level(png, kCompressionLevel);
+  constexpr int kBitDepth = sizeof(T) * 8;
+  constexpr int kColour = kChannels == 1 ? PNG_COLOR_TYPE_GRAY : PNG_COLOR_TYPE_RGB;
+  png_set_IHDR(png, info, static_cast<png_uint_32>(image.width),
+               static_cast<png_uint_32>(image.height), kBitDepth, kColour, PNG_INTERLACE_NONE,
+               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_write_info(png, info);
+  if constexpr (kBitDepth == 16) png_set_swap(png);  // PNG stores 16-bit samples big-endian
+  for (int v = 0; v < image.height; ++v) {
+    rows[v] = reinterpret_cast<png_bytep>(
+        const_cast<T*>(image.pixels.data() + static_cast<size_t>(v) * image.width * kChannels));
+  }
+  png_write_image(png, rows.data());
+  png_write_end(png, nullptr);
+  png_destroy_write_struct(&png, &info);
+  return out;
 }
 
 }  // namespace
 
-core::Result<std::string> EncodePng(const GrayImage& image) {
-  POSEDB_RETURN_IF_ERROR(CheckImage(image));
-  return Encode(internal::MatView(image));
-}
-
-core::Result<std::string> EncodePng(const HeightImage& image) {
-  POSEDB_RETURN_IF_ERROR(CheckImage(image));
-  return Encode(internal::MatView(image));
-}
-
-// OpenCV stores colour as B G R.
-core::Result<std::string> EncodePng(const RgbImage& image) {
-  POSEDB_RETURN_IF_ERROR(CheckImage(image));
-  cv::Mat bgr;
-  try {
-    cv::cvtColor(internal::MatView(image), bgr, cv::COLOR_RGB2BGR);
-  } catch (const std::exception& e) {
-    return core::InternalError("png_encode", std::string("colour conversion failed: ") + e.what());
-  }
-  return Encode(bgr);
-}
+core::Result<std::string> EncodePng(const GrayImage& image) { return Encode(image); }
+core::Result<std::string> EncodePng(const HeightImage& image) { return Encode(image); }
+core::Result<std::string> EncodePng(const RgbImage& image) { return Encode(image); }
 
 }  // namespace posedb::render

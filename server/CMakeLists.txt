@@ -1,4 +1,5 @@
-add_executable(posedb main.cc cli_common.cc cli_poses.cc cli_render.cc cli_drop.cc cli_serve.cc)
+add_executable(posedb main.cc cli_common.cc cli_poses.cc cli_render.cc cli_drop.cc cli_serve.cc
+               cli_backup.cc)
 target_link_libraries(posedb PRIVATE posedb::api posedb::jobs posedb::storage posedb::geometry
                       posedb::core)
 target_compile_definitions(posedb PRIVATE POSEDB_VERSION="${PROJECT_VERSION}")

@@ -36,6 +36,7 @@ std::vector<OptionSpec> Specs() {
       {"workers", true, "job worker threads (default: the number of cores)"},
       {"max-upload-mb", true, "largest accepted upload in MiB (default 256)"},
       {"grace-s", true, "seconds running jobs get to finish on shutdown (default 20)"},
+      {"lease-s", true, "job lease in seconds; a worker silent this long loses its job (default 15)"},
       {"help", false, "show this help"},
   };
 }
@@ -73,12 +74,14 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   const auto workers = args->GetInt("workers", cores);
   const auto max_upload_mb = args->GetInt("max-upload-mb", 256);
   const auto grace_s = args->GetInt("grace-s", 20);
-  for (const auto* value : {&port, &workers, &max_upload_mb, &grace_s}) {
+  const auto lease_s = args->GetInt("lease-s", 15);
+  for (const auto* value : {&port, &workers, &max_upload_mb, &grace_s, &lease_s}) {
     if (!value->ok()) return UsageError(value->status().message());
   }
   if (*port < 0 || *port > 65535) return UsageError("--port must be from 0 to 65535");
   if (*workers < 0 || *workers > 256) return UsageError("--workers must be from 0 to 256");
   if (*max_upload_mb < 1) return UsageError("--max-upload-mb must be at least 1");
+  if (*lease_s < 1 || *lease_s > 3600) return UsageError("--lease-s must be from 1 to 3600");
   const std::string db_path = args->Get("db").value_or("posedb.sqlite");
 
   const sigset_t signals = BlockShutdownSignals();
@@ -94,6 +97,9 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   jobs::WorkerPoolOptions pool_options;
   pool_options.workers = *workers;
   pool_options.instance_id = InstanceId();
+  pool_options.lease_ms = *lease_s * 1000LL;
+  // Renew several times per lease, so one slow renewal does not lose a healthy job.
+  pool_options.heartbeat = std::chrono::milliseconds(pool_options.lease_ms / 5);
   std::unique_ptr<api::ApiServer> api_server;
   jobs::WorkerPool pool(**store, std::move(handlers), pool_options,
                         [&api_server](const jobs::JobEvent& event) {

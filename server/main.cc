@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "jobs/mesh_parse_sandbox.h"
+#include "server/cli_backup.h"
 #include "server/cli_common.h"
 #include "server/cli_drop.h"
 #include "server/cli_poses.h"
@@ -23,6 +24,7 @@ constexpr std::string_view kUsage =
     "  poses MESH     stable poses of a part (--json for the JSON document)\n"
     "  render MESH    top-view images of every pose (--out DIR)\n"
     "  drop MESH      validate the poses with a simulated drop test\n"
+    "  backup OUT     a consistent copy of the database (--db FILE)\n"
     "  version        print the version\n"
     "\n"
     "Run 'posedb <command> --help' for a command's options.\n";
@@ -44,6 +46,7 @@ int main(int argc, char** argv) {
   }
   if (command == "serve") return posedb::server::RunServeCommand(args);
   if (command == "poses") return posedb::server::RunPosesCommand(args);
+  if (command == "backup") return posedb::server::RunBackupCommand(args);
   if (command == "render") return posedb::server::RunRenderCommand(args);
   if (command == "drop") return posedb::server::RunDropCommand(args);
   return posedb::server::UsageError("unknown command '" + command + "' (see 'posedb help')");

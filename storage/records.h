@@ -74,6 +74,9 @@ inline bool IsFinal(JobState state) {
          state == JobState::kCanceled;
 }
 
+// Claims beyond max_attempts that a job may use up by losing its lease (its server died).
+inline constexpr int kMaxLostLeases = 20;
+
 struct JobRecord {
   std::string id;
   JobType type = JobType::kPoses;
@@ -81,7 +84,8 @@ struct JobRecord {
   JobState state = JobState::kQueued;
   double progress = 0;
   int attempts = 0;      // claims so far; the fence of every state change
-  int max_attempts = 3;
+  int failures = 0;      // attempts that ended in an error (not a lost lease)
+  int max_attempts = 3;  // failures allowed; lost leases get kMaxLostLeases more claims
   std::string lease_owner;
   TimestampMs lease_expires_ms = 0;
   TimestampMs not_before_ms = 0;  // retry back-off

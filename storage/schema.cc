@@ -114,6 +114,11 @@ CREATE TABLE cameras (
   updated_ms INTEGER NOT NULL
 );
 )sql",
+      // 2: failed attempts counted apart from claims, so a server killed mid-job (its lease
+      // running out) does not use up the job's attempts the way a failing job does.
+      R"sql(
+ALTER TABLE jobs ADD COLUMN failures INTEGER NOT NULL DEFAULT 0;
+)sql",
   };
   return migrations;
 }

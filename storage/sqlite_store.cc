@@ -21,7 +21,7 @@ constexpr std::string_view kModelColumns =
 constexpr std::string_view kJobColumns =
     "id, type, model_id, state, progress, attempts, max_attempts, lease_owner, "
     "lease_expires_ms, not_before_ms, cancel_requested, params_json, result_json, error_json, "
-    "created_ms, started_ms, finished_ms";
+    "created_ms, started_ms, finished_ms, failures";
 constexpr std::string_view kPoseColumns =
     "model_id, idx, probability, normal_x, normal_y, normal_z, t00, t01, t02, t03, t10, t11, "
     "t12, t13, t20, t21, t22, t23, t30, t31, t32, t33, com_height_mm, tilt_deg, "
@@ -74,6 +74,7 @@ JobRecord ReadJob(const Statement& s) {
   j.created_ms = s.Int(14);
   j.started_ms = s.Int(15);
   j.finished_ms = s.Int(16);
+  j.failures = static_cast<int>(s.Int(17));
   return j;
 }
 
@@ -531,7 +532,14 @@ class SqliteStore final : public Store {
     POSEDB_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(*db));
     POSEDB_ASSIGN_OR_RETURN(const bool held, StillHeld(*db, lease));
     if (!held) return LeaseLost(lease);
-    if (retryable && lease.attempt < lease.job.max_attempts) {
+    POSEDB_ASSIGN_OR_RETURN(Statement count,
+                            db->Prepare("UPDATE jobs SET failures = failures + 1 WHERE id = ?1 "
+                                        "RETURNING failures"));
+    count.Bind(1, lease.job.id);
+    POSEDB_ASSIGN_OR_RETURN(const bool counted, count.Step());
+    const int failures = counted ? static_cast<int>(count.Int(0)) : lease.job.max_attempts;
+    POSEDB_RETURN_IF_ERROR(count.Run());
+    if (retryable && failures < lease.job.max_attempts) {
       POSEDB_ASSIGN_OR_RETURN(
           Statement retry,
           db->Prepare("UPDATE jobs SET state = 'queued', lease_owner = '', lease_expires_ms = 0, "
@@ -819,25 +827,29 @@ class SqliteStore final : public Store {
     POSEDB_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(*db));
     const std::string error =
         R"({"title":"Worker lost","detail":")" + why + R"("})";
+    // A lost lease is the server's misfortune, not the job's fault: it fails only when its
+    // claims run far past its attempts (a job that kills its server every time).
+    const std::string exhausted =
+        "(attempts >= max_attempts + " + std::to_string(kMaxLostLeases) + ")";
     POSEDB_ASSIGN_OR_RETURN(
         Statement failed_models,
         db->Prepare("UPDATE models SET status = 'failed', error_json = ?3, updated_ms = ?1 WHERE "
                     "id IN (SELECT model_id FROM jobs WHERE state = 'running' AND type = "
-                    "'poses' AND attempts >= max_attempts AND " + where + ")"));
+                    "'poses' AND " + exhausted + " AND " + where + ")"));
     failed_models.Bind(1, now_ms).Bind(2, owner).Bind(3, error);
     POSEDB_RETURN_IF_ERROR(failed_models.Run());
     POSEDB_ASSIGN_OR_RETURN(
         Statement requeued_models,
         db->Prepare("UPDATE models SET status = 'queued', updated_ms = ?1 WHERE id IN (SELECT "
-                    "model_id FROM jobs WHERE state = 'running' AND type = 'poses' AND "
-                    "attempts < max_attempts AND " + where + ")"));
+                    "model_id FROM jobs WHERE state = 'running' AND type = 'poses' AND NOT " +
+                    exhausted + " AND " + where + ")"));
     POSEDB_RETURN_IF_ERROR(requeued_models.Bind(1, now_ms).Bind(2, owner).Run());
     POSEDB_ASSIGN_OR_RETURN(
         Statement jobs,
-        db->Prepare("UPDATE jobs SET state = CASE WHEN attempts >= max_attempts THEN 'failed' "
-                    "ELSE 'queued' END, finished_ms = CASE WHEN attempts >= max_attempts THEN "
-                    "?1 ELSE 0 END, error_json = ?3, lease_owner = '', lease_expires_ms = 0 "
-                    "WHERE state = 'running' AND " + where));
+        db->Prepare("UPDATE jobs SET state = CASE WHEN " + exhausted + " THEN 'failed' ELSE "
+                    "'queued' END, finished_ms = CASE WHEN " + exhausted + " THEN ?1 ELSE 0 "
+                    "END, error_json = ?3, lease_owner = '', lease_expires_ms = 0 WHERE state = "
+                    "'running' AND " + where));
     POSEDB_RETURN_IF_ERROR(jobs.Bind(1, now_ms).Bind(2, owner).Bind(3, error).Run());
     const int count = static_cast<int>(db->Changes());
     POSEDB_RETURN_IF_ERROR(tx.Commit());

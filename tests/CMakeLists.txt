@@ -26,3 +26,13 @@ if(NODE_EXECUTABLE)
     LABELS integration
     TIMEOUT 300)
 endif()
+
+# Fault tests (tests/fault): SIGKILL during uploads and jobs, restarts, integrity checks. The
+# short form runs here; `tests/fault/kill_restart.sh 200` is the long run.
+find_program(SQLITE3_EXECUTABLE sqlite3)
+find_program(CURL_EXECUTABLE curl)
+if(SQLITE3_EXECUTABLE AND CURL_EXECUTABLE)
+  add_test(NAME FaultKillRestart COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/kill_restart.sh 20)
+  set_tests_properties(FaultKillRestart PROPERTIES
+    ENVIRONMENT "POSEDB_BINARY=$<TARGET_FILE:posedb>" LABELS fault TIMEOUT 600)
+endif()

@@ -2,6 +2,7 @@
 // database, spoken to over HTTP.
 #include <signal.h>
 
+#include <atomic>
 #include <chrono>
 #include <set>
 #include <string>
@@ -364,6 +365,52 @@ TEST(ServerRestartTest, SigkillDuringJobsLosesNoJob) {
   EXPECT_EQ(models.size(), jobs.size());
   const json all = json::parse(client.Get("/v1/jobs?limit=100")->body);
   EXPECT_EQ(all["jobs"].size(), jobs.size()) << "no job duplicated";
+}
+
+}  // namespace
+}  // namespace posedb
+
+namespace posedb {
+namespace {
+
+TEST(ServerBackupTest, BackupWhileServingIsConsistentAndComplete) {
+  testing::TempDir dir;
+  const std::string db = dir.File("posedb.sqlite");
+  ServerProcess server(db);
+  httplib::Client client("127.0.0.1", server.port());
+  std::vector<std::string> before;
+  for (int i = 0; i < 4; ++i) {
+    auto res = client.Post("/v1/models?name=b" + std::to_string(i), BoxStl(10 + i, 8, 6),
+                           "application/octet-stream");
+    ASSERT_TRUE(res);
+    before.push_back(json::parse(res->body)["model"]["id"]);
+  }
+  // Keep writing while the backup runs.
+  std::atomic<bool> stop{false};
+  std::thread writer([&] {
+    httplib::Client busy("127.0.0.1", server.port());
+    for (int i = 0; !stop.load() && i < 40; ++i) {
+      busy.Post("/v1/models?name=w" + std::to_string(i), BoxStl(20 + i, 9, 7),
+                "application/octet-stream");
+    }
+  });
+  const std::string copy = dir.File("copy.sqlite");
+  const auto backup = testing::RunCommand({testing::PosedbBinary(), "backup", "--db", db, copy});
+  stop.store(true);
+  writer.join();
+  ASSERT_EQ(backup.exit_code, 0) << backup.err;
+  EXPECT_NE(backup.out.find("integrity ok"), std::string::npos);
+  // The copy serves: every model acknowledged before the backup is in it.
+  ServerProcess restored(copy, {"--workers", "0"});
+  httplib::Client from_copy("127.0.0.1", restored.port());
+  for (const std::string& id : before) {
+    auto res = from_copy.Get("/v1/models/" + id);
+    ASSERT_TRUE(res);
+    EXPECT_EQ(res->status, 200) << id;
+  }
+  const auto again = testing::RunCommand({testing::PosedbBinary(), "backup", "--db", db, copy});
+  EXPECT_EQ(again.exit_code, 1);
+  EXPECT_NE(again.err.find("exists already"), std::string::npos) << again.err;
 }
 
 }  // namespace

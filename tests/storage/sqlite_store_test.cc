@@ -224,6 +224,22 @@ TEST_F(SqliteStoreTest, FailuresRetryWithBackOffThenFailTheModel) {
   EXPECT_EQ(model->error_json, R"({"title":"y"})");
 }
 
+TEST_F(SqliteStoreTest, LostLeasesDoNotUseUpAttemptsButAPoisonJobEnds) {
+  auto created = store_->CreateModel(Upload("part"));  // max_attempts 2
+  TimestampMs now = kNow;
+  const int claims_allowed = 2 + kMaxLostLeases;
+  for (int claim = 1; claim <= claims_allowed; ++claim) {
+    EXPECT_EQ(Claim("crashing-server", now).attempt, claim);
+    now += kLease + 1;
+    EXPECT_EQ(*store_->RequeueExpired(now), 1);
+    const JobState expected = claim < claims_allowed ? JobState::kQueued : JobState::kFailed;
+    EXPECT_EQ(store_->GetJob(created->job.id)->state, expected) << "claim " << claim;
+  }
+  const auto job = store_->GetJob(created->job.id);
+  EXPECT_EQ(job->failures, 0);
+  EXPECT_EQ(store_->GetModel(created->model.id)->status, ModelStatus::kFailed);
+}
+
 TEST_F(SqliteStoreTest, CancelStopsQueuedJobsAtOnceAndAsksRunningOnes) {
   auto a = store_->CreateModel(Upload("a"));
   auto b = store_->CreateModel(Upload("b"));

@@ -1,0 +1,48 @@
+# Shared by the fault tests: start and stop `posedb serve`, wait for jobs. Source it.
+set -euo pipefail
+
+: "${POSEDB_BINARY:?set POSEDB_BINARY to the posedb executable}"
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
+
+# start_server DB [serve options...]: sets $pid and $base.
+start_server() {
+  local db="$1"
+  shift
+  local out
+  out="$(mktemp)"
+  "$POSEDB_BINARY" serve --db "$db" --port 0 "$@" > "$out" 2>> "$db.log" &
+  pid=$!
+  for _ in $(seq 200); do
+    grep -q listening "$out" 2>/dev/null && break
+    sleep 0.05
+  done
+  grep -q listening "$out" || { echo "server did not start"; cat "$db.log"; exit 1; }
+  base="http://127.0.0.1:$(sed -E 's/.*:([0-9]+)$/\1/' "$out")"
+  rm -f "$out"
+}
+
+# upload NAME FILE [query]: prints the model id when the server acknowledged the upload.
+upload() {
+  local name="$1" file="$2" query="${3:-}"
+  local body
+  body="$(curl -s --max-time 10 -w '\n%{http_code}' --data-binary @"$file" \
+          "$base/v1/models?name=$name$query" 2>/dev/null)" || return 0
+  local code="${body##*$'\n'}"
+  if [[ "$code" == 202 || "$code" == 200 ]]; then
+    sed -E 's/.*"model":\{"id":"([^"]+)".*/\1/' <<<"${body%$'\n'*}"
+  fi
+}
+
+# wait_all_jobs_final SECONDS: until no job is queued or running.
+wait_all_jobs_final() {
+  local deadline=$((SECONDS + $1))
+  while ((SECONDS < deadline)); do
+    local jobs
+    jobs="$(curl -s "$base/v1/jobs?limit=500")"
+    if ! grep -qE '"state":"(queued|running)"' <<<"$jobs"; then return 0; fi
+    sleep 0.5
+  done
+  return 1
+}
+
+integrity() { sqlite3 "$1" "PRAGMA integrity_check;"; }
