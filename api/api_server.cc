@@ -3,6 +3,7 @@
 #include <sys/socket.h>
 
 #include <chrono>
+#include <set>
 
 #include "api/httplib_include.h"
 #include <nlohmann/json.hpp>
@@ -45,11 +46,24 @@ class ApiServer::Impl {
     // Multipart framing rides on top of the file itself.
     http.set_payload_max_length(options_.max_upload_bytes + (1 << 16));
 
-    http.set_pre_routing_handler([](const Request& req, Response& res) {
+    http.set_pre_routing_handler([this](const Request& req, Response& res) {
       CurrentRequest().start = std::chrono::steady_clock::now();
       CurrentRequest().route = "unmatched";
-      return Screen(req, res) ? httplib::Server::HandlerResponse::Unhandled
-                              : httplib::Server::HandlerResponse::Handled;
+      const bool pass = Screen(req, res);
+      if (!pass && BodyPending(req)) res.set_header("Connection", "close");
+      return pass ? httplib::Server::HandlerResponse::Unhandled
+                  : httplib::Server::HandlerResponse::Handled;
+    });
+    // A client that asks before sending its body (curl does for large uploads) hears a refusal
+    // before it sends a byte of it; otherwise it would learn of the 413 only after
+    // writing the whole body, or from a reset connection.
+    http.set_expect_100_continue_handler([this](const Request& req, Response& res) {
+      CurrentRequest().start = std::chrono::steady_clock::now();
+      CurrentRequest().route = "unmatched";
+      // The pre-routing handler screens the request again when the body has come.
+      if (Screen(req, res)) return 100;
+      res.set_header("Connection", "close");
+      return res.status;
     });
     http.set_error_handler([](const Request& req, Response& res) {
       if (!res.body.empty()) return;
@@ -80,37 +94,96 @@ class ApiServer::Impl {
       ReplyProblem(res, problem);
     });
     http.set_logger([this](const Request& req, const Response& res) {
+      // A request httplib could not parse never reached the pre-routing handler: it has no
+      // start time of its own, and its method and path are whatever bytes came.
+      RequestScope& scope = CurrentRequest();
+      const bool screened = scope.start != std::chrono::steady_clock::time_point{};
       const double seconds =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - CurrentRequest().start).count();
-      metrics_.ObserveRequest(CurrentRequest().route, req.method, res.status, seconds);
-      POSEDB_LOG(Info) << req.method << " " << req.path << " " << res.status << " "
-                       << static_cast<int>(seconds * 1e6) / 1000.0 << "ms " << res.body.size()
-                       << "B " << req.remote_addr;
+          screened ? std::chrono::duration<double>(std::chrono::steady_clock::now() - scope.start).count()
+                   : 0.0;
+      metrics_.ObserveRequest(screened ? scope.route : "unparsed", req.method, res.status, seconds);
+      POSEDB_LOG(Info) << LogSafe(req.method) << " " << LogSafe(req.path) << " " << res.status
+                       << " " << static_cast<int>(seconds * 1e6) / 1000.0 << "ms "
+                       << res.body.size() << "B " << req.remote_addr;
+      scope.start = {};
     });
   }
 
-  // Refuses requests that could desynchronise a keep-alive connection or ask for what the API
-  // does not do. Returns false when it answered.
-  static bool Screen(const Request& req, Response& res) {
-    const bool bodiless = req.method == "GET" || req.method == "HEAD" || req.method == "OPTIONS";
-    const bool has_body = req.has_header("Transfer-Encoding") ||
-                          (req.has_header("Content-Length") &&
-                           req.get_header_value("Content-Length") != "0");
-    if (bodiless && has_body) {
-      res.set_header("Connection", "close");
-      ReplyProblem(res, MakeProblem(400, "body_not_allowed",
-                                    req.method + " requests carry no body"));
+  // Request text as it may go into a log line: control bytes and non-ASCII as \xHH (no forged
+  // lines, no terminal escapes), at most 256 characters.
+  static std::string LogSafe(std::string_view text) {
+    static constexpr char kHex[] = "0123456789abcdef";
+    std::string out;
+    for (const char c : text.substr(0, 256)) {
+      const auto byte = static_cast<unsigned char>(c);
+      if (byte >= 0x20 && byte < 0x7f && byte != '\\') {
+        out += c;
+      } else {
+        out += {'\\', 'x', kHex[byte >> 4], kHex[byte & 15]};
+      }
+    }
+    if (text.size() > 256) out += "...";
+    return out;
+  }
+
+  static bool BodyPending(const Request& req) {
+    return req.has_header("Transfer-Encoding") ||
+           (req.has_header("Content-Length") && req.get_header_value("Content-Length") != "0");
+  }
+
+  // The largest body a route takes, and whether it may come chunked (uploads do;
+  // small JSON bodies must say their length).
+  std::pair<std::size_t, bool> BodyLimit(const Request& req) const {
+    if (req.method == "POST" && req.path == "/v1/models") return {options_.max_upload_bytes, true};
+    return {std::size_t{1} << 20, false};
+  }
+
+  // The request firewall, before any body is read: refuses what could desynchronise a
+  // keep-alive connection, oversize headers and bodies, and what the API does not do.
+  // Returns false when it answered.
+  bool Screen(const Request& req, Response& res) const {
+    auto refuse = [&res](int status, const char* reason, std::string detail) {
+      ReplyProblem(res, MakeProblem(status, reason, std::move(detail)));
       return false;
+    };
+    if (req.target.size() > 4096) return refuse(414, "uri_too_long", "the request target is too long");
+    if (req.headers.size() > 64) return refuse(431, "too_many_headers", "more than 64 header fields");
+    for (const auto& [name, value] : req.headers) {
+      if (name.size() + value.size() > 8192) {
+        return refuse(431, "header_too_large", "header " + name + " is too large");
+      }
+    }
+    static const std::set<std::string> kMethods = {"GET", "HEAD", "POST", "PUT", "DELETE",
+                                                   "OPTIONS"};
+    if (!kMethods.count(req.method)) {
+      return refuse(405, "method_not_allowed", req.method + " is not a method this API knows");
+    }
+    const bool bodiless = req.method == "GET" || req.method == "HEAD" || req.method == "OPTIONS";
+    if (bodiless && BodyPending(req)) {
+      return refuse(400, "body_not_allowed", req.method + " requests carry no body");
     }
     if (req.has_header("Range")) {
-      ReplyProblem(res, MakeProblem(416, "range_not_supported", "Range requests are not supported"));
-      return false;
+      return refuse(416, "range_not_supported", "Range requests are not supported");
     }
-    if (req.method == "POST" && req.has_header("Content-Encoding")) {
-      res.set_header("Connection", "close");
-      ReplyProblem(res, MakeProblem(415, "content_encoding",
-                                    "compressed request bodies are not accepted; send the file as it is"));
-      return false;
+    if (!bodiless && req.has_header("Content-Encoding") &&
+        req.get_header_value("Content-Encoding") != "identity") {
+      return refuse(415, "content_encoding",
+                    "compressed request bodies are not accepted; send the file as it is");
+    }
+    const auto [limit, chunked_ok] = BodyLimit(req);
+    if (req.has_header("Transfer-Encoding") && !chunked_ok) {
+      return refuse(411, "length_required", "this route needs a Content-Length, not chunks");
+    }
+    if (req.has_header("Content-Length")) {
+      const std::string text = req.get_header_value("Content-Length");
+      char* end = nullptr;
+      const unsigned long long length = std::strtoull(text.c_str(), &end, 10);
+      if (text.empty() || *end != '\0') return refuse(400, "bad_length", "Content-Length is not a number");
+      if (length > limit) {
+        return refuse(413, "body_too_large",
+                      "the body is larger than the " + std::to_string(limit >> 10) +
+                          " KiB this route accepts");
+      }
     }
     return true;
   }

@@ -21,7 +21,7 @@ struct ApiOptions {
   int threads = 64;             // one per open connection; keep-alive connections hold one
   int listen_backlog = 1024;
   std::size_t max_upload_bytes = std::size_t{256} << 20;
-  int read_timeout_s = 30;
+  int read_timeout_s = 10;
   int write_timeout_s = 30;
   int keep_alive_timeout_s = 5;
   int keep_alive_max_requests = 1000;

@@ -2,6 +2,8 @@
 
 #include <random>
 
+#include "api/json_text.h"
+
 namespace posedb::api {
 
 using httplib::Request;
@@ -16,7 +18,7 @@ RequestScope& CurrentRequest() {
 
 void ReplyJson(Response& res, int status, const Json& body) {
   res.status = status;
-  res.set_content(body.dump(), "application/json");
+  res.set_content(JsonText(body), "application/json");
 }
 
 void ReplyProblem(Response& res, const Problem& problem) {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 
+#include "api/json_text.h"
 #include "api/pose_json.h"
 
 namespace posedb::api {
@@ -90,7 +91,7 @@ std::string ModelOptionsJson(const jobs::ModelOptions& options) {
       {"max_poses", poses.max_poses},
       {"family_tilt_deg", poses.family_tilt_deg},
   };
-  return json.dump();
+  return JsonText(json);
 }
 
 core::Result<jobs::ModelOptions> ModelOptionsFromJson(const std::string& text) {
@@ -125,11 +126,11 @@ std::string JsonResultCodec::EncodeSummary(const geometry::PartAnalysis& analysi
   summary["timing_ms"] = {{"mass", analysis.timings.mass_ms},
                           {"hull", analysis.timings.hull_ms},
                           {"poses", analysis.timings.poses_ms}};
-  return summary.dump();
+  return JsonText(summary);
 }
 
 std::string JsonResultCodec::EncodePose(const geometry::Pose& pose) const {
-  return PoseJson(pose).dump();
+  return JsonText(PoseJson(pose));
 }
 
 }  // namespace posedb::api

@@ -1,5 +1,7 @@
 #include "api/problem.h"
 
+#include "api/json_text.h"
+
 namespace posedb::api {
 namespace {
 
@@ -83,7 +85,7 @@ std::string ProblemBody(const Problem& problem) {
       {"detail", problem.detail},
   };
   for (const auto& [key, value] : problem.extra.items()) body[key] = value;
-  return body.dump();
+  return JsonText(body);
 }
 
 }  // namespace posedb::api

@@ -49,8 +49,27 @@ struct UploadBody {
   bool missing_file_part = false;
 };
 
+// Past the limit, up to this much more is read and dropped before the connection is closed:
+// a server that closes with unread bytes resets the connection, and the client may lose the
+// 413 that was already sent. Beyond it, the connection is cut.
+constexpr std::size_t kDrainBytes = std::size_t{16} << 20;
+
 UploadBody ReadUpload(const Request& req, const httplib::ContentReader& reader, std::size_t limit) {
   UploadBody upload;
+  std::size_t dropped = 0;
+  auto keep = [&](const char* data, size_t size) {
+    if (!upload.too_large && upload.bytes.size() + size <= limit) {
+      upload.bytes.append(data, size);
+      return true;
+    }
+    if (!upload.too_large) {
+      upload.too_large = true;
+      upload.bytes.clear();
+      upload.bytes.shrink_to_fit();
+    }
+    dropped += size;
+    return dropped <= kDrainBytes;
+  };
   if (req.is_multipart_form_data()) {
     std::string part;
     bool seen_file = false;
@@ -63,25 +82,10 @@ UploadBody ReadUpload(const Request& req, const httplib::ContentReader& reader, 
           }
           return true;
         },
-        [&](const char* data, size_t size) {
-          if (part != "file") return true;
-          if (upload.bytes.size() + size > limit) {
-            upload.too_large = true;
-            return false;
-          }
-          upload.bytes.append(data, size);
-          return true;
-        });
+        [&](const char* data, size_t size) { return part != "file" || keep(data, size); });
     upload.missing_file_part = !seen_file && !upload.too_large;
   } else {
-    reader([&](const char* data, size_t size) {
-      if (upload.bytes.size() + size > limit) {
-        upload.too_large = true;
-        return false;
-      }
-      upload.bytes.append(data, size);
-      return true;
-    });
+    reader(keep);
   }
   return upload;
 }

@@ -39,7 +39,7 @@ using Eigen::Vector3d;
 constexpr int kMaxNodeDepth = 256;
 // The longest assimp message quoted in an error (its messages can quote the whole file).
 constexpr std::size_t kMaxQuotedMessage = 240;
-// PLY headers longer than this are left to assimp unchecked.
+// A PLY header must end within this many bytes.
 constexpr std::size_t kMaxPlyHeader = 1 << 16;
 
 // ---------------------------------------------------------------------------------------------
@@ -277,9 +277,15 @@ bool LooksLikeOff(std::string_view bytes) {
 core::Status CheckPlyHeader(std::string_view bytes) {
   if (!StartsWithNoCase(bytes, "ply")) return core::OkStatus();
   const std::size_t header_end = bytes.substr(0, kMaxPlyHeader).find("end_header");
-  if (header_end == std::string_view::npos) return core::OkStatus();
+  // Without an end to its header, assimp 5.2.5 can loop for ever (found by
+  // fuzz/fuzz_mesh_parse; tests/data/fuzz-ply-no-end-header.ply).
+  if (header_end == std::string_view::npos) {
+    return core::InvalidArgumentError("unreadable",
+                                      "PLY: no end_header in the first 64 KiB of the file");
+  }
   std::uint64_t vertices = 0, faces = 0, total = 0;
   bool has_vertex_element = false;
+  std::unordered_set<std::string> elements;
   std::size_t i = 0;
   while (i < header_end) {
     std::size_t end = bytes.find_first_of("\r\n", i);
@@ -292,6 +298,11 @@ core::Status CheckPlyHeader(std::string_view bytes) {
     std::size_t name_end = k;
     while (name_end < line.size() && !IsSpace(line[name_end])) ++name_end;
     const std::string name = Lower(line.substr(k, name_end - k));
+    // An element declared twice makes no sense: refuse it before assimp reads it.
+    if (!elements.insert(name).second) {
+      return core::InvalidArgumentError("unreadable",
+                                        "PLY: the header declares element '" + name + "' twice");
+    }
     std::size_t c = name_end;
     while (c < line.size() && IsSpace(line[c])) ++c;
     std::uint64_t count = 0;

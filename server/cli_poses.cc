@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "api/json_text.h"
 #include "api/pose_json.h"
 #include "core/stopwatch.h"
 #include "geometry/part_analysis.h"
@@ -88,7 +89,7 @@ int RunPosesCommand(const std::vector<std::string>& raw_args) {
                            {"hull", t.hull_ms},
                            {"poses", t.poses_ms},
                            {"total", total.ElapsedMs()}};
-  std::printf("%s\n", document.dump(2).c_str());
+  std::printf("%s\n", api::JsonText(document, 2).c_str());
   return 0;
 }
 

@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "api/json_text.h"
 #include "api/pose_json.h"
 #include "core/stopwatch.h"
 #include "geometry/part_analysis.h"
@@ -177,7 +178,7 @@ int RunRenderCommand(const std::vector<std::string>& raw_args) {
                            {"render", render_ms},
                            {"encode", encode_ms},
                            {"total", total.ElapsedMs()}};
-  if (core::Status s = WriteFile(dir / "poses.json", document.dump(2) + "\n"); !s.ok()) {
+  if (core::Status s = WriteFile(dir / "poses.json", api::JsonText(document, 2) + "\n"); !s.ok()) {
     return Failure(s);
   }
   std::printf("%s: %zu poses rendered into %s in %.0f ms\n", path.c_str(),

@@ -1,5 +1,6 @@
 #include "storage/sqlite_store.h"
 
+#include <cctype>
 #include <condition_variable>
 #include <mutex>
 #include <string_view>
@@ -114,8 +115,12 @@ CameraRecord ReadCamera(const Statement& s) {
   return CameraRecord{s.Text(0), s.Text(1), s.Text(2), s.Int(3), s.Int(4)};
 }
 
+// Reason "<what>_not_found" with spaces as underscores ("drop_test_not_found"): reasons end
+// up in problem type URNs, which have no spaces.
 core::Status NotFound(std::string_view what, const std::string& id) {
-  return core::NotFoundError(std::string(what), std::string(what) + " " + id + " not found");
+  std::string reason(what);
+  for (char& c : reason) c = c == ' ' ? '_' : static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return core::NotFoundError(reason + "_not_found", std::string(what) + " " + id + " not found");
 }
 
 core::Status LeaseLost(const Lease& lease) {

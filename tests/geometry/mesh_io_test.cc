@@ -681,3 +681,18 @@ TEST(MeshIoTest, ConcurrentLoadsGiveTheSameMeshes) {
 
 }  // namespace
 }  // namespace posedb::geometry
+
+namespace posedb::geometry {
+namespace {
+
+// Found by fuzz/fuzz_mesh_parse: Debian's assimp 5.2.5 loops for ever on this PLY (a header
+// without end_header); posedb refuses it before assimp sees it.
+TEST(MeshIoFuzzFindingsTest, PlyWithoutEndHeaderIsUnreadableAtOnce) {
+  const auto loaded = ReadMeshFile(testing::TestDataFile("fuzz-ply-no-end-header.ply"), {});
+  ASSERT_FALSE(loaded.ok());
+  EXPECT_EQ(loaded.status().reason(), "unreadable");
+  EXPECT_NE(loaded.status().message().find("end_header"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace posedb::geometry

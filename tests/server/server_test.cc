@@ -1,6 +1,10 @@
 // posedb serve, run as a user runs it: the real binary on a free port with a temporary
 // database, spoken to over HTTP.
+#include <arpa/inet.h>
+#include <netinet/in.h>
 #include <signal.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
@@ -64,6 +68,28 @@ void ExpectProblem(const httplib::Result& res, int status, const std::string& de
       << problem.dump();
 }
 
+// Sends raw bytes on a fresh connection and returns what comes back until the server closes
+// it or 1 s passes.
+std::string RawExchange(int port, const std::string& request) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(static_cast<uint16_t>(port));
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0) {
+    ::close(fd);
+    return "";
+  }
+  ::send(fd, request.data(), request.size(), MSG_NOSIGNAL);
+  timeval timeout{1, 0};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+  std::string response;
+  char buffer[4096];
+  for (ssize_t n; (n = ::recv(fd, buffer, sizeof buffer, 0)) > 0;) response.append(buffer, n);
+  ::close(fd);
+  return response;
+}
+
 class ServerTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -71,6 +97,7 @@ class ServerTest : public ::testing::Test {
     server_ = std::make_unique<ServerProcess>(db_);
     client_ = std::make_unique<httplib::Client>("127.0.0.1", server_->port());
     client_->set_read_timeout(60, 0);
+    client_->set_write_timeout(10, 0);
   }
 
   // Uploads `bytes` raw; returns the 202 body.
@@ -278,6 +305,92 @@ TEST_F(ServerTest, RequestsThatCouldDesynchroniseAConnectionAreRefused) {
                                "application/octet-stream");
   ASSERT_TRUE(encoded);
   EXPECT_EQ(encoded->status, 415);
+}
+
+TEST_F(ServerTest, TheFirewallRefusesOversizeRequestsBeforeReadingThem) {
+  auto long_path = client_->Get("/v1/models/" + std::string(5000, 'a'));
+  ASSERT_TRUE(long_path);
+  EXPECT_EQ(long_path->status, 414);
+  httplib::Headers many;
+  for (int i = 0; i < 80; ++i) many.emplace("X-Filler-" + std::to_string(i), "1");
+  auto crowded = client_->Get("/v1/models", many);
+  ASSERT_TRUE(crowded);
+  EXPECT_EQ(crowded->status, 431);
+  // Small JSON routes take 1 MiB and no chunks; the check comes from the headers alone, so
+  // the answer comes before the body is sent.
+  const std::string big_json = RawExchange(
+      server_->port(), "POST /v1/keys HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                       "Content-Length: 2097152\r\n\r\n{");
+  EXPECT_EQ(big_json.rfind("HTTP/1.1 413", 0), 0u) << big_json;
+  EXPECT_NE(big_json.find("Connection: close"), std::string::npos) << big_json;
+  // Raw, because the refusal may close the socket before a streaming client sends its last
+  // chunk, and httplib's client then reports the write error instead of the answer.
+  const std::string chunked = RawExchange(
+      server_->port(), "POST /v1/keys HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                       "Transfer-Encoding: chunked\r\n\r\n2\r\n{}\r\n0\r\n\r\n");
+  EXPECT_EQ(chunked.rfind("HTTP/1.1 411", 0), 0u) << chunked;
+  // The connection still serves after every refusal.
+  auto fine = client_->Get("/healthz");
+  ASSERT_TRUE(fine);
+  EXPECT_EQ(fine->status, 200);
+}
+
+// Found by fuzz/fuzz_http_request: the 404 problem echoes the path, and nlohmann's dump()
+// threw on the invalid UTF-8 in it from inside the error handler, ending the process.
+TEST_F(ServerTest, InvalidUtf8InThePathGetsAProblemAndTheServerLives) {
+  const std::string reply = RawExchange(
+      server_->port(), "GET /v1/models/\xff\xfe%C0%80\x80 HTTP/1.1\r\nHost: x\r\n"
+                       "Connection: close\r\n\r\n");
+  EXPECT_EQ(reply.rfind("HTTP/1.1 404", 0), 0u) << reply;
+  EXPECT_NE(reply.find("application/problem+json"), std::string::npos) << reply;
+  EXPECT_NE(reply.find("\xEF\xBF\xBD"), std::string::npos) << "invalid bytes become U+FFFD";
+  auto alive = client_->Get("/healthz");
+  ASSERT_TRUE(alive);
+  EXPECT_EQ(alive->status, 200);
+}
+
+TEST(ServerLimitsTest, UploadsOverTheLimitGet413AlsoWhenChunked) {
+  testing::TempDir dir;
+  ServerProcess server(dir.File("db.sqlite"), {"--max-upload-mb", "1"});
+  httplib::Client client("127.0.0.1", server.port());
+  const std::string big(3 << 20, 'x');
+  // A declared length over the limit is refused from the headers, before any of the body;
+  // raw, so that the test does not race the refusal with writing 3 MiB.
+  const std::string sized = RawExchange(
+      server.port(), "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 3145728\r\n\r\n");
+  EXPECT_EQ(sized.rfind("HTTP/1.1 413", 0), 0u) << sized;
+  // A client that asks first (curl does for large bodies) hears it instead of "100 Continue".
+  const std::string asked = RawExchange(
+      server.port(), "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 3145728\r\n"
+                     "Expect: 100-continue\r\n\r\n");
+  EXPECT_EQ(asked.rfind("HTTP/1.1 413", 0), 0u) << asked;
+  EXPECT_NE(asked.find("application/problem+json"), std::string::npos) << asked;
+  // Under the limit it may go on.
+  const std::string welcome = RawExchange(
+      server.port(), "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 1000\r\n"
+                     "Expect: 100-continue\r\n\r\n");
+  EXPECT_EQ(welcome.rfind("HTTP/1.1 100 Continue", 0), 0u) << welcome;
+  // A chunked body has no length to judge: it is read to the limit, the rest drained, and
+  // the 413 arrives intact.
+  size_t sent = 0;
+  auto chunked = client.Post(
+      "/v1/models",
+      [&](size_t, httplib::DataSink& sink) {
+        if (sent >= big.size()) {
+          sink.done();
+          return true;
+        }
+        sink.write(big.data() + sent, 64 << 10);
+        sent += 64 << 10;
+        return true;
+      },
+      "application/octet-stream");
+  ASSERT_TRUE(chunked);
+  EXPECT_EQ(chunked->status, 413);
+  EXPECT_EQ(chunked->get_header_value("Content-Type"), "application/problem+json");
+  auto health = httplib::Client("127.0.0.1", server.port()).Get("/healthz");
+  ASSERT_TRUE(health);
+  EXPECT_EQ(health->status, 200);
 }
 
 TEST_F(ServerTest, CancelEndsAQueuedJob) {
