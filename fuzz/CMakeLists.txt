@@ -1,0 +1,14 @@
+# libFuzzer targets (clang only): configure a separate build with
+#   CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DPOSEDB_FUZZ=ON \
+#       -DPOSEDB_BUILD_TESTS=OFF -DPOSEDB_BUILD_BENCH=OFF
+# POSEDB_FUZZ instruments every posedb library for coverage (-fsanitize=fuzzer-no-link), so
+# the fuzzers are guided by the server's own code. fuzz/run.sh builds and runs them.
+add_executable(fuzz_mesh_parse fuzz_mesh_parse.cc)
+target_link_libraries(fuzz_mesh_parse PRIVATE posedb::geometry)
+target_compile_options(fuzz_mesh_parse PRIVATE -fsanitize=fuzzer,address)
+target_link_options(fuzz_mesh_parse PRIVATE -fsanitize=fuzzer,address)
+
+add_executable(fuzz_http_request fuzz_http_request.cc)
+target_link_libraries(fuzz_http_request PRIVATE posedb::api posedb::storage)
+target_compile_options(fuzz_http_request PRIVATE -fsanitize=fuzzer)
+target_link_options(fuzz_http_request PRIVATE -fsanitize=fuzzer)
