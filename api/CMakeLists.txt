@@ -4,6 +4,7 @@ posedb_embed(embedded_sources DashboardHtml ${PROJECT_SOURCE_DIR}/web/index.html
 posedb_library(NAME api
   SRCS
     pose_json.cc
+    drop_json.cc
     model_options.cc
     problem.cc
     metrics.cc
@@ -14,5 +15,5 @@ posedb_library(NAME api
     routes_models.cc
     routes_jobs.cc
     ${embedded_sources}
-  DEPS posedb::jobs posedb::storage posedb::geometry posedb::core nlohmann_json::nlohmann_json
+  DEPS posedb::jobs posedb::storage posedb::physics posedb::geometry posedb::core nlohmann_json::nlohmann_json
   PRIVATE_DEPS PkgConfig::HTTPLIB)
