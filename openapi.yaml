@@ -23,6 +23,8 @@ tags:
     description: The stable poses of a part and their top views.
   - name: jobs
     description: Work in the persistent queue.
+  - name: drops
+    description: Drop tests that validate the computed poses in simulation.
   - name: system
     description: Health, metrics and this document.
 paths:
@@ -211,6 +213,97 @@ paths:
               schema: {type: string, format: binary}
         '304': {description: Not modified.}
         '404': {$ref: '#/components/responses/Problem'}
+  /v1/models/{id}/drops:
+    parameters:
+      - $ref: '#/components/parameters/ModelId'
+    post:
+      tags: [drops]
+      operationId: queueDropTest
+      summary: Queue a drop test of a ready model
+      description: |
+        Drops the part N times from random orientations onto a plane (Bullet) and matches each
+        rest orientation to a computed pose. Every field is optional. 409 model_not_ready while
+        the poses are still being computed, 409 drop_jobs_pending when the model already has 4
+        unfinished drop tests. The job's result names the drop run (result.drop_id).
+      requestBody:
+        required: false
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/DropParams'}
+      responses:
+        '202':
+          description: The queued job.
+          headers:
+            Location: {description: The job., schema: {type: string}}
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [job]
+                properties:
+                  job: {$ref: '#/components/schemas/Job'}
+        '400': {$ref: '#/components/responses/Problem'}
+        '404': {$ref: '#/components/responses/Problem'}
+        '409': {$ref: '#/components/responses/Problem'}
+    get:
+      tags: [drops]
+      operationId: listDropTests
+      summary: The model's finished drop tests, newest first
+      responses:
+        '200':
+          description: Summaries without the per-pose tables.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [model_id, drops]
+                properties:
+                  model_id: {type: string}
+                  drops: {type: array, items: {$ref: '#/components/schemas/DropSummary'}}
+        '404': {$ref: '#/components/responses/Problem'}
+  /v1/drops/{id}:
+    parameters:
+      - $ref: '#/components/parameters/DropId'
+    get:
+      tags: [drops]
+      operationId: getDropTest
+      summary: A drop test's per-pose frequencies against the computed probabilities
+      responses:
+        '200':
+          description: The result.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/DropResult'}
+        '404': {$ref: '#/components/responses/Problem'}
+  /v1/drops/{id}.csv:
+    parameters:
+      - $ref: '#/components/parameters/DropId'
+    get:
+      tags: [drops]
+      operationId: getDropTestCsv
+      summary: The per-pose table as CSV (RFC 4180)
+      description: |
+        Header kind,pose_index,normal_x,normal_y,normal_z,count,frequency,ci95_lo,ci95_hi,probability;
+        one "pose" row per computed pose, one "unmatched" row per cluster of rest orientations
+        no computed pose explains.
+      responses:
+        '200':
+          description: The table.
+          content:
+            text/csv:
+              schema: {type: string}
+        '404': {$ref: '#/components/responses/Problem'}
+  /v1/drops/{id}/landing.png:
+    parameters:
+      - $ref: '#/components/parameters/DropId'
+    get:
+      tags: [drops]
+      operationId: getLandingMap
+      summary: The part's overview coloured by how often each pose was landed on
+      responses:
+        '200': {$ref: '#/components/responses/Png'}
+        '304': {description: Not modified.}
+        '404': {$ref: '#/components/responses/Problem'}
   /v1/jobs:
     get:
       tags: [jobs]
@@ -313,6 +406,11 @@ components:
       in: path
       required: true
       schema: {type: integer, minimum: 0}
+    DropId:
+      name: id
+      in: path
+      required: true
+      schema: {type: string, pattern: '^[A-Za-z0-9_]+$'}
     Limit:
       name: limit
       in: query
@@ -513,6 +611,93 @@ components:
         model: {$ref: '#/components/schemas/Model'}
         job: {$ref: '#/components/schemas/Job'}
         created: {type: boolean}
+    DropParams:
+      type: object
+      additionalProperties: false
+      properties:
+        drops: {type: integer, minimum: 1, maximum: 1000000, default: 5000}
+        height_mm: {type: number, minimum: 0, maximum: 100000, default: 500, description: Release height of the lowest point.}
+        restitution: {type: number, minimum: 0, maximum: 1, default: 0}
+        friction: {type: number, minimum: 0, maximum: 10, default: 0.5}
+        seed: {type: integer, minimum: 0, default: 1, description: 'Same seed, same counts, whatever the number of threads.'}
+        max_spin_rad_s: {type: number, minimum: 0, maximum: 1000, default: 1}
+        match_tol_deg: {type: number, exclusiveMinimum: 0, maximum: 45, default: 3}
+        cluster_deg: {type: number, exclusiveMinimum: 0, maximum: 90, default: 10}
+    Interval:
+      type: array
+      description: Wilson 95% interval of a frequency.
+      items: {type: number}
+      minItems: 2
+      maxItems: 2
+    DropPoseRow:
+      type: object
+      required: [pose_index, normal, count, frequency, ci95, probability]
+      properties:
+        pose_index: {type: integer}
+        normal: {$ref: '#/components/schemas/Vector3'}
+        count: {type: integer}
+        frequency: {type: number}
+        ci95: {$ref: '#/components/schemas/Interval'}
+        probability: {type: number, description: The computed quasi-static probability.}
+    DropUnmatched:
+      type: object
+      required: [normal, count, frequency, ci95, spread_deg]
+      properties:
+        normal: {$ref: '#/components/schemas/Vector3'}
+        count: {type: integer}
+        frequency: {type: number}
+        ci95: {$ref: '#/components/schemas/Interval'}
+        spread_deg: {type: number}
+    DropLinks:
+      type: object
+      required: [self, csv, landing, model, job]
+      properties:
+        self: {type: string}
+        csv: {type: string}
+        landing: {type: string}
+        model: {type: string}
+        job: {type: string}
+    DropSummary:
+      type: object
+      required: [id, model_id, job_id, params, drops, type_i, type_ii, tv_distance, seconds, created_at, links]
+      properties:
+        id: {type: string}
+        model_id: {type: string}
+        job_id: {type: string}
+        params: {$ref: '#/components/schemas/DropParams'}
+        drops: {type: integer}
+        type_i: {type: integer, description: Computed poses no drop landed on.}
+        type_ii: {type: integer, description: Clusters of rest orientations no computed pose explains.}
+        tv_distance: {type: number, description: Total variation distance of frequencies and probabilities.}
+        seconds: {type: number}
+        created_at: {type: string, format: date-time}
+        links: {$ref: '#/components/schemas/DropLinks'}
+    DropResult:
+      type: object
+      required: [id, model_id, job_id, params, drops, poses, unmatched, type_i, type_ii, tv_distance, seconds, links]
+      properties:
+        id: {type: string}
+        model_id: {type: string}
+        job_id: {type: string}
+        params: {$ref: '#/components/schemas/DropParams'}
+        drops: {type: integer}
+        at_rest: {type: integer}
+        not_at_rest: {type: integer, description: Drops still moving when the simulated time ran out.}
+        moving: {type: integer}
+        rolling: {type: integer}
+        wobbling: {type: integer}
+        poses_computed: {type: integer}
+        poses_seen: {type: integer}
+        poses: {type: array, items: {$ref: '#/components/schemas/DropPoseRow'}}
+        unmatched: {type: array, items: {$ref: '#/components/schemas/DropUnmatched'}}
+        type_i: {type: integer}
+        type_ii: {type: integer}
+        tv_distance: {type: number}
+        mean_simulated_s: {type: number}
+        mean_steps: {type: number}
+        seconds: {type: number}
+        created_at: {type: string, format: date-time}
+        links: {$ref: '#/components/schemas/DropLinks'}
     Health:
       type: object
       required: [status, database, workers]

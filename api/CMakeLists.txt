@@ -14,6 +14,7 @@ posedb_library(NAME api
     routes_system.cc
     routes_models.cc
     routes_jobs.cc
+    routes_drops.cc
     ${embedded_sources}
   DEPS posedb::jobs posedb::storage posedb::physics posedb::geometry posedb::core nlohmann_json::nlohmann_json
   PRIVATE_DEPS PkgConfig::HTTPLIB)

@@ -29,6 +29,7 @@ class ApiServer::Impl {
     InstallSystemRoutes(http, context_);
     InstallModelRoutes(http, context_);
     InstallJobRoutes(http, context_);
+    InstallDropRoutes(http, context_);
   }
 
   HttpServer http;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 
+#include "api/drop_json.h"
 #include "api/json_text.h"
 #include "api/pose_json.h"
 
@@ -131,6 +132,18 @@ std::string JsonResultCodec::EncodeSummary(const geometry::PartAnalysis& analysi
 
 std::string JsonResultCodec::EncodePose(const geometry::Pose& pose) const {
   return JsonText(PoseJson(pose));
+}
+
+core::Result<physics::DropParams> JsonResultCodec::DecodeDropParams(const std::string& json) const {
+  const nlohmann::json parsed = nlohmann::json::parse(json, nullptr, /*allow_exceptions=*/false);
+  if (parsed.is_discarded()) return core::InvalidArgumentError("params", "stored drop parameters are not JSON");
+  return DropParamsFromJson(parsed);
+}
+
+std::string JsonResultCodec::EncodeDropResult(const physics::DropResult& result,
+                                              const std::string& id,
+                                              const std::string& model_id) const {
+  return JsonText(DropResultJson(result, id, model_id));
 }
 
 }  // namespace posedb::api

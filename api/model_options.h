@@ -31,6 +31,9 @@ class JsonResultCodec final : public jobs::ResultCodec {
   std::string EncodeSummary(const geometry::PartAnalysis& analysis,
                             const geometry::PartOptions& options) const override;
   std::string EncodePose(const geometry::Pose& pose) const override;
+  core::Result<physics::DropParams> DecodeDropParams(const std::string& json) const override;
+  std::string EncodeDropResult(const physics::DropResult& result, const std::string& id,
+                               const std::string& model_id) const override;
 };
 
 }  // namespace posedb::api

@@ -20,5 +20,6 @@ struct RouteContext {
 void InstallSystemRoutes(httplib::Server& http, RouteContext& ctx);
 void InstallModelRoutes(httplib::Server& http, RouteContext& ctx);
 void InstallJobRoutes(httplib::Server& http, RouteContext& ctx);
+void InstallDropRoutes(httplib::Server& http, RouteContext& ctx);
 
 }  // namespace posedb::api

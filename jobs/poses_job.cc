@@ -4,9 +4,8 @@
 
 #include <Eigen/Geometry>
 
-#include "core/sha256.h"
 #include "geometry/part_analysis.h"
-#include "render/renderer.h"
+#include "jobs/job_renders.h"
 
 namespace posedb::jobs {
 namespace {
@@ -29,33 +28,6 @@ storage::PoseRecord PoseRecordOf(const std::string& model_id, const geometry::Po
   record.family_size = static_cast<int>(pose.family_normals_M.size());
   record.json = codec.EncodePose(pose);
   return record;
-}
-
-storage::RenderRecord RenderRecordOf(const std::string& model_id, int pose_index,
-                                    std::string kind, std::string png,
-                                    const render::RenderInfo& info) {
-  storage::RenderRecord record;
-  record.model_id = model_id;
-  record.pose_index = pose_index;
-  record.kind = std::move(kind);
-  record.sha256 = core::Sha256Hex(png);
-  record.png = std::move(png);
-  record.width = info.width_px;
-  record.height = info.height_px;
-  record.px_per_mm = info.px_per_mm;
-  record.origin_u = info.origin_px.x();
-  record.origin_v = info.origin_px.y();
-  return record;
-}
-
-// The offscreen renderer of this worker thread: a GL context belongs to the thread that made
-// it (render/renderer.h), and making one costs a few milliseconds.
-core::Result<render::Renderer*> ThreadRenderer() {
-  thread_local std::unique_ptr<render::Renderer> renderer;
-  if (!renderer) {
-    POSEDB_ASSIGN_OR_RETURN(renderer, render::CreateOsMesaRenderer());
-  }
-  return renderer.get();
 }
 
 // Every picture of the part as records: three per pose, the overview and the contact sheet.

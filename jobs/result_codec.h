@@ -5,6 +5,8 @@
 #include "core/result.h"
 #include "geometry/mesh_io.h"
 #include "geometry/part_analysis.h"
+#include "physics/drop_simulation.h"
+#include "physics/drop_statistics.h"
 
 // How jobs write their results down and read their parameters: the API's JSON codecs, handed
 // in by the server, so that jobs/ needs no JSON library and both speak the same field names
@@ -26,6 +28,11 @@ class ResultCodec {
                                     const geometry::PartOptions& options) const = 0;
   // One pose as the CLI prints it.
   virtual std::string EncodePose(const geometry::Pose& pose) const = 0;
+  // A drop job's parameters (its params_json), as validated when it was queued.
+  virtual core::Result<physics::DropParams> DecodeDropParams(const std::string& json) const = 0;
+  // The drop result document (DESIGN.md section 5, "A drop result"), as `posedb drop --json`.
+  virtual std::string EncodeDropResult(const physics::DropResult& result, const std::string& id,
+                                       const std::string& model_id) const = 0;
 };
 
 }  // namespace posedb::jobs

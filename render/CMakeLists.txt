@@ -7,6 +7,7 @@ posedb_library(NAME render
     osmesa_renderer.cc
     top_view.cc
     overview.cc
+    landing_map.cc
     contact_sheet.cc
     png.cc
     part_renders.cc

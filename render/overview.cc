@@ -80,6 +80,7 @@ bool OnSupportPlane(const std::vector<Eigen::Vector3d>& points, const geometry::
 // family members, lifted off the surface a little so they never fight the mesh for depth.
 geometry::TriangleMesh SupportOverlay(const geometry::ConvexHull& hull,
                                       std::span<const geometry::Pose> poses,
+                                      std::span<const Rgb> pose_colors,
                                       const OverviewOptions& options, std::vector<Rgb>* colors) {
   const double radius = RadiusOf(hull.vertices);
   const double lift = 0.004 * radius;
@@ -93,8 +94,9 @@ geometry::TriangleMesh SupportOverlay(const geometry::ConvexHull& hull,
     overlay.triangles.push_back({first, first + 1, first + 2});
     colors->push_back(color);
   };
-  for (const geometry::Pose& pose : poses) {
-    const Rgb color = PoseColor(pose.index);
+  for (size_t p = 0; p < poses.size(); ++p) {
+    const geometry::Pose& pose = poses[p];
+    const Rgb color = pose_colors[p];
     const Eigen::Vector3d own = pose.normal_M.normalized();
     const auto& polygon = pose.support_polygon_M;
     for (size_t i = 1; i + 1 < polygon.size(); ++i) {
@@ -185,24 +187,37 @@ void PutText(cv::Mat& canvas, const std::string& text, cv::Point origin, double 
   cv::putText(canvas, text, origin, cv::FONT_HERSHEY_SIMPLEX, scale, color, 1, cv::LINE_AA);
 }
 
-// The legend under the views: a swatch, the index and the probability of each pose.
-void DrawLegend(cv::Mat& canvas, int top, std::span<const geometry::Pose> poses) {
-  const int columns = std::max(1, canvas.cols / kLegendEntryWidth);
-  for (size_t i = 0; i < poses.size(); ++i) {
-    const int x = 16 + static_cast<int>(i % columns) * kLegendEntryWidth;
+// The legend's column width: the longest label decides, so longer lines (the landing map's)
+// never overlap.
+int LegendEntryWidth(const OverviewStyle& style) {
+  int widest = 0;
+  for (const std::string& label : style.labels) {
+    int baseline = 0;
+    widest = std::max(widest, cv::getTextSize(label, cv::FONT_HERSHEY_SIMPLEX, 0.5, 1, &baseline).width);
+  }
+  return std::max(kLegendEntryWidth, widest + 24 + 16);
+}
+
+int LegendColumns(int width, const OverviewStyle& style) {
+  return std::max(1, width / LegendEntryWidth(style));
+}
+
+// The legend under the views: a swatch and a label per pose.
+void DrawLegend(cv::Mat& canvas, int top, const OverviewStyle& style) {
+  const int columns = LegendColumns(canvas.cols, style);
+  const int entry_width = LegendEntryWidth(style);
+  for (size_t i = 0; i < style.labels.size(); ++i) {
+    const int x = 16 + static_cast<int>(i % columns) * entry_width;
     const int y = top + static_cast<int>(i / columns) * kLegendRowHeight;
-    const Rgb c = PoseColor(poses[i].index);
+    const Rgb c = style.colors[i];
     cv::rectangle(canvas, cv::Rect(x, y + 4, 16, 16), cv::Scalar(c.r, c.g, c.b), cv::FILLED);
-    char text[64];
-    std::snprintf(text, sizeof(text), "pose %d  %.1f %%", poses[i].index,
-                  100 * poses[i].probability);
-    PutText(canvas, text, cv::Point(x + 24, y + 17), 0.5, cv::Scalar(40, 40, 40));
+    PutText(canvas, style.labels[i], cv::Point(x + 24, y + 17), 0.5, cv::Scalar(40, 40, 40));
   }
 }
 
-int LegendRows(int width, size_t poses) {
-  const int columns = std::max(1, width / kLegendEntryWidth);
-  return static_cast<int>((poses + columns - 1) / columns);
+int LegendRows(int width, const OverviewStyle& style) {
+  const int columns = LegendColumns(width, style);
+  return static_cast<int>((style.labels.size() + columns - 1) / columns);
 }
 
 }  // namespace
@@ -211,17 +226,36 @@ Rgb PoseColor(int index) {
   return kPalette[static_cast<size_t>(std::abs(index)) % kPalette.size()];
 }
 
+OverviewStyle PoseProbabilityStyle(std::span<const geometry::Pose> poses) {
+  OverviewStyle style;
+  for (const geometry::Pose& pose : poses) {
+    style.colors.push_back(PoseColor(pose.index));
+    char text[64];
+    std::snprintf(text, sizeof(text), "pose %d  %.1f %%", pose.index, 100 * pose.probability);
+    style.labels.push_back(text);
+  }
+  return style;
+}
+
 std::vector<Rgb> SupportFaceColors(const geometry::TriangleMesh& mesh_M,
                                    const geometry::ConvexHull& hull_M,
                                    std::span<const geometry::Pose> poses,
+                                   const OverviewOptions& options) {
+  return SupportFaceColors(mesh_M, hull_M, poses, PoseProbabilityStyle(poses).colors, options);
+}
+
+std::vector<Rgb> SupportFaceColors(const geometry::TriangleMesh& mesh_M,
+                                   const geometry::ConvexHull& hull_M,
+                                   std::span<const geometry::Pose> poses,
+                                   std::span<const Rgb> pose_colors,
                                    const OverviewOptions& options) {
   std::vector<Rgb> colors(mesh_M.triangles.size(), kPartGray);
   if (mesh_M.vertices.empty() || hull_M.vertices.empty()) return colors;
   std::vector<bool> taken(mesh_M.triangles.size(), false);
   const double cos_angle = std::cos(options.support_angle_deg * std::numbers::pi / 180);
   const double tolerance = options.support_distance * RadiusOf(hull_M.vertices);
-  for (const geometry::Pose& pose : poses) {
-    for (const Eigen::Vector3d& n : SupportNormals(pose)) {
+  for (size_t p = 0; p < poses.size() && p < pose_colors.size(); ++p) {
+    for (const Eigen::Vector3d& n : SupportNormals(poses[p])) {
       const double offset = PlaneOffset(hull_M, n);
       for (size_t t = 0; t < mesh_M.triangles.size(); ++t) {
         if (taken[t] || !OnSupportPlane(mesh_M.vertices, mesh_M.triangles[t], n, offset, cos_angle,
@@ -229,7 +263,7 @@ std::vector<Rgb> SupportFaceColors(const geometry::TriangleMesh& mesh_M,
           continue;
         }
         taken[t] = true;
-        colors[t] = PoseColor(pose.index);
+        colors[t] = pose_colors[p];
       }
     }
   }
@@ -240,12 +274,23 @@ core::Result<RgbImage> Overview(Renderer& renderer, const MeshHandle& colored_me
                                 const geometry::ConvexHull& hull_M,
                                 std::span<const geometry::Pose> poses,
                                 const OverviewOptions& options) {
+  return Overview(renderer, colored_mesh, hull_M, poses, PoseProbabilityStyle(poses), options);
+}
+
+core::Result<RgbImage> Overview(Renderer& renderer, const MeshHandle& colored_mesh,
+                                const geometry::ConvexHull& hull_M,
+                                std::span<const geometry::Pose> poses, const OverviewStyle& style,
+                                const OverviewOptions& options) {
   if (options.view_px < 64 || options.view_px > 4096) {
     return core::InvalidArgumentError("bad_size", "the overview's view size must lie in 64..4096");
   }
+  if (style.colors.size() != poses.size() || style.labels.size() != poses.size()) {
+    return core::InvalidArgumentError("bad_style", "the overview needs a colour and a label per pose");
+  }
   // The support polygons, uploaded for this picture only.
   std::vector<Rgb> overlay_colors;
-  const geometry::TriangleMesh overlay = SupportOverlay(hull_M, poses, options, &overlay_colors);
+  const geometry::TriangleMesh overlay =
+      SupportOverlay(hull_M, poses, style.colors, options, &overlay_colors);
   MeshHandle overlay_handle;
   if (!overlay.triangles.empty()) {
     POSEDB_ASSIGN_OR_RETURN(overlay_handle,
@@ -282,20 +327,29 @@ core::Result<RgbImage> Overview(Renderer& renderer, const MeshHandle& colored_me
   POSEDB_RETURN_IF_ERROR(status);
 
   // Two views side by side, titles above, the legend below.
-  const int legend_top = kTitleHeight + size + 8;
-  const int height = legend_top + LegendRows(2 * size, poses.size()) * kLegendRowHeight + 8;
+  const int title_top = style.title.empty() ? 0 : kTitleHeight;
+  const int views_top = title_top + kTitleHeight;
+  const int legend_top = views_top + size + 8;
+  const int footnote_top = legend_top + LegendRows(2 * size, style) * kLegendRowHeight;
+  const int height = footnote_top + (style.footnote.empty() ? 0 : kLegendRowHeight) + 8;
   try {
     cv::Mat canvas(height, 2 * size, CV_8UC3,
                    cv::Scalar(kBackground.r, kBackground.g, kBackground.b));
+    if (!style.title.empty()) {
+      PutText(canvas, style.title, cv::Point(16, 22), 0.6, cv::Scalar(30, 30, 30));
+    }
     for (int i = 0; i < 2; ++i) {
-      internal::MatView(views[i].color)
-          .copyTo(canvas(cv::Rect(i * size, kTitleHeight, size, size)));
-      PutText(canvas, i == 0 ? "from above" : "from below", cv::Point(i * size + 16, 21), 0.55,
+      internal::MatView(views[i].color).copyTo(canvas(cv::Rect(i * size, views_top, size, size)));
+      PutText(canvas, i == 0 ? "from above" : "from below",
+              cv::Point(i * size + 16, title_top + 21), 0.55, cv::Scalar(90, 90, 90));
+    }
+    cv::line(canvas, cv::Point(size, views_top + 8), cv::Point(size, views_top + size - 8),
+             cv::Scalar(220, 220, 220));
+    DrawLegend(canvas, legend_top, style);
+    if (!style.footnote.empty()) {
+      PutText(canvas, style.footnote, cv::Point(16, footnote_top + 17), 0.45,
               cv::Scalar(90, 90, 90));
     }
-    cv::line(canvas, cv::Point(size, kTitleHeight + 8), cv::Point(size, kTitleHeight + size - 8),
-             cv::Scalar(220, 220, 220));
-    DrawLegend(canvas, legend_top, poses);
     return internal::RgbFromMat(canvas);
   } catch (const std::exception& e) {
     return core::InternalError("draw_text",

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <span>
+#include <string>
 #include <vector>
 
 #include "core/result.h"
@@ -28,9 +29,26 @@ struct OverviewOptions {
   double support_distance = 0.002;
 };
 
-// One colour per triangle of `mesh_M`: PoseColor(pose.index) on the support face of the first
-// pose in `poses` it belongs to (see OverviewOptions), a light gray elsewhere. `hull_M` is the
-// mesh's convex hull. Thread-safe.
+// What the overview says about each pose: its colour and its legend line. The default, for
+// the poses job, is PoseColor and the quasi-static probability; the drop test's landing map
+// (render/landing_map.h) colours by measured frequency instead.
+struct OverviewStyle {
+  std::vector<Rgb> colors;           // colors[i] for poses[i]
+  std::vector<std::string> labels;   // labels[i] for poses[i]
+  std::string title;                 // drawn above the views when not empty
+  std::string footnote;              // drawn under the legend when not empty
+};
+// PoseColor(pose.index) and "pose i  p %".
+OverviewStyle PoseProbabilityStyle(std::span<const geometry::Pose> poses);
+
+// One colour per triangle of `mesh_M`: colors[i] on the support face of the first pose
+// poses[i] it belongs to (see OverviewOptions), a light gray elsewhere. `hull_M` is the mesh's
+// convex hull; `colors` has one entry per pose. Thread-safe.
+std::vector<Rgb> SupportFaceColors(const geometry::TriangleMesh& mesh_M,
+                                   const geometry::ConvexHull& hull_M,
+                                   std::span<const geometry::Pose> poses,
+                                   std::span<const Rgb> colors, const OverviewOptions& options);
+// With PoseColor(pose.index).
 std::vector<Rgb> SupportFaceColors(const geometry::TriangleMesh& mesh_M,
                                    const geometry::ConvexHull& hull_M,
                                    std::span<const geometry::Pose> poses,
@@ -38,8 +56,14 @@ std::vector<Rgb> SupportFaceColors(const geometry::TriangleMesh& mesh_M,
 
 // The overview of `colored_mesh` (uploaded with SupportFaceColors), with each pose's support
 // polygon on the hull drawn translucent in its colour (so faces that span a concavity show
-// too). Width 2 * view_px. kInvalidArgument "bad_size" for view_px outside [64, 4096]; errors
-// of Renderer::Draw. Thread-safety: the renderer's (renderer.h).
+// too), and the legend of `style`. Width 2 * view_px. kInvalidArgument "bad_size" for view_px
+// outside [64, 4096], "bad_style" when style's colours or labels do not match the poses;
+// errors of Renderer::Draw. Thread-safety: the renderer's (renderer.h).
+core::Result<RgbImage> Overview(Renderer& renderer, const MeshHandle& colored_mesh,
+                                const geometry::ConvexHull& hull_M,
+                                std::span<const geometry::Pose> poses, const OverviewStyle& style,
+                                const OverviewOptions& options);
+// With PoseProbabilityStyle(poses).
 core::Result<RgbImage> Overview(Renderer& renderer, const MeshHandle& colored_mesh,
                                 const geometry::ConvexHull& hull_M,
                                 std::span<const geometry::Pose> poses,

@@ -11,6 +11,7 @@
 #include "api/api_server.h"
 #include "api/model_options.h"
 #include "core/logging.h"
+#include "jobs/drops_job.h"
 #include "jobs/poses_job.h"
 #include "jobs/worker_pool.h"
 #include "server/cli_common.h"
@@ -34,6 +35,7 @@ std::vector<OptionSpec> Specs() {
       {"port", true, "TCP port (default 8080; 0 picks a free one)"},
       {"bind", true, "address to listen on (default 127.0.0.1)"},
       {"workers", true, "job worker threads (default: the number of cores)"},
+      {"drop-threads", true, "simulation threads of each drop job (default: the number of cores)"},
       {"max-upload-mb", true, "largest accepted upload in MiB (default 256)"},
       {"grace-s", true, "seconds running jobs get to finish on shutdown (default 20)"},
       {"lease-s", true, "job lease in seconds; a worker silent this long loses its job (default 15)"},
@@ -75,13 +77,15 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   const auto max_upload_mb = args->GetInt("max-upload-mb", 256);
   const auto grace_s = args->GetInt("grace-s", 20);
   const auto lease_s = args->GetInt("lease-s", 15);
-  for (const auto* value : {&port, &workers, &max_upload_mb, &grace_s, &lease_s}) {
+  const auto drop_threads = args->GetInt("drop-threads", cores);
+  for (const auto* value : {&port, &workers, &max_upload_mb, &grace_s, &lease_s, &drop_threads}) {
     if (!value->ok()) return UsageError(value->status().message());
   }
   if (*port < 0 || *port > 65535) return UsageError("--port must be from 0 to 65535");
   if (*workers < 0 || *workers > 256) return UsageError("--workers must be from 0 to 256");
   if (*max_upload_mb < 1) return UsageError("--max-upload-mb must be at least 1");
   if (*lease_s < 1 || *lease_s > 3600) return UsageError("--lease-s must be from 1 to 3600");
+  if (*drop_threads < 1 || *drop_threads > 256) return UsageError("--drop-threads must be from 1 to 256");
   const std::string db_path = args->Get("db").value_or("posedb.sqlite");
 
   const sigset_t signals = BlockShutdownSignals();
@@ -93,6 +97,11 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   std::map<storage::JobType, jobs::JobHandler> handlers;
   handlers[storage::JobType::kPoses] = [&codec, &poses_options](jobs::JobContext& context) {
     return jobs::RunPosesJob(context, codec, poses_options);
+  };
+  jobs::DropsJobOptions drops_options;
+  drops_options.threads = *drop_threads;
+  handlers[storage::JobType::kDrops] = [&codec, &drops_options](jobs::JobContext& context) {
+    return jobs::RunDropsJob(context, codec, drops_options);
   };
   jobs::WorkerPoolOptions pool_options;
   pool_options.workers = *workers;

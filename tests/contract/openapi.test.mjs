@@ -144,6 +144,36 @@ test('responses carry the fields openapi.yaml declares', async () => {
   await call('GET', '/v1/jobs');
   await call('GET', '/healthz');
 
+  // A drop test: queued on the ready model, then its result, summary, CSV and landing map.
+  const queued = await call('POST', `/v1/models/${modelId}/drops`, {
+    body: JSON.stringify({ drops: 200, seed: 7 }),
+    template: '/v1/models/{id}/drops',
+  });
+  assert.equal(queued.res.status, 202);
+  let dropJob;
+  for (let i = 0; i < 600; ++i) {
+    dropJob = (await call('GET', `/v1/jobs/${queued.json.job.id}`, { template: '/v1/jobs/{id}' })).json;
+    if (['succeeded', 'failed', 'canceled'].includes(dropJob.state)) break;
+    await new Promise((r) => setTimeout(r, 50));
+  }
+  assert.equal(dropJob.state, 'succeeded');
+  const dropId = dropJob.result.drop_id;
+  const drop = await call('GET', `/v1/drops/${dropId}`, { template: '/v1/drops/{id}' });
+  assert.equal(drop.json.drops, 200);
+  assert.equal(drop.json.poses.length, 6);
+  const listed = await call('GET', `/v1/models/${modelId}/drops`, { template: '/v1/models/{id}/drops' });
+  assert.equal(listed.json.drops.length, 1);
+  const csv = await call('GET', `/v1/drops/${dropId}.csv`, { template: '/v1/drops/{id}.csv' });
+  assert.equal(csv.json.trim().split('\r\n').length, 1 + 6 + drop.json.unmatched.length);
+  const landing = await call('GET', `/v1/drops/${dropId}/landing.png`, { template: '/v1/drops/{id}/landing.png' });
+  assert.equal(landing.res.status, 200);
+  const badDrop = await call('POST', `/v1/models/${modelId}/drops`, {
+    body: JSON.stringify({ drops: 0 }),
+    template: '/v1/models/{id}/drops',
+  });
+  assert.equal(badDrop.res.status, 400);
+  assert.equal((await call('GET', '/v1/drops/d_nope', { template: '/v1/drops/{id}' })).res.status, 404);
+
   // Problems.
   assert.equal((await call('GET', '/v1/models/m_nope', { template: '/v1/models/{id}' })).res.status, 404);
   assert.equal((await call('GET', '/v1/models', { query: '?limit=-1' })).res.status, 400);
