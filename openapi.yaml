@@ -25,6 +25,10 @@ tags:
     description: Work in the persistent queue.
   - name: drops
     description: Drop tests that validate the computed poses in simulation.
+  - name: cameras
+    description: Cell cameras and their calibrations (pixels to table millimetres).
+  - name: matching
+    description: Which pose each part in a camera frame lies in, and where.
   - name: system
     description: Health, metrics and this document.
 paths:
@@ -356,6 +360,207 @@ paths:
               schema: {$ref: '#/components/schemas/Job'}
         '404': {$ref: '#/components/responses/Problem'}
         '409': {$ref: '#/components/responses/Problem'}
+  /v1/cameras:
+    get:
+      tags: [cameras]
+      operationId: listCameras
+      summary: Every camera
+      responses:
+        '200':
+          description: The cameras, oldest first.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [cameras]
+                properties:
+                  cameras: {type: array, items: {$ref: '#/components/schemas/Camera'}}
+    post:
+      tags: [cameras]
+      operationId: createCamera
+      summary: Add a camera with its calibration
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/CameraInput'}
+      responses:
+        '201':
+          description: Stored.
+          headers:
+            Location: {description: The camera, schema: {type: string}}
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Camera'}
+        '400': {$ref: '#/components/responses/Problem'}
+        '409': {$ref: '#/components/responses/Problem'}
+  /v1/cameras/{camera_id}:
+    parameters:
+      - $ref: '#/components/parameters/CameraId'
+    get:
+      tags: [cameras]
+      operationId: getCamera
+      summary: One camera
+      responses:
+        '200':
+          description: The camera.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Camera'}
+        '404': {$ref: '#/components/responses/Problem'}
+    put:
+      tags: [cameras]
+      operationId: putCamera
+      summary: Replace a camera's calibration (or create the camera)
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/CameraInput'}
+      responses:
+        '200':
+          description: Replaced.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Camera'}
+        '201':
+          description: Created.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Camera'}
+        '400': {$ref: '#/components/responses/Problem'}
+    delete:
+      tags: [cameras]
+      operationId: deleteCamera
+      summary: Remove a camera and its background frame
+      responses:
+        '204': {description: Removed.}
+        '404': {$ref: '#/components/responses/Problem'}
+  /v1/cameras/{camera_id}/calibrate:
+    parameters:
+      - $ref: '#/components/parameters/CameraId'
+    post:
+      tags: [cameras]
+      operationId: calibrateCamera
+      summary: Fit the camera's homography to a chessboard image
+      description: |
+        The body is an image of a chessboard lying on the table. The table origin becomes the
+        inner corner nearest the image's top-left, x runs along its row, and the frame is
+        right-handed seen from above. Lens intrinsics and distortion already stored with the
+        camera are applied to the corners first; they, the height and T_cam_table are kept.
+      parameters:
+        - {name: cols, in: query, required: true, schema: {type: integer, minimum: 2, maximum: 100}, description: Inner corners per row.}
+        - {name: rows, in: query, required: true, schema: {type: integer, minimum: 2, maximum: 100}, description: Inner corners per column.}
+        - {name: square_mm, in: query, required: true, schema: {type: number, exclusiveMinimum: 0}}
+      requestBody:
+        required: true
+        content:
+          image/png:
+            schema: {type: string, format: binary}
+          image/jpeg:
+            schema: {type: string, format: binary}
+      responses:
+        '200':
+          description: The camera with its new homography, and `fit` (corners, square_px, rms_mm).
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Camera'}
+        '400': {$ref: '#/components/responses/Problem'}
+        '404': {$ref: '#/components/responses/Problem'}
+        '422': {$ref: '#/components/responses/Problem'}
+  /v1/cameras/{camera_id}/background:
+    parameters:
+      - $ref: '#/components/parameters/CameraId'
+    put:
+      tags: [cameras]
+      operationId: putCameraBackground
+      summary: Store the empty table as this camera sees it
+      description: Frames of the same size are then segmented by their difference to it.
+      requestBody:
+        required: true
+        content:
+          image/png:
+            schema: {type: string, format: binary}
+      responses:
+        '200':
+          description: The camera, with `background`.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Camera'}
+        '404': {$ref: '#/components/responses/Problem'}
+        '422': {$ref: '#/components/responses/Problem'}
+    delete:
+      tags: [cameras]
+      operationId: deleteCameraBackground
+      summary: Forget the background frame
+      responses:
+        '204': {description: Removed.}
+        '404': {$ref: '#/components/responses/Problem'}
+  /v1/match:
+    post:
+      tags: [matching]
+      operationId: matchFrame
+      summary: Find the parts in a camera frame, their poses and places
+      description: |
+        The body is one frame: PNG, JPEG, PGM (or BMP, TIFF), or raw 8-bit gray pixels with
+        `width` and `height`. Parts are segmented (dark on light, light on dark, or by the
+        camera's background frame), each is classified into a model's pose and located to
+        sub-pixel precision. `T_world = T_cam_table * Trans(x, y, 0) * Rz(theta) * T_pose`.
+        Poses (or placements of one pose) that this view cannot tell apart are listed in
+        `ambiguous_with` and `alternatives`, never guessed between. The match reads memory
+        only; when every match slot is busy it answers 503 with Retry-After at once.
+      parameters:
+        - {name: camera, in: query, required: true, schema: {type: string}}
+        - {name: model, in: query, schema: {type: string}, description: 'Match only these models (repeat, or comma-separated); default: every ready model.'}
+        - {name: max_parts, in: query, schema: {type: integer, minimum: 1, maximum: 256, default: 16}}
+        - {name: polarity, in: query, schema: {type: string, enum: [auto, dark_on_light, light_on_dark]}, description: "Default: the camera's."}
+        - {name: width, in: query, schema: {type: integer, minimum: 1}, description: Raw frames only.}
+        - {name: height, in: query, schema: {type: integer, minimum: 1}, description: Raw frames only.}
+      requestBody:
+        required: true
+        content:
+          image/png:
+            schema: {type: string, format: binary}
+          image/jpeg:
+            schema: {type: string, format: binary}
+          image/x-portable-graymap:
+            schema: {type: string, format: binary}
+          application/octet-stream:
+            schema: {type: string, format: binary}
+      responses:
+        '200':
+          description: The parts found.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/MatchResult'}
+        '400': {$ref: '#/components/responses/Problem'}
+        '404': {$ref: '#/components/responses/Problem'}
+        '409': {$ref: '#/components/responses/Problem'}
+        '413': {$ref: '#/components/responses/Problem'}
+        '422': {$ref: '#/components/responses/Problem'}
+        '503':
+          description: Every match slot is busy; retry after the Retry-After seconds.
+          headers:
+            Retry-After: {description: Seconds, schema: {type: integer}}
+          content:
+            application/problem+json:
+              schema: {$ref: '#/components/schemas/Problem'}
+  /v1/models/{id}/match-index:
+    parameters:
+      - $ref: '#/components/parameters/ModelId'
+    get:
+      tags: [matching]
+      operationId: getMatchIndex
+      summary: The model's pose index as matching sees it
+      description: Per pose its silhouette area, symmetry orders, and which poses it cannot be told apart from (by silhouette, and whether inner edges can), and its mirror images.
+      responses:
+        '200':
+          description: The index.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/MatchIndex'}
+        '404': {$ref: '#/components/responses/Problem'}
+        '409': {$ref: '#/components/responses/Problem'}
   /healthz:
     get:
       tags: [system]
@@ -411,6 +616,11 @@ components:
       in: path
       required: true
       schema: {type: string, pattern: '^[A-Za-z0-9_]+$'}
+    CameraId:
+      name: camera_id
+      in: path
+      required: true
+      schema: {type: string, pattern: '^[A-Za-z0-9_-]{1,64}$'}
     Limit:
       name: limit
       in: query
@@ -698,6 +908,173 @@ components:
         seconds: {type: number}
         created_at: {type: string, format: date-time}
         links: {$ref: '#/components/schemas/DropLinks'}
+    Vector2:
+      type: array
+      items: {type: number}
+      minItems: 2
+      maxItems: 2
+    Intrinsics:
+      type: [object, 'null']
+      required: [fx, fy, cx, cy]
+      properties:
+        fx: {type: number}
+        fy: {type: number}
+        cx: {type: number}
+        cy: {type: number}
+    CameraInput:
+      type: object
+      description: |
+        Exactly one of `mm_per_px` (with `origin_px`: table point (x, y) is at pixel
+        (u0 + x / mm_per_px, v0 - y / mm_per_px)), `homography` (image pixel to table mm) or
+        `points` (a homography is fitted to 4 or more pairs).
+      properties:
+        id: {type: string, pattern: '^[A-Za-z0-9_-]{1,64}$', description: 'Default: generated.'}
+        name: {type: string}
+        mm_per_px: {type: number, exclusiveMinimum: 0}
+        origin_px: {$ref: '#/components/schemas/Vector2'}
+        homography: {$ref: '#/components/schemas/Matrix3'}
+        points:
+          type: array
+          minItems: 4
+          items:
+            type: object
+            required: [px, mm]
+            properties:
+              px: {$ref: '#/components/schemas/Vector2'}
+              mm: {$ref: '#/components/schemas/Vector2'}
+        intrinsics: {$ref: '#/components/schemas/Intrinsics'}
+        distortion:
+          type: [array, 'null']
+          description: OpenCV's k1, k2, p1, p2[, k3[, k4, k5, k6]]; pixels are undistorted before the mapping.
+          items: {type: number}
+        height_mm: {type: [number, 'null'], description: 'Camera height above the table, for the parallax of tall parts.'}
+        T_cam_table: {$ref: '#/components/schemas/Matrix4'}
+        polarity: {type: string, enum: [auto, dark_on_light, light_on_dark]}
+    Camera:
+      type: object
+      required: [id, name, T_cam_table, polarity, background, created_at, updated_at, links]
+      properties:
+        id: {type: string}
+        name: {type: string}
+        mm_per_px: {type: number}
+        origin_px: {$ref: '#/components/schemas/Vector2'}
+        homography: {$ref: '#/components/schemas/Matrix3'}
+        intrinsics: {$ref: '#/components/schemas/Intrinsics'}
+        distortion: {type: [array, 'null'], items: {type: number}}
+        height_mm: {type: [number, 'null']}
+        T_cam_table: {$ref: '#/components/schemas/Matrix4'}
+        polarity: {type: string, enum: [auto, dark_on_light, light_on_dark]}
+        background:
+          type: [object, 'null']
+          properties:
+            width: {type: integer}
+            height: {type: integer}
+            sha256: {type: string}
+        fit:
+          type: object
+          description: How well a fitted homography (points or chessboard) fits, in mm.
+          properties:
+            rms_mm: {type: number}
+            max_mm: {type: number}
+            points: {type: integer}
+            corners: {type: integer}
+            square_px: {type: number}
+        created_at: {type: string, format: date-time}
+        updated_at: {type: string, format: date-time}
+        links: {$ref: '#/components/schemas/Links'}
+    MatchAlternative:
+      type: object
+      required: [model_id, pose_index, x_mm, y_mm, theta_deg, T_world, score]
+      properties:
+        model_id: {type: string}
+        pose_index: {type: integer}
+        x_mm: {type: number}
+        y_mm: {type: number}
+        theta_deg: {type: number}
+        T_world: {$ref: '#/components/schemas/Matrix4'}
+        score: {type: number}
+    MatchPart:
+      type: object
+      required: [model_id, pose_index, x_mm, y_mm, theta_deg, symmetry_order, T_world, score, margin, ambiguous_with, bbox_px]
+      properties:
+        model_id: {type: string}
+        pose_index: {type: integer}
+        pose_id: {type: string}
+        x_mm: {type: number, description: The pose's rest-frame origin (below the centre of mass) on the table.}
+        y_mm: {type: number}
+        theta_deg: {type: number, description: 'Modulo 360 / symmetry_order, in (-180 / order, 180 / order]; 0 for order 0.'}
+        symmetry_order: {type: integer, minimum: 0, description: Rotations that leave the visible part unchanged (0 - every rotation).}
+        silhouette_order: {type: integer, minimum: 0, description: Rotations that leave the silhouette unchanged.}
+        T_world: {$ref: '#/components/schemas/Matrix4'}
+        score: {type: number, minimum: 0, maximum: 1, description: Soft IoU of the placed silhouette and the frame's.}
+        margin: {type: number, description: Score minus the best candidate the view can tell apart; 0 when ambiguous.}
+        ambiguous: {type: boolean}
+        ambiguous_with: {type: array, items: {type: integer}, description: Poses of the same model this view cannot tell apart.}
+        alternatives: {type: array, items: {$ref: '#/components/schemas/MatchAlternative'}}
+        bbox_px:
+          type: array
+          items: {type: integer}
+          minItems: 4
+          maxItems: 4
+        area_mm2: {type: number}
+        scale: {type: number}
+        centroid_px: {$ref: '#/components/schemas/Vector2'}
+    MatchResult:
+      type: object
+      required: [parts, timing_ms]
+      properties:
+        camera_id: {type: string}
+        frame:
+          type: object
+          properties:
+            width: {type: integer}
+            height: {type: integer}
+        polarity: {type: string, enum: [dark_on_light, light_on_dark]}
+        parts: {type: array, items: {$ref: '#/components/schemas/MatchPart'}}
+        unmatched:
+          type: array
+          items:
+            type: object
+            required: [bbox_px, reason]
+            properties:
+              bbox_px: {type: array, items: {type: integer}}
+              area_mm2: {type: number}
+              reason: {type: string, enum: [touches_border, no_candidate, low_score, low_contrast]}
+              best_score: {type: number}
+        timing_ms:
+          type: object
+          description: Milliseconds per stage (read, wait, decode, segment, measure, classify, match, total).
+          additionalProperties: {type: number}
+    MatchIndex:
+      type: object
+      required: [model_id, poses]
+      properties:
+        model_id: {type: string}
+        format_version: {type: integer}
+        poses:
+          type: array
+          items:
+            type: object
+            required: [pose_index, area_mm2, silhouette_order, symmetry_order, indistinguishable, mirror_images]
+            properties:
+              pose_index: {type: integer}
+              area_mm2: {type: number}
+              perimeter_mm: {type: number}
+              centroid_mm: {$ref: '#/components/schemas/Vector2'}
+              silhouette_order: {type: integer}
+              symmetry_order: {type: integer}
+              top_height_mm: {type: number}
+              inner_edge_points: {type: integer}
+              indistinguishable: {type: array, items: {type: integer}}
+              inner_distinguishable: {type: array, items: {type: integer}}
+              mirror_images: {type: array, items: {type: integer}}
+              similar:
+                type: array
+                items:
+                  type: object
+                  properties:
+                    pose_index: {type: integer}
+                    difference_mm: {type: number}
     Health:
       type: object
       required: [status, database, workers]

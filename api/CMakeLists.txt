@@ -15,6 +15,11 @@ posedb_library(NAME api
     routes_models.cc
     routes_jobs.cc
     routes_drops.cc
+    routes_cameras.cc
+    routes_match.cc
+    camera_json.cc
+    match_json.cc
+    match_service.cc
     ${embedded_sources}
-  DEPS posedb::jobs posedb::storage posedb::physics posedb::geometry posedb::core nlohmann_json::nlohmann_json
+  DEPS posedb::jobs posedb::storage posedb::physics posedb::vision posedb::geometry posedb::core nlohmann_json::nlohmann_json
   PRIVATE_DEPS PkgConfig::HTTPLIB)

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "api/http_util.h"
+#include "api/match_service.h"
 #include "api/problem.h"
 #include "api/routes.h"
 #include "core/logging.h"
@@ -30,6 +31,9 @@ class ApiServer::Impl {
     InstallModelRoutes(http, context_);
     InstallJobRoutes(http, context_);
     InstallDropRoutes(http, context_);
+    auto match = std::make_shared<MatchService>(store, MatchServiceOptionsFromEnv());
+    InstallCameraRoutes(http, context_, match);
+    InstallMatchRoutes(http, context_, match);
   }
 
   HttpServer http;
@@ -132,10 +136,14 @@ class ApiServer::Impl {
            (req.has_header("Content-Length") && req.get_header_value("Content-Length") != "0");
   }
 
-  // The largest body a route takes, and whether it may come chunked (uploads do;
+  // The largest body a route takes, and whether it may come chunked (uploads and frames do;
   // small JSON bodies must say their length).
   std::pair<std::size_t, bool> BodyLimit(const Request& req) const {
     if (req.method == "POST" && req.path == "/v1/models") return {options_.max_upload_bytes, true};
+    if (req.path == "/v1/match" || req.path.ends_with("/calibrate") ||
+        req.path.ends_with("/background")) {
+      return {std::size_t{64} << 20, true};
+    }
     return {std::size_t{1} << 20, false};
   }
 

@@ -1,5 +1,7 @@
 #pragma once
 
+#include <memory>
+
 #include "api/httplib_include.h"
 
 #include "api/api_server.h"
@@ -21,5 +23,15 @@ void InstallSystemRoutes(httplib::Server& http, RouteContext& ctx);
 void InstallModelRoutes(httplib::Server& http, RouteContext& ctx);
 void InstallJobRoutes(httplib::Server& http, RouteContext& ctx);
 void InstallDropRoutes(httplib::Server& http, RouteContext& ctx);
+
+// Cameras and matching share one MatchService (api/match_service.h); InstallMatchRoutes starts
+// its sync thread. ReplyVisionStatus answers 422 for frames that cannot be read, else as
+// ReplyStatus.
+class MatchService;
+void InstallCameraRoutes(httplib::Server& http, RouteContext& ctx,
+                         std::shared_ptr<MatchService> match);
+void InstallMatchRoutes(httplib::Server& http, RouteContext& ctx,
+                        std::shared_ptr<MatchService> match);
+void ReplyVisionStatus(httplib::Response& res, const core::Status& status);
 
 }  // namespace posedb::api

@@ -23,3 +23,11 @@ if(TARGET posedb_physics)
   target_link_libraries(drop_benchmark PRIVATE posedb::physics posedb::geometry
                         posedb::test_support benchmark::benchmark)
 endif()
+
+# Matching (vision/): pose accuracy, sub-pixel position and angle, latency at 640x480 and
+# 1920x1080, on synthetic frames made from OSMesa renders of real parts.
+if(TARGET posedb_vision AND TARGET posedb_vision_synthetic)
+  add_executable(match_benchmark match_benchmark.cc)
+  target_link_libraries(match_benchmark PRIVATE posedb_vision_synthetic posedb::vision
+                        posedb::render posedb::geometry posedb::test_support)
+endif()

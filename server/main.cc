@@ -10,6 +10,7 @@
 #include "server/cli_backup.h"
 #include "server/cli_common.h"
 #include "server/cli_drop.h"
+#include "server/cli_match.h"
 #include "server/cli_poses.h"
 #include "server/cli_render.h"
 #include "server/cli_serve.h"
@@ -24,6 +25,7 @@ constexpr std::string_view kUsage =
     "  poses MESH     stable poses of a part (--json for the JSON document)\n"
     "  render MESH    top-view images of every pose (--out DIR)\n"
     "  drop MESH      validate the poses with a simulated drop test\n"
+    "  match IMAGE    which parts lie where in a camera frame (--db FILE --camera ID)\n"
     "  backup OUT     a consistent copy of the database (--db FILE)\n"
     "  version        print the version\n"
     "\n"
@@ -49,5 +51,6 @@ int main(int argc, char** argv) {
   if (command == "backup") return posedb::server::RunBackupCommand(args);
   if (command == "render") return posedb::server::RunRenderCommand(args);
   if (command == "drop") return posedb::server::RunDropCommand(args);
+  if (command == "match") return posedb::server::RunMatchCommand(args);
   return posedb::server::UsageError("unknown command '" + command + "' (see 'posedb help')");
 }

@@ -119,6 +119,26 @@ CREATE TABLE cameras (
       R"sql(
 ALTER TABLE jobs ADD COLUMN failures INTEGER NOT NULL DEFAULT 0;
 )sql",
+      // 3: the match index of each model (vision/pose_index.h, serialized), and an optional
+      // background frame per camera (the empty table, for segmentation by difference).
+      R"sql(
+CREATE TABLE match_index (
+  model_id TEXT PRIMARY KEY REFERENCES models (id) ON DELETE CASCADE,
+  format_version INTEGER NOT NULL,
+  source_sha256 TEXT NOT NULL,
+  features BLOB NOT NULL,
+  created_ms INTEGER NOT NULL
+) WITHOUT ROWID;
+
+CREATE TABLE camera_backgrounds (
+  camera_id TEXT PRIMARY KEY REFERENCES cameras (id) ON DELETE CASCADE,
+  image BLOB NOT NULL,
+  width INTEGER NOT NULL,
+  height INTEGER NOT NULL,
+  sha256 TEXT NOT NULL,
+  updated_ms INTEGER NOT NULL
+) WITHOUT ROWID;
+)sql",
   };
   return migrations;
 }

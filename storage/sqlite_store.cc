@@ -709,6 +709,87 @@ class SqliteStore final : public Store {
     return core::OkStatus();
   }
 
+  // Match indexes and camera backgrounds.
+
+  core::Status PutMatchIndex(const MatchIndexRecord& r) override {
+    POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
+    POSEDB_ASSIGN_OR_RETURN(
+        Statement s,
+        db->Prepare("INSERT OR REPLACE INTO match_index (model_id, format_version, source_sha256, "
+                    "features, created_ms) SELECT ?1, ?2, ?3, ?4, ?5 WHERE EXISTS (SELECT 1 FROM "
+                    "models WHERE id = ?1)"));
+    s.Bind(1, r.model_id).Bind(2, r.format_version).Bind(3, r.source_sha256);
+    POSEDB_RETURN_IF_ERROR(s.BindBlob(4, r.features).Bind(5, r.created_ms).Run());
+    if (db->Changes() == 0) return NotFound("model", r.model_id);
+    return core::OkStatus();
+  }
+
+  core::Result<MatchIndexRecord> GetMatchIndex(const std::string& model_id) override {
+    POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
+    POSEDB_ASSIGN_OR_RETURN(
+        Statement s, db->Prepare("SELECT format_version, source_sha256, features, created_ms FROM "
+                                 "match_index WHERE model_id = ?1"));
+    s.Bind(1, model_id);
+    POSEDB_ASSIGN_OR_RETURN(const bool row, s.Step());
+    if (!row) {
+      return core::NotFoundError("match_index",
+                                 "model " + model_id + " has no stored match index");
+    }
+    MatchIndexRecord r;
+    r.model_id = model_id;
+    r.format_version = static_cast<int>(s.Int(0));
+    r.source_sha256 = s.Text(1);
+    r.features = s.Blob(2);
+    r.created_ms = s.Int(3);
+    return r;
+  }
+
+  core::Status PutCameraBackground(const CameraBackgroundRecord& r) override {
+    POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
+    POSEDB_ASSIGN_OR_RETURN(
+        Statement s,
+        db->Prepare("INSERT OR REPLACE INTO camera_backgrounds (camera_id, image, width, height, "
+                    "sha256, updated_ms) SELECT ?1, ?2, ?3, ?4, ?5, ?6 WHERE EXISTS (SELECT 1 "
+                    "FROM cameras WHERE id = ?1)"));
+    s.Bind(1, r.camera_id).BindBlob(2, r.image).Bind(3, r.width).Bind(4, r.height);
+    POSEDB_RETURN_IF_ERROR(s.Bind(5, r.sha256).Bind(6, r.updated_ms).Run());
+    if (db->Changes() == 0) return NotFound("camera", r.camera_id);
+    return core::OkStatus();
+  }
+
+  core::Result<CameraBackgroundRecord> GetCameraBackground(const std::string& camera_id) override {
+    POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
+    POSEDB_ASSIGN_OR_RETURN(
+        Statement s, db->Prepare("SELECT image, width, height, sha256, updated_ms FROM "
+                                 "camera_backgrounds WHERE camera_id = ?1"));
+    s.Bind(1, camera_id);
+    POSEDB_ASSIGN_OR_RETURN(const bool row, s.Step());
+    if (!row) {
+      return core::NotFoundError("background",
+                                 "camera " + camera_id + " has no background frame");
+    }
+    CameraBackgroundRecord r;
+    r.camera_id = camera_id;
+    r.image = s.Blob(0);
+    r.width = static_cast<int>(s.Int(1));
+    r.height = static_cast<int>(s.Int(2));
+    r.sha256 = s.Text(3);
+    r.updated_ms = s.Int(4);
+    return r;
+  }
+
+  core::Status DeleteCameraBackground(const std::string& camera_id) override {
+    POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
+    POSEDB_ASSIGN_OR_RETURN(Statement s,
+                            db->Prepare("DELETE FROM camera_backgrounds WHERE camera_id = ?1"));
+    POSEDB_RETURN_IF_ERROR(s.Bind(1, camera_id).Run());
+    if (db->Changes() == 0) {
+      return core::NotFoundError("background",
+                                 "camera " + camera_id + " has no background frame");
+    }
+    return core::OkStatus();
+  }
+
   core::Status Checkpoint() override {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
     return db->Execute("PRAGMA wal_checkpoint(TRUNCATE)");

@@ -49,6 +49,25 @@ struct QueueCounts {
   int canceled = 0;
 };
 
+// A model's serialized match index (vision/pose_index.h) and what it was built from.
+struct MatchIndexRecord {
+  std::string model_id;
+  int format_version = 0;
+  std::string source_sha256;  // of the renders it was built from
+  std::string features;       // the serialized index
+  TimestampMs created_ms = 0;
+};
+
+// A camera's background frame (the empty table), as the encoded image it was uploaded as.
+struct CameraBackgroundRecord {
+  std::string camera_id;
+  std::string image;
+  int width = 0;
+  int height = 0;
+  std::string sha256;
+  TimestampMs updated_ms = 0;
+};
+
 class Store {
  public:
   virtual ~Store() = default;
@@ -116,8 +135,33 @@ class Store {
   virtual core::Result<CameraRecord> UpdateCamera(const CameraRecord& camera) = 0;
   virtual core::Status DeleteCamera(const std::string& id) = 0;
 
+  // Match indexes (one per model, replaced whole; kNotFound "model" for an unknown model)
+  // and camera backgrounds (kNotFound "camera" for an unknown camera). The defaults answer
+  // kUnimplemented, for stores that keep neither yet.
+  virtual core::Status PutMatchIndex(const MatchIndexRecord& record) {
+    return Unimplemented("match indexes", record.model_id);
+  }
+  virtual core::Result<MatchIndexRecord> GetMatchIndex(const std::string& model_id) {
+    return Unimplemented("match indexes", model_id);
+  }
+  virtual core::Status PutCameraBackground(const CameraBackgroundRecord& record) {
+    return Unimplemented("camera backgrounds", record.camera_id);
+  }
+  virtual core::Result<CameraBackgroundRecord> GetCameraBackground(const std::string& camera_id) {
+    return Unimplemented("camera backgrounds", camera_id);
+  }
+  virtual core::Status DeleteCameraBackground(const std::string& camera_id) {
+    return Unimplemented("camera backgrounds", camera_id);
+  }
+
   // Maintenance: flush the write-ahead log into the main file (on shutdown).
   virtual core::Status Checkpoint() = 0;
+
+ private:
+  static core::Status Unimplemented(const std::string& what, const std::string& id) {
+    return core::UnimplementedError("unimplemented",
+                                    "this store keeps no " + what + " (" + id + ")");
+  }
 };
 
 // A fresh random id with a type prefix: "m_3f9c2a7b1d4e8f60" (16 hex digits of randomness).

@@ -174,6 +174,29 @@ test('responses carry the fields openapi.yaml declares', async () => {
   assert.equal(badDrop.res.status, 400);
   assert.equal((await call('GET', '/v1/drops/d_nope', { template: '/v1/drops/{id}' })).res.status, 404);
 
+  // Cameras and matching: the box lying flat, drawn as a 120 x 80 px dark rectangle (30 x 20 mm
+  // at 0.25 mm/px) in a PGM frame.
+  const camera = await fetch(base + '/v1/cameras', {
+    method: 'POST',
+    body: JSON.stringify({ id: 'cell-1', name: 'cell', mm_per_px: 0.25, origin_px: [320, 240] }),
+  });
+  validate('/v1/cameras', 'post', camera, await camera.json());
+  assert.equal(camera.status, 201);
+  await call('GET', '/v1/cameras');
+  await call('GET', '/v1/cameras/cell-1', { template: '/v1/cameras/{camera_id}' });
+  const pixels = Buffer.alloc(640 * 480, 200);
+  for (let v = 200; v < 280; ++v) pixels.fill(50, v * 640 + 260, v * 640 + 380);
+  const pgm = Buffer.concat([Buffer.from('P5\n640 480\n255\n'), pixels]);
+  const matched = await call('POST', '/v1/match', { body: pgm, query: `?camera=cell-1&model=${modelId}` });
+  assert.equal(matched.res.status, 200);
+  assert.equal(matched.json.parts.length, 1);
+  assert.equal(matched.json.parts[0].ambiguous, true, "a box's top and bottom look alike");
+  await call('GET', `/v1/models/${modelId}/match-index`, { template: '/v1/models/{id}/match-index' });
+  assert.equal((await call('POST', '/v1/match', { body: pgm, query: '?camera=nope' })).res.status, 404);
+  assert.equal((await call('POST', '/v1/match', { body: 'no image', query: '?camera=cell-1' })).res.status, 422);
+  const dropped = await call('DELETE', '/v1/cameras/cell-1', { template: '/v1/cameras/{camera_id}' });
+  assert.equal(dropped.res.status, 204);
+
   // Problems.
   assert.equal((await call('GET', '/v1/models/m_nope', { template: '/v1/models/{id}' })).res.status, 404);
   assert.equal((await call('GET', '/v1/models', { query: '?limit=-1' })).res.status, 400);

@@ -1,0 +1,38 @@
+#pragma once
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "core/result.h"
+#include "storage/records.h"
+#include "vision/camera.h"
+
+// Camera calibrations as JSON (DESIGN.md section 5): {"mm_per_px", "origin_px": [u, v]} or
+// {"homography": [[3x3]]} (image pixel to table mm) or {"points": [{"px": [u, v], "mm": [x, y]},
+// ...]} (a homography is fitted), plus optional "intrinsics" {"fx", "fy", "cx", "cy"},
+// "distortion" [k1, k2, p1, p2(, k3(, k4, k5, k6))], "height_mm", "T_cam_table" [[4x4]] and
+// "polarity" ("auto", "dark_on_light", "light_on_dark"). Shared by the API and `posedb match`.
+namespace posedb::api {
+
+struct ParsedCalibration {
+  vision::CameraCalibration calibration;
+  nlohmann::ordered_json fit;  // {"rms_mm", "max_mm", "points"} when fitted from points; else null
+};
+
+// kInvalidArgument naming the field for a body that is not a calibration (and every error of
+// vision::ValidateCalibration).
+core::Result<ParsedCalibration> CalibrationFromJson(const nlohmann::ordered_json& body);
+
+// The calibration's fields (what calibration_json stores, and what a camera shows).
+nlohmann::ordered_json CalibrationJson(const vision::CameraCalibration& calibration);
+
+// A stored camera: {"id", "name", calibration fields..., "background", "created_at",
+// "updated_at", "links"}. `background` is null or {"width", "height"}.
+nlohmann::ordered_json CameraJson(const storage::CameraRecord& camera,
+                                  const nlohmann::ordered_json& background);
+
+// The calibration stored in a camera record. kDataLoss "bad_calibration" when unreadable.
+core::Result<vision::CameraCalibration> CalibrationOf(const storage::CameraRecord& camera);
+
+}  // namespace posedb::api

@@ -1,0 +1,350 @@
+#include "api/match_service.h"
+
+#include <algorithm>
+#include <cstdlib>
+#include <thread>
+
+#include "api/camera_json.h"
+#include "core/logging.h"
+#include "core/sha256.h"
+#include "core/stopwatch.h"
+#include "vision/frame_io.h"
+#include "vision/pose_index.h"
+
+namespace posedb::api {
+namespace {
+
+int EnvInt(const char* name, int fallback, int lo, int hi) {
+  const char* text = std::getenv(name);
+  if (text == nullptr || *text == '\0') return fallback;
+  char* end = nullptr;
+  const long value = std::strtol(text, &end, 10);
+  if (*end != '\0' || value < lo || value > hi) {
+    POSEDB_LOG(Warning) << name << "=" << text << " is not an integer from " << lo << " to " << hi
+                        << "; using " << fallback;
+    return fallback;
+  }
+  return static_cast<int>(value);
+}
+
+// Ids of every ready model.
+core::Status ReadyModels(storage::Store& store, std::set<std::string>* ready) {
+  for (int offset = 0;; offset += 500) {
+    POSEDB_ASSIGN_OR_RETURN(const auto page, store.ListModels({500, offset}));
+    for (const storage::ModelRecord& m : page) {
+      if (m.status == storage::ModelStatus::kReady) ready->insert(m.id);
+    }
+    if (page.size() < 500) return core::OkStatus();
+  }
+}
+
+}  // namespace
+
+MatchServiceOptions MatchServiceOptionsFromEnv() {
+  MatchServiceOptions o;
+  const int cores = static_cast<int>(std::max(2u, std::thread::hardware_concurrency()));
+  o.slots = EnvInt("POSEDB_MATCH_SLOTS", cores, 1, 1024);
+  o.queue = EnvInt("POSEDB_MATCH_QUEUE", 64, 0, 65536);
+  o.max_wait_ms = EnvInt("POSEDB_MATCH_WAIT_MS", 500, 0, 60'000);
+  o.max_frame_bytes = static_cast<std::size_t>(EnvInt("POSEDB_MATCH_MAX_FRAME_MB", 64, 1, 4096))
+                      << 20;
+  return o;
+}
+
+MatchService::MatchService(storage::Store& store, MatchServiceOptions options)
+    : store_(store), options_(options) {}
+
+MatchService::~MatchService() {
+  {
+    std::lock_guard<std::mutex> lock(sync_mu_);
+    stopping_ = true;
+  }
+  sync_wake_.notify_all();
+  if (sync_thread_.joinable()) sync_thread_.join();
+}
+
+MatchService::Slot::~Slot() {
+  if (service_ != nullptr) service_->Release();
+}
+
+std::optional<MatchService::Slot> MatchService::TryAcquire(double* waited_ms) {
+  core::Stopwatch watch;
+  std::unique_lock<std::mutex> lock(slots_mu_);
+  if (active_ < options_.slots) {
+    ++active_;
+    if (waited_ms) *waited_ms = 0;
+    return Slot(this);
+  }
+  if (waiting_ >= options_.queue || options_.max_wait_ms <= 0) return std::nullopt;
+  ++waiting_;
+  const bool got = slot_free_.wait_for(lock, std::chrono::milliseconds(options_.max_wait_ms),
+                                       [this] { return active_ < options_.slots; });
+  --waiting_;
+  if (waited_ms) *waited_ms = watch.ElapsedMs();
+  if (!got) return std::nullopt;
+  ++active_;
+  return Slot(this);
+}
+
+void MatchService::Release() {
+  {
+    std::lock_guard<std::mutex> lock(slots_mu_);
+    --active_;
+  }
+  slot_free_.notify_one();
+}
+
+core::Result<std::shared_ptr<const CameraEntry>> MatchService::LoadCamera(
+    const storage::CameraRecord& record) {
+  POSEDB_ASSIGN_OR_RETURN(const vision::CameraCalibration calibration, CalibrationOf(record));
+  POSEDB_ASSIGN_OR_RETURN(vision::CameraModel camera, vision::CameraModel::Create(calibration));
+  auto entry = std::make_shared<CameraEntry>(CameraEntry{record, std::move(camera), std::nullopt});
+  auto background = store_.GetCameraBackground(record.id);
+  if (background.ok()) {
+    auto image = vision::DecodeFrame(background->image);
+    if (image.ok()) {
+      entry->background = std::move(*image);
+    } else {
+      POSEDB_LOG(Warning) << "camera " << record.id
+                          << ": background unreadable: " << image.status();
+    }
+  } else if (background.status().code() != core::StatusCode::kNotFound &&
+             background.status().code() != core::StatusCode::kUnimplemented) {
+    return background.status();
+  }
+  return std::shared_ptr<const CameraEntry>(std::move(entry));
+}
+
+core::Result<std::shared_ptr<const CameraEntry>> MatchService::Camera(
+    const std::string& camera_id) const {
+  std::lock_guard<std::mutex> lock(cameras_mu_);
+  const auto it = cameras_.find(camera_id);
+  if (it == cameras_.end()) {
+    return core::NotFoundError("camera", "camera " + camera_id + " not found");
+  }
+  return it->second;
+}
+
+core::Status MatchService::RefreshCamera(const std::string& camera_id) {
+  auto record = store_.GetCamera(camera_id);
+  if (!record.ok()) {
+    if (record.status().code() != core::StatusCode::kNotFound) return record.status();
+    std::lock_guard<std::mutex> lock(cameras_mu_);
+    cameras_.erase(camera_id);
+    return core::OkStatus();
+  }
+  POSEDB_ASSIGN_OR_RETURN(auto entry, LoadCamera(*record));
+  std::lock_guard<std::mutex> lock(cameras_mu_);
+  cameras_[camera_id] = std::move(entry);
+  return core::OkStatus();
+}
+
+// Builds (or loads) one model's index from the store: the persisted features when they were
+// built by this format from the renders stored now, else from the renders themselves.
+core::Result<std::shared_ptr<const vision::ModelIndex>> MatchService::Load(
+    const std::string& model_id) {
+  POSEDB_ASSIGN_OR_RETURN(const auto poses, store_.ListPoses(model_id));
+  POSEDB_ASSIGN_OR_RETURN(const auto renders, store_.ListRenders(model_id));
+  std::map<std::pair<int, std::string>, const storage::RenderRecord*> by_key;
+  std::string hashes;
+  for (const storage::RenderRecord& r : renders) {
+    if (r.pose_index < 0) continue;
+    by_key[{r.pose_index, r.kind}] = &r;
+    if (r.kind == "mask" || r.kind == "shaded" || r.kind == "height") {
+      hashes += std::to_string(r.pose_index) + r.kind + r.sha256;
+    }
+  }
+  const std::string source = core::Sha256Hex(hashes);
+  if (auto stored = store_.GetMatchIndex(model_id); stored.ok()) {
+    if (stored->format_version == vision::kIndexFormatVersion && stored->source_sha256 == source) {
+      auto index = vision::DeserializeModelIndex(stored->features);
+      if (index.ok() && index->model_id == model_id) {
+        return std::shared_ptr<const vision::ModelIndex>(
+            std::make_shared<vision::ModelIndex>(std::move(*index)));
+      }
+    }
+  }
+  core::Stopwatch watch;
+  std::vector<vision::PoseRenders> inputs;
+  for (const storage::PoseRecord& pose : poses) {
+    const auto mask_it = by_key.find({pose.index, "mask"});
+    if (mask_it == by_key.end()) {
+      return core::FailedPreconditionError(
+          "no_renders", "model " + model_id + " pose " + std::to_string(pose.index) +
+                            " has no mask render to match against");
+    }
+    vision::PoseRenders in;
+    in.pose_index = pose.index;
+    Eigen::Matrix4d T;
+    for (int r = 0; r < 4; ++r) {
+      for (int c = 0; c < 4; ++c) T(r, c) = pose.transform[4 * r + c];
+    }
+    in.X_RM.matrix() = T;
+    in.symmetry_class = pose.symmetry_class;
+    in.px_per_mm = mask_it->second->px_per_mm;
+    in.origin_px = {mask_it->second->origin_u, mask_it->second->origin_v};
+    POSEDB_ASSIGN_OR_RETURN(const auto mask, store_.GetRender(model_id, pose.index, "mask"));
+    POSEDB_ASSIGN_OR_RETURN(in.mask, vision::DecodeFrame(mask.png));
+    if (by_key.count({pose.index, "shaded"})) {
+      POSEDB_ASSIGN_OR_RETURN(const auto shaded, store_.GetRender(model_id, pose.index, "shaded"));
+      POSEDB_ASSIGN_OR_RETURN(in.shaded, vision::DecodeFrame(shaded.png));
+    }
+    if (by_key.count({pose.index, "height"})) {
+      POSEDB_ASSIGN_OR_RETURN(const auto height, store_.GetRender(model_id, pose.index, "height"));
+      POSEDB_ASSIGN_OR_RETURN(const vision::Gray16Image h, vision::DecodeGray16(height.png));
+      if (h.width == in.mask.width && h.height == in.mask.height) {
+        in.height = h.pixels;
+        std::uint16_t top = 0;
+        for (std::uint16_t v : h.pixels) top = std::max(top, v);
+        in.top_height_mm = top * 0.01;
+      }
+    }
+    inputs.push_back(std::move(in));
+  }
+  POSEDB_ASSIGN_OR_RETURN(vision::ModelIndex index,
+                          vision::BuildModelIndex(model_id, source, inputs));
+  POSEDB_LOG(Info) << "match index of model " << model_id << ": " << index.poses.size()
+                   << " poses built in " << static_cast<int>(watch.ElapsedMs()) << " ms";
+  if (options_.persist) {
+    storage::MatchIndexRecord record;
+    record.model_id = model_id;
+    record.format_version = vision::kIndexFormatVersion;
+    record.source_sha256 = source;
+    record.features = vision::SerializeModelIndex(index);
+    record.created_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                            std::chrono::system_clock::now().time_since_epoch())
+                            .count();
+    const core::Status put = store_.PutMatchIndex(record);
+    if (!put.ok() && put.code() != core::StatusCode::kUnimplemented) {
+      POSEDB_LOG(Warning) << "storing the match index of " << model_id << ": " << put;
+    }
+  }
+  return std::shared_ptr<const vision::ModelIndex>(
+      std::make_shared<vision::ModelIndex>(std::move(index)));
+}
+
+core::Result<std::shared_ptr<const vision::ModelIndex>> MatchService::ModelIndex(
+    const std::string& model_id) {
+  {
+    const auto snapshot = index_.Snapshot();
+    const auto it = snapshot->models.find(model_id);
+    if (it != snapshot->models.end()) return it->second;
+  }
+  POSEDB_ASSIGN_OR_RETURN(const storage::ModelRecord model, store_.GetModel(model_id));
+  if (model.status != storage::ModelStatus::kReady) {
+    return core::FailedPreconditionError("model_not_ready",
+                                         "model " + model_id + " is " +
+                                             std::string(storage::ModelStatusName(model.status)) +
+                                             ": it can be matched once its poses are computed");
+  }
+  std::lock_guard<std::mutex> lock(build_mu_);
+  {
+    const auto snapshot = index_.Snapshot();  // built meanwhile by the sync thread?
+    const auto it = snapshot->models.find(model_id);
+    if (it != snapshot->models.end()) return it->second;
+  }
+  POSEDB_ASSIGN_OR_RETURN(auto index, Load(model_id));
+  index_.Put(index);
+  return index;
+}
+
+void MatchService::ForgetModel(const std::string& model_id) { index_.Remove(model_id); }
+
+core::Status MatchService::SyncNow() {
+  core::Status first;
+  auto note = [&first](const core::Status& s) {
+    if (!s.ok() && first.ok()) first = s;
+  };
+  // Models: drop the ones gone or no longer ready, add the ready ones not indexed yet.
+  std::set<std::string> ready;
+  const core::Status listed = ReadyModels(store_, &ready);
+  note(listed);
+  if (listed.ok()) {
+    const int dropped = index_.RetainOnly(ready);
+    if (dropped > 0) POSEDB_LOG(Info) << "match index: " << dropped << " models dropped";
+    const auto snapshot = index_.Snapshot();
+    for (const std::string& id : ready) {
+      if (snapshot->models.count(id)) continue;
+      std::lock_guard<std::mutex> lock(build_mu_);
+      const auto failed = failed_.find(id);
+      if (failed != failed_.end() && std::chrono::steady_clock::now() < failed->second) continue;
+      if (index_.Snapshot()->models.count(id)) continue;
+      auto index = Load(id);
+      if (!index.ok()) {
+        POSEDB_LOG(Warning) << "match index of model " << id << ": " << index.status();
+        failed_[id] = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+        note(index.status());
+        continue;
+      }
+      failed_.erase(id);
+      index_.Put(*index);
+    }
+  }
+  // Cameras: reload the changed ones, forget the deleted ones.
+  auto cameras = store_.ListCameras();
+  note(cameras.status());
+  if (cameras.ok()) {
+    std::map<std::string, std::shared_ptr<const CameraEntry>> current;
+    {
+      std::lock_guard<std::mutex> lock(cameras_mu_);
+      current = cameras_;
+    }
+    std::map<std::string, std::shared_ptr<const CameraEntry>> next;
+    for (const storage::CameraRecord& record : *cameras) {
+      const auto it = current.find(record.id);
+      if (it != current.end() && it->second->record.updated_ms == record.updated_ms &&
+          it->second->record.calibration_json == record.calibration_json) {
+        next[record.id] = it->second;
+        continue;
+      }
+      auto entry = LoadCamera(record);
+      if (!entry.ok()) {
+        POSEDB_LOG(Warning) << "camera " << record.id << ": " << entry.status();
+        note(entry.status());
+        continue;
+      }
+      next[record.id] = *entry;
+    }
+    std::lock_guard<std::mutex> lock(cameras_mu_);
+    // Keep entries refreshed by RefreshCamera meanwhile (newer than what was listed).
+    for (const auto& [id, entry] : cameras_) {
+      const auto it = next.find(id);
+      if (it != next.end() && entry->record.updated_ms > it->second->record.updated_ms) {
+        it->second = entry;
+      }
+    }
+    cameras_ = std::move(next);
+  }
+  return first;
+}
+
+void MatchService::StartSync() {
+  if (sync_thread_.joinable()) return;
+  sync_thread_ = std::thread([this] { SyncLoop(); });
+}
+
+void MatchService::SyncLoop() {
+  for (;;) {
+    const core::Status synced = SyncNow();
+    if (!synced.ok()) POSEDB_LOG(Debug) << "match sync: " << synced;
+    std::unique_lock<std::mutex> lock(sync_mu_);
+    if (sync_wake_.wait_for(lock, options_.sync_interval, [this] { return stopping_; })) return;
+  }
+}
+
+core::Result<vision::MatchResult> MatchService::Match(const std::string& camera_id,
+                                                      vision::GrayView frame,
+                                                      vision::MatchOptions options) {
+  POSEDB_ASSIGN_OR_RETURN(const auto camera, Camera(camera_id));
+  for (const std::string& id : options.model_ids) {
+    POSEDB_RETURN_IF_ERROR(ModelIndex(id).status());
+  }
+  const auto snapshot = index_.Snapshot();
+  if (camera->background && camera->background->width == frame.width &&
+      camera->background->height == frame.height) {
+    options.background = vision::GrayView(*camera->background);
+  }
+  return vision::MatchFrame(*snapshot, camera->camera, frame, options);
+}
+
+}  // namespace posedb::api

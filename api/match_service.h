@@ -1,0 +1,129 @@
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <cstddef>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "core/result.h"
+#include "storage/store.h"
+#include "vision/camera.h"
+#include "vision/image.h"
+#include "vision/match_index.h"
+#include "vision/matcher.h"
+
+// The matching side of the server (DESIGN.md section 2 step 12): the in-memory pose index of
+// every ready model and a cache of the cameras, kept in step with the store by a background
+// thread, and a bounded number of concurrent matches. The match path reads only memory: it
+// never waits for the job queue or the database writer.
+namespace posedb::api {
+
+struct MatchServiceOptions {
+  int slots = 2;          // matches that run at once
+  int queue = 64;         // requests that may wait for a slot; more are refused at once
+  int max_wait_ms = 500;  // a waiting request gives up after this
+  std::size_t max_frame_bytes = std::size_t{64} << 20;
+  std::chrono::milliseconds sync_interval{500};  // how often the store is polled for changes
+  bool persist = true;  // write indexes built from renders back to the store
+};
+
+// The defaults, overridden by POSEDB_MATCH_SLOTS (default: the number of cores, at least 2),
+// POSEDB_MATCH_QUEUE (64: as many as the server has connection threads), POSEDB_MATCH_WAIT_MS
+// (500) and POSEDB_MATCH_MAX_FRAME_MB (64). A queue of 0 refuses at once whatever finds every
+// slot busy.
+MatchServiceOptions MatchServiceOptionsFromEnv();
+
+// One camera as the match path uses it.
+struct CameraEntry {
+  storage::CameraRecord record;
+  vision::CameraModel camera;
+  std::optional<vision::GrayImage> background;
+};
+
+// Thread-safe.
+class MatchService {
+ public:
+  MatchService(storage::Store& store, MatchServiceOptions options);
+  ~MatchService();  // stops the sync thread
+  MatchService(const MatchService&) = delete;
+  MatchService& operator=(const MatchService&) = delete;
+
+  const MatchServiceOptions& options() const { return options_; }
+
+  // Loads every camera and every ready model's index (the persisted one when it is current,
+  // else built from the renders and persisted), and drops what the store no longer has.
+  // Returns the first error; the rest is still loaded.
+  core::Status SyncNow();
+  // Runs SyncNow every sync_interval on a thread of its own, until destruction.
+  void StartSync();
+
+  // A claim on one of the match slots; released on destruction.
+  class Slot {
+   public:
+    explicit Slot(MatchService* service) : service_(service) {}
+    Slot(Slot&& other) noexcept : service_(other.service_) { other.service_ = nullptr; }
+    Slot& operator=(Slot&&) = delete;
+    ~Slot();
+
+   private:
+    MatchService* service_;
+  };
+  // A slot at once, or after waiting up to max_wait_ms when `queue` others are not already
+  // waiting; nullopt when saturated. `waited_ms` reports the wait.
+  std::optional<Slot> TryAcquire(double* waited_ms);
+
+  // The cached camera. kNotFound "camera".
+  core::Result<std::shared_ptr<const CameraEntry>> Camera(const std::string& camera_id) const;
+  // Refreshes one camera from the store (after a change), or forgets it when it is gone.
+  core::Status RefreshCamera(const std::string& camera_id);
+
+  // The model's index: from memory, else loaded or built now (a model that just became
+  // ready). kNotFound "model" for an unknown model, kFailedPrecondition "model_not_ready"
+  // while its poses are being computed.
+  core::Result<std::shared_ptr<const vision::ModelIndex>> ModelIndex(const std::string& model_id);
+  // Forgets a model at once (after a delete).
+  void ForgetModel(const std::string& model_id);
+
+  // Matches a frame: camera and models resolved as above. Errors of Camera, ModelIndex and
+  // vision::MatchFrame.
+  core::Result<vision::MatchResult> Match(const std::string& camera_id, vision::GrayView frame,
+                                          vision::MatchOptions options);
+
+  std::shared_ptr<const vision::IndexSnapshot> Snapshot() const { return index_.Snapshot(); }
+
+ private:
+  friend class Slot;
+  void Release();
+  core::Result<std::shared_ptr<const vision::ModelIndex>> Load(const std::string& model_id);
+  core::Result<std::shared_ptr<const CameraEntry>> LoadCamera(const storage::CameraRecord& record);
+  void SyncLoop();
+
+  storage::Store& store_;
+  const MatchServiceOptions options_;
+  vision::MatchIndex index_;
+
+  mutable std::mutex cameras_mu_;
+  std::map<std::string, std::shared_ptr<const CameraEntry>> cameras_;  // GUARDED_BY(cameras_mu_)
+
+  std::mutex build_mu_;  // one index build at a time (sync thread and lazy loads)
+  std::map<std::string, std::chrono::steady_clock::time_point> failed_;  // GUARDED_BY(build_mu_)
+
+  std::mutex slots_mu_;
+  std::condition_variable slot_free_;
+  int active_ = 0;   // GUARDED_BY(slots_mu_)
+  int waiting_ = 0;  // GUARDED_BY(slots_mu_)
+
+  std::mutex sync_mu_;
+  std::condition_variable sync_wake_;
+  bool stopping_ = false;  // GUARDED_BY(sync_mu_)
+  std::thread sync_thread_;
+};
+
+}  // namespace posedb::api

@@ -1,0 +1,143 @@
+#include <nlohmann/json.hpp>
+#include "api/httplib_include.h"
+
+#include "api/http_util.h"
+#include "api/match_json.h"
+#include "api/match_service.h"
+#include "api/routes.h"
+#include "core/stopwatch.h"
+#include "vision/frame_io.h"
+
+// POST /v1/match: a camera frame in, the parts on the table out (DESIGN.md section 5), and
+// each model's pose index for inspection.
+namespace posedb::api {
+namespace {
+
+using httplib::Request;
+using httplib::Response;
+using Json = nlohmann::ordered_json;
+
+// Every value of a repeatable query parameter, also split at commas.
+std::vector<std::string> Values(const Request& req, const std::string& name) {
+  std::vector<std::string> out;
+  const size_t n = req.get_param_value_count(name);
+  for (size_t i = 0; i < n; ++i) {
+    const std::string value = req.get_param_value(name, i);
+    size_t start = 0;
+    while (start <= value.size()) {
+      const size_t comma = value.find(',', start);
+      const std::string part =
+          value.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+      if (!part.empty()) out.push_back(part);
+      if (comma == std::string::npos) break;
+      start = comma + 1;
+    }
+  }
+  return out;
+}
+
+core::Status HandleMatch(MatchService& match, const Request& req, Response& res,
+                         const httplib::ContentReader& reader) {
+  core::Stopwatch total;
+  // Read the body first (with its limit), so an answer never leaves bytes unread.
+  std::string body;
+  bool too_large = false;
+  const std::size_t limit = match.options().max_frame_bytes;
+  reader([&](const char* data, size_t size) {
+    if (body.size() + size > limit) {
+      too_large = true;
+      return false;
+    }
+    body.append(data, size);
+    return true;
+  });
+  const double read_ms = total.ElapsedMs();
+  if (too_large) {
+    res.set_header("Connection", "close");
+    return core::ResourceExhaustedError(
+        "frame_too_large", "the frame is larger than " + std::to_string(limit >> 20) + " MiB");
+  }
+  const auto camera_id = Param(req, "camera");
+  if (!camera_id || camera_id->empty()) {
+    return core::InvalidArgumentError("camera", "query parameter 'camera' (a camera id) is needed");
+  }
+  vision::MatchOptions options;
+  options.model_ids = Values(req, "model");
+  POSEDB_ASSIGN_OR_RETURN(options.max_parts, IntParam(req, "max_parts", 16, 1, 256));
+  if (const auto polarity = Param(req, "polarity")) {
+    const auto parsed = vision::PolarityFromName(*polarity);
+    if (!parsed) {
+      return core::InvalidArgumentError(
+          "polarity", "query parameter 'polarity' must be auto, dark_on_light or light_on_dark");
+    }
+    options.polarity = *parsed;
+  }
+  POSEDB_ASSIGN_OR_RETURN(const int width, IntParam(req, "width", 0, 1, vision::kMaxFrameSide));
+  POSEDB_ASSIGN_OR_RETURN(const int height, IntParam(req, "height", 0, 1, vision::kMaxFrameSide));
+  if ((width == 0) != (height == 0)) {
+    return core::InvalidArgumentError("width", "a raw frame needs both 'width' and 'height'");
+  }
+  // Unknown cameras and models are answered before a slot is taken.
+  POSEDB_RETURN_IF_ERROR(match.Camera(*camera_id).status());
+  for (const std::string& id : options.model_ids) {
+    POSEDB_RETURN_IF_ERROR(match.ModelIndex(id).status());
+  }
+
+  double wait_ms = 0;
+  auto slot = match.TryAcquire(&wait_ms);
+  if (!slot) {
+    res.set_header("Retry-After", "1");
+    return core::UnavailableError("match_saturated", "every match slot is busy (" +
+                                                         std::to_string(match.options().slots) +
+                                                         " slots); retry in a moment");
+  }
+  core::Stopwatch decode;
+  vision::GrayImage decoded;
+  vision::GrayView frame;
+  if (width > 0) {
+    POSEDB_ASSIGN_OR_RETURN(frame, vision::RawFrame(body, width, height));
+  } else {
+    POSEDB_ASSIGN_OR_RETURN(decoded, vision::DecodeFrame(body));
+    frame = vision::GrayView(decoded);
+  }
+  const double decode_ms = decode.ElapsedMs();
+  POSEDB_ASSIGN_OR_RETURN(const vision::MatchResult result,
+                          match.Match(*camera_id, frame, options));
+  ReplyJson(res, 200,
+            MatchResultJson(*camera_id, result,
+                            {{"read", read_ms}, {"wait", wait_ms}, {"decode", decode_ms}},
+                            total.ElapsedMs()));
+  return core::OkStatus();
+}
+
+}  // namespace
+
+void ReplyVisionStatus(httplib::Response& res, const core::Status& status) {
+  const std::string& reason = status.reason();
+  if (reason == "undecodable_frame" || reason == "frame_dimensions" || reason == "bad_frame_size" ||
+      reason == "chessboard_not_found") {
+    ReplyProblem(res, MakeProblem(422, reason, status.message()));
+    return;
+  }
+  ReplyStatus(res, status);
+}
+
+void InstallMatchRoutes(httplib::Server& http, RouteContext& ctx,
+                        std::shared_ptr<MatchService> match) {
+  (void)ctx;
+  http.Post("/v1/match",
+            [match](const Request& req, Response& res, const httplib::ContentReader& reader) {
+              CurrentRequest().route = "/v1/match";
+              const core::Status status = HandleMatch(*match, req, res, reader);
+              if (!status.ok()) ReplyVisionStatus(res, status);
+            });
+  http.Get(R"(/v1/models/([A-Za-z0-9_]+)/match-index)",
+           Wrap("/v1/models/{id}/match-index", [match](const Request& req, Response& res) {
+             POSEDB_ASSIGN_OR_RETURN(const auto index, match->ModelIndex(req.matches[1]));
+             ReplyJson(res, 200, ModelIndexJson(*index));
+             return core::OkStatus();
+           }));
+  match->StartSync();
+}
+
+}  // namespace posedb::api

@@ -1,0 +1,26 @@
+# Synthetic camera frames from real renders, shared with bench/match_benchmark.cc.
+add_library(posedb_vision_synthetic STATIC synthetic.cc)
+target_link_libraries(posedb_vision_synthetic PUBLIC posedb::vision posedb::render posedb::geometry
+                      posedb::test_support GTest::gtest PRIVATE ${OpenCV_LIBS})
+target_include_directories(posedb_vision_synthetic PRIVATE ${OpenCV_INCLUDE_DIRS})
+
+# Matching on real OSMesa renders: calibration, segmentation, index, poses and positions; frame
+# decoding (its test encodes PNG and JPEG with libpng and libjpeg, and compares with imgcodecs).
+posedb_test(NAME vision_tests
+  SRCS
+    camera_test.cc
+    moments_test.cc
+    pose_index_test.cc
+    matcher_test.cc
+    frame_io_test.cc
+  DEPS posedb_vision_synthetic posedb::vision posedb::test_support ${OpenCV_LIBS} PNG::PNG
+       JPEG::JPEG)
+target_include_directories(vision_tests PRIVATE ${OpenCV_INCLUDE_DIRS})
+
+# Cameras and POST /v1/match through the real server and `posedb match`.
+posedb_test(NAME vision_server_tests
+  SRCS match_server_test.cc
+  DEPS posedb_vision_synthetic posedb::test_support nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
+       ${OpenCV_LIBS}
+  LABELS integration)
+target_include_directories(vision_server_tests PRIVATE ${OpenCV_INCLUDE_DIRS})

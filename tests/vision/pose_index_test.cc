@@ -1,0 +1,146 @@
+// The pose index built from real OSMesa renders: symmetry orders, twins and mirror images,
+// and its serialized form.
+#include "vision/pose_index.h"
+
+#include <algorithm>
+
+#include <gtest/gtest.h>
+
+#include "tests/support/shapes.h"
+#include "tests/vision/synthetic.h"
+
+namespace posedb::vision {
+namespace {
+
+const PosePair* PairOf(const ModelIndex& index, int a, int b) {
+  for (const PosePair& p : index.pairs) {
+    if ((p.a == a && p.b == b) || (p.a == b && p.b == a)) return &p;
+  }
+  return nullptr;
+}
+
+// Poses whose silhouette area is within 1% of `area_mm2`.
+std::vector<const PoseTemplate*> PosesOfArea(const ModelIndex& index, double area_mm2) {
+  std::vector<const PoseTemplate*> out;
+  for (const PoseTemplate& t : index.poses) {
+    if (std::abs(t.area_mm2 - area_mm2) < 0.01 * area_mm2) out.push_back(&t);
+  }
+  return out;
+}
+
+TEST(PoseIndexTest, LBracketFlatPosesAreMirrorImagesNotTwins) {
+  const auto part = testing::RenderMesh(testing::LBracket(50, 30, 5, 20));
+  const ModelIndex index = testing::IndexOf(part, "m_l");
+  // Lying on either L-shaped end face: the L's area, 50*5 + 25*5 = 375 mm^2.
+  const auto flat = PosesOfArea(index, 375);
+  ASSERT_EQ(flat.size(), 2u);
+  const PosePair* pair = PairOf(index, flat[0]->pose_index, flat[1]->pose_index);
+  ASSERT_NE(pair, nullptr);
+  EXPECT_EQ(pair->mirror_difference_mm, 0) << "upside down, the L is its mirror image";
+  EXPECT_GT(pair->difference_mm, 2.0) << "a top camera tells mirror images apart";
+  EXPECT_TRUE(index.TwinsOf(flat[0]->pose_index, 0.5).empty());
+  for (const PoseTemplate* t : flat) {
+    EXPECT_EQ(t->silhouette_order, 1);
+    EXPECT_EQ(t->symmetry_order, 1);
+  }
+  // On its back (50 x 20 rectangle) the silhouette turns onto itself by 180 degrees, but the
+  // tall leg at one end does not: the part's own order is 1.
+  const auto back = PosesOfArea(index, 1000);
+  ASSERT_EQ(back.size(), 1u);
+  EXPECT_EQ(back[0]->silhouette_order, 2);
+  EXPECT_EQ(back[0]->symmetry_order, 1);
+  EXPECT_NEAR(back[0]->perimeter_mm, 140, 1.5);
+}
+
+TEST(PoseIndexTest, BoxTopAndBottomAreIndistinguishable) {
+  const auto part = testing::RenderMesh(testing::Box(30, 20, 10));
+  const ModelIndex index = testing::IndexOf(part, "m_box");
+  ASSERT_EQ(index.poses.size(), 6u);
+  for (double area : {600.0, 300.0, 200.0}) {
+    const auto faces = PosesOfArea(index, area);
+    ASSERT_EQ(faces.size(), 2u) << area;
+    const PosePair* pair = PairOf(index, faces[0]->pose_index, faces[1]->pose_index);
+    ASSERT_NE(pair, nullptr) << area;
+    EXPECT_EQ(pair->difference_mm, 0) << area;
+    EXPECT_FALSE(pair->inner_distinguishable) << area;
+    EXPECT_EQ(index.TwinsOf(faces[0]->pose_index, 0.1), std::vector<int>{faces[1]->pose_index});
+    for (const PoseTemplate* t : faces) {
+      EXPECT_EQ(t->silhouette_order, 2) << area;
+      EXPECT_EQ(t->symmetry_order, 2) << area;
+    }
+  }
+}
+
+TEST(PoseIndexTest, SquareFaceHasOrderFourAndHexNutOrderSix) {
+  const ModelIndex square = testing::IndexOf(testing::RenderMesh(testing::Box(20, 20, 8)), "m_sq");
+  const auto squares = PosesOfArea(square, 400);
+  ASSERT_EQ(squares.size(), 2u);
+  EXPECT_EQ(squares[0]->silhouette_order, 4);
+  EXPECT_EQ(squares[0]->symmetry_order, 4);
+
+  const ModelIndex nut =
+      testing::IndexOf(testing::RenderMesh(testing::HexNut(24, 10, 12)), "m_nut");
+  int flats = 0;
+  for (const PoseTemplate& t : nut.poses) {
+    if (t.silhouette_order == 6) {
+      ++flats;
+      EXPECT_EQ(t.symmetry_order, 6);
+      EXPECT_EQ(t.orientation_order % 6, 0);
+      // Hexagon across flats 24 minus the bore of 12 (a 36-gon).
+      EXPECT_NEAR(t.area_mm2, 24 * 24 * std::sqrt(3.0) / 2 - 113.1 * 0.995, 3);
+    }
+  }
+  EXPECT_EQ(flats, 2);
+}
+
+TEST(PoseIndexTest, CylinderOnItsCapHasEveryRotation) {
+  const ModelIndex index =
+      testing::IndexOf(testing::RenderMesh(testing::Cylinder(12, 30, 96)), "m_cyl");
+  int round = 0;
+  for (const PoseTemplate& t : index.poses) {
+    if (t.silhouette_order == 0) {
+      ++round;
+      EXPECT_EQ(t.orientation_order, 0);
+    }
+  }
+  EXPECT_EQ(round, 2);
+}
+
+TEST(PoseIndexTest, SerializedIndexRoundTrips) {
+  const auto part = testing::RenderMesh(testing::LBracket(50, 30, 5, 20));
+  const ModelIndex index = testing::IndexOf(part, "m_l");
+  const std::string bytes = SerializeModelIndex(index);
+  const auto back = DeserializeModelIndex(bytes);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->model_id, "m_l");
+  ASSERT_EQ(back->poses.size(), index.poses.size());
+  for (size_t i = 0; i < index.poses.size(); ++i) {
+    const PoseTemplate& a = index.poses[i];
+    const PoseTemplate& b = back->poses[i];
+    EXPECT_EQ(a.pose_index, b.pose_index);
+    EXPECT_EQ(a.area_mm2, b.area_mm2);
+    EXPECT_EQ(a.moments, b.moments);
+    EXPECT_EQ(a.mask, b.mask);
+    EXPECT_EQ(a.silhouette_order, b.silhouette_order);
+    EXPECT_EQ(a.symmetry_order, b.symmetry_order);
+    EXPECT_TRUE(a.X_RM.isApprox(b.X_RM, 0));
+    EXPECT_EQ(a.inner_edges_R.size(), b.inner_edges_R.size());
+  }
+  EXPECT_EQ(back->pairs.size(), index.pairs.size());
+  EXPECT_EQ(DeserializeModelIndex(bytes.substr(0, bytes.size() / 2)).status().code(),
+            core::StatusCode::kDataLoss);
+  EXPECT_EQ(DeserializeModelIndex("garbage").status().reason(), "bad_index");
+}
+
+TEST(PoseIndexTest, RendersWithoutMaskAreRefused) {
+  PoseRenders empty;
+  empty.px_per_mm = 10;
+  EXPECT_EQ(BuildModelIndex("m", "", {empty}).status().reason(), "bad_render");
+  PoseRenders blank;
+  blank.px_per_mm = 10;
+  blank.mask = GrayImage(10, 10, 0);
+  EXPECT_EQ(BuildModelIndex("m", "", {blank}).status().reason(), "bad_render");
+}
+
+}  // namespace
+}  // namespace posedb::vision

@@ -1,0 +1,47 @@
+#pragma once
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/result.h"
+#include "vision/image.h"
+
+// Camera frames in and out of bytes: PNG (libpng), baseline and progressive JPEG (libjpeg) and
+// binary or plain PGM/PPM bodies decoded to 8-bit gray, raw 8-bit gray bodies viewed in place.
+// Other formats (BMP, TIFF, WebP, ...) are not read.
+namespace posedb::vision {
+
+// The largest frame side accepted, in pixels.
+inline constexpr int kMaxFrameSide = 16384;
+
+// Decodes a PNG, JPEG, PGM or PPM image to 8-bit gray: colour is converted (ITU-R BT.601
+// weights), alpha dropped, 16-bit samples scaled to 8 bits (v / 257, rounded), PGM/PPM samples
+// from [0, maxval] to [0, 255]. kInvalidArgument "undecodable_frame" when the bytes are empty, not
+// one of those formats, damaged or truncated; "frame_dimensions" for a side above kMaxFrameSide
+// (checked on the header, before pixels are allocated). Thread-safe.
+core::Result<GrayImage> DecodeFrame(std::string_view bytes);
+
+// A view of raw 8-bit gray pixels, row-major without padding. kInvalidArgument "bad_frame_size"
+// when width or height is outside [1, kMaxFrameSide] or the byte count is not width * height.
+// The view borrows `bytes`. Thread-safe.
+core::Result<GrayView> RawFrame(std::string_view bytes, int width, int height);
+
+// A 16-bit gray image (height maps: 0.01 mm per unit).
+struct Gray16Image {
+  int width = 0;
+  int height = 0;
+  std::vector<std::uint16_t> pixels;
+};
+// Decodes a 16-bit (or 8-bit, widened without scaling) gray PNG; colour is converted as by
+// DecodeFrame, JPEG and PGM/PPM are read too (PGM/PPM samples unscaled). Errors as DecodeFrame.
+core::Result<Gray16Image> DecodeGray16(std::string_view bytes);
+
+// PNG bytes of a gray image (for tests, the benchmark and stored background frames).
+// kInvalidArgument "bad_image" for an empty image. Thread-safe.
+core::Result<std::string> EncodePng(GrayView image);
+
+// A copy of the viewed pixels.
+GrayImage CopyOf(GrayView view);
+
+}  // namespace posedb::vision

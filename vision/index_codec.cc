@@ -1,0 +1,200 @@
+// The pose index as bytes: a small versioned little-endian format (the match_index table).
+#include <cstring>
+#include <string>
+#include <type_traits>
+
+#include "vision/pose_index.h"
+
+namespace posedb::vision {
+namespace {
+
+constexpr char kMagic[4] = {'P', 'D', 'B', 'X'};
+
+class Writer {
+ public:
+  template <typename T>
+  void Put(T value) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    out_.append(reinterpret_cast<const char*>(&value), sizeof value);
+  }
+  void PutString(const std::string& s) {
+    Put<std::uint32_t>(static_cast<std::uint32_t>(s.size()));
+    out_ += s;
+  }
+  void PutBytes(const void* data, size_t n) { out_.append(static_cast<const char*>(data), n); }
+  std::string Take() { return std::move(out_); }
+
+ private:
+  std::string out_;
+};
+
+class Reader {
+ public:
+  explicit Reader(std::string_view in) : in_(in) {}
+  template <typename T>
+  bool Get(T* value) {
+    if (in_.size() - pos_ < sizeof(T)) return false;
+    std::memcpy(value, in_.data() + pos_, sizeof(T));
+    pos_ += sizeof(T);
+    return true;
+  }
+  bool GetString(std::string* s, size_t max = 1 << 20) {
+    std::uint32_t n = 0;
+    if (!Get(&n) || n > max || in_.size() - pos_ < n) return false;
+    s->assign(in_.data() + pos_, n);
+    pos_ += n;
+    return true;
+  }
+  bool GetBytes(void* data, size_t n) {
+    if (in_.size() - pos_ < n) return false;
+    std::memcpy(data, in_.data() + pos_, n);
+    pos_ += n;
+    return true;
+  }
+  bool done() const { return pos_ == in_.size(); }
+
+ private:
+  std::string_view in_;
+  size_t pos_ = 0;
+};
+
+void PutMatrix(Writer& w, const Eigen::Isometry3d& X) {
+  const Eigen::Matrix4d m = X.matrix();
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) w.Put<double>(m(r, c));
+  }
+}
+
+bool GetMatrix(Reader& r, Eigen::Isometry3d* X) {
+  Eigen::Matrix4d m;
+  for (int i = 0; i < 4; ++i) {
+    for (int c = 0; c < 4; ++c) {
+      if (!r.Get(&m(i, c))) return false;
+    }
+  }
+  X->matrix() = m;
+  return true;
+}
+
+core::Status Bad(const std::string& what) {
+  return core::DataLossError("bad_index", "the stored pose index is unreadable (" + what +
+                                              "); it is rebuilt from the renders");
+}
+
+}  // namespace
+
+std::string SerializeModelIndex(const ModelIndex& index) {
+  Writer w;
+  w.PutBytes(kMagic, 4);
+  w.Put<std::int32_t>(kIndexFormatVersion);
+  w.PutString(index.model_id);
+  w.PutString(index.source_sha256);
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(index.poses.size()));
+  for (const PoseTemplate& t : index.poses) {
+    w.Put<std::int32_t>(t.pose_index);
+    PutMatrix(w, t.X_RM);
+    w.Put<std::int32_t>(t.symmetry_class);
+    w.Put<double>(t.top_height_mm);
+    w.Put<double>(t.area_mm2);
+    w.Put<double>(t.perimeter_mm);
+    w.Put<double>(t.centroid_R.x());
+    w.Put<double>(t.centroid_R.y());
+    for (const auto& c : t.moments) {
+      w.Put<double>(c.real());
+      w.Put<double>(c.imag());
+    }
+    for (double e : t.edge_power) w.Put<double>(e);
+    w.Put<std::int32_t>(t.silhouette_order);
+    w.Put<std::int32_t>(t.symmetry_order);
+    w.Put<std::int32_t>(t.orientation_order);
+    w.Put<double>(t.px_per_mm);
+    w.Put<double>(t.origin_px.x());
+    w.Put<double>(t.origin_px.y());
+    w.Put<std::int32_t>(t.mask_width);
+    w.Put<std::int32_t>(t.mask_height);
+    // The mask, 8 pixels a byte.
+    std::string bits((t.mask.size() + 7) / 8, '\0');
+    for (size_t i = 0; i < t.mask.size(); ++i) {
+      if (t.mask[i]) bits[i / 8] = static_cast<char>(bits[i / 8] | (1 << (i % 8)));
+    }
+    w.PutBytes(bits.data(), bits.size());
+    w.Put<std::uint32_t>(static_cast<std::uint32_t>(t.inner_edges_R.size()));
+    for (const Eigen::Vector2f& p : t.inner_edges_R) {
+      w.Put<float>(p.x());
+      w.Put<float>(p.y());
+    }
+  }
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(index.pairs.size()));
+  for (const PosePair& p : index.pairs) {
+    w.Put<std::int32_t>(p.a);
+    w.Put<std::int32_t>(p.b);
+    w.Put<double>(p.difference_mm);
+    w.Put<double>(p.mirror_difference_mm);
+    w.Put<std::uint8_t>(p.inner_distinguishable ? 1 : 0);
+  }
+  return w.Take();
+}
+
+core::Result<ModelIndex> DeserializeModelIndex(std::string_view bytes) {
+  Reader r(bytes);
+  char magic[4];
+  std::int32_t version = 0;
+  if (!r.GetBytes(magic, 4) || std::memcmp(magic, kMagic, 4) != 0) return Bad("no magic");
+  if (!r.Get(&version) || version != kIndexFormatVersion) return Bad("format version");
+  ModelIndex index;
+  std::uint32_t n = 0;
+  if (!r.GetString(&index.model_id) || !r.GetString(&index.source_sha256) || !r.Get(&n) ||
+      n > 100000) {
+    return Bad("header");
+  }
+  for (std::uint32_t k = 0; k < n; ++k) {
+    PoseTemplate t;
+    double cx = 0, cy = 0, ox = 0, oy = 0;
+    bool ok = r.Get(&t.pose_index) && GetMatrix(r, &t.X_RM) && r.Get(&t.symmetry_class) &&
+              r.Get(&t.top_height_mm) && r.Get(&t.area_mm2) && r.Get(&t.perimeter_mm) &&
+              r.Get(&cx) && r.Get(&cy);
+    for (auto& c : t.moments) {
+      double re = 0, im = 0;
+      ok = ok && r.Get(&re) && r.Get(&im);
+      c = {re, im};
+    }
+    for (double& e : t.edge_power) ok = ok && r.Get(&e);
+    ok = ok && r.Get(&t.silhouette_order) && r.Get(&t.symmetry_order) &&
+         r.Get(&t.orientation_order) && r.Get(&t.px_per_mm) && r.Get(&ox) && r.Get(&oy) &&
+         r.Get(&t.mask_width) && r.Get(&t.mask_height);
+    if (!ok || t.mask_width <= 0 || t.mask_height <= 0 || t.mask_width > 65536 ||
+        t.mask_height > 65536) {
+      return Bad("pose header");
+    }
+    t.centroid_R = {cx, cy};
+    t.origin_px = {ox, oy};
+    const size_t pixels = static_cast<size_t>(t.mask_width) * t.mask_height;
+    std::string bits((pixels + 7) / 8, '\0');
+    if (!r.GetBytes(bits.data(), bits.size())) return Bad("mask");
+    t.mask.resize(pixels);
+    for (size_t i = 0; i < pixels; ++i) t.mask[i] = (bits[i / 8] >> (i % 8)) & 1;
+    std::uint32_t edges = 0;
+    if (!r.Get(&edges) || edges > 10'000'000) return Bad("inner edges");
+    t.inner_edges_R.resize(edges);
+    for (Eigen::Vector2f& p : t.inner_edges_R) {
+      if (!r.Get(&p.x()) || !r.Get(&p.y())) return Bad("inner edges");
+    }
+    index.poses.push_back(std::move(t));
+  }
+  std::uint32_t pairs = 0;
+  if (!r.Get(&pairs) || pairs > 10'000'000) return Bad("pairs");
+  for (std::uint32_t k = 0; k < pairs; ++k) {
+    PosePair p;
+    std::uint8_t inner = 0;
+    if (!r.Get(&p.a) || !r.Get(&p.b) || !r.Get(&p.difference_mm) ||
+        !r.Get(&p.mirror_difference_mm) || !r.Get(&inner)) {
+      return Bad("pairs");
+    }
+    p.inner_distinguishable = inner != 0;
+    index.pairs.push_back(p);
+  }
+  if (!r.done()) return Bad("trailing bytes");
+  return index;
+}
+
+}  // namespace posedb::vision

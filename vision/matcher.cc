@@ -1,0 +1,667 @@
+#include "vision/matcher.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <optional>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/stopwatch.h"
+#include "vision/segment.h"
+
+namespace posedb::vision {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr int kInvariantOrder = 8;  // rotation invariants compared up to this order
+constexpr int kCandidates = 8;      // poses kept after the invariants
+constexpr int kScored = 4;          // (pose, angle) hypotheses scored by placement
+
+// One measured part in table coordinates.
+struct TablePart {
+  const Coverage* coverage = nullptr;
+  double area_mm2 = 0;
+  Eigen::Vector2d centroid_T = Eigen::Vector2d::Zero();
+  ComplexMoments c{};  // table mm, about the centroid
+  int max_order = 0;
+  Eigen::Matrix2d A = Eigen::Matrix2d::Identity();  // region px -> table mm: A p + b
+  Eigen::Vector2d b = Eigen::Vector2d::Zero();
+  double mm_per_px = 1;
+};
+
+struct Hypothesis {
+  const ModelIndex* model = nullptr;
+  const PoseTemplate* pose = nullptr;
+  double invariant_distance = 0;
+  double theta = 0;     // rad
+  double residual = 0;  // moments residual at theta
+  double scale = 1;
+  Eigen::Vector2d origin_T = Eigen::Vector2d::Zero();
+  double difference_px2 = std::numeric_limits<double>::infinity();  // soft XOR
+  double iou = 0;
+};
+
+double NormalizedPower(double area, int k) { return std::pow(area, 0.5 * (k + 2)); }
+
+// Moments of the region (pixel units, y up) in table millimetres through the local linear
+// map A (which flips y: table y is image up).
+void ToTable(const Silhouette& s, const Eigen::Matrix2d& A, TablePart* part) {
+  Eigen::Matrix2d Ap = A;
+  Ap.col(1) = -A.col(1);  // acts on (x', y') = (du, -dv)
+  const double det = Ap.determinant();
+  const bool mirrored = det < 0;
+  double phi = 0;
+  if (!mirrored) {
+    phi = std::atan2(Ap(1, 0) - Ap(0, 1), Ap(0, 0) + Ap(1, 1));
+  } else {
+    phi = std::atan2(Ap(1, 0) + Ap(0, 1), Ap(0, 0) - Ap(1, 1));
+  }
+  const double lambda = std::sqrt(std::abs(det));
+  part->area_mm2 = s.area * std::abs(det);
+  part->max_order = s.max_order;
+  std::complex<double> factor = std::abs(det);
+  const std::complex<double> step = std::polar(lambda, phi);
+  for (int k = 0; k <= s.max_order; ++k) {
+    part->c[k] = factor * (mirrored ? std::conj(s.c[k]) : s.c[k]);
+    factor *= step;
+  }
+  part->mm_per_px = lambda;
+}
+
+// Template crop pixel (continuous) for region pixel p under hypothesis h: a 2x3 affine.
+Eigen::Matrix<double, 2, 3> RegionToTemplate(const TablePart& part, const Hypothesis& h) {
+  const PoseTemplate& t = *h.pose;
+  const double c = std::cos(h.theta);
+  const double s = std::sin(h.theta);
+  Eigen::Matrix2d Rt;
+  Rt << c, s, -s, c;  // R(-theta)
+  // rest = Rt (A p + b - o) / scale; crop = (u0 + S x, v0 - S y)
+  const Eigen::Matrix2d flip = (Eigen::Matrix2d() << t.px_per_mm, 0, 0, -t.px_per_mm).finished();
+  const Eigen::Matrix2d L = flip * Rt * part.A / h.scale;
+  const Eigen::Vector2d k = flip * Rt * (part.b - h.origin_T) / h.scale + t.origin_px;
+  Eigen::Matrix<double, 2, 3> M;
+  M << L, k;
+  return M;
+}
+
+// Soft XOR and IoU of the region's coverage and the template placed by h, sampled every
+// `stride` pixels.
+void ScorePlacement(const TablePart& part, Hypothesis* h, int stride) {
+  const Coverage& cov = *part.coverage;
+  const PoseTemplate& t = *h->pose;
+  const Eigen::Matrix<double, 2, 3> M = RegionToTemplate(part, *h);
+  double diff = 0;
+  double uni = 0;
+  double inside = 0;
+  for (int j = 0; j < cov.height; j += stride) {
+    const double y = j + 0.5;
+    double u = M(0, 1) * y + M(0, 2) + M(0, 0) * 0.5;
+    double v = M(1, 1) * y + M(1, 2) + M(1, 0) * 0.5;
+    const double du = M(0, 0) * stride;
+    const double dv = M(1, 0) * stride;
+    const float* row = &cov.c[static_cast<size_t>(j) * cov.width];
+    for (int i = 0; i < cov.width; i += stride, u += du, v += dv) {
+      const double c = std::clamp(static_cast<double>(row[i]), 0.0, 1.0);
+      const double m = t.MaskAt(u, v) ? 1.0 : 0.0;
+      diff += std::abs(c - m);
+      uni += std::max(c, m);
+      inside += m;
+    }
+  }
+  const double cell = static_cast<double>(stride) * stride;
+  const double px_area = std::abs(part.A.determinant());
+  const double expected = t.area_mm2 * h->scale * h->scale / px_area;
+  const double spill = std::max(0.0, expected - inside * cell);
+  h->difference_px2 = diff * cell + spill;
+  const double union_px2 = uni * cell + spill;
+  h->iou = union_px2 > 0 ? std::clamp(1.0 - h->difference_px2 / union_px2, 0.0, 1.0) : 0.0;
+}
+
+double InvariantDistance(const TablePart& part, const PoseTemplate& t) {
+  const int K = std::min(kInvariantOrder, part.max_order);
+  double d = 0;
+  for (int k = 2; k <= K; ++k) {
+    const double vf = std::abs(part.c[k]) / NormalizedPower(part.area_mm2, k);
+    const double vt = std::abs(t.moments[k]) / NormalizedPower(t.area_mm2, k);
+    const double e = vf - vt;
+    d += e * e / (0.003 * 0.003 + 0.0025 * (vf * vf + vt * vt));
+  }
+  const double log_area = std::log(part.area_mm2 / t.area_mm2);
+  return d + log_area * log_area / 0.01;
+}
+
+double MomentResidual(const TablePart& part, const PoseTemplate& t, double theta) {
+  const int K = std::min(kMaxMomentOrder, part.max_order);
+  double r = 0;
+  for (int k = 2; k <= K; ++k) {
+    const std::complex<double> uf = part.c[k] / NormalizedPower(part.area_mm2, k);
+    const std::complex<double> ut =
+        std::polar(1.0, k * theta) * t.moments[k] / NormalizedPower(t.area_mm2, k);
+    const double e = std::norm(uf - ut);
+    r += e / (0.003 * 0.003 + 0.0025 * std::norm(ut));
+  }
+  return r;
+}
+
+// Angle refinement: a weighted mean of the phase differences of every order the template's
+// symmetry allows.
+double RefinedAngle(const TablePart& part, const PoseTemplate& t, double theta0) {
+  const int n = std::max(1, t.silhouette_order);
+  const int K = std::min(kMaxMomentOrder, part.max_order);
+  double weights = 0;
+  double sum = 0;
+  double strongest = 0;
+  std::array<double, kMaxMomentOrder + 1> w{};
+  for (int k = std::max(2, n); k <= K; k += n) {
+    if (k % n != 0 || t.edge_power[k] <= 0) continue;
+    w[k] = k * k * std::norm(t.moments[k]) / t.edge_power[k];
+    strongest = std::max(strongest, w[k]);
+  }
+  for (int k = std::max(2, n); k <= K; k += n) {
+    if (w[k] < 1e-3 * strongest || w[k] <= 0) continue;
+    const double phase = WrapPi(std::arg(part.c[k]) - std::arg(t.moments[k]) - k * theta0);
+    if (std::abs(phase) > kPi / 2) continue;  // this order is not consistent with theta0
+    sum += w[k] * phase / k;
+    weights += w[k];
+  }
+  return weights > 0 ? theta0 + sum / weights : theta0;
+}
+
+// Angle hypotheses for template t, best residual first (at most `keep`).
+std::vector<std::pair<double, double>> AngleHypotheses(const TablePart& part, const PoseTemplate& t,
+                                                       int keep) {
+  std::vector<std::pair<double, double>> out;  // (residual, theta)
+  if (t.silhouette_order == 0 || t.orientation_order <= 0) {
+    out.emplace_back(MomentResidual(part, t, 0.0), 0.0);
+    return out;
+  }
+  const int k = t.orientation_order;
+  const int n = std::max(1, t.silhouette_order);
+  const double base = (std::arg(part.c[k]) - std::arg(t.moments[k])) / k;
+  for (int j = 0; j < k / n; ++j) {
+    const double theta = WrapPi(base + 2 * kPi * j / k);
+    out.emplace_back(MomentResidual(part, t, theta), theta);
+  }
+  std::sort(out.begin(), out.end());
+  if (static_cast<int>(out.size()) > keep) out.resize(static_cast<size_t>(keep));
+  for (auto& [residual, theta] : out) {
+    theta = RefinedAngle(part, t, theta);
+    residual = MomentResidual(part, t, theta);
+  }
+  return out;
+}
+
+void Place(const TablePart& part, Hypothesis* h) {
+  const PoseTemplate& t = *h->pose;
+  h->scale = std::sqrt(part.area_mm2 / t.area_mm2);
+  const Eigen::Rotation2Dd R(h->theta);
+  h->origin_T = part.centroid_T - h->scale * (R * t.centroid_R);
+}
+
+double ReducedAngle(double theta, int order) {
+  if (order == 0) return 0;
+  const double period = 2 * kPi / order;
+  double r = theta - period * std::round(theta / period);
+  if (r <= -period / 2 + 1e-12) r += period;
+  return r;
+}
+
+Eigen::Matrix4d WorldOf(const CameraModel& camera, const Eigen::Vector2d& p_T, double theta,
+                        const PoseTemplate& t) {
+  Eigen::Isometry3d X_TR = Eigen::Isometry3d::Identity();
+  X_TR.translate(Eigen::Vector3d(p_T.x(), p_T.y(), 0));
+  X_TR.rotate(Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitZ()));
+  return (camera.calibration().X_WT * X_TR * t.X_RM).matrix();
+}
+
+// The region around a blob as canonical floats, in frame pixels or rectified onto a
+// table-aligned grid when the camera is not locally a similarity.
+struct Region {
+  std::vector<float> canonical;
+  int width = 0;
+  int height = 0;
+  double threshold = 0;
+  bool rectified = false;
+  int x0 = 0;  // frame px of the region's corner (direct regions)
+  int y0 = 0;
+  Eigen::Vector2d grid_origin_T = Eigen::Vector2d::Zero();  // rectified: table of corner
+  double grid_mm = 0;
+};
+
+bool LocallySimilar(const CameraModel& camera, const cv::Rect& roi) {
+  if (camera.has_distortion()) return false;
+  if (camera.calibration().mapping == TableMapping::kScale) return true;
+  const Eigen::Vector2d c(roi.x + roi.width / 2.0, roi.y + roi.height / 2.0);
+  const Eigen::Matrix2d J = camera.Jacobian(c);
+  const Eigen::JacobiSVD<Eigen::Matrix2d> svd(J);
+  const double s0 = svd.singularValues()(0);
+  const double s1 = svd.singularValues()(1);
+  if (s0 / s1 - 1 > 1e-3) return false;
+  const Eigen::Vector2d t_c = camera.TableOfPixel(c);
+  for (const Eigen::Vector2d& corner :
+       {Eigen::Vector2d(roi.x, roi.y), Eigen::Vector2d(roi.x + roi.width, roi.y),
+        Eigen::Vector2d(roi.x, roi.y + roi.height),
+        Eigen::Vector2d(roi.x + roi.width, roi.y + roi.height)}) {
+    const Eigen::Vector2d linear = t_c + J * (corner - c);
+    if ((camera.TableOfPixel(corner) - linear).norm() / s1 > 0.02) return false;
+  }
+  return true;
+}
+
+Region MakeRegion(GrayView frame, GrayView background, const Segmentation& seg,
+                  const CameraModel& camera, const cv::Rect& roi) {
+  Region r;
+  r.threshold = seg.ThresholdAt(roi.x + roi.width / 2.0, roi.y + roi.height / 2.0);
+  std::vector<float> direct(static_cast<size_t>(roi.area()));
+  for (int j = 0; j < roi.height; ++j) {
+    for (int i = 0; i < roi.width; ++i) {
+      direct[static_cast<size_t>(j) * roi.width + i] =
+          CanonicalAt(frame, background, seg.polarity, roi.x + i, roi.y + j);
+    }
+  }
+  if (LocallySimilar(camera, roi)) {
+    r.canonical = std::move(direct);
+    r.width = roi.width;
+    r.height = roi.height;
+    r.x0 = roi.x;
+    r.y0 = roi.y;
+    return r;
+  }
+  // Rectify: a grid of square table cells at the local scale, covering the region.
+  const Eigen::Vector2d c(roi.x + roi.width / 2.0, roi.y + roi.height / 2.0);
+  const double m = std::sqrt(std::abs(camera.Jacobian(c).determinant()));
+  Eigen::Vector2d lo(std::numeric_limits<double>::infinity(),
+                     std::numeric_limits<double>::infinity());
+  Eigen::Vector2d hi = -lo;
+  for (const Eigen::Vector2d& corner :
+       {Eigen::Vector2d(roi.x, roi.y), Eigen::Vector2d(roi.x + roi.width, roi.y),
+        Eigen::Vector2d(roi.x, roi.y + roi.height),
+        Eigen::Vector2d(roi.x + roi.width, roi.y + roi.height)}) {
+    const Eigen::Vector2d t = camera.TableOfPixel(corner);
+    lo = lo.cwiseMin(t);
+    hi = hi.cwiseMax(t);
+  }
+  r.rectified = true;
+  r.grid_mm = m;
+  r.grid_origin_T = {lo.x(), hi.y()};
+  r.width = std::max(1, static_cast<int>(std::ceil((hi.x() - lo.x()) / m)));
+  r.height = std::max(1, static_cast<int>(std::ceil((hi.y() - lo.y()) / m)));
+  cv::Mat map_x(r.height, r.width, CV_32F);
+  cv::Mat map_y(r.height, r.width, CV_32F);
+  for (int j = 0; j < r.height; ++j) {
+    for (int i = 0; i < r.width; ++i) {
+      const Eigen::Vector2d p_T(lo.x() + (i + 0.5) * m, hi.y() - (j + 0.5) * m);
+      const Eigen::Vector2d q = camera.PixelOfTable(p_T);
+      map_x.at<float>(j, i) = static_cast<float>(q.x() - 0.5 - roi.x);
+      map_y.at<float>(j, i) = static_cast<float>(q.y() - 0.5 - roi.y);
+    }
+  }
+  const cv::Mat src(roi.height, roi.width, CV_32F, direct.data());
+  cv::Mat out;
+  cv::remap(src, out, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+            cv::Scalar(seg.table_level));
+  r.canonical.assign(out.begin<float>(), out.end<float>());
+  return r;
+}
+
+// The highest moment order any candidate template needs.
+int NeededOrder(const std::vector<const ModelIndex*>& models) {
+  int order = kInvariantOrder;
+  for (const ModelIndex* m : models) {
+    for (const PoseTemplate& t : m->poses) order = std::max(order, t.orientation_order);
+  }
+  return std::min(order, kMaxMomentOrder);
+}
+
+// Inner-edge support of each option: the mean gradient of the frame (over the part's
+// contrast) along the option's inner edges (crease lines of the shaded render) placed there.
+// When one option is clearly best supported, the options it beats are dropped and it comes
+// first; options are reordered but never invented. `OptionT` has h, extra and support.
+template <typename OptionT>
+void ResolveByInnerEdges(const TablePart& part, const Region& region, const Coverage& cov,
+                             std::vector<OptionT>& options, int band_px) {
+  bool any_edges = false;
+  for (const OptionT& o : options) any_edges = any_edges || !o.h.pose->inner_edges_R.empty();
+  if (!any_edges) return;
+  const cv::Mat J(region.height, region.width, CV_32F, const_cast<float*>(region.canonical.data()));
+  cv::Mat gx;
+  cv::Mat gy;
+  cv::Sobel(J, gx, CV_32F, 1, 0, 3, 1.0 / 8);
+  cv::Sobel(J, gy, CV_32F, 0, 1, 3, 1.0 / 8);
+  cv::Mat magnitude;
+  cv::magnitude(gx, gy, magnitude);
+  const cv::Mat inside(cov.height, cov.width, CV_8UC1,
+                       const_cast<std::uint8_t*>(cov.inside.data()));
+  cv::Mat interior;
+  const int r = band_px + 2;
+  cv::erode(inside, interior,
+            cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)));
+  const double baseline = cv::mean(magnitude, interior)[0];
+  const Eigen::Matrix2d A_inv = part.A.inverse();
+  for (OptionT& o : options) {
+    const PoseTemplate& t = *o.h.pose;
+    if (t.inner_edges_R.empty()) {
+      o.support = baseline / cov.contrast;
+      continue;
+    }
+    Hypothesis moved = o.h;
+    moved.theta = o.h.theta + o.extra;
+    Place(part, &moved);
+    const Eigen::Rotation2Dd R(moved.theta);
+    double sum = 0;
+    int count = 0;
+    for (const Eigen::Vector2f& q : t.inner_edges_R) {
+      const Eigen::Vector2d p_T = moved.origin_T + moved.scale * (R * q.cast<double>());
+      const Eigen::Vector2d p = A_inv * (p_T - part.b);  // region continuous px
+      const int i = static_cast<int>(std::floor(p.x() - 0.5));
+      const int j = static_cast<int>(std::floor(p.y() - 0.5));
+      if (i < 0 || j < 0 || i + 1 >= cov.width || j + 1 >= cov.height) continue;
+      if (!interior.at<std::uint8_t>(j, i)) continue;
+      const double fx = p.x() - 0.5 - i;
+      const double fy = p.y() - 0.5 - j;
+      const double value =
+          (1 - fy) * ((1 - fx) * magnitude.at<float>(j, i) + fx * magnitude.at<float>(j, i + 1)) +
+          fy * ((1 - fx) * magnitude.at<float>(j + 1, i) + fx * magnitude.at<float>(j + 1, i + 1));
+      sum += value;
+      ++count;
+    }
+    o.support = count >= 8 ? sum / count / cov.contrast : baseline / cov.contrast;
+  }
+  size_t winner = 0;
+  for (size_t k = 1; k < options.size(); ++k) {
+    if (options[k].support > options[winner].support) winner = k;
+  }
+  const double floor = baseline / cov.contrast;
+  const double top = options[winner].support;
+  // Decisive: the winner's edges stand out from the interior and from every option dropped.
+  if (top < 2 * floor + 0.01) return;
+  std::vector<OptionT> kept = {options[winner]};
+  for (size_t k = 0; k < options.size(); ++k) {
+    if (k == winner) continue;
+    const double lead = top - options[k].support;
+    if (lead < 0.5 * (top - floor)) kept.push_back(options[k]);
+  }
+  options = std::move(kept);
+}
+
+}  // namespace
+
+core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraModel& camera,
+                                     GrayView frame, const MatchOptions& match_options) {
+  const MatchOptions& options = match_options;
+  core::Stopwatch total;
+  MatchResult result;
+  result.width_px = frame.width;
+  result.height_px = frame.height;
+  std::vector<const ModelIndex*> models;
+  if (options.model_ids.empty()) {
+    for (const auto& [id, model] : index.models) models.push_back(model.get());
+  } else {
+    for (const std::string& id : options.model_ids) {
+      const auto it = index.models.find(id);
+      if (it == index.models.end()) {
+        return core::NotFoundError("model", "model " + id +
+                                                " has no match index (unknown, or "
+                                                "its poses are not computed yet)");
+      }
+      models.push_back(it->second.get());
+    }
+  }
+  const int max_order = NeededOrder(models);
+
+  core::Stopwatch lap;
+  SegmentOptions seg_options;
+  seg_options.polarity =
+      options.polarity != Polarity::kAuto ? options.polarity : camera.calibration().polarity;
+  seg_options.background = options.background;
+  seg_options.min_area_px = options.min_area_px;
+  POSEDB_ASSIGN_OR_RETURN(const Segmentation seg, Segment(frame, seg_options));
+  result.polarity = seg.polarity;
+  result.timing.segment_ms = lap.Lap();
+
+  const int margin = 3 * options.band_px + 4 + 2 * seg.factor;
+  const Eigen::Vector2d nadir_T = camera.NadirTable(frame.width, frame.height);
+  const double camera_height = camera.calibration().height_mm;
+  const int blob_limit = std::max(4 * options.max_parts, options.max_parts + 8);
+  int examined = 0;
+  for (const Blob& blob : seg.blobs) {
+    if (static_cast<int>(result.parts.size()) >= options.max_parts || examined >= blob_limit) break;
+    ++examined;
+    const std::array<int, 4> bbox = {blob.x, blob.y, blob.width, blob.height};
+    const double blob_mm2 =
+        blob.area_px *
+        std::abs(
+            camera.Jacobian({blob.x + blob.width / 2.0, blob.y + blob.height / 2.0}).determinant());
+    if (blob.touches_border) {
+      result.unmatched.push_back({bbox, blob_mm2, "touches_border", 0});
+      continue;
+    }
+    if (models.empty()) {
+      result.unmatched.push_back({bbox, blob_mm2, "no_candidate", 0});
+      continue;
+    }
+    // Measure.
+    lap.Lap();
+    const cv::Rect roi = cv::Rect(blob.x - margin, blob.y - margin, blob.width + 2 * margin,
+                                  blob.height + 2 * margin) &
+                         cv::Rect(0, 0, frame.width, frame.height);
+    const Region region = MakeRegion(frame, options.background, seg, camera, roi);
+    CoverageOptions cov_options;
+    cov_options.band_px = options.band_px;
+    auto coverage = MeasureCoverage(region.canonical.data(), region.width, region.height,
+                                    region.threshold, cov_options, max_order);
+    if (!coverage.ok()) {
+      result.timing.measure_ms += lap.Lap();
+      result.unmatched.push_back(
+          {bbox, blob_mm2,
+           coverage.status().reason() == "low_contrast" ? "low_contrast" : "no_candidate", 0});
+      continue;
+    }
+    TablePart part;
+    part.coverage = &*coverage;
+    const Eigen::Vector2d centroid_region = coverage->moments.centroid;
+    Eigen::Vector2d centroid_px;
+    if (region.rectified) {
+      part.A << region.grid_mm, 0, 0, -region.grid_mm;
+      part.b = region.grid_origin_T;
+      part.centroid_T = part.A * centroid_region + part.b;
+      centroid_px = camera.PixelOfTable(part.centroid_T);
+    } else {
+      centroid_px = centroid_region + Eigen::Vector2d(region.x0, region.y0);
+      part.centroid_T = camera.TableOfPixel(centroid_px);
+      part.A = camera.Jacobian(centroid_px);
+      part.b = part.centroid_T - part.A * centroid_region;
+    }
+    ToTable(coverage->moments, part.A, &part);
+    result.timing.measure_ms += lap.Lap();
+
+    // Classify: invariants, then angles, then placement scores.
+    std::vector<Hypothesis> poses;
+    for (const ModelIndex* model : models) {
+      for (const PoseTemplate& t : model->poses) {
+        const double ratio = part.area_mm2 / t.area_mm2;
+        if (ratio < 0.7 || ratio > 1.45) continue;
+        Hypothesis h;
+        h.model = model;
+        h.pose = &t;
+        h.invariant_distance = InvariantDistance(part, t);
+        poses.push_back(h);
+      }
+    }
+    if (poses.empty()) {
+      result.timing.classify_ms += lap.Lap();
+      result.unmatched.push_back({bbox, part.area_mm2, "no_candidate", 0});
+      continue;
+    }
+    std::sort(poses.begin(), poses.end(), [](const Hypothesis& a, const Hypothesis& b) {
+      return a.invariant_distance < b.invariant_distance;
+    });
+    if (poses.size() > static_cast<size_t>(kCandidates)) poses.resize(kCandidates);
+    std::vector<Hypothesis> hypotheses;
+    for (const Hypothesis& pose : poses) {
+      for (const auto& [residual, theta] : AngleHypotheses(part, *pose.pose, 2)) {
+        Hypothesis h = pose;
+        h.theta = theta;
+        h.residual = residual;
+        hypotheses.push_back(h);
+      }
+    }
+    std::sort(hypotheses.begin(), hypotheses.end(), [](const Hypothesis& a, const Hypothesis& b) {
+      return a.residual + a.invariant_distance < b.residual + b.invariant_distance;
+    });
+    const int stride = coverage->width * coverage->height > 40'000 ? 2 : 1;
+    const size_t scored = std::min(hypotheses.size(), static_cast<size_t>(kScored));
+    for (size_t k = 0; k < scored; ++k) {
+      Place(part, &hypotheses[k]);
+      ScorePlacement(part, &hypotheses[k], stride);
+    }
+    hypotheses.resize(scored);
+    std::sort(hypotheses.begin(), hypotheses.end(), [](const Hypothesis& a, const Hypothesis& b) {
+      return a.difference_px2 < b.difference_px2;
+    });
+    Hypothesis best = hypotheses.front();
+    if (stride != 1) ScorePlacement(part, &best, 1);
+    if (best.iou < options.min_score) {
+      result.timing.classify_ms += lap.Lap();
+      result.unmatched.push_back({bbox, part.area_mm2, "low_score", best.iou});
+      continue;
+    }
+
+    // Ambiguity: the same model's poses that differ by less than the camera resolves, and any
+    // hypothesis that scores within the noise of the best.
+    const double resolution_mm = 1.5 * part.mm_per_px;
+    const double perimeter_px = best.pose->perimeter_mm * best.scale / part.mm_per_px;
+    const double tie_px2 = (0.1 * perimeter_px + 4) * stride * stride;
+    std::vector<Hypothesis> tied;
+    for (int twin : best.model->TwinsOf(best.pose->pose_index, resolution_mm)) {
+      const PoseTemplate* t = best.model->Pose(twin);
+      if (t == nullptr) continue;
+      Hypothesis h;
+      h.model = best.model;
+      h.pose = t;
+      const auto angles = AngleHypotheses(part, *t, 3);
+      Hypothesis chosen;
+      for (const auto& [residual, theta] : angles) {
+        Hypothesis trial = h;
+        trial.theta = theta;
+        trial.residual = residual;
+        Place(part, &trial);
+        ScorePlacement(part, &trial, stride);
+        if (trial.difference_px2 < chosen.difference_px2) chosen = trial;
+      }
+      if (chosen.pose != nullptr) tied.push_back(chosen);
+    }
+    for (size_t k = 1; k < hypotheses.size(); ++k) {
+      const Hypothesis& h = hypotheses[k];
+      if (h.model == best.model && h.pose == best.pose) continue;
+      const bool already = std::any_of(tied.begin(), tied.end(), [&](const Hypothesis& t) {
+        return t.model == h.model && t.pose == h.pose;
+      });
+      if (!already && h.difference_px2 - hypotheses.front().difference_px2 < tie_px2) {
+        tied.push_back(h);
+      }
+    }
+    // Among exact twins of the same model the lowest pose index is reported (the scores
+    // between them are noise); the others become alternatives.
+    for (Hypothesis& t : tied) {
+      if (t.model == best.model && t.pose->pose_index < best.pose->pose_index &&
+          t.difference_px2 - best.difference_px2 < tie_px2) {
+        if (stride != 1) ScorePlacement(part, &t, 1);
+        std::swap(t, best);
+      }
+    }
+    double next_iou = 0;
+    for (const Hypothesis& h : hypotheses) {
+      if (h.model == best.model && h.pose == best.pose) continue;
+      const bool is_tied = std::any_of(tied.begin(), tied.end(), [&](const Hypothesis& t) {
+        return t.model == h.model && t.pose == h.pose;
+      });
+      if (!is_tied) next_iou = std::max(next_iou, h.iou);
+    }
+
+    // Every placement the silhouette cannot tell apart: the best hypothesis, the other
+    // rotations its silhouette allows where the part's visible shape does not repeat, and the
+    // tied poses with theirs. Inner edges of the shaded renders may still decide.
+    struct Option {
+      Hypothesis h;
+      double extra = 0;  // further rotation (rad)
+      double support = 0;
+    };
+    std::vector<Option> placements;
+    auto add_placements = [&](const Hypothesis& h) {
+      const int ns = h.pose->silhouette_order;
+      const int nh = std::max(1, h.pose->symmetry_order);
+      placements.push_back({h, 0, 0});
+      if (ns <= 1 || ns == nh) return;
+      for (int k = 1; k < ns / nh; ++k) placements.push_back({h, 2 * kPi * k / ns, 0});
+    };
+    best.theta = ReducedAngle(best.theta, best.pose->silhouette_order);
+    add_placements(best);
+    for (const Hypothesis& t : tied) {
+      if (!(t.model == best.model && t.pose == best.pose)) add_placements(t);
+    }
+    if (placements.size() > 1) {
+      ResolveByInnerEdges(part, region, *coverage, placements, match_options.band_px);
+    }
+    // The rest frame placement of an option, with the angle reduced by the part's symmetry.
+    auto placed = [&](const Option& o, double* theta_out) {
+      Hypothesis moved = o.h;
+      moved.theta = o.h.theta + o.extra;
+      Place(part, &moved);
+      Eigen::Vector2d origin = moved.origin_T;
+      if (camera_height > 0) {
+        origin = ParallaxCorrected(origin, nadir_T, camera_height, 0.5 * o.h.pose->top_height_mm);
+      }
+      *theta_out = ReducedAngle(moved.theta, o.h.pose->symmetry_order);
+      return origin;
+    };
+    const Option& primary = placements.front();
+    PartMatch match;
+    match.model_id = primary.h.model->model_id;
+    match.pose_index = primary.h.pose->pose_index;
+    match.symmetry_order = primary.h.pose->symmetry_order;
+    match.silhouette_order = primary.h.pose->silhouette_order;
+    match.score = primary.h.iou;
+    match.bbox_px = bbox;
+    match.area_mm2 = part.area_mm2;
+    match.scale = primary.h.scale;
+    match.centroid_px = centroid_px;
+    double theta = 0;
+    const Eigen::Vector2d origin = placed(primary, &theta);
+    match.x_mm = origin.x();
+    match.y_mm = origin.y();
+    match.theta_deg = theta * 180 / kPi;
+    match.T_world = WorldOf(camera, origin, theta, *primary.h.pose);
+    for (size_t k = 1; k < placements.size(); ++k) {
+      const Option& o = placements[k];
+      PoseAlternative alt;
+      alt.model_id = o.h.model->model_id;
+      alt.pose_index = o.h.pose->pose_index;
+      double alt_theta = 0;
+      const Eigen::Vector2d alt_origin = placed(o, &alt_theta);
+      alt.x_mm = alt_origin.x();
+      alt.y_mm = alt_origin.y();
+      alt.theta_deg = alt_theta * 180 / kPi;
+      alt.T_world = WorldOf(camera, alt_origin, alt_theta, *o.h.pose);
+      alt.score = o.h.iou;
+      match.alternatives.push_back(alt);
+      if (o.h.model == primary.h.model && o.h.pose != primary.h.pose &&
+          std::find(match.ambiguous_with.begin(), match.ambiguous_with.end(), alt.pose_index) ==
+              match.ambiguous_with.end()) {
+        match.ambiguous_with.push_back(alt.pose_index);
+      }
+    }
+    match.ambiguous = !match.alternatives.empty() || (primary.h.pose->silhouette_order == 0 &&
+                                                      primary.h.pose->symmetry_order != 0);
+    match.margin = match.ambiguous ? 0.0 : best.iou - next_iou;
+    result.parts.push_back(std::move(match));
+    result.timing.classify_ms += lap.Lap();
+  }
+  result.timing.total_ms = total.ElapsedMs();
+  return result;
+}
+
+}  // namespace posedb::vision
