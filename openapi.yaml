@@ -14,8 +14,11 @@ info:
     identifier: GPL-3.0-or-later
 servers:
   - url: http://127.0.0.1:8080
-# No authentication yet: posedb binds to loopback by default.
-security: []
+# API keys as bearer tokens when the server runs with --auth on (the default when it binds
+# to anything but loopback); without them on a single-user desk.
+security:
+  - apiKey: []
+  - {}
 tags:
   - name: models
     description: Uploaded parts, their analysis and pictures.
@@ -25,6 +28,8 @@ tags:
     description: Work in the persistent queue.
   - name: drops
     description: Drop tests that validate the computed poses in simulation.
+  - name: keys
+    description: API keys and their roles (admins only).
   - name: cameras
     description: Cell cameras and their calibrations (pixels to table millimetres).
   - name: matching
@@ -360,6 +365,66 @@ paths:
               schema: {$ref: '#/components/schemas/Job'}
         '404': {$ref: '#/components/responses/Problem'}
         '409': {$ref: '#/components/responses/Problem'}
+  /v1/keys:
+    get:
+      tags: [keys]
+      operationId: listKeys
+      summary: The API keys (never the keys themselves)
+      responses:
+        '200':
+          description: Keys.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [keys]
+                properties:
+                  keys: {type: array, items: {$ref: '#/components/schemas/ApiKey'}}
+        '401': {$ref: '#/components/responses/Problem'}
+        '403': {$ref: '#/components/responses/Problem'}
+    post:
+      tags: [keys]
+      operationId: makeKey
+      summary: Make a key; the response shows it this once
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              properties:
+                role: {type: string, enum: [admin, engineer, camera], default: camera}
+                name: {type: string}
+      responses:
+        '201':
+          description: The key, with `key` shown only here.
+          content:
+            application/json:
+              schema:
+                allOf:
+                  - {$ref: '#/components/schemas/ApiKey'}
+                  - type: object
+                    required: [key]
+                    properties:
+                      key: {type: string, description: 'Send it as "Authorization: Bearer <key>".'}
+        '400': {$ref: '#/components/responses/Problem'}
+        '401': {$ref: '#/components/responses/Problem'}
+        '403': {$ref: '#/components/responses/Problem'}
+  /v1/keys/{id}:
+    parameters:
+      - name: id
+        in: path
+        required: true
+        schema: {type: string}
+    delete:
+      tags: [keys]
+      operationId: revokeKey
+      summary: Revoke a key (effective within seconds)
+      responses:
+        '204': {description: Revoked.}
+        '401': {$ref: '#/components/responses/Problem'}
+        '403': {$ref: '#/components/responses/Problem'}
+        '404': {$ref: '#/components/responses/Problem'}
   /v1/cameras:
     get:
       tags: [cameras]
@@ -565,6 +630,7 @@ paths:
     get:
       tags: [system]
       operationId: health
+      security: []
       summary: Liveness and database reachability
       responses:
         '200':
@@ -592,6 +658,7 @@ paths:
     get:
       tags: [system]
       operationId: openapi
+      security: []
       summary: This document
       responses:
         '200':
@@ -600,6 +667,15 @@ paths:
             application/yaml:
               schema: {type: string}
 components:
+  securitySchemes:
+    apiKey:
+      type: http
+      scheme: bearer
+      description: |
+        `posedb keys add --role admin|engineer|camera` or POST /v1/keys. Cameras may read and
+        match, engineers upload, run drops and delete their own models, admins manage keys.
+        Missing or bad keys get 401, a role that may not 403, a key over its rate 429 with
+        Retry-After.
   parameters:
     ModelId:
       name: id
@@ -908,6 +984,16 @@ components:
         seconds: {type: number}
         created_at: {type: string, format: date-time}
         links: {$ref: '#/components/schemas/DropLinks'}
+    ApiKey:
+      type: object
+      required: [id, name, role, prefix, created_at, revoked_at]
+      properties:
+        id: {type: string}
+        name: {type: string}
+        role: {type: string, enum: [admin, engineer, camera]}
+        prefix: {type: string, description: The key's first characters.}
+        created_at: {type: string, format: date-time}
+        revoked_at: {type: [string, 'null'], format: date-time}
     Vector2:
       type: array
       items: {type: number}

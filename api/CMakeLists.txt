@@ -20,6 +20,8 @@ posedb_library(NAME api
     camera_json.cc
     match_json.cc
     match_service.cc
+    routes_keys.cc
+    auth.cc
     ${embedded_sources}
   DEPS posedb::jobs posedb::storage posedb::physics posedb::vision posedb::geometry posedb::core nlohmann_json::nlohmann_json
   PRIVATE_DEPS PkgConfig::HTTPLIB)

@@ -25,12 +25,14 @@ class ApiServer::Impl {
       : options_(std::move(options)),
         hooks_(std::move(hooks)),
         metrics_(metrics),
-        context_{store, metrics_, options_, hooks_} {
+        auth_(store, options_.auth),
+        context_{store, metrics_, options_, hooks_, auth_} {
     Configure();
     InstallSystemRoutes(http, context_);
     InstallModelRoutes(http, context_);
     InstallJobRoutes(http, context_);
     InstallDropRoutes(http, context_);
+    InstallKeyRoutes(http, context_);
     auto match = std::make_shared<MatchService>(store, MatchServiceOptionsFromEnv());
     InstallCameraRoutes(http, context_, match);
     InstallMatchRoutes(http, context_, match);
@@ -54,19 +56,22 @@ class ApiServer::Impl {
     http.set_pre_routing_handler([this](const Request& req, Response& res) {
       CurrentRequest().start = std::chrono::steady_clock::now();
       CurrentRequest().route = "unmatched";
-      const bool pass = Screen(req, res);
+      CurrentRequest().principal = Principal{};
+      const bool pass = Screen(req, res) && Admit(req, res);
       if (!pass && BodyPending(req)) res.set_header("Connection", "close");
       return pass ? httplib::Server::HandlerResponse::Unhandled
                   : httplib::Server::HandlerResponse::Handled;
     });
     // A client that asks before sending its body (curl does for large uploads) hears a refusal
-    // before it sends a byte of it; otherwise it would learn of the 413 only after
+    // before it sends a byte of it; otherwise it would learn of the 413 or 401 only after
     // writing the whole body, or from a reset connection.
     http.set_expect_100_continue_handler([this](const Request& req, Response& res) {
       CurrentRequest().start = std::chrono::steady_clock::now();
       CurrentRequest().route = "unmatched";
-      // The pre-routing handler screens the request again when the body has come.
-      if (Screen(req, res)) return 100;
+      CurrentRequest().principal = Principal{};
+      // The pre-routing handler screens and admits the request again when the body has come;
+      // only then is a rate-limit token taken.
+      if (Screen(req, res) && Admit(req, res, /*take_token=*/false)) return 100;
       res.set_header("Connection", "close");
       return res.status;
     });
@@ -197,9 +202,53 @@ class ApiServer::Impl {
     return true;
   }
 
+  // Authentication, authorisation by role, and the key's rate limit. Returns false when it
+  // answered (401, 403 or 429).
+  bool Admit(const Request& req, Response& res, bool take_token = true) {
+    if (!auth_.enabled()) return true;
+    const bool is_public = req.path == "/healthz" || req.path == "/" || req.path == "/openapi.yaml";
+    if (is_public) return true;
+    auto principal = auth_.Authenticate(req.get_header_value("Authorization"));
+    if (!principal.ok()) {
+      if (principal.status().reason() == "unauthenticated") {
+        res.set_header("WWW-Authenticate", "Bearer realm=\"posedb\"");
+      }
+      ReplyStatus(res, principal.status());
+      return false;
+    }
+    const Role needed = RequiredRole(req);
+    if (principal->role < needed) {
+      ReplyProblem(res, MakeProblem(403, "forbidden",
+                                    "a " + std::string(RoleName(principal->role)) +
+                                        " key may not " + req.method + " " + req.path +
+                                        "; it needs the " + std::string(RoleName(needed)) +
+                                        " role"));
+      return false;
+    }
+    int retry_after_s = 1;
+    const core::Status admitted =
+        take_token ? auth_.Admit(*principal, &retry_after_s) : core::OkStatus();
+    if (!admitted.ok()) {
+      res.set_header("Retry-After", std::to_string(retry_after_s));
+      ReplyStatus(res, admitted);
+      return false;
+    }
+    CurrentRequest().principal = *principal;
+    return true;
+  }
+
+  // Cameras read and match; engineers change data; admins manage keys.
+  static Role RequiredRole(const Request& req) {
+    if (req.path.starts_with("/v1/keys")) return Role::kAdmin;
+    if (req.method == "GET" || req.method == "HEAD" || req.method == "OPTIONS") return Role::kCamera;
+    if (req.method == "POST" && req.path == "/v1/match") return Role::kCamera;
+    return Role::kEngineer;
+  }
+
   const ApiOptions options_;
   const ApiHooks hooks_;
   Metrics& metrics_;
+  Authenticator auth_;
   RouteContext context_;
 };
 

@@ -6,6 +6,7 @@
 #include <memory>
 #include <string>
 
+#include "api/auth.h"
 #include "api/metrics.h"
 #include "core/result.h"
 #include "jobs/mesh_parse_sandbox.h"
@@ -26,6 +27,7 @@ struct ApiOptions {
   int keep_alive_timeout_s = 5;
   int keep_alive_max_requests = 1000;
   jobs::SandboxOptions sandbox;  // for checking uploads before they are stored
+  AuthOptions auth;
 };
 
 // What the server around the API provides.

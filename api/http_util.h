@@ -8,6 +8,7 @@
 #include "api/httplib_include.h"
 #include <nlohmann/json.hpp>
 
+#include "api/auth.h"
 #include "api/problem.h"
 #include "core/result.h"
 
@@ -26,6 +27,7 @@ class HttpServer : public httplib::Server {
 struct RequestScope {
   std::chrono::steady_clock::time_point start;
   std::string route = "unmatched";
+  Principal principal;  // set before routing
 };
 RequestScope& CurrentRequest();
 

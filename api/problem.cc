@@ -16,6 +16,8 @@ bool IsMeshDefect(const std::string& reason) {
 
 int HttpStatusFor(const core::Status& status) {
   const std::string& reason = status.reason();
+  if (reason == "unauthenticated") return 401;
+  if (reason == "forbidden") return 403;
   if (reason == "unsupported_format") return 415;
   if (IsMeshDefect(reason)) return 422;
   switch (status.code()) {

@@ -21,7 +21,8 @@ struct Problem {
   nlohmann::ordered_json extra = nlohmann::ordered_json::object();  // more members
 };
 
-// The HTTP status for a Status: kInvalidArgument 400 (422 for a mesh that does not parse, 415
+// The HTTP status for a Status: reasons "unauthenticated" 401 and "forbidden" 403 first;
+// kInvalidArgument 400 (422 for a mesh that does not parse, 415
 // for an unknown format), kNotFound 404, kAlreadyExists 409, kFailedPrecondition 409 (422 for
 // a part that cannot be computed), kResourceExhausted 413 (507 for a full disk, 429 for a rate
 // limit), kUnavailable 503, kDeadlineExceeded 504 (422 for a parser timeout), kCancelled 499,

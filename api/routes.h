@@ -17,6 +17,7 @@ struct RouteContext {
   Metrics& metrics;
   const ApiOptions& options;
   const ApiHooks& hooks;
+  Authenticator& auth;
 };
 
 void InstallSystemRoutes(httplib::Server& http, RouteContext& ctx);
@@ -33,5 +34,16 @@ void InstallCameraRoutes(httplib::Server& http, RouteContext& ctx,
 void InstallMatchRoutes(httplib::Server& http, RouteContext& ctx,
                         std::shared_ptr<MatchService> match);
 void ReplyVisionStatus(httplib::Response& res, const core::Status& status);
+void InstallKeyRoutes(httplib::Server& http, RouteContext& ctx);
+
+}  // namespace posedb::api
+
+namespace posedb::api {
+
+// Makes an API key in the store (for the keys route and `posedb keys add`); returns the record
+// and the key, which is shown this once and stored only as its SHA-256.
+core::Result<std::pair<storage::ApiKeyRecord, std::string>> MakeApiKey(storage::Store& store,
+                                                                        Role role,
+                                                                        std::string name);
 
 }  // namespace posedb::api

@@ -145,6 +145,7 @@ core::Status HandleUpload(RouteContext& ctx, const Request& req, Response& res,
   in.model.sha256 = core::Sha256Hex(upload.bytes);
   in.model.size_bytes = static_cast<std::int64_t>(upload.bytes.size());
   in.model.created_ms = now;
+  in.model.owner_key_id = CurrentRequest().principal.key_id;
   in.original = std::move(upload.bytes);
   in.job.id = storage::NewId("j");
   in.job.type = storage::JobType::kPoses;
@@ -203,6 +204,14 @@ void InstallModelRoutes(httplib::Server& http, RouteContext& ctx) {
            }));
   http.Delete(R"(/v1/models/([A-Za-z0-9_]+))",
               Wrap("/v1/models/{id}", [&ctx](const Request& req, Response& res) {
+                const Principal& caller = CurrentRequest().principal;
+                if (caller.role != Role::kAdmin) {
+                  POSEDB_ASSIGN_OR_RETURN(const auto model, ctx.store.GetModel(req.matches[1]));
+                  if (model.owner_key_id != caller.key_id) {
+                    return core::FailedPreconditionError(
+                        "forbidden", "engineers may delete only the models they uploaded");
+                  }
+                }
                 POSEDB_RETURN_IF_ERROR(ctx.store.DeleteModel(req.matches[1]));
                 res.status = 204;
                 return core::OkStatus();

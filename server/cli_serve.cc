@@ -39,6 +39,9 @@ std::vector<OptionSpec> Specs() {
       {"max-upload-mb", true, "largest accepted upload in MiB (default 256)"},
       {"grace-s", true, "seconds running jobs get to finish on shutdown (default 20)"},
       {"lease-s", true, "job lease in seconds; a worker silent this long loses its job (default 15)"},
+      {"auth", true, "API keys: on, off, or auto (default: on unless bound to loopback)"},
+      {"rate-camera", true, "requests per second per camera key (default 500)"},
+      {"rate-engineer", true, "requests per second per engineer or admin key (default 50)"},
       {"help", false, "show this help"},
   };
 }
@@ -123,6 +126,18 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   api_options.bind = args->Get("bind").value_or("127.0.0.1");
   api_options.port = *port;
   api_options.max_upload_bytes = static_cast<std::size_t>(*max_upload_mb) << 20;
+  const std::string auth = args->Get("auth").value_or("auto");
+  if (auth != "on" && auth != "off" && auth != "auto") return UsageError("--auth must be on, off or auto");
+  const bool loopback = api_options.bind == "127.0.0.1" || api_options.bind == "::1" ||
+                        api_options.bind == "localhost";
+  api_options.auth.enabled = auth == "on" || (auth == "auto" && !loopback);
+  const auto rate_camera = args->GetDouble("rate-camera", api_options.auth.camera_rate);
+  const auto rate_engineer = args->GetDouble("rate-engineer", api_options.auth.engineer_rate);
+  if (!rate_camera.ok() || !rate_engineer.ok() || *rate_camera <= 0 || *rate_engineer <= 0) {
+    return UsageError("--rate-camera and --rate-engineer must be positive numbers");
+  }
+  api_options.auth.camera_rate = *rate_camera;
+  api_options.auth.engineer_rate = api_options.auth.admin_rate = *rate_engineer;
   api::ApiHooks hooks;
   hooks.job_queued = [&pool] { pool.Wake(); };
   hooks.busy_workers = [&pool] { return pool.running_jobs(); };
@@ -131,7 +146,8 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   if (const core::Status bound = api_server->Bind(); !bound.ok()) return Failure(bound);
   if (const core::Status started = pool.Start(); !started.ok()) return Failure(started);
   POSEDB_LOG(Info) << "posedb serving http://" << api_options.bind << ":" << api_server->port()
-                   << " on " << db_path << " with " << *workers << " workers";
+                   << " on " << db_path << " with " << *workers << " workers, API keys "
+                   << (api_options.auth.enabled ? "required" : "off");
   // Tests and scripts read the port from this line when they ask for port 0.
   std::printf("listening on %s:%d\n", api_options.bind.c_str(), api_server->port());
   std::fflush(stdout);

@@ -8,6 +8,7 @@
 
 #include "jobs/mesh_parse_sandbox.h"
 #include "server/cli_backup.h"
+#include "server/cli_keys.h"
 #include "server/cli_common.h"
 #include "server/cli_drop.h"
 #include "server/cli_match.h"
@@ -26,6 +27,7 @@ constexpr std::string_view kUsage =
     "  render MESH    top-view images of every pose (--out DIR)\n"
     "  drop MESH      validate the poses with a simulated drop test\n"
     "  match IMAGE    which parts lie where in a camera frame (--db FILE --camera ID)\n"
+    "  keys ...       API keys: add --role R, list, revoke ID (--db FILE)\n"
     "  backup OUT     a consistent copy of the database (--db FILE)\n"
     "  version        print the version\n"
     "\n"
@@ -49,6 +51,7 @@ int main(int argc, char** argv) {
   if (command == "serve") return posedb::server::RunServeCommand(args);
   if (command == "poses") return posedb::server::RunPosesCommand(args);
   if (command == "backup") return posedb::server::RunBackupCommand(args);
+  if (command == "keys") return posedb::server::RunKeysCommand(args);
   if (command == "render") return posedb::server::RunRenderCommand(args);
   if (command == "drop") return posedb::server::RunDropCommand(args);
   if (command == "match") return posedb::server::RunMatchCommand(args);

@@ -32,6 +32,7 @@ struct ModelRecord {
   std::string summary_json;
   int pose_count = 0;
   std::string error_json;  // {"title", "detail"} when failed
+  std::string owner_key_id;  // the API key that uploaded it ("" without authentication)
 };
 
 struct PoseRecord {
@@ -128,6 +129,17 @@ struct CameraRecord {
   std::string calibration_json;
   TimestampMs created_ms = 0;
   TimestampMs updated_ms = 0;
+};
+
+// An API key; the key itself is shown once when made and never stored, only its SHA-256.
+struct ApiKeyRecord {
+  std::string id;
+  std::string name;
+  std::string role;  // "admin", "engineer", "camera"
+  std::string key_sha256;
+  std::string prefix;  // the key's first characters, to recognise it in lists
+  TimestampMs created_ms = 0;
+  TimestampMs revoked_ms = 0;  // 0 while valid
 };
 
 // Everything a finished poses job writes, in one transaction.

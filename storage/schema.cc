@@ -139,6 +139,19 @@ CREATE TABLE camera_backgrounds (
   updated_ms INTEGER NOT NULL
 ) WITHOUT ROWID;
 )sql",
+      // 4: API keys (only their SHA-256 is kept) and who uploaded each model.
+      R"sql(
+CREATE TABLE api_keys (
+  id TEXT PRIMARY KEY,
+  name TEXT NOT NULL,
+  role TEXT NOT NULL,
+  key_sha256 TEXT NOT NULL UNIQUE,
+  prefix TEXT NOT NULL,
+  created_ms INTEGER NOT NULL,
+  revoked_ms INTEGER NOT NULL DEFAULT 0
+);
+ALTER TABLE models ADD COLUMN owner_key_id TEXT NOT NULL DEFAULT '';
+)sql",
   };
   return migrations;
 }

@@ -18,7 +18,9 @@ using sqlite::Transaction;
 
 constexpr std::string_view kModelColumns =
     "id, name, status, format, unit, options_json, sha256, size_bytes, summary_json, "
-    "pose_count, error_json, created_ms, updated_ms";
+    "pose_count, error_json, created_ms, updated_ms, owner_key_id";
+constexpr std::string_view kKeyColumns =
+    "id, name, role, key_sha256, prefix, created_ms, revoked_ms";
 constexpr std::string_view kJobColumns =
     "id, type, model_id, state, progress, attempts, max_attempts, lease_owner, "
     "lease_expires_ms, not_before_ms, cancel_requested, params_json, result_json, error_json, "
@@ -53,6 +55,7 @@ ModelRecord ReadModel(const Statement& s) {
   m.error_json = s.Text(10);
   m.created_ms = s.Int(11);
   m.updated_ms = s.Int(12);
+  m.owner_key_id = s.Text(13);
   return m;
 }
 
@@ -109,6 +112,10 @@ DropRunRecord ReadDropRun(const Statement& s) {
   d.result_json = s.Text(9);
   d.created_ms = s.Int(10);
   return d;
+}
+
+ApiKeyRecord ReadApiKey(const Statement& s) {
+  return ApiKeyRecord{s.Text(0), s.Text(1), s.Text(2), s.Text(3), s.Text(4), s.Int(5), s.Int(6)};
 }
 
 CameraRecord ReadCamera(const Statement& s) {
@@ -236,12 +243,12 @@ class SqliteStore final : public Store {
     POSEDB_ASSIGN_OR_RETURN(
         Statement insert,
         db->Prepare("INSERT INTO models (id, name, status, format, unit, options_json, sha256, "
-                    "size_bytes, original, created_ms, updated_ms) VALUES "
-                    "(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?10)"));
+                    "size_bytes, original, created_ms, updated_ms, owner_key_id) VALUES "
+                    "(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?10, ?11)"));
     insert.Bind(1, m.id).Bind(2, m.name).Bind(3, ModelStatusName(ModelStatus::kQueued));
     insert.Bind(4, m.format).Bind(5, m.unit).Bind(6, m.options_json).Bind(7, m.sha256);
     insert.Bind(8, static_cast<std::int64_t>(in.original.size())).BindBlob(9, in.original);
-    insert.Bind(10, m.created_ms);
+    insert.Bind(10, m.created_ms).Bind(11, m.owner_key_id);
     POSEDB_RETURN_IF_ERROR(insert.Run());
     POSEDB_RETURN_IF_ERROR(InsertJob(*db, in.job));
     POSEDB_RETURN_IF_ERROR(tx.Commit());
@@ -787,6 +794,52 @@ class SqliteStore final : public Store {
       return core::NotFoundError("background",
                                  "camera " + camera_id + " has no background frame");
     }
+    return core::OkStatus();
+  }
+
+  // API keys.
+
+  core::Status CreateApiKey(const ApiKeyRecord& key) override {
+    POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
+    POSEDB_ASSIGN_OR_RETURN(
+        Statement s, db->Prepare(Sql("INSERT INTO api_keys (", kKeyColumns,
+                                     ") VALUES (?1, ?2, ?3, ?4, ?5, ?6, 0)")));
+    s.Bind(1, key.id).Bind(2, key.name).Bind(3, key.role).Bind(4, key.key_sha256);
+    return s.Bind(5, key.prefix).Bind(6, key.created_ms).Run();
+  }
+
+  core::Result<ApiKeyRecord> FindApiKey(const std::string& key_sha256) override {
+    POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
+    POSEDB_ASSIGN_OR_RETURN(
+        Statement s,
+        db->Prepare(Sql("SELECT ", kKeyColumns, " FROM api_keys WHERE key_sha256 = ?1")));
+    s.Bind(1, key_sha256);
+    POSEDB_ASSIGN_OR_RETURN(const bool row, s.Step());
+    if (!row) return core::NotFoundError("api_key", "no such API key");
+    return ReadApiKey(s);
+  }
+
+  core::Result<std::vector<ApiKeyRecord>> ListApiKeys() override {
+    POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
+    POSEDB_ASSIGN_OR_RETURN(
+        Statement s,
+        db->Prepare(Sql("SELECT ", kKeyColumns, " FROM api_keys ORDER BY created_ms, id")));
+    std::vector<ApiKeyRecord> keys;
+    for (;;) {
+      POSEDB_ASSIGN_OR_RETURN(const bool row, s.Step());
+      if (!row) break;
+      keys.push_back(ReadApiKey(s));
+    }
+    return keys;
+  }
+
+  core::Status RevokeApiKey(const std::string& id, TimestampMs now_ms) override {
+    POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
+    POSEDB_ASSIGN_OR_RETURN(
+        Statement s,
+        db->Prepare("UPDATE api_keys SET revoked_ms = ?1 WHERE id = ?2 AND revoked_ms = 0"));
+    POSEDB_RETURN_IF_ERROR(s.Bind(1, now_ms).Bind(2, id).Run());
+    if (db->Changes() == 0) return NotFound("API key", id);
     return core::OkStatus();
   }
 

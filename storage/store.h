@@ -154,6 +154,13 @@ class Store {
     return Unimplemented("camera backgrounds", camera_id);
   }
 
+  // API keys.
+  virtual core::Status CreateApiKey(const ApiKeyRecord& key) = 0;
+  // The key with this SHA-256 (revoked ones too: callers check revoked_ms).
+  virtual core::Result<ApiKeyRecord> FindApiKey(const std::string& key_sha256) = 0;
+  virtual core::Result<std::vector<ApiKeyRecord>> ListApiKeys() = 0;
+  virtual core::Status RevokeApiKey(const std::string& id, TimestampMs now_ms) = 0;
+
   // Maintenance: flush the write-ahead log into the main file (on shutdown).
   virtual core::Status Checkpoint() = 0;
 

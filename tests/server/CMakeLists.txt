@@ -4,6 +4,6 @@ posedb_test(NAME cli_tests
   LABELS integration)
 
 posedb_test(NAME server_tests
-  SRCS server_test.cc drops_test.cc
+  SRCS server_test.cc auth_test.cc drops_test.cc
   DEPS posedb::test_support nlohmann_json::nlohmann_json PkgConfig::HTTPLIB ${OpenCV_LIBS}
   LABELS integration)

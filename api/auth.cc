@@ -1,0 +1,124 @@
+#include "api/auth.h"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "core/sha256.h"
+
+namespace posedb::api {
+namespace {
+
+// Revocations reach a running server within this long.
+constexpr auto kKeyCacheLifetime = std::chrono::seconds(5);
+
+core::Status Unauthenticated(std::string detail) {
+  return core::InvalidArgumentError("unauthenticated", std::move(detail));
+}
+
+}  // namespace
+
+std::string_view RoleName(Role role) {
+  switch (role) {
+    case Role::kCamera: return "camera";
+    case Role::kEngineer: return "engineer";
+    case Role::kAdmin: return "admin";
+  }
+  return "camera";
+}
+
+core::Result<Role> ParseRole(std::string_view name) {
+  if (name == "camera") return Role::kCamera;
+  if (name == "engineer") return Role::kEngineer;
+  if (name == "admin") return Role::kAdmin;
+  return core::InvalidArgumentError("role", "role must be admin, engineer or camera, not '" +
+                                                std::string(name) + "'");
+}
+
+std::string GenerateApiKey() {
+  std::random_device device;
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string key = "pdb_";
+  for (int i = 0; i < 20; ++i) {
+    const unsigned byte = device() & 0xff;
+    key += kHex[byte >> 4];
+    key += kHex[byte & 0xf];
+  }
+  return key;
+}
+
+Authenticator::Authenticator(storage::Store& store, AuthOptions options)
+    : store_(store), options_(options) {}
+
+core::Result<Principal> Authenticator::Authenticate(const std::string& authorization) {
+  if (!options_.enabled) return Principal{};
+  constexpr std::string_view kBearer = "Bearer ";
+  if (authorization.empty()) {
+    return Unauthenticated("this server needs an API key: send \"Authorization: Bearer <key>\"");
+  }
+  if (authorization.size() <= kBearer.size() ||
+      authorization.compare(0, kBearer.size(), kBearer) != 0) {
+    return Unauthenticated("the Authorization header must be \"Bearer <key>\"");
+  }
+  const std::string sha = core::Sha256Hex(authorization.substr(kBearer.size()));
+  const auto now = std::chrono::steady_clock::now();
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (now - known_loaded_ > kKeyCacheLifetime) {
+      known_.clear();
+      known_loaded_ = now;
+    }
+    auto it = known_.find(sha);
+    if (it != known_.end()) return it->second;
+  }
+  // No lock across the database read (STYLE.md rule 16).
+  const auto record = store_.FindApiKey(sha);
+  if (!record.ok()) {
+    if (record.status().code() == core::StatusCode::kNotFound) {
+      return Unauthenticated("the API key is not known");
+    }
+    return record.status();
+  }
+  if (record->revoked_ms != 0) return Unauthenticated("the API key was revoked");
+  POSEDB_ASSIGN_OR_RETURN(const Role role, ParseRole(record->role));
+  Principal principal{record->id, record->name, role};
+  std::lock_guard<std::mutex> lock(mu_);
+  known_[sha] = principal;
+  return principal;
+}
+
+double Authenticator::RateOf(Role role) const {
+  switch (role) {
+    case Role::kCamera: return options_.camera_rate;
+    case Role::kEngineer: return options_.engineer_rate;
+    case Role::kAdmin: return options_.admin_rate;
+  }
+  return options_.engineer_rate;
+}
+
+core::Status Authenticator::Admit(const Principal& principal, int* retry_after_s) {
+  if (!options_.enabled) return core::OkStatus();
+  const double rate = RateOf(principal.role);
+  const double capacity = std::max(1.0, rate * options_.burst_seconds);
+  const auto now = std::chrono::steady_clock::now();
+  std::lock_guard<std::mutex> lock(mu_);
+  auto [it, fresh] = buckets_.try_emplace(principal.key_id);
+  Bucket& bucket = it->second;
+  if (fresh) {
+    bucket.tokens = capacity;
+  } else {
+    const double elapsed = std::chrono::duration<double>(now - bucket.refilled).count();
+    bucket.tokens = std::min(capacity, bucket.tokens + elapsed * rate);
+  }
+  bucket.refilled = now;
+  if (bucket.tokens >= 1) {
+    bucket.tokens -= 1;
+    return core::OkStatus();
+  }
+  *retry_after_s = std::max(1, static_cast<int>(std::ceil((1 - bucket.tokens) / rate)));
+  return core::ResourceExhaustedError(
+      "rate_limited", "key " + principal.key_id + " is over its limit of " +
+                          std::to_string(static_cast<int>(rate)) + " requests per second");
+}
+
+}  // namespace posedb::api

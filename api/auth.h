@@ -1,0 +1,67 @@
+#pragma once
+
+#include <chrono>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include "core/result.h"
+#include "storage/store.h"
+
+// Who may do what (DESIGN.md section 1 users): API keys sent as "Authorization: Bearer",
+// stored as SHA-256, with roles, and per-key rate limits. Thread-safe.
+namespace posedb::api {
+
+enum class Role { kCamera = 0, kEngineer = 1, kAdmin = 2 };
+std::string_view RoleName(Role role);
+core::Result<Role> ParseRole(std::string_view name);
+
+// The caller of a request. Without authentication every caller is the local admin.
+struct Principal {
+  std::string key_id;  // "" without authentication
+  std::string name;
+  Role role = Role::kAdmin;
+};
+
+struct AuthOptions {
+  bool enabled = false;
+  // Sustained requests per second and burst, per key and role.
+  double camera_rate = 500, engineer_rate = 50, admin_rate = 50;
+  double burst_seconds = 2;  // a bucket holds this many seconds' worth
+};
+
+// A new random key, "pdb_" and 40 hex digits (160 bits from the kernel's entropy pool).
+std::string GenerateApiKey();
+
+class Authenticator {
+ public:
+  Authenticator(storage::Store& store, AuthOptions options);
+
+  bool enabled() const { return options_.enabled; }
+
+  // The principal of an "Authorization" header value. kUnauthenticated-style errors:
+  // kFailedPrecondition is never used here; missing or bad keys are kInvalidArgument with
+  // reason "unauthenticated" (answered 401).
+  core::Result<Principal> Authenticate(const std::string& authorization);
+
+  // Spends one token of the principal's bucket. kResourceExhausted "rate_limited" with the
+  // seconds to wait in *retry_after_s when it is empty.
+  core::Status Admit(const Principal& principal, int* retry_after_s);
+
+ private:
+  struct Bucket {
+    double tokens = 0;
+    std::chrono::steady_clock::time_point refilled;
+  };
+  double RateOf(Role role) const;
+
+  storage::Store& store_;
+  const AuthOptions options_;
+  std::mutex mu_;
+  std::map<std::string, Principal> known_;  // GUARDED_BY(mu_): key sha256 -> principal
+  std::map<std::string, Bucket> buckets_;   // GUARDED_BY(mu_): key id -> bucket
+  std::chrono::steady_clock::time_point known_loaded_;  // GUARDED_BY(mu_)
+};
+
+}  // namespace posedb::api
