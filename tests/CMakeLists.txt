@@ -36,3 +36,16 @@ if(SQLITE3_EXECUTABLE AND CURL_EXECUTABLE)
   set_tests_properties(FaultKillRestart PROPERTIES
     ENVIRONMENT "POSEDB_BINARY=$<TARGET_FILE:posedb>" LABELS fault TIMEOUT 600)
 endif()
+
+# The dashboard (web/index.html) in headless Chromium against the real server: upload, pose
+# cards, jobs, drop chart, match tester (tests/browser; scripts/test runs `npm ci` there first).
+# Screenshots go to tests/browser/artifacts/.
+find_program(CHROMIUM_EXECUTABLE NAMES chromium chromium-browser)
+if(NODE_EXECUTABLE AND CHROMIUM_EXECUTABLE)
+  add_test(NAME BrowserDashboard
+           COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/browser/dashboard.test.mjs)
+  set_tests_properties(BrowserDashboard PROPERTIES
+    ENVIRONMENT "POSEDB_BINARY=$<TARGET_FILE:posedb>;POSEDB_CHROMIUM=${CHROMIUM_EXECUTABLE}"
+    LABELS browser
+    TIMEOUT 600)
+endif()

@@ -1,0 +1,409 @@
+// Browser tests of the dashboard (web/index.html, served at GET /): headless Chromium, driven
+// by playwright-core, against the real posedb server on a free port with a temporary database
+// and a real uploaded part. Screenshots go to tests/browser/artifacts/ (git-ignored); with
+// POSEDB_UPDATE_DOCS=1 the README's two are copied to docs/.
+// Usage: POSEDB_BINARY=build/server/posedb node --test tests/browser/dashboard.test.mjs
+import { spawn } from 'node:child_process';
+import { copyFileSync, existsSync, mkdirSync, mkdtempSync, openSync, readFileSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { dirname, join } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import assert from 'node:assert/strict';
+import { after, before, test } from 'node:test';
+import { chromium } from 'playwright-core';
+
+const here = dirname(fileURLToPath(import.meta.url));
+const root = join(here, '..', '..');
+const binary = process.env.POSEDB_BINARY ?? join(root, 'build', 'server', 'posedb');
+const chromiumPath = process.env.POSEDB_CHROMIUM ?? '/usr/bin/chromium';
+const artifacts = process.env.POSEDB_BROWSER_ARTIFACTS ?? join(here, 'artifacts');
+const lbracket = join(root, 'tests', 'data', 'lbracket.stl');
+const scratch = mkdtempSync(join(tmpdir(), 'posedb-browser-'));
+mkdirSync(artifacts, { recursive: true });
+
+// The L bracket's poses (README: `posedb poses tests/data/lbracket.stl`).
+const kLBracketPoses = 6;
+const kLBracketVertices = 360;
+
+const servers = [];
+let browser;
+let base;        // the server with workers
+let queuedBase;  // a server with no workers: its jobs stay queued
+
+async function startServer(name, workers) {
+  const args = ['serve', '--db', join(scratch, `${name}.sqlite`), '--port', '0'];
+  if (workers !== undefined) args.push('--workers', String(workers));
+  const log = openSync(join(artifacts, `server-${name}.log`), 'w');
+  const server = spawn(binary, args, { stdio: ['ignore', 'pipe', log] });
+  servers.push(server);
+  const line = await new Promise((resolve, reject) => {
+    let text = '';
+    const timer = setTimeout(() => reject(new Error(`${binary} serve did not start`)), 20000);
+    server.stdout.on('data', (chunk) => {
+      text += chunk;
+      const match = /listening on [\d.]+:(\d+)/.exec(text);
+      if (match) { clearTimeout(timer); resolve(match[1]); }
+    });
+    server.on('exit', (code) => reject(new Error(`${binary} serve exited with ${code}`)));
+  });
+  return `http://127.0.0.1:${line}`;
+}
+
+before(async () => {
+  assert.ok(existsSync(binary), `no posedb binary at ${binary} (set POSEDB_BINARY)`);
+  assert.ok(existsSync(chromiumPath), `no Chromium at ${chromiumPath} (scripts/install-deps --test installs it)`);
+  [base, queuedBase] = await Promise.all([startServer('main'), startServer('queued', 0)]);
+  browser = await chromium.launch({
+    executablePath: chromiumPath,
+    headless: true,
+    args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
+      '--disable-component-update', '--disable-sync', '--disable-dev-shm-usage'],
+  });
+});
+
+after(async () => {
+  await browser?.close();
+  for (const server of servers) server.kill('SIGTERM');
+  await Promise.all(servers.map((s) => new Promise((resolve) => (s.exitCode !== null ? resolve() : s.on('exit', resolve)))));
+  rmSync(scratch, { recursive: true, force: true });
+});
+
+// A fresh page at 1280x800 that records console errors, page errors and failed requests.
+async function openPage(url, { viewport = { width: 1280, height: 800 }, permissions = [] } = {}) {
+  const context = await browser.newContext({ viewport, acceptDownloads: true });
+  if (permissions.length) await context.grantPermissions(permissions, { origin: new URL(url).origin });
+  const page = await context.newPage();
+  const problems = [];
+  page.on('console', (m) => { if (m.type() === 'error') problems.push(`console: ${m.text()}`); });
+  page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
+  // Requests a navigation cuts short (net::ERR_ABORTED) are not failures of the page.
+  page.on('requestfailed', (r) => {
+    if (r.failure()?.errorText !== 'net::ERR_ABORTED') problems.push(`request failed: ${r.url()} ${r.failure()?.errorText}`);
+  });
+  await page.goto(url);
+  return { page, context, problems };
+}
+
+function assertNoProblems(problems, allowed = []) {
+  const left = problems.filter((p) => !allowed.some((a) => a.test(p)));
+  assert.deepEqual(left, [], 'console errors, page errors or failed requests');
+}
+
+async function json(url, init) {
+  const res = await fetch(url, init);
+  assert.ok(res.ok, `${init?.method ?? 'GET'} ${url}: ${res.status}`);
+  return res.status === 204 ? null : res.json();
+}
+
+async function openApiPaths(at) {
+  const text = await (await fetch(`${at}/openapi.yaml`)).text();
+  return new Set([...text.matchAll(/^ {2}['"]?(\/[^'":]*)['"]?:\s*$/gm)].map((m) => m[1]));
+}
+
+async function shot(page, name, options = {}) {
+  const path = join(artifacts, name);
+  await page.screenshot({ path, ...options });
+  return path;
+}
+
+function toDocs(path, name) {
+  if (process.env.POSEDB_UPDATE_DOCS === '1') copyFileSync(path, join(root, 'docs', name));
+}
+
+// Every <img> under `selector` has loaded with a real size.
+async function imagesLoaded(page, selector) {
+  await page.waitForFunction((sel) => {
+    const images = [...document.querySelectorAll(sel)];
+    return images.length > 0 && images.every((img) => img.complete && img.naturalWidth > 0);
+  }, selector, { timeout: 30000 });
+  return page.$$eval(selector, (images) => images.map((img) => img.naturalWidth));
+}
+
+let uploadedModelId;
+
+test('upload with the file picker ends with the pose cards and their images loaded', async () => {
+  const { page, context, problems } = await openPage(base + '/');
+  // Job states the page shows, recorded from the moment the model page draws them.
+  await page.evaluate(() => {
+    window.seenJobStates = new Set();
+    new MutationObserver(() => {
+      for (const el of document.querySelectorAll('.job[data-state]')) window.seenJobStates.add(el.dataset.state);
+    }).observe(document.body, { subtree: true, childList: true, attributes: true, attributeFilter: ['data-state'] });
+  });
+  await page.getByRole('heading', { name: 'Upload a part' }).waitFor();
+  await page.setInputFiles('#upload-file', lbracket);
+  await page.fill('#upload-name', 'L bracket');
+  await page.selectOption('#upload-unit', 'mm');
+  await page.getByText('Pose options').click();
+  await page.fill('#opt-min_tilt_deg', '1');
+  await page.getByRole('button', { name: 'Upload and compute poses' }).click();
+
+  await page.waitForURL(/#\/models\/m_[A-Za-z0-9_]+$/);
+  uploadedModelId = page.url().split('/').pop();
+  await page.getByRole('heading', { name: 'L bracket', level: 1 }).waitFor();
+
+  // The poses job's progress bar is on the page and ends at 100%.
+  const bar = page.locator('.job [role="progressbar"]').first();
+  await bar.waitFor();
+  await page.waitForFunction(() => document.querySelectorAll('.pose').length > 0, null, { timeout: 60000 });
+  await page.waitForFunction(() => document.querySelector('.job')?.dataset.state === 'succeeded', null, { timeout: 30000 });
+  assert.equal(await bar.getAttribute('aria-valuenow'), '100');
+  const states = await page.evaluate(() => [...window.seenJobStates]);
+  assert.ok(states.includes('succeeded'), `job states shown: ${states}`);
+  assert.ok(states.some((s) => s === 'queued' || s === 'running'), `the job was shown before it finished: ${states}`);
+
+  assert.equal(await page.locator('.pose').count(), kLBracketPoses);
+  const widths = await imagesLoaded(page, '.pose img');
+  assert.equal(widths.length, kLBracketPoses);
+  await imagesLoaded(page, 'figure img');
+  assert.equal(await page.locator('figure img').count(), 2, 'overview and contact sheet');
+
+  // The most probable pose first: the slanted hull face, 23.1 %, with its tipping angle and area.
+  const first = page.locator('.pose').first();
+  assert.match(await first.locator('h3').innerText(), /^Pose 0$/);
+  const text = await first.innerText();
+  assert.match(text, /23\.1\s%/);
+  assert.match(text, /tipping angle\s+42\.15°/);
+  assert.match(text, /support area\s+318\.2\smm²/);
+
+  // Mass properties and the mesh report.
+  const part = await page.locator('section[aria-labelledby="facts-title"]').innerText();
+  assert.match(part, /vertices\s+360/);
+  assert.match(part, /watertight\s+yes/);
+  assert.match(part, /volume\s+2352\.2\smm³/);
+  assert.match(part, /No mesh warnings/);
+
+  await page.waitForTimeout(300);
+  const path = await shot(page, 'model-page.png', { fullPage: true });
+  toDocs(path, 'dashboard-model.png');
+  await shot(page, 'model-page-viewport.png');
+  assertNoProblems(problems);
+  await context.close();
+});
+
+test('a pose card copies its transform to the clipboard as JSON', async () => {
+  assert.ok(uploadedModelId, 'needs the uploaded model');
+  const { page, context, problems } = await openPage(`${base}/#/models/${uploadedModelId}`,
+    { permissions: ['clipboard-read', 'clipboard-write'] });
+  await imagesLoaded(page, '.pose img');
+  await page.getByRole('button', { name: 'Copy the transform of pose 2 as JSON' }).click();
+  await page.locator('#pose-2 .copied').getByText('Copied as JSON').waitFor();
+  const copied = JSON.parse(await page.evaluate(() => navigator.clipboard.readText()));
+  const pose = await json(`${base}/v1/models/${uploadedModelId}/poses/2`);
+  assert.deepEqual(copied, pose.transform);
+  // The picture kind switch swaps every card's image.
+  await page.getByRole('button', { name: 'mask', exact: true }).click();
+  await page.waitForFunction(() => [...document.querySelectorAll('.pose img')].every((i) => i.src.endsWith('kind=mask') && i.complete && i.naturalWidth > 0));
+  assertNoProblems(problems);
+  await context.close();
+});
+
+test('upload by drag and drop with a unit, then the models list and a confirmed delete', async () => {
+  const { page, context, problems } = await openPage(base + '/');
+  await page.getByRole('heading', { name: 'Upload a part' }).waitFor();
+  // Drop the L bracket in centimetres: another model (same bytes, other options).
+  const bytes = readFileSync(lbracket).toString('base64');
+  const dataTransfer = await page.evaluateHandle((b64) => {
+    const data = Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
+    const transfer = new DataTransfer();
+    transfer.items.add(new File([data], 'dropped-bracket.stl', { type: 'model/stl' }));
+    return transfer;
+  }, bytes);
+  await page.dispatchEvent('.dropzone', 'dragover', { dataTransfer });
+  await page.dispatchEvent('.dropzone', 'drop', { dataTransfer });
+  await page.getByText('dropped-bracket.stl').waitFor();
+  await page.selectOption('#upload-unit', 'cm');
+  await page.getByRole('button', { name: 'Upload and compute poses' }).click();
+  await page.waitForURL(/#\/models\/m_/);
+  const droppedId = page.url().split('/').pop();
+  assert.notEqual(droppedId, uploadedModelId);
+  await page.waitForFunction(() => document.querySelectorAll('.pose').length > 0, null, { timeout: 60000 });
+  const model = await json(`${base}/v1/models/${droppedId}`);
+  assert.equal(model.unit, 'cm');
+  assert.equal(model.name, 'dropped-bracket');
+
+  // The list: name, status, vertex count, pose count, created.
+  await page.getByRole('link', { name: 'Models', exact: true }).first().click();
+  const row = page.locator(`tr[data-id="${droppedId}"]`);
+  await row.getByText('ready').waitFor();
+  const cells = await row.locator('td').allInnerTexts();
+  assert.equal(cells[0], 'dropped-bracket');
+  assert.equal(cells[2], String(kLBracketVertices));
+  assert.equal(cells[3], String(kLBracketPoses));
+  assert.match(cells[6], /\d\d:\d\d:\d\d/);
+  await page.locator(`tr[data-id="${uploadedModelId}"]`).waitFor();
+  await shot(page, 'home.png', { fullPage: true });
+
+  // Delete asks first; Cancel keeps the model, Delete removes it.
+  await row.getByRole('button', { name: 'Delete dropped-bracket' }).click();
+  const dialog = page.getByRole('dialog');
+  await dialog.getByText('Delete “dropped-bracket”?').waitFor();
+  await shot(page, 'delete-confirm.png');
+  await dialog.getByRole('button', { name: 'Cancel' }).click();
+  assert.equal((await fetch(`${base}/v1/models/${droppedId}`)).status, 200);
+  await row.getByRole('button', { name: 'Delete dropped-bracket' }).click();
+  await dialog.getByRole('button', { name: 'Delete model' }).click();
+  await row.waitFor({ state: 'detached' });
+  assert.equal((await fetch(`${base}/v1/models/${droppedId}`)).status, 404);
+  assertNoProblems(problems);
+  await context.close();
+});
+
+test('a file posedb cannot read is answered in plain words', async () => {
+  const { page, context, problems } = await openPage(base + '/');
+  await page.setInputFiles('#upload-file', { name: 'broken.stl', mimeType: 'model/stl', buffer: Buffer.from('solid nothing\nendsolid\n') });
+  await page.getByRole('button', { name: 'Upload and compute poses' }).click();
+  const alert = page.locator('form [role="alert"]');
+  await alert.waitFor();
+  assert.match(await alert.innerText(), /^The file could not be used: .+|^posedb cannot read this kind of file/);
+  // The server's 4xx answer is the only thing Chromium may log.
+  assertNoProblems(problems, [/console: Failed to load resource: the server responded with a status of 4(15|22)/]);
+  await context.close();
+});
+
+test('a queued job shows its progress bar and can be canceled', async () => {
+  const { page, context, problems } = await openPage(queuedBase + '/');
+  await page.setInputFiles('#upload-file', lbracket);
+  await page.getByRole('button', { name: 'Upload and compute poses' }).click();
+  await page.waitForURL(/#\/models\/m_/);
+  const job = page.locator('.job').first();
+  await job.waitFor();
+  assert.equal(await job.getAttribute('data-state'), 'queued');
+  const bar = job.getByRole('progressbar');
+  assert.equal(await bar.getAttribute('aria-valuenow'), '0');
+  assert.match(await page.locator('section[aria-labelledby="poses-title"]').innerText(), /Waiting for a worker/);
+  await shot(page, 'queued-job.png');
+  await job.getByRole('button', { name: /^Cancel job/ }).click();
+  await page.waitForFunction(() => document.querySelector('.job')?.dataset.state === 'canceled');
+  const jobs = await json(`${queuedBase}/v1/jobs`);
+  assert.equal(jobs.jobs[0].state, 'canceled');
+  // The home page lists it, canceled, with its model's name.
+  await page.goto(queuedBase + '/');
+  await page.locator('.job[data-state="canceled"]').getByRole('link', { name: 'lbracket' }).waitFor();
+  assertNoProblems(problems);
+  await context.close();
+});
+
+test('the drop test chart shows measured frequency against computed probability', async (t) => {
+  assert.ok(uploadedModelId, 'needs the uploaded model');
+  const paths = await openApiPaths(base);
+  const { page, context, problems } = await openPage(`${base}/#/models/${uploadedModelId}`);
+  await page.locator('#drops').waitFor();
+  if (!paths.has('/v1/models/{id}/drops') || !paths.has('/v1/drops/{id}')) {
+    await page.locator('#drops').getByText(/not available on this server yet/).waitFor();
+    assertNoProblems(problems);
+    await context.close();
+    t.skip('drop tests: this server lists no /v1/models/{id}/drops and /v1/drops/{id} in openapi.yaml yet ' +
+      '(the panel says "not available yet")');
+    return;
+  }
+  await page.fill('#drop-drops', '400');
+  await page.fill('#drop-seed', '7');
+  await page.getByRole('button', { name: 'Run drop test' }).click();
+  // The drop job's progress is shown, then the chart: one bar pair per computed pose, whiskers.
+  await page.locator('#drops .job [role="progressbar"]').first().waitFor();
+  await page.locator('#drops svg.chart').waitFor({ timeout: 240000 });
+  const measured = await page.locator('#drops .bar-measured').count();
+  assert.ok(measured >= kLBracketPoses, `measured bars: ${measured}`);
+  assert.equal(await page.locator('#drops .bar-computed').count(), kLBracketPoses);
+  assert.ok(await page.locator('#drops .whisker').count() >= kLBracketPoses);
+  const stats = await page.locator('#drops .stats').innerText();
+  assert.match(stats, /Type I/);
+  assert.match(stats, /Type II/);
+  if (paths.has('/v1/drops/{id}.csv')) {
+    const href = await page.getByRole('link', { name: 'Download CSV' }).getAttribute('href');
+    const csv = await (await fetch(base + href)).text();
+    assert.match(csv, /^kind,pose_index/);
+  }
+  if ([...paths].some((p) => /^\/v1\/drops\/\{id\}\/.*landing.*\.png$/.test(p))) await imagesLoaded(page, '#drops img.landing');
+  // The pose cards now carry the measured frequency too.
+  assert.notEqual(await page.locator('#pose-0 .drop-freq').innerText(), 'not run');
+  // The panel alone, with the sticky top bar out of its way.
+  const path = join(artifacts, 'drops.png');
+  await page.locator('#drops').screenshot({ path, style: '.top { position: static !important; }' });
+  toDocs(path, 'dashboard-drops.png');
+  assertNoProblems(problems);
+  await context.close();
+});
+
+test('the match tester outlines a part on the frame', async (t) => {
+  assert.ok(uploadedModelId, 'needs the uploaded model');
+  const paths = await openApiPaths(base);
+  if (!paths.has('/v1/match') || !paths.has('/v1/cameras')) {
+    const { page, context, problems } = await openPage(`${base}/#/match`);
+    await page.getByRole('heading', { name: 'Match tester' }).waitFor();
+    await page.getByText(/Matching is not available on this server yet/).waitFor();
+    await shot(page, 'match-unavailable.png');
+    assertNoProblems(problems);
+    await context.close();
+    t.skip('matching: this server lists no /v1/cameras and /v1/match in openapi.yaml yet ' +
+      '(the panel says "not available yet")');
+    return;
+  }
+  // A frame at the render's scale: the shaded top view of pose 0, from a camera whose scale
+  // is the render's.
+  const pose = await json(`${base}/v1/models/${uploadedModelId}/poses/0`);
+  const frame = Buffer.from(await (await fetch(base + pose.images.shaded)).arrayBuffer());
+  const created = await json(`${base}/v1/cameras`, {
+    method: 'POST', headers: { 'Content-Type': 'application/json' },
+    body: JSON.stringify({ name: 'browser-test', mm_per_px: 1 / pose.render.px_per_mm, origin_px: pose.render.origin_px }),
+  });
+  const camera = created.camera ?? created;
+  const { page, context, problems } = await openPage(`${base}/#/match`);
+  await page.getByRole('heading', { name: 'Match tester' }).waitFor();
+  await page.locator(`#match-camera option[value="${camera.id}"]`).waitFor({ state: 'attached' });
+  await page.selectOption('#match-camera', camera.id);
+  await page.setInputFiles('#match-file', { name: 'frame.png', mimeType: 'image/png', buffer: frame });
+  await page.locator('.part-outline').first().waitFor({ state: 'attached', timeout: 30000 });
+  const table = await page.getByRole('table', { name: 'Parts found' }).innerText();
+  assert.match(table, /x, mm/);
+  assert.match(await page.locator('.stats').innerText(), /round trip/);
+  await shot(page, 'match.png', { fullPage: true });
+  assertNoProblems(problems);
+  await context.close();
+});
+
+test('works on a narrow window and from the keyboard', async () => {
+  assert.ok(uploadedModelId, 'needs the uploaded model');
+  const { page, context, problems } = await openPage(base + '/', { viewport: { width: 390, height: 844 } });
+  await page.locator(`tr[data-id="${uploadedModelId}"]`).waitFor();
+  const overflow = () => page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
+  assert.ok(await overflow() <= 0, 'the home page scrolls sideways at 390 px');
+
+  // Every control has a name a screen reader can say; every field a label.
+  const unnamed = await page.evaluate(() => [...document.querySelectorAll('button, a[href], input, select')].filter((el) => {
+    if (el.matches('input, select')) return !(el.labels && el.labels.length) && !el.getAttribute('aria-label');
+    return !(el.getAttribute('aria-label') || el.textContent.trim());
+  }).map((el) => el.outerHTML.slice(0, 80)));
+  assert.deepEqual(unnamed, []);
+
+  // Tab reaches the file chooser, the upload button (once a file is chosen) and the rows' actions.
+  await page.setInputFiles('#upload-file', lbracket);
+  const reached = new Set();
+  await page.locator('body').focus();
+  for (let i = 0; i < 60; i++) {
+    await page.keyboard.press('Tab');
+    reached.add(await page.evaluate(() => {
+      const el = document.activeElement;
+      return el.id || el.getAttribute('aria-label') || el.textContent.trim().slice(0, 40);
+    }));
+  }
+  for (const want of ['upload-file', 'upload-unit', 'Upload and compute poses', 'L bracket', 'Delete L bracket']) {
+    assert.ok(reached.has(want), `Tab never reached ${want}: ${[...reached].join(' | ')}`);
+  }
+  // A visible focus ring.
+  await page.locator('#upload-unit').focus();
+  await page.keyboard.press('Shift+Tab');
+  await page.keyboard.press('Tab');
+  const outline = await page.evaluate(() => getComputedStyle(document.activeElement).outlineStyle);
+  assert.notEqual(outline, 'none');
+
+  // Enter on a model's link opens its page, which also fits.
+  await page.getByRole('table', { name: 'Models' }).getByRole('link', { name: 'L bracket' }).focus();
+  await page.keyboard.press('Enter');
+  await imagesLoaded(page, '.pose img');
+  assert.ok(await overflow() <= 0, 'the model page scrolls sideways at 390 px');
+  await shot(page, 'model-narrow.png', { fullPage: true });
+  assertNoProblems(problems);
+  await context.close();
+});
