@@ -12,3 +12,8 @@ add_executable(fuzz_http_request fuzz_http_request.cc)
 target_link_libraries(fuzz_http_request PRIVATE posedb::api posedb::storage)
 target_compile_options(fuzz_http_request PRIVATE -fsanitize=fuzzer)
 target_link_options(fuzz_http_request PRIVATE -fsanitize=fuzzer)
+
+add_executable(fuzz_frame_decode fuzz_frame_decode.cc)
+target_link_libraries(fuzz_frame_decode PRIVATE posedb::vision)
+target_compile_options(fuzz_frame_decode PRIVATE -fsanitize=fuzzer,address)
+target_link_options(fuzz_frame_decode PRIVATE -fsanitize=fuzzer,address)

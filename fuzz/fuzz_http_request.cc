@@ -7,6 +7,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -69,8 +70,10 @@ std::string Exchange(int port, const std::uint8_t* data, std::size_t size) {
   address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   if (::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0) std::abort();
   ::send(fd, data, size, MSG_NOSIGNAL);
-  // The server answers, or closes an incomplete request after its 1 s read timeout.
-  timeval timeout{3, 0};
+  // The server answers at once, or waits for the rest of an incomplete request until its 1 s
+  // read timeout: not waiting for that keeps the fuzzer at tens of inputs a second, and the
+  // periodic health check below still notices a server that stopped answering.
+  timeval timeout{0, 200'000};
   ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
   std::string reply;
   char buffer[8192];
@@ -91,8 +94,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   static int count = 0;
   if (++count % 200 == 0) {
     static const char kHealth[] = "GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n";
-    const std::string health =
-        Exchange(server.port, reinterpret_cast<const std::uint8_t*>(kHealth), sizeof kHealth - 1);
+    // Connections left incomplete hold threads for up to 1 s and the server sheds what finds
+    // none free (503): a few seconds of retries tell that from a server that stopped.
+    std::string health;
+    for (int attempt = 0; attempt < 30 && health.rfind("HTTP/1.1 200", 0) != 0; ++attempt) {
+      if (attempt > 0) std::this_thread::sleep_for(std::chrono::milliseconds(200));
+      health = Exchange(server.port, reinterpret_cast<const std::uint8_t*>(kHealth),
+                        sizeof kHealth - 1);
+    }
     if (health.rfind("HTTP/1.1 200", 0) != 0) {  // the server stopped serving
       std::fprintf(stderr, "health check answered: [%s]\n", health.substr(0, 300).c_str());
       __builtin_trap();

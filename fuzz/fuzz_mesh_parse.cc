@@ -8,7 +8,7 @@
 #include "geometry/mesh_io.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  static const char* const kHints[] = {"stl", "obj", "ply", "off", "gltf", "glb", ""};
+  static const char* const kHints[] = {"stl", "obj", "ply", "off", "gltf", "glb", "3mf", ""};
   if (size < 1) return 0;
   posedb::geometry::LoadOptions options;
   options.format_hint = kHints[data[0] % (sizeof kHints / sizeof kHints[0])];

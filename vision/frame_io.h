@@ -1,5 +1,6 @@
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -14,12 +15,17 @@ namespace posedb::vision {
 
 // The largest frame side accepted, in pixels.
 inline constexpr int kMaxFrameSide = 16384;
+// The most pixels a frame may have (64 Mpx; the largest industrial cameras have about 65). A
+// PNG of a few kilobytes can declare 16384 x 16384 colour pixels of 16 bits, 1.6 GB to decode:
+// the budget keeps such a bomb to about 400 MB per decode, refused on the header.
+inline constexpr std::int64_t kMaxFramePixels = std::int64_t{1} << 26;
 
 // Decodes a PNG, JPEG, PGM or PPM image to 8-bit gray: colour is converted (ITU-R BT.601
 // weights), alpha dropped, 16-bit samples scaled to 8 bits (v / 257, rounded), PGM/PPM samples
 // from [0, maxval] to [0, 255]. kInvalidArgument "undecodable_frame" when the bytes are empty, not
 // one of those formats, damaged or truncated; "frame_dimensions" for a side above kMaxFrameSide
-// (checked on the header, before pixels are allocated). Thread-safe.
+// or more than kMaxFramePixels pixels (checked on the header, before pixels are allocated).
+// Thread-safe.
 core::Result<GrayImage> DecodeFrame(std::string_view bytes);
 
 // A view of raw 8-bit gray pixels, row-major without padding. kInvalidArgument "bad_frame_size"

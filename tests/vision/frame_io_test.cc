@@ -581,7 +581,7 @@ TEST(FrameIoTest, OversizedHeadersAreRefusedBeforeAllocating) {
   ASSERT_NE(sof, std::string::npos);
   jpeg.replace(sof + 5, 4, "\x4E\x20\x4E\x20");  // 20000 x 20000
   const std::string cases[] = {
-      PngHeaderOnly(20000, 20000), PngHeaderOnly(100, 20000), jpeg,
+      PngHeaderOnly(20000, 20000), PngHeaderOnly(100, 20000), PngHeaderOnly(16384, 8192), jpeg,
       "P5\n20000 20000\n255\n",    "P2 20000 1 255 0",        "P6\n16385 16\n65535\n"};
   const long before_kb = PeakMemoryKb();
   for (const std::string& bytes : cases) {
