@@ -22,6 +22,8 @@ posedb_library(NAME api
     match_service.cc
     routes_keys.cc
     auth.cc
+    shed_queue.cc
+    request_framing.cc
     ${embedded_sources}
   DEPS posedb::jobs posedb::storage posedb::physics posedb::vision posedb::geometry posedb::core nlohmann_json::nlohmann_json
   PRIVATE_DEPS PkgConfig::HTTPLIB)

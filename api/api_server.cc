@@ -2,7 +2,9 @@
 
 #include <sys/socket.h>
 
+#include <cctype>
 #include <chrono>
+#include <optional>
 #include <set>
 
 #include "api/httplib_include.h"
@@ -11,7 +13,9 @@
 #include "api/http_util.h"
 #include "api/match_service.h"
 #include "api/problem.h"
+#include "api/request_framing.h"
 #include "api/routes.h"
+#include "api/shed_queue.h"
 #include "core/logging.h"
 
 namespace posedb::api {
@@ -33,17 +37,18 @@ class ApiServer::Impl {
     InstallJobRoutes(http, context_);
     InstallDropRoutes(http, context_);
     InstallKeyRoutes(http, context_);
-    auto match = std::make_shared<MatchService>(store, MatchServiceOptionsFromEnv());
-    InstallCameraRoutes(http, context_, match);
-    InstallMatchRoutes(http, context_, match);
+    match_ = std::make_shared<MatchService>(store, MatchServiceOptionsFromEnv());
+    InstallCameraRoutes(http, context_, match_);
+    InstallMatchRoutes(http, context_, match_);
   }
 
   HttpServer http;
 
  private:
   void Configure() {
-    const int threads = options_.threads;
-    http.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
+    const auto threads = static_cast<std::size_t>(options_.threads);
+    const auto waiting = static_cast<std::size_t>(options_.max_waiting_connections);
+    http.new_task_queue = [threads, waiting] { return new SheddingTaskQueue(threads, waiting); };
     // Without TCP_NODELAY every keep-alive response waits ~40 ms for a delayed ACK.
     http.set_tcp_nodelay(true);
     http.set_read_timeout(options_.read_timeout_s, 0);
@@ -57,6 +62,9 @@ class ApiServer::Impl {
       CurrentRequest().start = std::chrono::steady_clock::now();
       CurrentRequest().route = "unmatched";
       CurrentRequest().principal = Principal{};
+      // A refused connection's body is read by its route and dropped (http_util.h Wrap), so
+      // that the client can read the 503 rather than lose it to a reset.
+      if (ShedThisConnection() && !BodyPending(req)) return Shed(res);
       const bool pass = Screen(req, res) && Admit(req, res);
       if (!pass && BodyPending(req)) res.set_header("Connection", "close");
       return pass ? httplib::Server::HandlerResponse::Unhandled
@@ -69,6 +77,10 @@ class ApiServer::Impl {
       CurrentRequest().start = std::chrono::steady_clock::now();
       CurrentRequest().route = "unmatched";
       CurrentRequest().principal = Principal{};
+      if (ShedThisConnection()) {
+        Shed(res);
+        return res.status;
+      }
       // The pre-routing handler screens and admits the request again when the body has come;
       // only then is a rate-limit token taken.
       if (Screen(req, res) && Admit(req, res, /*take_token=*/false)) return 100;
@@ -152,6 +164,13 @@ class ApiServer::Impl {
     return {std::size_t{1} << 20, false};
   }
 
+  // A connection that came when every HTTP thread was busy and the wait list full
+  // (shed_queue.h): refused at once and closed, body unread.
+  static httplib::Server::HandlerResponse Shed(Response& res) {
+    ReplyOverloaded(res);
+    return httplib::Server::HandlerResponse::Handled;
+  }
+
   // The request firewall, before any body is read: refuses what could desynchronise a
   // keep-alive connection, oversize headers and bodies, and what the API does not do.
   // Returns false when it answered.
@@ -166,6 +185,9 @@ class ApiServer::Impl {
       if (name.size() + value.size() > 8192) {
         return refuse(431, "header_too_large", "header " + name + " is too large");
       }
+    }
+    if (auto framing = CheckFraming(req)) {
+      return refuse(framing->status, framing->reason, std::move(framing->detail));
     }
     static const std::set<std::string> kMethods = {"GET", "HEAD", "POST", "PUT", "DELETE",
                                                    "OPTIONS"};
@@ -189,10 +211,9 @@ class ApiServer::Impl {
       return refuse(411, "length_required", "this route needs a Content-Length, not chunks");
     }
     if (req.has_header("Content-Length")) {
-      const std::string text = req.get_header_value("Content-Length");
-      char* end = nullptr;
-      const unsigned long long length = std::strtoull(text.c_str(), &end, 10);
-      if (text.empty() || *end != '\0') return refuse(400, "bad_length", "Content-Length is not a number");
+      // CheckFraming has made sure it is digits only.
+      const unsigned long long length =
+          std::strtoull(req.get_header_value("Content-Length").c_str(), nullptr, 10);
       if (length > limit) {
         return refuse(413, "body_too_large",
                       "the body is larger than the " + std::to_string(limit >> 10) +
@@ -208,12 +229,34 @@ class ApiServer::Impl {
     if (!auth_.enabled()) return true;
     const bool is_public = req.path == "/healthz" || req.path == "/" || req.path == "/openapi.yaml";
     if (is_public) return true;
-    auto principal = auth_.Authenticate(req.get_header_value("Authorization"));
+    // The Authorization header when there is one, else the dashboard's cookie.
+    const std::optional<std::string> cookie_key =
+        req.has_header("Authorization") ? std::nullopt : KeyCookie(req);
+    const bool by_cookie = cookie_key.has_value();
+    auto principal = by_cookie ? auth_.AuthenticateKey(*cookie_key)
+                               : auth_.Authenticate(req.get_header_value("Authorization"));
     if (!principal.ok()) {
       if (principal.status().reason() == "unauthenticated") {
         res.set_header("WWW-Authenticate", "Bearer realm=\"posedb\"");
       }
       ReplyStatus(res, principal.status());
+      return false;
+    }
+    // Cross-site request forgery: a browser attaches the cookie to requests that other sites'
+    // pages make, so a cookie alone does not show that the dashboard sent the request. The
+    // dashboard sets it SameSite=Strict; as a second line (older browsers, same-site
+    // subdomains), a cookie-authenticated request that changes data must not carry another
+    // origin. Browsers send Origin with every cross-origin POST, PUT and DELETE and pages
+    // cannot forge it; without Origin it is no cross-origin browser request (curl, scripts).
+    // A key in the Authorization header needs no check: no other page can make a browser
+    // send it.
+    const bool safe_method = req.method == "GET" || req.method == "HEAD" || req.method == "OPTIONS";
+    if (by_cookie && !safe_method && req.has_header("Origin") && !SameOrigin(req)) {
+      ReplyProblem(res, MakeProblem(403, "cross_site",
+                                    "a request that changes data, authenticated by the " +
+                                        std::string(kKeyCookie) +
+                                        " cookie, must come from this server's own pages, not "
+                                        "from " + LogSafe(req.get_header_value("Origin"))));
       return false;
     }
     const Role needed = RequiredRole(req);
@@ -237,6 +280,30 @@ class ApiServer::Impl {
     return true;
   }
 
+  // The API key in the kKeyCookie cookie, over all Cookie header fields (HTTP/2 proxies may
+  // split them, RFC 9113 section 8.2.3).
+  static std::optional<std::string> KeyCookie(const Request& req) {
+    const std::size_t count = req.get_header_value_count("Cookie");
+    for (std::size_t i = 0; i < count; ++i) {
+      auto value = CookieValue(req.get_header_value("Cookie", i), kKeyCookie);
+      if (value) return value;
+    }
+    return std::nullopt;
+  }
+
+  // Whether the Origin header names the host the request was sent to. The server speaks plain
+  // HTTP, but behind a TLS proxy that keeps the Host header the dashboard's origin is https.
+  static bool SameOrigin(const Request& req) {
+    const std::string origin = ToLower(req.get_header_value("Origin"));
+    const std::string host = ToLower(req.get_header_value("Host"));
+    return !host.empty() && (origin == "http://" + host || origin == "https://" + host);
+  }
+
+  static std::string ToLower(std::string text) {
+    for (char& c : text) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return text;
+  }
+
   // Cameras read and match; engineers change data; admins manage keys.
   static Role RequiredRole(const Request& req) {
     if (req.path.starts_with("/v1/keys")) return Role::kAdmin;
@@ -250,6 +317,7 @@ class ApiServer::Impl {
   Metrics& metrics_;
   Authenticator auth_;
   RouteContext context_;
+  std::shared_ptr<MatchService> match_;
 };
 
 ApiServer::ApiServer(storage::Store& store, ApiOptions options, ApiHooks hooks)

@@ -20,6 +20,7 @@ struct ApiOptions {
   std::string bind = "127.0.0.1";
   int port = 8080;              // 0: any free port (see ApiServer::port)
   int threads = 64;             // one per open connection; keep-alive connections hold one
+  int max_waiting_connections = 16;  // beyond threads + these, connections get 503 at once
   int listen_backlog = 1024;
   std::size_t max_upload_bytes = std::size_t{256} << 20;
   int read_timeout_s = 10;

@@ -12,6 +12,14 @@ namespace {
 // Revocations reach a running server within this long.
 constexpr auto kKeyCacheLifetime = std::chrono::seconds(5);
 
+// Optional whitespace around cookie names and values (RFC 6265 section 5.2).
+std::string_view TrimSpace(std::string_view text) {
+  constexpr std::string_view kSpace = " \t";
+  const auto first = text.find_first_not_of(kSpace);
+  if (first == std::string_view::npos) return {};
+  return text.substr(first, text.find_last_not_of(kSpace) - first + 1);
+}
+
 core::Status Unauthenticated(std::string detail) {
   return core::InvalidArgumentError("unauthenticated", std::move(detail));
 }
@@ -47,6 +55,22 @@ std::string GenerateApiKey() {
   return key;
 }
 
+std::optional<std::string> CookieValue(std::string_view cookie_header, std::string_view name) {
+  while (!cookie_header.empty()) {
+    const auto end = cookie_header.find(';');
+    const std::string_view pair = TrimSpace(cookie_header.substr(0, end));
+    cookie_header = end == std::string_view::npos ? "" : cookie_header.substr(end + 1);
+    const auto eq = pair.find('=');
+    if (eq == std::string_view::npos || TrimSpace(pair.substr(0, eq)) != name) continue;
+    std::string_view value = TrimSpace(pair.substr(eq + 1));
+    if (value.size() >= 2 && value.front() == '"' && value.back() == '"') {
+      value = value.substr(1, value.size() - 2);
+    }
+    return std::string(value);
+  }
+  return std::nullopt;
+}
+
 Authenticator::Authenticator(storage::Store& store, AuthOptions options)
     : store_(store), options_(options) {}
 
@@ -60,7 +84,15 @@ core::Result<Principal> Authenticator::Authenticate(const std::string& authoriza
       authorization.compare(0, kBearer.size(), kBearer) != 0) {
     return Unauthenticated("the Authorization header must be \"Bearer <key>\"");
   }
-  const std::string sha = core::Sha256Hex(authorization.substr(kBearer.size()));
+  return AuthenticateKey(std::string_view(authorization).substr(kBearer.size()));
+}
+
+core::Result<Principal> Authenticator::AuthenticateKey(std::string_view key) {
+  if (!options_.enabled) return Principal{};
+  if (key.empty()) {
+    return Unauthenticated("this server needs an API key, and the one sent is empty");
+  }
+  const std::string sha = core::Sha256Hex(key);
   const auto now = std::chrono::steady_clock::now();
   {
     std::lock_guard<std::mutex> lock(mu_);

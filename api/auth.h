@@ -5,13 +5,18 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include "core/result.h"
 #include "storage/store.h"
 
-// Who may do what (DESIGN.md section 1 users): API keys sent as "Authorization: Bearer",
-// stored as SHA-256, with roles, and per-key rate limits. Thread-safe.
+// Who may do what (DESIGN.md section 1 users): API keys sent as "Authorization: Bearer" (or,
+// by the dashboard, as the cookie kKeyCookie), stored as SHA-256, with roles, and per-key rate
+// limits. Thread-safe.
 namespace posedb::api {
+
+// The cookie the dashboard keeps its API key in (web/index.html sets it, SameSite=Strict).
+inline constexpr std::string_view kKeyCookie = "posedb_key";
 
 enum class Role { kCamera = 0, kEngineer = 1, kAdmin = 2 };
 std::string_view RoleName(Role role);
@@ -34,6 +39,11 @@ struct AuthOptions {
 // A new random key, "pdb_" and 40 hex digits (160 bits from the kernel's entropy pool).
 std::string GenerateApiKey();
 
+// The value of the cookie `name` in a Cookie header value ("a=1; b=2", RFC 6265 section 5.4;
+// also tolerates missing spaces, tabs and a value in double quotes); the first one when the
+// name comes twice. nullopt when it is not there. Thread-safe.
+std::optional<std::string> CookieValue(std::string_view cookie_header, std::string_view name);
+
 class Authenticator {
  public:
   Authenticator(storage::Store& store, AuthOptions options);
@@ -44,6 +54,9 @@ class Authenticator {
   // kFailedPrecondition is never used here; missing or bad keys are kInvalidArgument with
   // reason "unauthenticated" (answered 401).
   core::Result<Principal> Authenticate(const std::string& authorization);
+
+  // The principal of a bare key (the value of the kKeyCookie cookie); errors as Authenticate.
+  core::Result<Principal> AuthenticateKey(std::string_view key);
 
   // Spends one token of the principal's bucket. kResourceExhausted "rate_limited" with the
   // seconds to wait in *retry_after_s when it is empty.

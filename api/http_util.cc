@@ -3,6 +3,7 @@
 #include <random>
 
 #include "api/json_text.h"
+#include "api/shed_queue.h"
 
 namespace posedb::api {
 
@@ -74,9 +75,22 @@ bool NotModified(const Request& req, Response& res, const std::string& sha256) {
 }
 
 
+void ReplyOverloaded(httplib::Response& res) {
+  CurrentRequest().route = "shed";
+  ReplyProblem(res, MakeProblem(503, "overloaded",
+                                "the server has no thread free for this connection; retry in a moment"));
+  res.set_header("Retry-After", "1");
+  res.set_header("Connection", "close");
+}
+
+void DrainBody(const httplib::ContentReader& reader) {
+  reader([](const char*, size_t) { return true; });
+}
+
 httplib::Server::Handler Wrap(std::string route_label, StatusHandler handler) {
   return [route_label = std::move(route_label), handler = std::move(handler)](const Request& req,
                                                                             Response& res) {
+    if (ShedThisConnection()) return ReplyOverloaded(res);
     CurrentRequest().route = route_label;
     const core::Status status = handler(req, res);
     if (!status.ok()) ReplyStatus(res, status);

@@ -34,6 +34,12 @@ RequestScope& CurrentRequest();
 void ReplyJson(httplib::Response& res, int status, const nlohmann::ordered_json& body);
 void ReplyProblem(httplib::Response& res, const Problem& problem);
 void ReplyStatus(httplib::Response& res, const core::Status& status);
+// 503 "overloaded" with Retry-After and Connection: close, for a connection the server took
+// when it had no thread free (shed_queue.h).
+void ReplyOverloaded(httplib::Response& res);
+// Reads a body to its end and drops it, so that a refusal can be read by a client that sends
+// the whole body before it reads. The request firewall has bounded it already.
+void DrainBody(const httplib::ContentReader& reader);
 
 std::optional<std::string> Param(const httplib::Request& req, const std::string& name);
 // An integer query parameter in [lo, hi]; kInvalidArgument naming it otherwise.

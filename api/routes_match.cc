@@ -5,6 +5,7 @@
 #include "api/match_json.h"
 #include "api/match_service.h"
 #include "api/routes.h"
+#include "api/shed_queue.h"
 #include "core/stopwatch.h"
 #include "vision/frame_io.h"
 
@@ -127,6 +128,10 @@ void InstallMatchRoutes(httplib::Server& http, RouteContext& ctx,
   (void)ctx;
   http.Post("/v1/match",
             [match](const Request& req, Response& res, const httplib::ContentReader& reader) {
+              if (ShedThisConnection()) {
+                DrainBody(reader);
+                return ReplyOverloaded(res);
+              }
               CurrentRequest().route = "/v1/match";
               const core::Status status = HandleMatch(*match, req, res, reader);
               if (!status.ok()) ReplyVisionStatus(res, status);

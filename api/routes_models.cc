@@ -5,6 +5,7 @@
 #include "api/model_options.h"
 #include "api/resource_json.h"
 #include "api/routes.h"
+#include "api/shed_queue.h"
 #include "core/sha256.h"
 #include "jobs/job_context.h"
 #include "jobs/mesh_parse_sandbox.h"
@@ -170,6 +171,10 @@ core::Status HandleUpload(RouteContext& ctx, const Request& req, Response& res,
 void InstallModelRoutes(httplib::Server& http, RouteContext& ctx) {
   http.Post("/v1/models",
             [&ctx](const Request& req, Response& res, const httplib::ContentReader& reader) {
+              if (ShedThisConnection()) {
+                DrainBody(reader);
+                return ReplyOverloaded(res);
+              }
               CurrentRequest().route = "/v1/models";
               const core::Status status = HandleUpload(ctx, req, res, reader);
               if (!status.ok()) {

@@ -1,5 +1,8 @@
 #include "jobs/worker_pool.h"
 
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <algorithm>
 
 #include "core/logging.h"
@@ -15,7 +18,9 @@ std::string ErrorJson(const core::Status& status) {
   switch (status.code()) {
     case core::StatusCode::kInvalidArgument: title = "Invalid input"; break;
     case core::StatusCode::kFailedPrecondition: title = "Cannot compute"; break;
-    case core::StatusCode::kResourceExhausted: title = "Too large"; break;
+    case core::StatusCode::kResourceExhausted:
+      title = status.reason() == "disk_full" ? "Disk full" : "Too large";
+      break;
     case core::StatusCode::kDeadlineExceeded: title = "Took too long"; break;
     default: title = "Internal error"; break;
   }
@@ -45,6 +50,8 @@ bool Retryable(const core::Status& status, int failures_before) {
       reason == "parser_memory_limit") {
     return failures_before == 0;
   }
+  // A full disk is the server's state, not the job's: the next attempt may find room.
+  if (reason == "disk_full") return true;
   switch (status.code()) {
     case core::StatusCode::kUnavailable:
     case core::StatusCode::kInternal:
@@ -80,6 +87,12 @@ core::Status WorkerPool::Start() {
 
 void WorkerPool::Wake() { wake_.notify_one(); }
 
+void WorkerPool::StopClaiming() {
+  std::lock_guard<std::mutex> lock(mu_);
+  stopping_ = true;
+  wake_.notify_all();
+}
+
 void WorkerPool::Drain(std::chrono::milliseconds grace) {
   if (!started_ || drained_) return;
   drained_ = true;
@@ -106,6 +119,13 @@ void WorkerPool::Drain(std::chrono::milliseconds grace) {
 
 void WorkerPool::WorkerLoop(int index) {
   const std::string owner = options_.instance_id + "/" + std::to_string(index);
+  if (options_.nice != 0) {
+    const auto thread = static_cast<id_t>(::gettid());
+    const int nice = std::min(19, ::getpriority(PRIO_PROCESS, thread) + options_.nice);
+    if (::setpriority(PRIO_PROCESS, thread, nice) != 0) {
+      POSEDB_LOG(Warning) << "worker " << index << " keeps the server's priority";
+    }
+  }
   for (;;) {
     {
       std::lock_guard<std::mutex> lock(mu_);

@@ -31,6 +31,11 @@ struct WorkerPoolOptions {
   std::chrono::milliseconds heartbeat{3'000};
   std::chrono::milliseconds idle_poll{500};
   Clock clock = WallClockMs;
+  // Scheduling niceness of the worker threads and of every thread a job starts (Linux threads
+  // inherit it): jobs run for seconds to minutes, a camera waits for its match in
+  // milliseconds, so on a busy machine the CPU goes to requests first. Added to the server's
+  // own niceness (at most 19); 0 keeps it.
+  int nice = 10;
 };
 
 // What the pool tells the outside about job transitions (logging, metrics).
@@ -43,8 +48,8 @@ struct JobEvent {
 using JobObserver = std::function<void(const JobEvent& event)>;
 
 // Whether a failed attempt is worth another, given the failures before it: transient errors
-// are, invalid input is not, and a parser that crashed or ran out of its limits gets one more
-// try only.
+// (a busy or full database among them) are, invalid input is not, and a parser that crashed
+// or ran out of its limits gets one more try only.
 bool Retryable(const core::Status& status, int failures_before);
 // Back-off before attempt `attempt + 1`: 1 s, 2 s, 4 s, ... at most 60 s.
 storage::TimestampMs RetryDelayMs(int attempt);
@@ -64,6 +69,9 @@ class WorkerPool {
   // Stops claiming, waits up to `grace` for running jobs, then cancels the rest in process and
   // hands their leases back to the queue. Idempotent.
   void Drain(std::chrono::milliseconds grace);
+  // Only stops claiming (Drain does the rest): called from a signal thread at once, so that no
+  // worker that finishes while the listener winds down takes new work. Thread-safe.
+  void StopClaiming();
 
   int running_jobs() const { return running_.load(); }
 

@@ -37,6 +37,7 @@ std::vector<OptionSpec> Specs() {
       {"workers", true, "job worker threads (default: the number of cores)"},
       {"drop-threads", true, "simulation threads of each drop job (default: the number of cores)"},
       {"max-upload-mb", true, "largest accepted upload in MiB (default 256)"},
+      {"http-threads", true, "connections served at once; more wait or get 503 (default 64)"},
       {"grace-s", true, "seconds running jobs get to finish on shutdown (default 20)"},
       {"lease-s", true, "job lease in seconds; a worker silent this long loses its job (default 15)"},
       {"auth", true, "API keys: on, off, or auto (default: on unless bound to loopback)"},
@@ -81,7 +82,9 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   const auto grace_s = args->GetInt("grace-s", 20);
   const auto lease_s = args->GetInt("lease-s", 15);
   const auto drop_threads = args->GetInt("drop-threads", cores);
-  for (const auto* value : {&port, &workers, &max_upload_mb, &grace_s, &lease_s, &drop_threads}) {
+  const auto http_threads = args->GetInt("http-threads", 64);
+  for (const auto* value :
+       {&port, &workers, &max_upload_mb, &grace_s, &lease_s, &drop_threads, &http_threads}) {
     if (!value->ok()) return UsageError(value->status().message());
   }
   if (*port < 0 || *port > 65535) return UsageError("--port must be from 0 to 65535");
@@ -89,6 +92,9 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   if (*max_upload_mb < 1) return UsageError("--max-upload-mb must be at least 1");
   if (*lease_s < 1 || *lease_s > 3600) return UsageError("--lease-s must be from 1 to 3600");
   if (*drop_threads < 1 || *drop_threads > 256) return UsageError("--drop-threads must be from 1 to 256");
+  if (*http_threads < 2 || *http_threads > 4096) {
+    return UsageError("--http-threads must be from 2 to 4096");
+  }
   const std::string db_path = args->Get("db").value_or("posedb.sqlite");
 
   const sigset_t signals = BlockShutdownSignals();
@@ -126,6 +132,7 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   api_options.bind = args->Get("bind").value_or("127.0.0.1");
   api_options.port = *port;
   api_options.max_upload_bytes = static_cast<std::size_t>(*max_upload_mb) << 20;
+  api_options.threads = *http_threads;
   const std::string auth = args->Get("auth").value_or("auto");
   if (auth != "on" && auth != "off" && auth != "auto") return UsageError("--auth must be on, off or auto");
   const bool loopback = api_options.bind == "127.0.0.1" || api_options.bind == "::1" ||
@@ -152,10 +159,11 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   std::printf("listening on %s:%d\n", api_options.bind.c_str(), api_server->port());
   std::fflush(stdout);
 
-  std::thread signal_thread([&signals, &api_server] {
+  std::thread signal_thread([&signals, &api_server, &pool] {
     int signal_number = 0;
     sigwait(&signals, &signal_number);
     POSEDB_LOG(Info) << "signal " << signal_number << ": draining";
+    pool.StopClaiming();
     api_server->Stop();
   });
   const bool served = api_server->Serve();

@@ -1,3 +1,3 @@
 posedb_test(NAME jobs_tests
-  SRCS mesh_parse_sandbox_test.cc
-  DEPS posedb::jobs posedb::geometry posedb::test_support)
+  SRCS mesh_parse_sandbox_test.cc worker_pool_test.cc
+  DEPS posedb::jobs posedb::geometry posedb::storage posedb::test_support)

@@ -11,6 +11,7 @@
 #include <set>
 #include <string>
 #include <thread>
+#include <vector>
 
 // Eigen (through shapes.h) before httplib: OpenSSL's headers, which httplib pulls in, define
 // macros that break Eigen's templates when they come first.
@@ -335,6 +336,54 @@ TEST_F(ServerTest, TheFirewallRefusesOversizeRequestsBeforeReadingThem) {
   EXPECT_EQ(fine->status, 200);
 }
 
+// Requests two HTTP parsers could frame differently (RFC 9112 6.3), the usual smuggling and
+// injection probes: each gets its own refusal, no smuggled request is answered or executed.
+TEST_F(ServerTest, SmugglingAndInjectionProbesAreEachRefused) {
+  struct Probe {
+    const char* name;
+    std::string request;
+    int status;
+  };
+  std::string ranges = "bytes=0-0";
+  for (int i = 1; i < 2000; ++i) ranges += "," + std::to_string(i) + "-" + std::to_string(i);
+  const Probe probes[] = {
+      {"Content-Length and Transfer-Encoding",
+       "POST /v1/keys HTTP/1.1\r\nHost: x\r\nContent-Length: 4\r\nTransfer-Encoding: chunked"
+       "\r\n\r\n0\r\n\r\nPOST /v1/keys HTTP/1.1\r\nHost: x\r\nContent-Length: 2\r\n\r\n{}",
+       400},
+      {"two Content-Lengths",
+       "POST /v1/keys HTTP/1.1\r\nHost: x\r\nContent-Length: 2\r\nContent-Length: 30\r\n\r\n{}",
+       400},
+      {"a transfer coding other than chunked",
+       "POST /v1/models HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: gzip, chunked\r\n\r\n0\r\n\r\n",
+       501},
+      {"a signed Content-Length",
+       "POST /v1/keys HTTP/1.1\r\nHost: x\r\nContent-Length: -1\r\n\r\n", 400},
+      {"a bare CR inside a header", "GET /healthz HTTP/1.1\r\nHost: x\rX-Injected: 1\r\n\r\n", 400},
+      {"a gzip bomb on the match route",
+       "POST /v1/match?camera=c HTTP/1.1\r\nHost: x\r\nContent-Encoding: gzip\r\n"
+       "Content-Length: 20\r\n\r\n\x1f\x8b" + std::string(18, '\0'),
+       415},
+      {"2,000 ranges", "GET /v1/models HTTP/1.1\r\nHost: x\r\nRange: " + ranges + "\r\n\r\n", 400},
+      {"a NUL in the path", std::string("GET /v1/models/\0x HTTP/1.1\r\nHost: x\r\n\r\n", 36), 400},
+  };
+  for (const Probe& probe : probes) {
+    SCOPED_TRACE(probe.name);
+    const std::string reply = RawExchange(server_->port(), probe.request);
+    EXPECT_EQ(reply.rfind("HTTP/1.1 " + std::to_string(probe.status), 0), 0u) << reply;
+    size_t answers = 0;
+    for (size_t at = reply.find("HTTP/1.1 "); at != std::string::npos;
+         at = reply.find("HTTP/1.1 ", at + 1)) {
+      ++answers;
+    }
+    EXPECT_EQ(answers, 1u) << "a smuggled request was answered: " << reply;
+  }
+  // The smuggled POST /v1/keys made no key.
+  auto keys = client_->Get("/v1/keys");
+  ASSERT_TRUE(keys);
+  EXPECT_EQ(json::parse(keys->body)["keys"].size(), 0u) << keys->body;
+}
+
 // Found by fuzz/fuzz_http_request: the 404 problem echoes the path, and nlohmann's dump()
 // threw on the invalid UTF-8 in it from inside the error handler, ending the process.
 TEST_F(ServerTest, InvalidUtf8InThePathGetsAProblemAndTheServerLives) {
@@ -391,6 +440,56 @@ TEST(ServerLimitsTest, UploadsOverTheLimitGet413AlsoWhenChunked) {
   auto health = httplib::Client("127.0.0.1", server.port()).Get("/healthz");
   ASSERT_TRUE(health);
   EXPECT_EQ(health->status, 200);
+}
+
+// A connection to the server's port that sends half a request: it holds an HTTP thread (or a
+// place in the wait list) until the 10 s read timeout.
+int StalledConnection(int port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(static_cast<uint16_t>(port));
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  EXPECT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address), 0);
+  static const char kHalf[] = "GET /healthz HTTP/1.1\r\nHost: x\r\n";
+  ::send(fd, kHalf, sizeof kHalf - 1, MSG_NOSIGNAL);
+  return fd;
+}
+
+TEST(ServerOverloadTest, ConnectionsBeyondThreadsAndWaitListGet503AndServiceRecovers) {
+  testing::TempDir dir;
+  // 4 threads and the default wait list of 16: 20 stalled connections take every place.
+  ServerProcess server(dir.File("db.sqlite"), {"--http-threads", "4"});
+  std::vector<int> idle;
+  for (int i = 0; i < 20; ++i) idle.push_back(StalledConnection(server.port()));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // Until the server has accepted them all, a probe may still find a place and wait; the
+  // probes that do take places themselves, so a few attempts reach the refusal.
+  std::string refused;
+  for (int attempt = 0; attempt < 8 && refused.rfind("HTTP/1.1 503", 0) != 0; ++attempt) {
+    refused = RawExchange(server.port(), "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
+  }
+  EXPECT_EQ(refused.rfind("HTTP/1.1 503", 0), 0u) << refused;
+  EXPECT_NE(refused.find("Retry-After: 1"), std::string::npos) << refused;
+  EXPECT_NE(refused.find("urn:posedb:problem:overloaded"), std::string::npos) << refused;
+  // An upload that comes then is read, dropped and refused (a client that sends its whole
+  // body before reading still gets the 503); nothing of it is stored.
+  const std::string upload = RawExchange(
+      server.port(), "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 1000\r\n\r\n" +
+                         std::string(1000, 'x'));
+  EXPECT_EQ(upload.rfind("HTTP/1.1 503", 0), 0u) << upload;
+  for (int fd : idle) ::close(fd);
+  // The threads notice the closed connections at once; service is back.
+  std::string health;
+  for (int attempt = 0; attempt < 50 && health.rfind("HTTP/1.1 200", 0) != 0; ++attempt) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    health = RawExchange(server.port(), "GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+  }
+  EXPECT_EQ(health.rfind("HTTP/1.1 200", 0), 0u) << health;
+  httplib::Client client("127.0.0.1", server.port());
+  auto models = client.Get("/v1/models");
+  ASSERT_TRUE(models);
+  EXPECT_EQ(json::parse(models->body)["models"].size(), 0u);
 }
 
 TEST_F(ServerTest, CancelEndsAQueuedJob) {
