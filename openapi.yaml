@@ -8,16 +8,20 @@ info:
     table, the probability of each, a 4x4 transform per pose and top-view images. Units are
     millimetres, degrees, kilograms, seconds. Matrices are 4 rows of 4 numbers, row-major.
     Errors are application/problem+json (RFC 9457). Long work answers 202 with the job's
-    Location.
+    Location. Any request may be answered 503 (reason overloaded, with Retry-After) when
+    every connection the server serves at once is taken and the wait list is full, and 400,
+    411, 413, 414, 415, 416, 431 or 501 by the request firewall before its body is read.
   license:
     name: GPL-3.0-or-later
     identifier: GPL-3.0-or-later
 servers:
   - url: http://127.0.0.1:8080
-# API keys as bearer tokens when the server runs with --auth on (the default when it binds
-# to anything but loopback); without them on a single-user desk.
+# API keys when the server runs with --auth on (the default when it binds to anything but
+# loopback): as bearer tokens, or, from the dashboard, in the posedb_key cookie; without them
+# on a single-user desk.
 security:
   - apiKey: []
+  - apiKeyCookie: []
   - {}
 tags:
   - name: models
@@ -675,7 +679,19 @@ components:
         `posedb keys add --role admin|engineer|camera` or POST /v1/keys. Cameras may read and
         match, engineers upload, run drops and delete their own models, admins manage keys.
         Missing or bad keys get 401, a role that may not 403, a key over its rate 429 with
-        Retry-After.
+        Retry-After. Takes precedence over the posedb_key cookie when both are sent.
+    apiKeyCookie:
+      type: apiKey
+      in: cookie
+      name: posedb_key
+      description: |
+        The dashboard's way: the same API keys, kept by the browser in the cookie posedb_key
+        (the dashboard asks for the key when the server answers 401, and sets it with
+        SameSite=Strict). Only read when there is no Authorization header. A request that
+        changes data (anything but GET, HEAD and OPTIONS) authenticated by this cookie and
+        sent with an Origin other than the server's own gets 403 with type
+        urn:posedb:problem:cross_site (a guard against cross-site request forgery). Scripts
+        and cameras should send the Authorization header instead.
   parameters:
     ModelId:
       name: id

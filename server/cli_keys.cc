@@ -16,9 +16,10 @@ constexpr char kHelp[] =
     "       posedb keys list [--db FILE]\n"
     "       posedb keys revoke ID [--db FILE]\n"
     "\n"
-    "API keys are sent as \"Authorization: Bearer <key>\". Cameras may match and read,\n"
-    "engineers upload, run drops and delete their models, admins manage keys. The key is\n"
-    "printed once; the database keeps only its SHA-256.\n";
+    "API keys are sent as \"Authorization: Bearer <key>\" (the dashboard keeps its key in\n"
+    "the posedb_key cookie). Cameras may match and read, engineers upload, run drops and\n"
+    "delete their models, admins manage keys. The key is printed once; the database keeps\n"
+    "only its SHA-256.\n";
 
 }  // namespace
 

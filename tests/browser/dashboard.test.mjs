@@ -3,7 +3,7 @@
 // and a real uploaded part. Screenshots go to tests/browser/artifacts/ (git-ignored); with
 // POSEDB_UPDATE_DOCS=1 the README's two are copied to docs/.
 // Usage: POSEDB_BINARY=build/server/posedb node --test tests/browser/dashboard.test.mjs
-import { spawn } from 'node:child_process';
+import { spawn, spawnSync } from 'node:child_process';
 import { copyFileSync, existsSync, mkdirSync, mkdtempSync, openSync, readFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { dirname, join } from 'node:path';
@@ -30,8 +30,10 @@ let browser;
 let base;        // the server with workers
 let queuedBase;  // a server with no workers: its jobs stay queued
 
-async function startServer(name, workers) {
-  const args = ['serve', '--db', join(scratch, `${name}.sqlite`), '--port', '0'];
+const dbOf = (name) => join(scratch, `${name}.sqlite`);
+
+async function startServer(name, workers, extra = []) {
+  const args = ['serve', '--db', dbOf(name), '--port', '0', ...extra];
   if (workers !== undefined) args.push('--workers', String(workers));
   const log = openSync(join(artifacts, `server-${name}.log`), 'w');
   const server = spawn(binary, args, { stdio: ['ignore', 'pipe', log] });
@@ -405,5 +407,79 @@ test('works on a narrow window and from the keyboard', async () => {
   assert.ok(await overflow() <= 0, 'the model page scrolls sideways at 390 px');
   await shot(page, 'model-narrow.png', { fullPage: true });
   assertNoProblems(problems);
+  await context.close();
+});
+
+test('on a server with --auth on the page asks for an API key, then works with it', async () => {
+  // Without auth (the other servers) nothing of this shows.
+  {
+    const { page, context, problems } = await openPage(base + '/');
+    await page.getByRole('heading', { name: 'Models', exact: true }).waitFor();
+    await page.waitForFunction(() => document.querySelector('#health .dot.ok'));
+    assert.ok(await page.locator('#key-button').isHidden());
+    assert.ok(await page.locator('#key-banner').isHidden());
+    assert.equal(await page.evaluate(() => document.querySelector('#key-dialog').open), false);
+    assertNoProblems(problems);
+    await context.close();
+  }
+
+  // An engineer's key, made before the server starts; `keys add` prints it on its first line.
+  const made = spawnSync(binary, ['keys', 'add', '--role', 'engineer', '--db', dbOf('auth'), '--name', 'browser test'],
+    { encoding: 'utf8' });
+  assert.equal(made.status, 0, made.stderr);
+  const key = made.stdout.split('\n')[0].trim();
+  assert.match(key, /^pdb_[0-9a-f]{40}$/);
+  const authBase = await startServer('auth', undefined, ['--auth', 'on']);
+  assert.equal((await fetch(`${authBase}/v1/models`)).status, 401, 'the server needs a key');
+
+  const { page, context, problems } = await openPage(authBase + '/');
+  const dialog = page.getByRole('dialog', { name: 'This server needs an API key' });
+  await dialog.waitFor();
+  const input = dialog.getByLabel('API key');
+  assert.equal(await input.getAttribute('type'), 'password');
+  assert.equal(await page.evaluate(() => document.activeElement.id), 'key-input');
+  await shot(page, 'api-key-prompt.png');
+
+  // A wrong key is refused in plain words, and not kept.
+  await input.fill('pdb_' + '0'.repeat(40));
+  await dialog.getByRole('button', { name: 'Save' }).click();
+  await dialog.getByRole('alert').getByText(/did not accept this key/).waitFor();
+  await shot(page, 'api-key-wrong.png');
+  assert.equal((await context.cookies()).filter((c) => c.name === 'posedb_key').length, 0);
+
+  // The right one: the dialog closes and the models view loads; from here on nothing fails.
+  problems.length = 0;  // the 401s that asked for the key
+  await input.fill(key);
+  await dialog.getByRole('button', { name: 'Save' }).click();
+  await dialog.waitFor({ state: 'hidden' });
+  const cookie = (await context.cookies()).find((c) => c.name === 'posedb_key');
+  assert.equal(cookie?.value, key);
+  assert.equal(cookie.sameSite, 'Strict');
+  await page.getByRole('heading', { name: 'Models', exact: true }).waitFor();
+  await page.getByText('No models yet: upload a part above.').waitFor();
+  assert.ok(await page.locator('#key-banner').isHidden());
+
+  // An upload by the page (a POST with the cookie and the page's Origin) and its pictures.
+  await page.setInputFiles('#upload-file', lbracket);
+  await page.fill('#upload-name', 'L bracket');
+  await page.getByRole('button', { name: 'Upload and compute poses' }).click();
+  await page.waitForURL(/#\/models\/m_[A-Za-z0-9_]+$/);
+  await page.waitForFunction(() => document.querySelectorAll('.pose').length > 0, null, { timeout: 60000 });
+  const widths = await imagesLoaded(page, '.pose img');
+  assert.equal(widths.length, kLBracketPoses);
+  await imagesLoaded(page, 'figure img');
+  // The mesh download link carries the key too.
+  const [download] = await Promise.all([page.waitForEvent('download'), page.getByRole('link', { name: 'Download mesh' }).click()]);
+  assert.equal(await download.failure(), null);
+  assert.equal(readFileSync(await download.path()).length, readFileSync(lbracket).length);
+  assertNoProblems(problems);
+
+  // The header's "API key" button forgets the key: the page asks again, with a banner.
+  await page.getByRole('button', { name: 'API key', exact: true }).click();
+  const change = page.getByRole('dialog', { name: 'API key' });
+  await change.getByRole('button', { name: 'Forget key' }).click();
+  await change.waitFor({ state: 'hidden' });
+  assert.equal((await context.cookies()).filter((c) => c.name === 'posedb_key').length, 0);
+  await page.locator('#key-banner').getByText('This server needs an API key').waitFor();
   await context.close();
 });

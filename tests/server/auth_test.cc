@@ -31,6 +31,21 @@ std::string MakeKey(const std::string& db, const std::string& role) {
 
 httplib::Headers Bearer(const std::string& key) { return {{"Authorization", "Bearer " + key}}; }
 
+// The dashboard's way: the key in the posedb_key cookie, among others.
+httplib::Headers KeyCookie(const std::string& key) {
+  return {{"Cookie", "theme=dark; posedb_key=" + key + "; lang=en"}};
+}
+
+httplib::Headers With(httplib::Headers headers, const std::string& name, const std::string& value) {
+  headers.emplace(name, value);
+  return headers;
+}
+
+std::string ProblemType(const httplib::Result& res) {
+  const json body = json::parse(res->body, nullptr, /*allow_exceptions=*/false);
+  return body.is_object() ? body.value("type", "") : "";
+}
+
 class AuthTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -149,6 +164,109 @@ TEST_F(AuthTest, AKeyOverItsRateGets429WithRetryAfter) {
   auto other = client_->Get("/v1/jobs", Bearer(other_engineer_));
   ASSERT_TRUE(other);
   EXPECT_EQ(other->status, 200);
+}
+
+TEST_F(AuthTest, TheKeyCookieAuthenticatesWhenThereIsNoAuthorizationHeader) {
+  auto good = client_->Get("/v1/models", KeyCookie(engineer_));
+  ASSERT_TRUE(good);
+  EXPECT_EQ(good->status, 200) << good->body;
+  auto wrong =
+      client_->Get("/v1/models", KeyCookie("pdb_0000000000000000000000000000000000000000"));
+  ASSERT_TRUE(wrong);
+  EXPECT_EQ(wrong->status, 401);
+  EXPECT_EQ(wrong->get_header_value("Content-Type"), "application/problem+json");
+  EXPECT_EQ(ProblemType(wrong), "urn:posedb:problem:unauthenticated");
+  // Cookie headers as browsers and proxies write them; only the exact name counts.
+  const struct {
+    std::string cookie;
+    int status;
+  } kCases[] = {
+      {"posedb_key=" + camera_, 200},
+      {"a=1;posedb_key=" + camera_, 200},
+      {"a=1;\tposedb_key = " + camera_ + " ;b=2", 200},
+      {"a=1; posedb_key=\"" + camera_ + "\"", 200},
+      {"posedb_key=" + camera_ + "; posedb_key=pdb_stale", 200},
+      {"xposedb_key=" + camera_, 401},
+      {"posedb_keys=" + camera_, 401},
+      {"posedb_key=", 401},
+      {"a=" + camera_, 401},
+  };
+  for (const auto& c : kCases) {
+    auto res = client_->Get("/v1/models", {{"Cookie", c.cookie}});
+    ASSERT_TRUE(res);
+    EXPECT_EQ(res->status, c.status) << "Cookie: " << c.cookie;
+  }
+}
+
+TEST_F(AuthTest, ACookieAuthenticatedChangeFromAnotherOriginIs403CrossSite) {
+  const std::string origin = "http://127.0.0.1:" + std::to_string(server_->port());
+  auto upload = [&](const httplib::Headers& headers, double size_mm) {
+    return client_->Post("/v1/models", headers,
+                         testing::EncodeBinaryStl(testing::Box(size_mm, 20, 10)),
+                         "application/octet-stream");
+  };
+  auto foreign = upload(With(KeyCookie(engineer_), "Origin", "http://evil.example"), 30);
+  ASSERT_TRUE(foreign);
+  EXPECT_EQ(foreign->status, 403) << foreign->body;
+  EXPECT_EQ(ProblemType(foreign), "urn:posedb:problem:cross_site");
+  auto opaque = upload(With(KeyCookie(engineer_), "Origin", "null"), 30);
+  ASSERT_TRUE(opaque);
+  EXPECT_EQ(ProblemType(opaque), "urn:posedb:problem:cross_site");
+  auto list = client_->Get("/v1/models", Bearer(admin_));
+  ASSERT_TRUE(list);
+  EXPECT_EQ(json::parse(list->body)["models"].size(), 0u) << "a refused upload stores nothing";
+
+  // The dashboard's own origin, or no Origin at all, passes.
+  auto same = upload(With(KeyCookie(engineer_), "Origin", origin), 31);
+  ASSERT_TRUE(same);
+  EXPECT_EQ(same->status, 202) << same->body;
+  auto none = upload(KeyCookie(engineer_), 32);
+  ASSERT_TRUE(none);
+  EXPECT_EQ(none->status, 202) << none->body;
+  // A bearer key is not asked where the request came from.
+  auto bearer = upload(With(Bearer(engineer_), "Origin", "http://evil.example"), 33);
+  ASSERT_TRUE(bearer);
+  EXPECT_EQ(bearer->status, 202) << bearer->body;
+
+  // Deletes likewise; reads by cookie from anywhere are not refused (SameSite keeps the
+  // cookie away from other sites' pages, and they cannot read the answer).
+  const std::string id = json::parse(same->body)["model"]["id"];
+  auto delete_foreign = client_->Delete(
+      "/v1/models/" + id, With(KeyCookie(engineer_), "Origin", "http://evil.example"));
+  ASSERT_TRUE(delete_foreign);
+  EXPECT_EQ(delete_foreign->status, 403);
+  EXPECT_EQ(ProblemType(delete_foreign), "urn:posedb:problem:cross_site");
+  auto read_foreign =
+      client_->Get("/v1/models/" + id, With(KeyCookie(engineer_), "Origin", "http://evil.example"));
+  ASSERT_TRUE(read_foreign);
+  EXPECT_EQ(read_foreign->status, 200);
+  auto delete_same =
+      client_->Delete("/v1/models/" + id, With(KeyCookie(engineer_), "Origin", origin));
+  ASSERT_TRUE(delete_same);
+  EXPECT_EQ(delete_same->status, 204) << delete_same->body;
+}
+
+TEST_F(AuthTest, TheAuthorizationHeaderWinsOverTheCookie) {
+  // A bad header is not rescued by a good cookie.
+  auto bad_header =
+      client_->Get("/v1/models", With(KeyCookie(admin_), "Authorization",
+                                      "Bearer pdb_0000000000000000000000000000000000000000"));
+  ASSERT_TRUE(bad_header);
+  EXPECT_EQ(bad_header->status, 401);
+  // The header's role decides, not the cookie's.
+  auto camera_header =
+      client_->Get("/v1/keys", With(KeyCookie(admin_), "Authorization", "Bearer " + camera_));
+  ASSERT_TRUE(camera_header);
+  EXPECT_EQ(camera_header->status, 403) << camera_header->body;
+  EXPECT_EQ(ProblemType(camera_header), "urn:posedb:problem:forbidden");
+  auto admin_header =
+      client_->Get("/v1/keys", With(KeyCookie(camera_), "Authorization", "Bearer " + admin_));
+  ASSERT_TRUE(admin_header);
+  EXPECT_EQ(admin_header->status, 200) << admin_header->body;
+  auto stale_cookie = client_->Get(
+      "/v1/models", With(KeyCookie("pdb_stale"), "Authorization", "Bearer " + camera_));
+  ASSERT_TRUE(stale_cookie);
+  EXPECT_EQ(stale_cookie->status, 200);
 }
 
 }  // namespace
