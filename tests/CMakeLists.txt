@@ -35,6 +35,14 @@ if(SQLITE3_EXECUTABLE AND CURL_EXECUTABLE)
   add_test(NAME FaultKillRestart COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/kill_restart.sh 20)
   set_tests_properties(FaultKillRestart PROPERTIES
     ENVIRONMENT "POSEDB_BINARY=$<TARGET_FILE:posedb>" LABELS fault TIMEOUT 600)
+  # The database on a full tmpfs (skipped, exit 77, where mounting is not allowed); two
+  # servers on one file with a frozen lease holder; SIGTERM under load.
+  add_test(NAME FaultDiskFull COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/disk_full.sh)
+  add_test(NAME FaultStaleWorker COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/stale_worker.sh)
+  add_test(NAME FaultDrain COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/drain.sh)
+  set_tests_properties(FaultDiskFull FaultStaleWorker FaultDrain PROPERTIES
+    ENVIRONMENT "POSEDB_BINARY=$<TARGET_FILE:posedb>" LABELS fault TIMEOUT 180)
+  set_tests_properties(FaultDiskFull PROPERTIES SKIP_RETURN_CODE 77)
 endif()
 
 # The dashboard (web/index.html) in headless Chromium against the real server: upload, pose

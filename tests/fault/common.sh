@@ -4,19 +4,21 @@ set -euo pipefail
 : "${POSEDB_BINARY:?set POSEDB_BINARY to the posedb executable}"
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 
-# start_server DB [serve options...]: sets $pid and $base.
+# start_server DB [serve options...]: sets $pid and $base. The server's log goes to
+# $SERVER_LOG when set (a database on a full disk has no room for it), else to DB.log.
 start_server() {
   local db="$1"
   shift
-  local out
+  local out log
+  log="${SERVER_LOG:-$db.log}"
   out="$(mktemp)"
-  "$POSEDB_BINARY" serve --db "$db" --port 0 "$@" > "$out" 2>> "$db.log" &
+  "$POSEDB_BINARY" serve --db "$db" --port 0 "$@" > "$out" 2>> "$log" &
   pid=$!
   for _ in $(seq 200); do
     grep -q listening "$out" 2>/dev/null && break
     sleep 0.05
   done
-  grep -q listening "$out" || { echo "server did not start"; cat "$db.log"; exit 1; }
+  grep -q listening "$out" || { echo "server did not start"; cat "$log"; exit 1; }
   base="http://127.0.0.1:$(sed -E 's/.*:([0-9]+)$/\1/' "$out")"
   rm -f "$out"
 }
@@ -43,6 +45,29 @@ wait_all_jobs_final() {
     sleep 0.5
   done
   return 1
+}
+
+# call ANSWERS [curl options...] URL: one request; prints the body and appends
+# "<status> <content type> <problem type>" to the file ANSWERS (status 000: no response).
+call() {
+  local answers="$1"
+  shift
+  local body
+  body="$(curl -s --max-time 20 -w '\n%{http_code} %{content_type}' "$@" 2>/dev/null)" || true
+  local line="${body##*$'\n'}"
+  body="${body%$'\n'*}"
+  local code="${line%% *}" content_type="${line#* }" type
+  [[ "$code" =~ ^[0-9]{3}$ ]] || code=000
+  type="$(grep -oE '"type":"urn:posedb:problem:[a-z_]+"' <<<"$body" | head -1 |
+          cut -d'"' -f4)" || true
+  echo "$code ${content_type:--} ${type:--}" >> "$answers"
+  printf '%s' "$body"
+}
+
+# bad_answers ANSWERS: the answers that are 5xx other than 503/507 as problem+json.
+bad_answers() {
+  awk '$1 >= 500 && !(($1 == 503 || $1 == 507) && $2 ~ /application\/problem\+json/)' "$1" |
+    wc -l
 }
 
 integrity() { sqlite3 "$1" "PRAGMA integrity_check;"; }
