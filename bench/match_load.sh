@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Load test of POST /v1/match: wrk with 64 connections posting one 640 x 480 PNG frame, first on
-# an idle server, then while pose jobs run (the eight benchmark meshes, five times each), against
-# a real server on a temporary database. Usage: bench/match_load.sh [build dir] [seconds]
+# an idle server, then while pose jobs run (the eight benchmark meshes, five times each), then
+# while drop tests run, against a real server on a temporary database. Usage: bench/match_load.sh [build dir] [seconds]
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build="${1:-$root/build}"
@@ -50,6 +50,14 @@ for tol in 2.1 2.2 2.3 2.4 2.5; do
     curl -s -o /dev/null --data-binary @"$mesh" \
       "$base/v1/models?name=$(basename "$mesh" .stl)&normal_tol_deg=$tol"
   done
+done
+sleep 0.5
+curl -s "$base/healthz"; echo
+run
+curl -s "$base/healthz"; echo
+echo "== POST /v1/match while drop tests run (4 jobs of 200,000 drops on every core)"
+for seed in 1 2 3 4; do
+  curl -s -o /dev/null -X POST "$base/v1/models/$model/drops" -d "{\"drops\":200000,\"seed\":$seed}"
 done
 sleep 0.5
 curl -s "$base/healthz"; echo
