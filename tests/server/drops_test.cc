@@ -8,6 +8,7 @@
 #include <vector>
 
 // Eigen (through shapes.h) before httplib (see server_test.cc).
+#include "tests/support/job_wait.h"
 #include "tests/support/server_process.h"
 #include "tests/support/shapes.h"
 #include "tests/support/stl_writer.h"
@@ -25,23 +26,7 @@ namespace {
 
 using nlohmann::json;
 using testing::ServerProcess;
-
-json WaitForJob(httplib::Client& client, const std::string& job_id,
-                const std::vector<std::string>& until = {"succeeded", "failed", "canceled"}) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  json job;
-  while (std::chrono::steady_clock::now() < deadline) {
-    auto res = client.Get("/v1/jobs/" + job_id);
-    if (res && res->status == 200) {
-      job = json::parse(res->body);
-      for (const std::string& state : until) {
-        if (job["state"] == state) return job;
-      }
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  return job;
-}
+using testing::WaitForJob;
 
 void ExpectProblem(const httplib::Result& res, int status, const std::string& reason) {
   ASSERT_TRUE(res);

@@ -15,6 +15,7 @@
 
 // Eigen (through shapes.h) before httplib: OpenSSL's headers, which httplib pulls in, define
 // macros that break Eigen's templates when they come first.
+#include "tests/support/job_wait.h"
 #include "tests/support/server_process.h"
 #include "tests/support/shapes.h"
 #include "tests/support/stl_writer.h"
@@ -32,6 +33,7 @@ namespace {
 
 using nlohmann::json;
 using testing::ServerProcess;
+using testing::WaitForJob;
 
 std::string BoxStl(double x = 30, double y = 20, double z = 10) {
   return testing::EncodeBinaryStl(testing::Box(x, y, z));
@@ -40,22 +42,6 @@ std::string BoxStl(double x = 30, double y = 20, double z = 10) {
 json Body(const httplib::Result& result) {
   EXPECT_TRUE(result) << "no response";
   return result ? json::parse(result->body) : json();
-}
-
-// Polls the job until it is final; returns its last state.
-json WaitForJob(httplib::Client& client, const std::string& job_id, int seconds = 60) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
-  json job;
-  while (std::chrono::steady_clock::now() < deadline) {
-    auto res = client.Get("/v1/jobs/" + job_id);
-    if (res && res->status == 200) {
-      job = json::parse(res->body);
-      const std::string state = job["state"];
-      if (state == "succeeded" || state == "failed" || state == "canceled") return job;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  return job;
 }
 
 void ExpectProblem(const httplib::Result& res, int status, const std::string& detail_part) {
@@ -570,7 +556,7 @@ TEST(ServerRestartTest, SigkillDuringJobsLosesNoJob) {
   httplib::Client client("127.0.0.1", server.port());
   std::set<std::string> models;
   for (const std::string& job_id : jobs) {
-    const json job = WaitForJob(client, job_id, 120);
+    const json job = WaitForJob(client, job_id);
     EXPECT_EQ(job["state"], "succeeded") << job.dump();
     models.insert(job["model_id"].get<std::string>());
   }

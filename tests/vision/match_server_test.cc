@@ -4,6 +4,7 @@
 #include <thread>
 
 // Eigen (through the synthetic frames) before httplib.
+#include "tests/support/job_wait.h"
 #include "tests/support/server_process.h"
 #include "tests/support/shapes.h"
 #include "tests/support/stl_writer.h"
@@ -24,25 +25,11 @@ namespace {
 
 using nlohmann::json;
 using testing::ServerProcess;
+using testing::WaitForJob;
 
 constexpr int kWidth = 640;
 constexpr int kHeight = 480;
 constexpr double kMmPerPx = 0.25;
-
-json WaitForJob(httplib::Client& client, const std::string& job_id) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
-  json job;
-  while (std::chrono::steady_clock::now() < deadline) {
-    auto res = client.Get("/v1/jobs/" + job_id);
-    if (res && res->status == 200) {
-      job = json::parse(res->body);
-      const std::string state = job["state"];
-      if (state == "succeeded" || state == "failed" || state == "canceled") return job;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  return job;
-}
 
 void ExpectProblem(const httplib::Result& res, int status, const std::string& type_part) {
   ASSERT_TRUE(res);
