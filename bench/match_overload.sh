@@ -13,30 +13,10 @@ build="${1:-$root/build}"
 seconds="${2:-15}"
 command -v wrk >/dev/null || { echo "needs wrk (apt-get install wrk)" >&2; exit 1; }
 cmake --build "$build" --target posedb match_benchmark >/dev/null
-dir="$(mktemp -d)"
-trap 'kill "$pid" 2>/dev/null; wait "$pid" 2>/dev/null; rm -rf "$dir"' EXIT
-"$build/server/posedb" serve --db "$dir/db.sqlite" --port 0 > "$dir/out" 2> "$dir/log" &
-pid=$!
-for _ in $(seq 100); do grep -q listening "$dir/out" 2>/dev/null && break; sleep 0.1; done
-port="$(sed -E 's/.*:([0-9]+)$/\1/' "$dir/out")"
-base="http://127.0.0.1:$port"
-model="$(curl -s --data-binary @"$root/tests/data/lbracket.stl" "$base/v1/models?name=bench" |
-         sed -E 's/.*"model":\{"id":"([^"]+)".*/\1/')"
-for _ in $(seq 300); do
-  curl -s "$base/v1/models/$model" | grep -q '"status":"ready"' && break
-  sleep 0.1
-done
-curl -s -o /dev/null -X POST "$base/v1/cameras" \
-  -d '{"id":"cell-1","name":"load","mm_per_px":0.25,"origin_px":[320,240]}'
-"$build/bench/match_benchmark" --write-frame "$dir/frame.png" >/dev/null
+source "$root/bench/server_lib.sh"
+model="$(upload_ready "$root/tests/data/lbracket.stl")"
+prepare_match
 url="$base/v1/match?camera=cell-1"
-cat > "$dir/post.lua" <<LUA
-wrk.method = "POST"
-wrk.headers["Content-Type"] = "image/png"
-local f = io.open("$dir/frame.png", "rb")
-wrk.body = f:read("*a")
-f:close()
-LUA
 echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), load $(cut -d' ' -f1-3 /proc/loadavg)"
 
 # One request's latency in ms (curl's total time).
