@@ -69,21 +69,34 @@ MatchService::Slot::~Slot() {
 
 std::optional<MatchService::Slot> MatchService::TryAcquire(double* waited_ms) {
   core::Stopwatch watch;
+  if (waited_ms) *waited_ms = 0;
   std::unique_lock<std::mutex> lock(slots_mu_);
-  if (active_ < options_.slots) {
+  if (active_ < options_.slots && waiters_.empty()) {
     ++active_;
-    if (waited_ms) *waited_ms = 0;
     return Slot(this);
   }
-  if (waiting_ >= options_.queue || options_.max_wait_ms <= 0) return std::nullopt;
-  ++waiting_;
-  const bool got = slot_free_.wait_for(lock, std::chrono::milliseconds(options_.max_wait_ms),
-                                       [this] { return active_ < options_.slots; });
-  --waiting_;
+  if (static_cast<int>(waiters_.size()) >= options_.queue || options_.max_wait_ms <= 0) {
+    return std::nullopt;
+  }
+  // First come, first served: a free slot goes to the longest waiter, never to a request that
+  // just came, so a wait is bounded by the queue ahead of it rather than by luck.
+  const std::uint64_t ticket = next_ticket_++;
+  waiters_.push_back(ticket);
+  const bool got = slot_free_.wait_for(lock, std::chrono::milliseconds(options_.max_wait_ms), [&] {
+    return active_ < options_.slots && waiters_.front() == ticket;
+  });
+  waiters_.erase(std::find(waiters_.begin(), waiters_.end(), ticket));
   if (waited_ms) *waited_ms = watch.ElapsedMs();
+  // Either way the front of the queue changed: the next waiter may take a free slot now.
+  slot_free_.notify_all();
   if (!got) return std::nullopt;
   ++active_;
   return Slot(this);
+}
+
+int MatchService::waiting() {
+  std::lock_guard<std::mutex> lock(slots_mu_);
+  return static_cast<int>(waiters_.size());
 }
 
 void MatchService::Release() {
@@ -91,7 +104,7 @@ void MatchService::Release() {
     std::lock_guard<std::mutex> lock(slots_mu_);
     --active_;
   }
-  slot_free_.notify_one();
+  slot_free_.notify_all();
 }
 
 core::Result<std::shared_ptr<const CameraEntry>> MatchService::LoadCamera(

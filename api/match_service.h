@@ -3,6 +3,8 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstddef>
+#include <cstdint>
+#include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -76,8 +78,10 @@ class MatchService {
     MatchService* service_;
   };
   // A slot at once, or after waiting up to max_wait_ms when `queue` others are not already
-  // waiting; nullopt when saturated. `waited_ms` reports the wait.
+  // waiting (in arrival order); nullopt when saturated. `waited_ms` reports the wait.
   std::optional<Slot> TryAcquire(double* waited_ms);
+  // Requests waiting for a slot now.
+  int waiting();
 
   // The cached camera. kNotFound "camera".
   core::Result<std::shared_ptr<const CameraEntry>> Camera(const std::string& camera_id) const;
@@ -118,7 +122,8 @@ class MatchService {
   std::mutex slots_mu_;
   std::condition_variable slot_free_;
   int active_ = 0;   // GUARDED_BY(slots_mu_)
-  int waiting_ = 0;  // GUARDED_BY(slots_mu_)
+  std::deque<std::uint64_t> waiters_;  // tickets in arrival order; GUARDED_BY(slots_mu_)
+  std::uint64_t next_ticket_ = 0;       // GUARDED_BY(slots_mu_)
 
   std::mutex sync_mu_;
   std::condition_variable sync_wake_;

@@ -9,6 +9,7 @@ foreach(layer render physics vision storage)
   endif()
 endforeach()
 add_subdirectory(jobs)
+add_subdirectory(api)
 add_subdirectory(server)
 
 # The layer graph of DESIGN.md section 4, checked on every test run.

@@ -1,0 +1,4 @@
+# The API layer's own machinery, without HTTP: the match service's slots and queue.
+posedb_test(NAME api_tests
+  SRCS match_service_test.cc
+  DEPS posedb::api posedb::storage posedb::test_support)
