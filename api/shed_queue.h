@@ -29,15 +29,14 @@ class SheddingTaskQueue : public httplib::TaskQueue {
   void enqueue(std::function<void()> fn) override;
   void shutdown() override;
 
-  // Connections refused since the start (for /metrics).
-  static std::size_t ShedCount();
-
  private:
-  void Work(std::deque<std::function<void()>>* queue, bool shedding);
+  void Work(std::deque<std::function<void()>>* queue, std::condition_variable* ready,
+            bool shedding);
 
   const std::size_t max_waiting_;
   std::mutex mu_;
-  std::condition_variable wake_;
+  std::condition_variable work_ready_;
+  std::condition_variable shed_ready_;
   std::deque<std::function<void()>> work_;
   std::deque<std::function<void()>> shed_;
   std::size_t idle_ = 0;
