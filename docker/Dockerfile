@@ -22,7 +22,7 @@ ENV DEBIAN_FRONTEND=noninteractive
 RUN apt-get update \
  && apt-get install -y --no-install-recommends \
       libcpp-httplib0.11 libsqlite3-0 libassimp5 libgmp10 libmpfr6 libosmesa6 \
-      libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406 libopencv-calib3d406 \
+      libopencv-core406 libopencv-imgproc406 libopencv-calib3d406 \
       libbullet3.24 libpng16-16 libjpeg62-turbo curl \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --uid 10001 --home-dir /var/lib/posedb --shell /usr/sbin/nologin posedb \
