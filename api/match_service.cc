@@ -78,19 +78,17 @@ std::optional<MatchService::Slot> MatchService::TryAcquire(double* waited_ms) {
   if (static_cast<int>(waiters_.size()) >= options_.queue || options_.max_wait_ms <= 0) {
     return std::nullopt;
   }
-  // First come, first served: a free slot goes to the longest waiter, never to a request that
-  // just came, so a wait is bounded by the queue ahead of it rather than by luck.
-  const std::uint64_t ticket = next_ticket_++;
-  waiters_.push_back(ticket);
-  const bool got = slot_free_.wait_for(lock, std::chrono::milliseconds(options_.max_wait_ms), [&] {
-    return active_ < options_.slots && waiters_.front() == ticket;
-  });
-  waiters_.erase(std::find(waiters_.begin(), waiters_.end(), ticket));
+  // First come, first served: Release hands a freed slot to the longest waiter directly (and
+  // wakes only it), so a wait is bounded by the queue ahead of it, not by luck.
+  Waiter waiter;
+  waiters_.push_back(&waiter);
+  const bool granted = waiter.ready.wait_for(
+      lock, std::chrono::milliseconds(options_.max_wait_ms), [&] { return waiter.granted; });
   if (waited_ms) *waited_ms = watch.ElapsedMs();
-  // Either way the front of the queue changed: the next waiter may take a free slot now.
-  slot_free_.notify_all();
-  if (!got) return std::nullopt;
-  ++active_;
+  if (!granted) {
+    waiters_.erase(std::find(waiters_.begin(), waiters_.end(), &waiter));
+    return std::nullopt;
+  }
   return Slot(this);
 }
 
@@ -100,11 +98,16 @@ int MatchService::waiting() {
 }
 
 void MatchService::Release() {
-  {
-    std::lock_guard<std::mutex> lock(slots_mu_);
+  std::lock_guard<std::mutex> lock(slots_mu_);
+  if (waiters_.empty()) {
     --active_;
+    return;
   }
-  slot_free_.notify_all();
+  // The slot passes to the first waiter: active_ stays as it is.
+  Waiter* next = waiters_.front();
+  waiters_.pop_front();
+  next->granted = true;
+  next->ready.notify_one();
 }
 
 core::Result<std::shared_ptr<const CameraEntry>> MatchService::LoadCamera(

@@ -3,7 +3,6 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstddef>
-#include <cstdint>
 #include <deque>
 #include <map>
 #include <memory>
@@ -119,11 +118,14 @@ class MatchService {
   std::mutex build_mu_;  // one index build at a time (sync thread and lazy loads)
   std::map<std::string, std::chrono::steady_clock::time_point> failed_;  // GUARDED_BY(build_mu_)
 
+  // A request waiting for a slot; Release sets `granted` and wakes it.
+  struct Waiter {
+    std::condition_variable ready;
+    bool granted = false;  // GUARDED_BY(slots_mu_)
+  };
   std::mutex slots_mu_;
-  std::condition_variable slot_free_;
-  int active_ = 0;   // GUARDED_BY(slots_mu_)
-  std::deque<std::uint64_t> waiters_;  // tickets in arrival order; GUARDED_BY(slots_mu_)
-  std::uint64_t next_ticket_ = 0;       // GUARDED_BY(slots_mu_)
+  int active_ = 0;                // slots held, handed-over ones included; GUARDED_BY(slots_mu_)
+  std::deque<Waiter*> waiters_;   // in arrival order; GUARDED_BY(slots_mu_)
 
   std::mutex sync_mu_;
   std::condition_variable sync_wake_;
