@@ -18,6 +18,17 @@ int UsageError(std::string_view message) {
   return kExitUsage;
 }
 
+CommandArgs ParseCommandArgs(const std::vector<std::string>& raw_args,
+                             const std::vector<OptionSpec>& specs, const char* help) {
+  auto parsed = ParsedArgs::Parse(raw_args, specs);
+  if (!parsed.ok()) return {std::nullopt, UsageError(parsed.status().message())};
+  if (parsed->Has("help")) {
+    std::printf("%s%s", help, OptionsHelp(specs).c_str());
+    return {std::nullopt, 0};
+  }
+  return {std::move(*parsed), 0};
+}
+
 int Failure(const core::Status& status) {
   std::fprintf(stderr, "posedb: %s\n", status.message().c_str());
   return kExitFailure;

@@ -52,6 +52,16 @@ class ParsedArgs {
 // "  --name VALUE  help" lines for a command's --help.
 std::string OptionsHelp(const std::vector<OptionSpec>& specs);
 
+// A command's arguments; or, when `args` is empty, the exit code of a command that is done
+// already: 0 after printing `help` and the options for --help, kExitUsage after the usage
+// error line.
+struct CommandArgs {
+  std::optional<ParsedArgs> args;
+  int exit_code = 0;
+};
+CommandArgs ParseCommandArgs(const std::vector<std::string>& raw_args,
+                             const std::vector<OptionSpec>& specs, const char* help);
+
 // The options every command that analyses a mesh takes: --unit, --format and pose options.
 std::vector<OptionSpec> PartOptionSpecs();
 core::Result<geometry::PartOptions> PartOptionsFrom(const ParsedArgs& args);

@@ -120,13 +120,9 @@ void PrintTable(const std::string& path, const geometry::PartAnalysis& a,
 }  // namespace
 
 int RunDropCommand(const std::vector<std::string>& raw_args) {
-  const std::vector<OptionSpec> specs = Specs();
-  const auto args = ParsedArgs::Parse(raw_args, specs);
-  if (!args.ok()) return UsageError(args.status().message());
-  if (args->Has("help")) {
-    std::printf("%s%s", kHelp, OptionsHelp(specs).c_str());
-    return 0;
-  }
+  const CommandArgs parsed = ParseCommandArgs(raw_args, Specs(), kHelp);
+  if (!parsed.args) return parsed.exit_code;
+  const ParsedArgs* args = &*parsed.args;
   if (args->positional().size() != 1) return UsageError("drop needs exactly one MESH file");
   if (args->Has("json") && args->Has("csv"))
     return UsageError("--json and --csv exclude each other");

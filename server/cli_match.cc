@@ -59,13 +59,9 @@ std::vector<std::string> SplitCommas(const std::string& text) {
 }  // namespace
 
 int RunMatchCommand(const std::vector<std::string>& raw_args) {
-  const std::vector<OptionSpec> specs = Specs();
-  const auto args = ParsedArgs::Parse(raw_args, specs);
-  if (!args.ok()) return UsageError(args.status().message());
-  if (args->Has("help")) {
-    std::printf("%s%s", kHelp, OptionsHelp(specs).c_str());
-    return 0;
-  }
+  const CommandArgs parsed = ParseCommandArgs(raw_args, Specs(), kHelp);
+  if (!parsed.args) return parsed.exit_code;
+  const ParsedArgs* args = &*parsed.args;
   if (args->positional().size() != 1) return UsageError("match takes one IMAGE file");
   const auto camera_id = args->Get("camera");
   if (!camera_id || camera_id->empty()) return UsageError("--camera ID is required");

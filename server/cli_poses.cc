@@ -56,13 +56,9 @@ void PrintTable(const geometry::PartAnalysis& a, const std::string& path, double
 }  // namespace
 
 int RunPosesCommand(const std::vector<std::string>& raw_args) {
-  const std::vector<OptionSpec> specs = Specs();
-  const auto args = ParsedArgs::Parse(raw_args, specs);
-  if (!args.ok()) return UsageError(args.status().message());
-  if (args->Has("help")) {
-    std::printf("%s%s", kHelp, OptionsHelp(specs).c_str());
-    return 0;
-  }
+  const CommandArgs parsed = ParseCommandArgs(raw_args, Specs(), kHelp);
+  if (!parsed.args) return parsed.exit_code;
+  const ParsedArgs* args = &*parsed.args;
   if (args->positional().size() != 1) return UsageError("poses needs exactly one MESH file");
   const std::string& path = args->positional()[0];
   const auto options = PartOptionsFrom(*args);

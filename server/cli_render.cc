@@ -130,13 +130,9 @@ core::Status WritePictures(const std::filesystem::path& dir, const geometry::Par
 }  // namespace
 
 int RunRenderCommand(const std::vector<std::string>& raw_args) {
-  const std::vector<OptionSpec> specs = Specs();
-  const auto args = ParsedArgs::Parse(raw_args, specs);
-  if (!args.ok()) return UsageError(args.status().message());
-  if (args->Has("help")) {
-    std::printf("%s%s", kHelp, OptionsHelp(specs).c_str());
-    return 0;
-  }
+  const CommandArgs parsed = ParseCommandArgs(raw_args, Specs(), kHelp);
+  if (!parsed.args) return parsed.exit_code;
+  const ParsedArgs* args = &*parsed.args;
   if (args->positional().size() != 1) return UsageError("render needs exactly one MESH file");
   const std::string& path = args->positional()[0];
   const std::optional<std::string> out = args->Get("out");

@@ -67,13 +67,9 @@ std::string InstanceId() {
 }  // namespace
 
 int RunServeCommand(const std::vector<std::string>& raw_args) {
-  const std::vector<OptionSpec> specs = Specs();
-  const auto args = ParsedArgs::Parse(raw_args, specs);
-  if (!args.ok()) return UsageError(args.status().message());
-  if (args->Has("help")) {
-    std::printf("%s%s", kHelp, OptionsHelp(specs).c_str());
-    return 0;
-  }
+  const CommandArgs parsed = ParseCommandArgs(raw_args, Specs(), kHelp);
+  if (!parsed.args) return parsed.exit_code;
+  const ParsedArgs* args = &*parsed.args;
   if (!args->positional().empty()) return UsageError("serve takes no positional arguments");
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const auto port = args->GetInt("port", 8080);
