@@ -12,14 +12,9 @@
 namespace posedb {
 namespace {
 
+using testing::LineCount;
 using testing::PosedbBinary;
 using testing::RunCommand;
-
-int LineCount(const std::string& text) {
-  int lines = 0;
-  for (char c : text) lines += c == '\n';
-  return lines;
-}
 
 class CliDropTest : public ::testing::Test {
  protected:

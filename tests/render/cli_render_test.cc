@@ -14,16 +14,13 @@
 namespace posedb {
 namespace {
 
+using testing::LineCount;
 using testing::PosedbBinary;
 using testing::RunCommand;
 
 cv::Mat DecodeFile(const std::string& path) {
   const std::string bytes = testing::ReadFileBytes(path);
   return cv::imdecode(std::vector<unsigned char>(bytes.begin(), bytes.end()), cv::IMREAD_UNCHANGED);
-}
-
-int LineCount(const std::string& text) {
-  return static_cast<int>(std::count(text.begin(), text.end(), '\n'));
 }
 
 TEST(CliRenderTest, WritesEveryPictureTheDocumentNames) {

@@ -15,4 +15,7 @@ struct CommandResult {
 // Runs `argv` (argv[0] is the program path) to completion, capturing stdout and stderr.
 CommandResult RunCommand(const std::vector<std::string>& argv);
 
+// The number of lines of a command's output ('\n' characters): a CLI error is exactly one.
+int LineCount(const std::string& text);
+
 }  // namespace posedb::testing
