@@ -14,7 +14,7 @@ COPY . .
 RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release \
       -DPOSEDB_BUILD_TESTS=OFF -DPOSEDB_BUILD_BENCH=OFF \
  && cmake --build /build --target posedb \
- && strip /build/server/posedb
+ && strip /build/server/posedb /build/server/posedb-full
 
 # The runtime image: the shared libraries posedb links, no compilers, no -dev packages.
 FROM debian:12-slim
@@ -27,7 +27,9 @@ RUN apt-get update \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --uid 10001 --home-dir /var/lib/posedb --shell /usr/sbin/nologin posedb \
  && mkdir -p /var/lib/posedb && chown posedb:posedb /var/lib/posedb
-COPY --from=build /build/server/posedb /usr/local/bin/posedb
+# posedb runs `poses` and the mesh parser itself and hands every other command to
+# posedb-full, which it looks for in its own folder.
+COPY --from=build /build/server/posedb /build/server/posedb-full /usr/local/bin/
 USER posedb
 WORKDIR /var/lib/posedb
 VOLUME ["/var/lib/posedb"]

@@ -15,6 +15,7 @@
 #include "jobs/poses_job.h"
 #include "jobs/worker_pool.h"
 #include "server/cli_common.h"
+#include "server/launcher.h"
 #include "storage/sqlite_store.h"
 #include "storage/store.h"
 
@@ -105,6 +106,8 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   };
   jobs::DropsJobOptions drops_options;
   drops_options.threads = *drop_threads;
+  const std::string parse_helper = ParseHelperBinary();
+  poses_options.sandbox.helper_binary = drops_options.sandbox.helper_binary = parse_helper;
   handlers[storage::JobType::kDrops] = [&codec, &drops_options](jobs::JobContext& context) {
     return jobs::RunDropsJob(context, codec, drops_options);
   };
@@ -129,6 +132,7 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   api_options.port = *port;
   api_options.max_upload_bytes = static_cast<std::size_t>(*max_upload_mb) << 20;
   api_options.threads = *http_threads;
+  api_options.sandbox.helper_binary = parse_helper;
   const std::string auth = args->Get("auth").value_or("auto");
   if (auth != "on" && auth != "off" && auth != "auto") return UsageError("--auth must be on, off or auto");
   const bool loopback = api_options.bind == "127.0.0.1" || api_options.bind == "::1" ||
