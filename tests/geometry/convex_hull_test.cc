@@ -1,5 +1,6 @@
 #include "geometry/convex_hull.h"
 
+#include <algorithm>
 #include <cstdint>
 #include <map>
 #include <random>
@@ -117,6 +118,49 @@ TEST(ConvexHullTest, SurfaceModeMayKeepCoplanarPointsButIsStillAHull) {
   ASSERT_TRUE(hull.ok());
   EXPECT_GE(hull->vertices.size(), 8u);
   ExpectValidHull(*hull, grid.vertices);
+}
+
+// Large inputs are hulled in two halves on two threads (convex_hull.cc): the result must be
+// the one hull of all the points, whatever their order.
+TEST(ConvexHullTest, LargeSphereCloudKeepsEveryPointInAnyOrder) {
+  std::vector<Vector3d> points;
+  std::mt19937 random(11);
+  std::normal_distribution<double> gauss(0, 1);
+  std::uniform_real_distribution<double> radius(0, 0.9);
+  for (int i = 0; i < 9000; ++i) {
+    points.push_back(50 * Vector3d(gauss(random), gauss(random), gauss(random)).normalized());
+  }
+  for (int i = 0; i < 3000; ++i) {
+    points.push_back(50 * radius(random) *
+                     Vector3d(gauss(random), gauss(random), gauss(random)).normalized());
+  }
+  const auto hull = ConvexHullOf(points);
+  ASSERT_TRUE(hull.ok()) << hull.status();
+  EXPECT_EQ(hull->vertices.size(), 9000u);
+  ExpectValidHull(*hull, points);
+
+  std::vector<Vector3d> shuffled = points;
+  std::shuffle(shuffled.begin(), shuffled.end(), random);
+  const auto again = ConvexHullOf(shuffled);
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(again->vertices, hull->vertices);
+  EXPECT_EQ(again->triangles, hull->triangles);
+}
+
+TEST(ConvexHullTest, LargeInputWhoseFirstHalfIsFlat) {
+  // A plate's points listed face by face: the first half all on its bottom face.
+  std::vector<Vector3d> points;
+  for (int i = 0; i < 100; ++i) {
+    for (int j = 0; j < 100; ++j) points.emplace_back(i, j, 0);
+  }
+  for (int i = 0; i < 100; ++i) {
+    for (int j = 0; j < 100; ++j) points.emplace_back(i, j, 2);
+  }
+  const auto hull = ConvexHullOf(points);
+  ASSERT_TRUE(hull.ok()) << hull.status();
+  EXPECT_EQ(hull->vertices.size(), 8u);
+  EXPECT_EQ(hull->triangles.size(), 12u);
+  ExpectValidHull(*hull, points);
 }
 
 }  // namespace
