@@ -157,6 +157,46 @@ void main() {
 }
 )";
 
+// The same lighting for the common case of one uniform colour and no highlight (every top
+// view), evaluated per vertex: llvmpipe sets up every varying of every triangle, and two
+// varyings instead of seven took a 50,000-triangle top view from 18 to 12 ms. Lambert light
+// varies slowly across a triangle, so per vertex and per pixel differ by under one grey level
+// on the parts drawn here; flat faces are identical.
+constexpr char kLambertVertexShader[] = R"(#version 330 core
+layout(location = 0) in vec3 position_M;
+layout(location = 1) in vec3 normal_M;
+uniform mat4 clip_from_model;
+uniform mat3 R_WM;
+uniform float ambient;
+uniform int light_count;
+uniform vec3 toward_light[2];
+uniform float light_intensity[2];
+out float diffuse_front;
+out float diffuse_back;
+void main() {
+  gl_Position = clip_from_model * vec4(position_M, 1.0);
+  vec3 n = normalize(R_WM * normal_M);
+  diffuse_front = ambient;
+  diffuse_back = ambient;
+  for (int i = 0; i < light_count; ++i) {
+    float facing = dot(n, toward_light[i]);
+    diffuse_front += light_intensity[i] * max(facing, 0.0);
+    diffuse_back += light_intensity[i] * max(-facing, 0.0);
+  }
+}
+)";
+
+constexpr char kLambertFragmentShader[] = R"(#version 330 core
+in float diffuse_front;
+in float diffuse_back;
+uniform vec4 item_color;
+out vec4 frag_color;
+void main() {
+  float diffuse = gl_FrontFacing ? diffuse_front : diffuse_back;
+  frag_color = vec4(min(item_color.rgb * diffuse, vec3(1.0)), item_color.a);
+}
+)";
+
 core::Status GlErrorStatus(GLenum error, const char* where) {
   if (error == GL_OUT_OF_MEMORY) {
     return core::ResourceExhaustedError("gl_out_of_memory",
@@ -343,6 +383,13 @@ struct Target {
   int samples = 0;
 };
 
+// A linked shader program and its uniform locations (-1 for those it does not use, which GL
+// then ignores).
+struct Program {
+  GLuint id = 0;
+  std::map<std::string, GLint, std::less<>> uniforms;
+};
+
 struct GpuMesh {
   GLuint vertex_array = 0;
   GLuint buffers[2] = {0, 0};  // vertices, indices
@@ -377,8 +424,10 @@ class GlRenderer final : public Renderer {
   core::Status Prepare();
   core::Status CheckGl(const char* where) const;
   core::Result<GLuint> CompileShader(GLenum type, const char* source) const;
+  core::Result<Program> LinkProgram(const char* vertex_source, const char* fragment_source) const;
   core::Status EnsureTarget(Target& target, int width, int height, int samples);
-  void SetLighting(const Scene& scene) const;
+  void SetLighting(const Scene& scene, const Program& program) const;
+  const Program& ProgramFor(const Scene& scene, const DrawItem& item) const;
   core::Status DrawItems(const Scene& scene, Blend pass) const;
   Frame ReadBack(int width, int height, Readback readback);
 
@@ -394,8 +443,8 @@ class GlRenderer final : public Renderer {
   std::thread::id owner_;
   std::uint64_t serial_;
   std::string description_;
-  GLuint program_ = 0;
-  std::map<std::string, GLint, std::less<>> uniforms_;
+  Program full_;     // per-pixel lighting, highlights, per-triangle colours
+  Program lambert_;  // per-vertex Lambert in one colour: see kLambertVertexShader
   std::map<int, GpuMesh> meshes_;
   int next_mesh_id_ = 0;
   Target single_;  // exact coverage; also the resolve target of `multi_`
@@ -438,32 +487,39 @@ core::Result<GLuint> GlRenderer::CompileShader(GLenum type, const char* source) 
   return shader;
 }
 
-core::Status GlRenderer::Init() {
-  const auto* renderer = reinterpret_cast<const char*>(gl_.GetString(GL_RENDERER));
-  const auto* version = reinterpret_cast<const char*>(gl_.GetString(GL_VERSION));
-  description_ = context_->backend() + ": " + (renderer ? renderer : "?") + ", OpenGL " +
-                 (version ? version : "?");
-  POSEDB_ASSIGN_OR_RETURN(const GLuint vs, CompileShader(GL_VERTEX_SHADER, kVertexShader));
-  POSEDB_ASSIGN_OR_RETURN(const GLuint fs, CompileShader(GL_FRAGMENT_SHADER, kFragmentShader));
-  program_ = gl_.CreateProgram();
-  gl_.AttachShader(program_, vs);
-  gl_.AttachShader(program_, fs);
-  gl_.LinkProgram(program_);
+core::Result<Program> GlRenderer::LinkProgram(const char* vertex_source,
+                                              const char* fragment_source) const {
+  POSEDB_ASSIGN_OR_RETURN(const GLuint vs, CompileShader(GL_VERTEX_SHADER, vertex_source));
+  POSEDB_ASSIGN_OR_RETURN(const GLuint fs, CompileShader(GL_FRAGMENT_SHADER, fragment_source));
+  Program program;
+  program.id = gl_.CreateProgram();
+  gl_.AttachShader(program.id, vs);
+  gl_.AttachShader(program.id, fs);
+  gl_.LinkProgram(program.id);
   gl_.DeleteShader(vs);
   gl_.DeleteShader(fs);
   GLint ok = GL_FALSE;
-  gl_.GetProgramiv(program_, GL_LINK_STATUS, &ok);
+  gl_.GetProgramiv(program.id, GL_LINK_STATUS, &ok);
   if (ok != GL_TRUE) {
     char log[1024] = {};
-    gl_.GetProgramInfoLog(program_, sizeof(log), nullptr, log);
+    gl_.GetProgramInfoLog(program.id, sizeof(log), nullptr, log);
     return core::UnavailableError("no_gl_context", std::string("shaders do not link: ") + log);
   }
   for (const char* name :
        {"clip_from_model", "R_WM", "item_color", "use_vertex_color", "ambient", "light_count",
         "toward_light", "light_intensity", "toward_viewer", "specular", "shininess"}) {
-    uniforms_[name] = gl_.GetUniformLocation(program_, name);
+    program.uniforms[name] = gl_.GetUniformLocation(program.id, name);
   }
-  gl_.UseProgram(program_);
+  return program;
+}
+
+core::Status GlRenderer::Init() {
+  const auto* renderer = reinterpret_cast<const char*>(gl_.GetString(GL_RENDERER));
+  const auto* version = reinterpret_cast<const char*>(gl_.GetString(GL_VERSION));
+  description_ = context_->backend() + ": " + (renderer ? renderer : "?") + ", OpenGL " +
+                 (version ? version : "?");
+  POSEDB_ASSIGN_OR_RETURN(full_, LinkProgram(kVertexShader, kFragmentShader));
+  POSEDB_ASSIGN_OR_RETURN(lambert_, LinkProgram(kLambertVertexShader, kLambertFragmentShader));
   gl_.PixelStorei(GL_PACK_ALIGNMENT, 1);
   return CheckGl("initialisation");
 }
@@ -564,7 +620,7 @@ core::Status GlRenderer::EnsureTarget(Target& target, int width, int height, int
   return core::OkStatus();
 }
 
-void GlRenderer::SetLighting(const Scene& scene) const {
+void GlRenderer::SetLighting(const Scene& scene, const Program& program) const {
   const Lighting& lighting = scene.lighting;
   float toward_light[2 * 3] = {};
   float intensity[2] = {};
@@ -574,13 +630,20 @@ void GlRenderer::SetLighting(const Scene& scene) const {
     intensity[i] = static_cast<float>(lighting.lights[i].intensity);
   }
   const Eigen::Vector3f viewer = scene.camera.toward_viewer_W.normalized().cast<float>();
-  gl_.Uniform1f(uniforms_.at("ambient"), static_cast<float>(lighting.ambient));
-  gl_.Uniform1i(uniforms_.at("light_count"), static_cast<GLint>(lighting.lights.size()));
-  gl_.Uniform3fv(uniforms_.at("toward_light"), 2, toward_light);
-  gl_.Uniform1fv(uniforms_.at("light_intensity"), 2, intensity);
-  gl_.Uniform3fv(uniforms_.at("toward_viewer"), 1, viewer.data());
-  gl_.Uniform1f(uniforms_.at("specular"), static_cast<float>(lighting.specular));
-  gl_.Uniform1f(uniforms_.at("shininess"), static_cast<float>(lighting.shininess));
+  const auto& uniforms = program.uniforms;
+  gl_.UseProgram(program.id);
+  gl_.Uniform1f(uniforms.at("ambient"), static_cast<float>(lighting.ambient));
+  gl_.Uniform1i(uniforms.at("light_count"), static_cast<GLint>(lighting.lights.size()));
+  gl_.Uniform3fv(uniforms.at("toward_light"), 2, toward_light);
+  gl_.Uniform1fv(uniforms.at("light_intensity"), 2, intensity);
+  gl_.Uniform3fv(uniforms.at("toward_viewer"), 1, viewer.data());
+  gl_.Uniform1f(uniforms.at("specular"), static_cast<float>(lighting.specular));
+  gl_.Uniform1f(uniforms.at("shininess"), static_cast<float>(lighting.shininess));
+}
+
+const Program& GlRenderer::ProgramFor(const Scene& scene, const DrawItem& item) const {
+  const bool plain = item.coloring == Coloring::kUniform && scene.lighting.specular == 0;
+  return plain ? lambert_ : full_;
 }
 
 core::Status GlRenderer::DrawItems(const Scene& scene, Blend pass) const {
@@ -599,10 +662,13 @@ core::Status GlRenderer::DrawItems(const Scene& scene, Blend pass) const {
     const float alpha = item.blend == Blend::kTranslucent ? static_cast<float>(item.opacity) : 1.f;
     const float color[4] = {item.color.r / 255.f, item.color.g / 255.f, item.color.b / 255.f,
                             alpha};
-    gl_.UniformMatrix4fv(uniforms_.at("clip_from_model"), 1, GL_FALSE, m.data());
-    gl_.UniformMatrix3fv(uniforms_.at("R_WM"), 1, GL_FALSE, r.data());
-    gl_.Uniform4fv(uniforms_.at("item_color"), 1, color);
-    gl_.Uniform1i(uniforms_.at("use_vertex_color"), item.coloring == Coloring::kPerTriangle);
+    const Program& program = ProgramFor(scene, item);
+    const auto& uniforms = program.uniforms;
+    gl_.UseProgram(program.id);
+    gl_.UniformMatrix4fv(uniforms.at("clip_from_model"), 1, GL_FALSE, m.data());
+    gl_.UniformMatrix3fv(uniforms.at("R_WM"), 1, GL_FALSE, r.data());
+    gl_.Uniform4fv(uniforms.at("item_color"), 1, color);
+    gl_.Uniform1i(uniforms.at("use_vertex_color"), item.coloring == Coloring::kPerTriangle);
     // A closed outward mesh hides its back faces: skipping them halves the rasterizing.
     if (mesh.closed_outward) {
       gl_.Enable(GL_CULL_FACE);
@@ -664,8 +730,8 @@ core::Result<Frame> GlRenderer::Draw(const Scene& scene, Readback readback) {
   gl_.CullFace(GL_BACK);
   gl_.FrontFace(GL_CCW);
   gl_.Disable(GL_BLEND);
-  gl_.UseProgram(program_);
-  SetLighting(scene);
+  SetLighting(scene, full_);
+  SetLighting(scene, lambert_);
   POSEDB_RETURN_IF_ERROR(DrawItems(scene, Blend::kOpaque));
 
   // Translucent items blend over the opaque picture without hiding each other.

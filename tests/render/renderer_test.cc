@@ -2,6 +2,7 @@
 #include "render/renderer.h"
 
 #include <algorithm>
+#include <cmath>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -138,6 +139,68 @@ TEST(RendererTest, PerTriangleColoursAreDrawn) {
   EXPECT_EQ(frame->color.at(1, 4, 0), 255);
   EXPECT_EQ(frame->color.at(1, 4, 2), 0);
   EXPECT_EQ(frame->color.at(6, 1, 2), 255);  // background
+}
+
+// One uniform colour without highlights is lit per vertex (a cheaper shader); per-triangle
+// colours and highlights per pixel. Both must give the same picture of a smooth sphere, lit
+// from above and from the side, within a grey level or two, with the same coverage; and an
+// open surface seen from below is lit on its back face in both.
+TEST(RendererTest, PerVertexAndPerPixelLightingAgree) {
+  auto renderer = testing::NewRenderer();
+  ASSERT_NE(renderer, nullptr);
+  const geometry::TriangleMesh sphere = shapes::UvSphere(40, 48, 96);
+  const std::vector<Rgb> white(sphere.triangles.size(), Rgb{255, 255, 255});
+  const auto mesh = renderer->AddMesh(sphere, white, {});
+  ASSERT_TRUE(mesh.ok()) << mesh.status();
+  const RenderInfo info{.width_px = 100, .height_px = 100, .px_per_mm = 1, .origin_px = {50, 50}};
+  Scene scene;
+  scene.camera = TopViewCamera(info, -50, 50);
+  scene.lighting.ambient = 0.2;
+  scene.lighting.lights = {{Eigen::Vector3d(0, 0, 1), 0.5},
+                           {Eigen::Vector3d(1, 0, 1).normalized(), 0.3}};
+  scene.items.push_back({.mesh = *mesh});
+  const auto per_vertex = renderer->Draw(scene, Readback::kColor);
+  scene.items[0].coloring = Coloring::kPerTriangle;
+  const auto per_pixel = renderer->Draw(scene, Readback::kColor);
+  ASSERT_TRUE(per_vertex.ok() && per_pixel.ok());
+  int covered = 0, largest = 0;
+  double sum = 0;
+  for (int v = 0; v < 100; ++v) {
+    for (int u = 0; u < 100; ++u) {
+      const int a = per_vertex->color.at(u, v, 0), b = per_pixel->color.at(u, v, 0);
+      ASSERT_EQ(a == 0, b == 0) << u << "," << v;
+      if (a == 0) continue;
+      ++covered;
+      largest = std::max(largest, std::abs(a - b));
+      sum += std::abs(a - b);
+    }
+  }
+  EXPECT_NEAR(covered, 3.14159 * 40 * 40, 0.02 * 3.14159 * 40 * 40);
+  EXPECT_LE(largest, 2);
+  EXPECT_LT(sum / covered, 0.5);
+  // The centre faces both lights: 255 * (0.2 + 0.5 + 0.3 / sqrt(2)), rounded.
+  EXPECT_NEAR(per_vertex->color.at(50, 50, 0), 255 * (0.7 + 0.3 / std::sqrt(2.0)), 1.5);
+}
+
+TEST(RendererTest, BackFacesOfOpenSurfacesAreLitInBothShaders) {
+  auto renderer = testing::NewRenderer();
+  ASSERT_NE(renderer, nullptr);
+  // One square facing down (-z): seen from above, only its back face shows.
+  geometry::TriangleMesh square;
+  square.vertices = {{0, 0, 0}, {4, 0, 0}, {4, 4, 0}, {0, 4, 0}};
+  square.triangles = {{0, 2, 1}, {0, 3, 2}};
+  const std::vector<Rgb> white(2, Rgb{255, 255, 255});
+  const auto mesh = renderer->AddMesh(square, white, {});
+  ASSERT_TRUE(mesh.ok());
+  Scene scene = TopScene(*mesh, 8, 6);
+  scene.lighting.ambient = 0.25;
+  scene.lighting.lights = {{Eigen::Vector3d::UnitZ(), 0.5}};
+  for (Coloring coloring : {Coloring::kUniform, Coloring::kPerTriangle}) {
+    scene.items[0].coloring = coloring;
+    const auto frame = renderer->Draw(scene, Readback::kColor);
+    ASSERT_TRUE(frame.ok());
+    EXPECT_NEAR(frame->color.at(1, 4, 0), 255 * 0.75, 1) << static_cast<int>(coloring);
+  }
 }
 
 }  // namespace
