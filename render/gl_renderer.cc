@@ -417,6 +417,7 @@ class GlRenderer final : public Renderer {
                                    const MeshUploadOptions& options) override;
   core::Status RemoveMesh(const MeshHandle& mesh) override;
   core::Result<Frame> Draw(const Scene& scene, Readback readback) override;
+  core::Status DrawInto(const Scene& scene, Readback readback, Frame& frame) override;
   std::string Description() const override { return description_; }
 
  private:
@@ -429,7 +430,7 @@ class GlRenderer final : public Renderer {
   void SetLighting(const Scene& scene, const Program& program) const;
   const Program& ProgramFor(const Scene& scene, const DrawItem& item) const;
   core::Status DrawItems(const Scene& scene, Blend pass) const;
-  Frame ReadBack(int width, int height, Readback readback);
+  void ReadBack(int width, int height, Readback readback, Frame& frame);
 
   std::unique_ptr<GlContext> context_;
   Gl gl_;
@@ -683,9 +684,10 @@ core::Status GlRenderer::DrawItems(const Scene& scene, Blend pass) const {
 }
 
 // glReadPixels returns the bottom row first; the images keep the top row first.
-Frame GlRenderer::ReadBack(int width, int height, Readback readback) {
-  Frame frame;
-  frame.color = RgbImage(width, height);
+void GlRenderer::ReadBack(int width, int height, Readback readback, Frame& frame) {
+  frame.color.width = width;
+  frame.color.height = height;
+  frame.color.pixels.resize(static_cast<size_t>(width) * height * 3);
   rgba_.resize(static_cast<size_t>(width) * height * 4);
   gl_.ReadBuffer(GL_COLOR_ATTACHMENT0);
   gl_.ReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, rgba_.data());
@@ -706,11 +708,18 @@ Frame GlRenderer::ReadBack(int width, int height, Readback readback) {
       std::memcpy(&frame.depth[static_cast<size_t>(v) * width],
                   &depth_[static_cast<size_t>(height - 1 - v) * width], width * sizeof(float));
     }
+  } else {
+    frame.depth.clear();
   }
-  return frame;
 }
 
 core::Result<Frame> GlRenderer::Draw(const Scene& scene, Readback readback) {
+  Frame frame;
+  POSEDB_RETURN_IF_ERROR(DrawInto(scene, readback, frame));
+  return frame;
+}
+
+core::Status GlRenderer::DrawInto(const Scene& scene, Readback readback, Frame& frame) {
   POSEDB_RETURN_IF_ERROR(Prepare());
   POSEDB_RETURN_IF_ERROR(ValidateScene(scene, readback));
   const int width = scene.camera.width_px, height = scene.camera.height_px;
@@ -748,9 +757,8 @@ core::Result<Frame> GlRenderer::Draw(const Scene& scene, Readback readback) {
     gl_.BlitFramebuffer(0, 0, width, height, 0, 0, width, height, GL_COLOR_BUFFER_BIT, GL_NEAREST);
   }
   gl_.BindFramebuffer(GL_FRAMEBUFFER, single_.framebuffer);
-  Frame frame = ReadBack(width, height, readback);
-  POSEDB_RETURN_IF_ERROR(CheckGl("draw"));
-  return frame;
+  ReadBack(width, height, readback, frame);
+  return CheckGl("draw");
 }
 
 }  // namespace

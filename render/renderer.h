@@ -129,6 +129,10 @@ class Renderer {
   // depth asked with samples > 1, or an opacity outside (0, 1]; kNotFound "unknown_mesh";
   // kResourceExhausted "gl_out_of_memory"; kInternal "gl_error".
   virtual core::Result<Frame> Draw(const Scene& scene, Readback readback) = 0;
+  // Draw into `frame`, reusing its buffers where they have the size already: repeated frames
+  // of one size then touch no fresh memory (fresh megabytes cost page faults, about 1 ms a
+  // 512 x 512 frame). The same errors as Draw; `frame` is unspecified after an error.
+  virtual core::Status DrawInto(const Scene& scene, Readback readback, Frame& frame) = 0;
 
   // The backend in words, e.g. "OSMesa: llvmpipe (LLVM 15.0.6, 256 bits), OpenGL 4.5".
   virtual std::string Description() const = 0;

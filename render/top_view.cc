@@ -61,6 +61,9 @@ int SideFor(double extent_px, int margin_px) {
   return static_cast<int>(std::ceil(extent_px - 1e-9)) + 2 * margin_px;
 }
 
+// The largest frame a thread keeps for its next top view (2048 x 2048: 28 MB).
+constexpr std::size_t kKeptFramePixels = std::size_t{1} << 22;
+
 // Height in units of 0.01 mm, rounded half up, clamped to [1, 65535] (0 is the background).
 // The same as std::lround for these values at half its cost (0.4 against 0.9 ms a 512 x 512
 // frame).
@@ -159,7 +162,10 @@ core::Result<TopView> RenderTopView(Renderer& renderer, const MeshHandle& mesh,
   scene.lighting.ambient = kAmbient;
   scene.lighting.lights = {{kTowardLight_R, kDiffuse}};
   scene.items.push_back({.mesh = mesh, .X_WM = X_RM});
-  POSEDB_ASSIGN_OR_RETURN(const Frame frame, renderer.Draw(scene, Readback::kColorAndDepth));
+  // One frame per thread, reused: renderers belong to one thread, and a worker draws all the
+  // poses of a part, and part after part, at the same few sizes.
+  thread_local Frame frame;
+  POSEDB_RETURN_IF_ERROR(renderer.DrawInto(scene, Readback::kColorAndDepth, frame));
 
   TopView view;
   view.info = info;
@@ -174,6 +180,7 @@ core::Result<TopView> RenderTopView(Renderer& renderer, const MeshHandle& mesh,
     view.mask.pixels[i] = 255;
     view.height.pixels[i] = HeightCode(z_max - d * range);
   }
+  if (frame.depth.size() > kKeptFramePixels) frame = Frame();  // not megabytes held for good
   return view;
 }
 
