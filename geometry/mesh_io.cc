@@ -688,6 +688,7 @@ core::Result<LoadedMesh> Finish(Collected collected, const std::string& format,
   loaded.mesh.triangles = std::move(collected.triangles);
   loaded.mesh = WithoutUnusedVertices(std::move(loaded.mesh));
   POSEDB_RETURN_IF_ERROR(CheckHasVolume(loaded.mesh));
+  if (options.on_vertices) options.on_vertices(loaded.mesh.vertices);
   loaded.report = options.orientation == Orientation::kOutward
                       ? OrientOutwardAndAnalyze(loaded.mesh)
                       : AnalyzeTopology(loaded.mesh);

@@ -1,8 +1,12 @@
 #pragma once
 
 #include <cstddef>
+#include <functional>
 #include <string>
 #include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
 
 #include "core/result.h"
 #include "geometry/mesh.h"
@@ -38,6 +42,12 @@ struct LoadOptions {
   std::size_t max_triangles = 20'000'000;
   // Coordinates (after scaling) beyond this magnitude are refused (reason "too_large").
   double max_coordinate_mm = 1.0e7;
+  // When set, called once with the vertices of the mesh about to be returned (welded, unused
+  // ones dropped; orienting and analysing the topology leave them alone) before the topology
+  // is analysed, so that work needing only the points, the convex hull, can start meanwhile.
+  // Only for a load that then succeeds (through jobs/mesh_parse_sandbox.h, which calls it in
+  // the caller's process, a child that dies afterwards still fails the load).
+  std::function<void(const std::vector<Eigen::Vector3d>& vertices)> on_vertices;
 };
 
 // Parses a mesh from memory. Welds vertices at equal positions, drops triangles with a

@@ -1,6 +1,7 @@
 #include "geometry/part_analysis.h"
 
 #include <future>
+#include <span>
 #include <utility>
 
 #include "core/stopwatch.h"
@@ -45,9 +46,22 @@ bool StrictlyInside(const ConvexHull& hull, const Eigen::Vector3d& point) {
   return true;
 }
 
-}  // namespace
+std::pair<core::Result<ConvexHull>, double> TimedHull(std::span<const Eigen::Vector3d> vertices) {
+  core::Stopwatch watch;
+  core::Result<ConvexHull> hull = ConvexHullOf(vertices);
+  return std::make_pair(std::move(hull), watch.ElapsedMs());
+}
 
-core::Result<PartAnalysis> AnalyzePart(LoadedMesh loaded, const PartOptions& options) {
+// The pipeline after loading, with the hull under way. `loaded` is moved into the result only
+// once the hull task is done (it may be reading `loaded`'s vertices).
+core::Result<PartAnalysis> Analyze(LoadedMesh& loaded, const PartOptions& options,
+                                   PendingHull& hull_task) {
+  struct JoinOnExit {
+    PendingHull& task;
+    ~JoinOnExit() {
+      if (task.valid()) task.wait();
+    }
+  } join{hull_task};
   POSEDB_RETURN_IF_ERROR(ValidatePoseOptions(options.poses));
   if (!(options.density_kg_per_m3 > 0)) {
     return core::InvalidArgumentError("density", "density must be positive");
@@ -56,13 +70,6 @@ core::Result<PartAnalysis> AnalyzePart(LoadedMesh loaded, const PartOptions& opt
   analysis.warnings = loaded.report.warnings;
   core::Stopwatch watch;
 
-  // The hull needs only the vertices, which orienting the mesh leaves alone: compute it on a
-  // second core meanwhile.
-  auto hull_task = std::async(std::launch::async, [&vertices = loaded.mesh.vertices] {
-    core::Stopwatch hull_watch;
-    core::Result<ConvexHull> hull = ConvexHullOf(vertices);
-    return std::make_pair(std::move(hull), hull_watch.ElapsedMs());
-  });
   std::vector<std::string> mass_warnings;
   core::Result<MassProperties> mesh_mass =
       MeshMass(loaded.mesh, loaded.report, options.density_kg_per_m3, mass_warnings);
@@ -93,6 +100,26 @@ core::Result<PartAnalysis> AnalyzePart(LoadedMesh loaded, const PartOptions& opt
                            analysis.poses.warnings.end());
   analysis.loaded = std::move(loaded);
   return analysis;
+}
+
+}  // namespace
+
+PendingHull StartHull(std::vector<Eigen::Vector3d> vertices) {
+  return std::async(std::launch::async,
+                    [owned = std::move(vertices)] { return TimedHull(owned); });
+}
+
+core::Result<PartAnalysis> AnalyzePart(LoadedMesh loaded, const PartOptions& options) {
+  // The hull needs only the vertices, which orienting the mesh leaves alone: compute it on a
+  // second core meanwhile.
+  PendingHull hull = std::async(std::launch::async,
+                                [&vertices = loaded.mesh.vertices] { return TimedHull(vertices); });
+  return Analyze(loaded, options, hull);
+}
+
+core::Result<PartAnalysis> AnalyzePart(LoadedMesh loaded, const PartOptions& options,
+                                       PendingHull hull) {
+  return Analyze(loaded, options, hull);
 }
 
 }  // namespace posedb::geometry

@@ -1,6 +1,8 @@
 #pragma once
 
+#include <future>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/result.h"
@@ -37,5 +39,16 @@ struct PartAnalysis {
 // beyond repair) takes its mass properties from the hull, with a warning. Errors come from the
 // steps: zero_volume, com_outside_hull, invalid options. Thread-safe.
 core::Result<PartAnalysis> AnalyzePart(LoadedMesh loaded, const PartOptions& options);
+
+// A convex hull under way on another thread, and the milliseconds it took.
+using PendingHull = std::future<std::pair<core::Result<ConvexHull>, double>>;
+
+// Starts ConvexHullOf(vertices) on another thread (std::async).
+PendingHull StartHull(std::vector<Eigen::Vector3d> vertices);
+
+// AnalyzePart with the hull of exactly `loaded.mesh.vertices` already started, for callers that
+// start it before the mesh is complete (LoadOptions::on_vertices). Thread-safe.
+core::Result<PartAnalysis> AnalyzePart(LoadedMesh loaded, const PartOptions& options,
+                                       PendingHull hull);
 
 }  // namespace posedb::geometry

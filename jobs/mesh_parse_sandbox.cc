@@ -17,6 +17,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <new>
 #include <string>
 #include <utility>
@@ -31,15 +32,22 @@ using geometry::LoadOptions;
 // ---------------------------------------------------------------------------------------------
 // Wire format: one request, one reply, each framed by a magic word and a version; the reply
 // ends with an end mark, so a child that dies half-way leaves a reply that does not decode.
-// Both sides are this binary, so numbers travel in host byte order.
+// When the request asks for it, the reply of a mesh comes in two frames: the vertices as soon
+// as they are final, then the rest (triangles and report), so that the caller can start on
+// the vertices (the convex hull) while the child analyses the topology. Both sides are built
+// from one source, so numbers travel in host byte order.
 
 constexpr std::uint32_t kRequestMagic = 0x51424450;  // "PDBQ"
 constexpr std::uint32_t kReplyMagic = 0x52424450;    // "PDBR"
 constexpr std::uint32_t kEndMark = 0x21444E45;       // "END!"
-constexpr std::uint32_t kVersion = 1;
+constexpr std::uint32_t kVersion = 2;
 constexpr std::size_t kMaxHeaderBytes = 1 << 16;
 constexpr std::uint8_t kReplyStatus = 0;
 constexpr std::uint8_t kReplyMesh = 1;
+constexpr std::uint8_t kReplyVertices = 2;  // the first of two frames
+constexpr std::uint8_t kReplyMeshRest = 3;  // the second: the mesh without its vertices
+// Magic, version, kind, vertex count: the fixed start of a vertices frame.
+constexpr std::size_t kVerticesFrameHead = 4 + 4 + 1 + 8;
 
 class Writer {
  public:
@@ -103,6 +111,7 @@ class Reader {
 std::string EncodeRequestHeader(const LoadOptions& options, const SandboxLimits& limits,
                                 std::size_t byte_count) {
   Writer header;
+  header.Put<std::uint8_t>(options.on_vertices ? 1 : 0);
   header.Put<std::uint8_t>(static_cast<std::uint8_t>(options.unit));
   header.Put<std::uint8_t>(static_cast<std::uint8_t>(options.external_files));
   header.Put<std::uint8_t>(static_cast<std::uint8_t>(options.orientation));
@@ -123,11 +132,15 @@ std::string EncodeRequestHeader(const LoadOptions& options, const SandboxLimits&
 
 struct RequestHeader {
   LoadOptions options;
+  bool stream_vertices = false;
   std::uint64_t address_space_bytes = 0;
 };
 
 bool DecodeRequestHeader(std::string_view bytes, RequestHeader& out) {
   Reader in(bytes);
+  const auto stream = in.Get<std::uint8_t>();
+  if (stream > 1) return false;
+  out.stream_vertices = stream == 1;
   const auto unit = in.Get<std::uint8_t>();
   const auto external = in.Get<std::uint8_t>();
   const auto orientation = in.Get<std::uint8_t>();
@@ -160,14 +173,29 @@ std::string EncodeStatusReply(const core::Status& status) {
   return std::move(out.str());
 }
 
-std::string EncodeMeshReply(const LoadedMesh& loaded) {
+void PutVertices(Writer& out, const std::vector<Eigen::Vector3d>& vertices) {
+  out.Put<std::uint64_t>(vertices.size());
+  for (const Eigen::Vector3d& p : vertices) out.PutBytes(p.data(), 3 * sizeof(double));
+}
+
+std::string EncodeVerticesFrame(const std::vector<Eigen::Vector3d>& vertices) {
   Writer out;
   out.Put<std::uint32_t>(kReplyMagic);
   out.Put<std::uint32_t>(kVersion);
-  out.Put<std::uint8_t>(kReplyMesh);
+  out.Put<std::uint8_t>(kReplyVertices);
+  PutVertices(out, vertices);
+  out.Put<std::uint32_t>(kEndMark);
+  return std::move(out.str());
+}
+
+// The mesh reply; without the vertices (kReplyMeshRest) when a vertices frame went first.
+std::string EncodeMeshReply(const LoadedMesh& loaded, bool vertices_sent) {
+  Writer out;
+  out.Put<std::uint32_t>(kReplyMagic);
+  out.Put<std::uint32_t>(kVersion);
+  out.Put<std::uint8_t>(vertices_sent ? kReplyMeshRest : kReplyMesh);
   const auto& mesh = loaded.mesh;
-  out.Put<std::uint64_t>(mesh.vertices.size());
-  for (const Eigen::Vector3d& p : mesh.vertices) out.PutBytes(p.data(), 3 * sizeof(double));
+  if (!vertices_sent) PutVertices(out, mesh.vertices);
   out.Put<std::uint64_t>(mesh.triangles.size());
   for (const geometry::Triangle& t : mesh.triangles) {
     const std::int32_t v[3] = {t[0], t[1], t[2]};
@@ -191,14 +219,24 @@ core::Status BadReply(std::string_view why) {
   return core::InternalError("sandbox_bad_reply", "the mesh parser's reply is " + std::string(why));
 }
 
-core::Result<LoadedMesh> DecodeMesh(Reader& in) {
+bool GetVertices(Reader& in, std::vector<Eigen::Vector3d>& vertices) {
+  const auto count = in.Get<std::uint64_t>();
+  if (in.failed() || count > in.remaining() / (3 * sizeof(double))) return false;
+  vertices.resize(count);
+  for (Eigen::Vector3d& p : vertices) in.Take(p.data(), 3 * sizeof(double));
+  return !in.failed();
+}
+
+// A mesh reply; `vertices` are those of an earlier vertices frame (kReplyMeshRest), or read
+// here (kReplyMesh) when null.
+core::Result<LoadedMesh> DecodeMesh(Reader& in, std::vector<Eigen::Vector3d>* vertices) {
   LoadedMesh loaded;
-  const auto vertex_count = in.Get<std::uint64_t>();
-  if (in.failed() || vertex_count > in.remaining() / (3 * sizeof(double))) {
+  if (vertices != nullptr) {
+    loaded.mesh.vertices = std::move(*vertices);
+  } else if (!GetVertices(in, loaded.mesh.vertices)) {
     return BadReply("truncated");
   }
-  loaded.mesh.vertices.resize(vertex_count);
-  for (Eigen::Vector3d& p : loaded.mesh.vertices) in.Take(p.data(), 3 * sizeof(double));
+  const std::uint64_t vertex_count = loaded.mesh.vertices.size();
   const auto triangle_count = in.Get<std::uint64_t>();
   if (in.failed() || triangle_count > in.remaining() / (3 * sizeof(std::int32_t))) {
     return BadReply("truncated");
@@ -230,7 +268,9 @@ core::Result<LoadedMesh> DecodeMesh(Reader& in) {
   return loaded;
 }
 
-core::Result<LoadedMesh> DecodeReply(std::string_view bytes) {
+// The final frame of a reply; `early_vertices` holds the vertices frame's, if one came first.
+core::Result<LoadedMesh> DecodeReply(std::string_view bytes,
+                                     std::vector<Eigen::Vector3d>* early_vertices) {
   Reader in(bytes);
   if (in.Get<std::uint32_t>() != kReplyMagic || in.Get<std::uint32_t>() != kVersion) {
     return BadReply(bytes.empty() ? "empty" : "garbled (bad magic)");
@@ -247,8 +287,11 @@ core::Result<LoadedMesh> DecodeReply(std::string_view bytes) {
     }
     result =
         core::Status(static_cast<core::StatusCode>(code), std::move(reason), std::move(message));
-  } else if (kind == kReplyMesh) {
-    result = DecodeMesh(in);
+  } else if (kind == kReplyMesh && early_vertices == nullptr) {
+    result = DecodeMesh(in, nullptr);
+    if (!result.ok()) return result;
+  } else if (kind == kReplyMeshRest && early_vertices != nullptr) {
+    result = DecodeMesh(in, early_vertices);
     if (!result.ok()) return result;
   }
   if (in.Get<std::uint32_t>() != kEndMark || in.remaining() != 0) return BadReply("truncated");
@@ -304,16 +347,26 @@ void LimitAddressSpace(std::uint64_t bytes) {
 
 // Parses and writes the reply to out_fd; `memory_reply` is sent, without allocating, when
 // memory runs out. Returns the exit code.
-int ParseAndReply(std::string_view bytes, const LoadOptions& options, int out_fd,
+// With `stream_vertices`, the vertices go out in their own frame as soon as they are final.
+int ParseAndReply(std::string_view bytes, LoadOptions options, bool stream_vertices, int out_fd,
                   const std::string& memory_reply) {
   try {
     std::string reply;
     {
+      // Never the caller's callback: a kFork child has a copy of it, for the caller's process.
+      options.on_vertices = nullptr;
+      bool vertices_sent = false;
+      if (stream_vertices) {
+        options.on_vertices = [&](const std::vector<Eigen::Vector3d>& vertices) {
+          vertices_sent = WriteAll(out_fd, EncodeVerticesFrame(vertices));
+        };
+      }
       core::Result<LoadedMesh> loaded = geometry::ReadMeshFromMemory(bytes, options);
       if (!loaded.ok() && loaded.status().reason() == "out_of_memory") {
         loaded = ChildMemoryLimit();
       }
-      reply = loaded.ok() ? EncodeMeshReply(*loaded) : EncodeStatusReply(loaded.status());
+      reply = loaded.ok() ? EncodeMeshReply(*loaded, vertices_sent)
+                          : EncodeStatusReply(loaded.status());
     }
     return WriteAll(out_fd, reply) ? 0 : 3;
   } catch (const std::bad_alloc&) {
@@ -355,7 +408,7 @@ int ServeParseRequest(int in_fd, int out_fd) {
   if (!ReadExactly(in_fd, bytes.data(), bytes.size())) {
     return BadRequest(out_fd, "a truncated request");
   }
-  return ParseAndReply(bytes, header.options, out_fd, memory_reply);
+  return ParseAndReply(bytes, header.options, header.stream_vertices, out_fd, memory_reply);
 }
 
 // stdout carries the reply; anything else printed there would corrupt it, so the reply goes
@@ -468,8 +521,10 @@ struct ChildOutcome {
 
 // Sends the request and collects the reply with one poll loop (no thread), so that neither
 // side can block on a full socket buffer; then reaps the child. Kills it at the deadline.
+// `on_reply_data` sees the reply so far after each read.
 ChildOutcome Converse(pid_t pid, int fd, std::string_view header, std::string_view bytes,
-                      std::size_t max_reply, Clock::time_point deadline) {
+                      std::size_t max_reply, Clock::time_point deadline,
+                      const std::function<void(std::string_view)>& on_reply_data) {
   constexpr auto kExitGrace = std::chrono::seconds(2);
   ChildOutcome out;
   ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) | O_NONBLOCK);
@@ -503,7 +558,10 @@ ChildOutcome Converse(pid_t pid, int fd, std::string_view header, std::string_vi
     if ((p.revents & (POLLIN | POLLHUP | POLLERR)) != 0) {
       const ssize_t n = ::recv(fd, buffer, sizeof(buffer), MSG_DONTWAIT);
       if (n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR)) break;
-      if (n > 0) out.reply.append(buffer, static_cast<std::size_t>(n));
+      if (n > 0) {
+        out.reply.append(buffer, static_cast<std::size_t>(n));
+        on_reply_data(out.reply);
+      }
       if (out.reply.size() > max_reply) {
         out.reply_too_large = true;
         break;
@@ -540,6 +598,48 @@ ChildOutcome Converse(pid_t pid, int fd, std::string_view header, std::string_vi
   }
   return out;
 }
+
+// Watches a reply as it arrives for a complete vertices frame, and hands its vertices to the
+// caller's callback at once, so its work on them overlaps the child's.
+class VerticesFrameWatcher {
+ public:
+  explicit VerticesFrameWatcher(const LoadOptions& options) : options_(options) {}
+
+  void Look(std::string_view reply) {
+    if (done_ || !options_.on_vertices || reply.size() < kVerticesFrameHead) return;
+    Reader head(reply.substr(0, kVerticesFrameHead));
+    if (head.Get<std::uint32_t>() != kReplyMagic || head.Get<std::uint32_t>() != kVersion ||
+        head.Get<std::uint8_t>() != kReplyVertices) {
+      done_ = true;  // an error reply, or garbled: DecodeReply says which
+      return;
+    }
+    const auto count = head.Get<std::uint64_t>();
+    if (count > reply.max_size() / (4 * sizeof(double))) {
+      done_ = true;
+      return;
+    }
+    const std::size_t size = kVerticesFrameHead + count * 3 * sizeof(double) + 4;
+    if (reply.size() < size) return;
+    done_ = true;
+    Reader in(reply.substr(kVerticesFrameHead - 8, size - (kVerticesFrameHead - 8)));
+    if (!GetVertices(in, vertices_) || in.Get<std::uint32_t>() != kEndMark) {
+      vertices_.clear();
+      return;
+    }
+    frame_size_ = size;
+    options_.on_vertices(vertices_);
+  }
+
+  // Bytes of the vertices frame at the start of the reply; 0 when there is none.
+  std::size_t frame_size() const { return frame_size_; }
+  std::vector<Eigen::Vector3d>* vertices() { return frame_size_ > 0 ? &vertices_ : nullptr; }
+
+ private:
+  const LoadOptions& options_;
+  bool done_ = false;
+  std::size_t frame_size_ = 0;
+  std::vector<Eigen::Vector3d> vertices_;
+};
 
 std::string SignalName(int sig) {
   const char* description = ::sigdescr_np(sig);
@@ -641,7 +741,8 @@ core::Result<LoadedMesh> LoadMeshIsolated(std::string_view bytes, const LoadOpti
     // copying the caller's pages on write (measured: a third faster for a 54k-triangle STL).
     ::malloc_trim(0);
     LimitAddressSpace(sandbox.limits.address_space_bytes);
-    ::_exit(ParseAndReply(bytes, sent, reply_fd, memory_reply));
+    ::_exit(ParseAndReply(bytes, sent, static_cast<bool>(options.on_vertices), reply_fd,
+                          memory_reply));
   }
   const int fork_errno = errno;
   ::pthread_sigmask(SIG_SETMASK, &previous, nullptr);
@@ -656,10 +757,13 @@ core::Result<LoadedMesh> LoadMeshIsolated(std::string_view bytes, const LoadOpti
       Clock::now() + std::chrono::milliseconds(std::max(sandbox.limits.wall_ms, 1));
   // A forked child has the request already; an exec'ed one reads it from the socket.
   const bool send_request = sandbox.launch == SandboxLaunch::kForkExec;
+  VerticesFrameWatcher watcher(options);
   const ChildOutcome outcome =
       Converse(pid, fds[0], send_request ? std::string_view(header) : std::string_view(),
-               send_request ? bytes : std::string_view(), max_reply, deadline);
-  core::Result<LoadedMesh> reply = DecodeReply(outcome.reply);
+               send_request ? bytes : std::string_view(), max_reply, deadline,
+               [&watcher](std::string_view reply) { watcher.Look(reply); });
+  core::Result<LoadedMesh> reply =
+      DecodeReply(std::string_view(outcome.reply).substr(watcher.frame_size()), watcher.vertices());
   if (reply.ok() || reply.status().reason() != "sandbox_bad_reply") return reply;
   return FailureOf(outcome, sandbox, reply.status());
 }

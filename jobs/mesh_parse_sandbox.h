@@ -52,6 +52,9 @@ inline constexpr std::string_view kParseMeshSubcommand = "__parse-mesh";
 // (a failed allocation, or killed by SIGKILL before its CPU limit); kDeadlineExceeded
 // "parser_timeout" past the CPU or wall-clock limit; kInternal "sandbox_failed" when the
 // child could not be started, "sandbox_bad_reply" when its reply is truncated or garbled.
+// With `options.on_vertices` set, the child sends the final vertices ahead of the rest and
+// the callback runs here, in the caller's thread, as soon as they have arrived, while the
+// child still analyses the topology.
 // The child is always reaped. Thread-safe with kForkExec; kFork only from a process with one
 // thread.
 core::Result<geometry::LoadedMesh> LoadMeshIsolated(std::string_view bytes,

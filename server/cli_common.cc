@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/stopwatch.h"
 #include "geometry/mesh_io.h"
 #include "jobs/mesh_parse_sandbox.h"
 
@@ -201,6 +202,21 @@ core::Result<geometry::LoadedMesh> LoadMeshFile(const std::string& path,
   jobs::SandboxOptions sandbox;
   sandbox.launch = jobs::SandboxLaunch::kFork;
   return jobs::LoadMeshIsolated(bytes, options, sandbox);
+}
+
+core::Result<geometry::PartAnalysis> AnalyzeMeshFile(const std::string& path,
+                                                     geometry::LoadOptions load_options,
+                                                     const geometry::PartOptions& part_options,
+                                                     double* load_ms) {
+  core::Stopwatch watch;
+  geometry::PendingHull hull;
+  load_options.on_vertices = [&hull](const std::vector<Eigen::Vector3d>& vertices) {
+    hull = geometry::StartHull(vertices);
+  };
+  POSEDB_ASSIGN_OR_RETURN(geometry::LoadedMesh loaded, LoadMeshFile(path, load_options));
+  if (load_ms != nullptr) *load_ms = watch.ElapsedMs();
+  if (!hull.valid()) return geometry::AnalyzePart(std::move(loaded), part_options);
+  return geometry::AnalyzePart(std::move(loaded), part_options, std::move(hull));
 }
 
 }  // namespace posedb::server

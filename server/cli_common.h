@@ -75,4 +75,12 @@ core::Result<geometry::LoadOptions> LoadOptionsFrom(const ParsedArgs& args);
 core::Result<geometry::LoadedMesh> LoadMeshFile(const std::string& path,
                                                 geometry::LoadOptions options);
 
+// LoadMeshFile, then AnalyzePart, with the convex hull started as soon as the parser child
+// has sent the final vertices, while it still analyses the topology (the two overlap on two
+// cores). `load_ms`, when given, gets the time until the mesh was loaded.
+core::Result<geometry::PartAnalysis> AnalyzeMeshFile(const std::string& path,
+                                                     geometry::LoadOptions load_options,
+                                                     const geometry::PartOptions& part_options,
+                                                     double* load_ms = nullptr);
+
 }  // namespace posedb::server

@@ -139,9 +139,7 @@ int RunDropCommand(const std::vector<std::string>& raw_args) {
   if (*threads < 1 || *threads > 1024) return UsageError("--threads must be between 1 and 1024");
 
   core::Stopwatch total;
-  auto loaded = LoadMeshFile(path, *load_options);
-  if (!loaded.ok()) return Failure(loaded.status().WithContext(path));
-  const auto analysis = geometry::AnalyzePart(std::move(*loaded), *part_options);
+  const auto analysis = AnalyzeMeshFile(path, *load_options, *part_options);
   if (!analysis.ok()) return Failure(analysis.status().WithContext(path));
   physics::RunControl control;
   control.threads = *threads;

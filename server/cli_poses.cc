@@ -67,11 +67,8 @@ int RunPosesCommand(const std::vector<std::string>& raw_args) {
   if (!load_options.ok()) return UsageError(load_options.status().message());
 
   core::Stopwatch total;
-  core::Stopwatch step;
-  auto loaded = LoadMeshFile(path, *load_options);
-  if (!loaded.ok()) return Failure(loaded.status().WithContext(path));
-  const double load_ms = step.Lap();
-  const auto analysis = geometry::AnalyzePart(std::move(*loaded), *options);
+  double load_ms = 0;
+  const auto analysis = AnalyzeMeshFile(path, *load_options, *options, &load_ms);
   if (!analysis.ok()) return Failure(analysis.status().WithContext(path));
 
   if (!args->Has("json")) {

@@ -148,12 +148,10 @@ int RunRenderCommand(const std::vector<std::string>& raw_args) {
 
   core::Stopwatch total;
   core::Stopwatch step;
-  auto loaded = LoadMeshFile(path, *load_options);
-  if (!loaded.ok()) return Failure(loaded.status().WithContext(path));
-  const double load_ms = step.Lap();
-  const auto analysis = geometry::AnalyzePart(std::move(*loaded), *options);
+  double load_ms = 0;
+  const auto analysis = AnalyzeMeshFile(path, *load_options, *options, &load_ms);
   if (!analysis.ok()) return Failure(analysis.status().WithContext(path));
-  const double analysis_ms = step.Lap();
+  const double analysis_ms = step.Lap() - load_ms;
 
   auto renderer = render::CreateOsMesaRenderer();
   if (!renderer.ok()) return Failure(renderer.status());

@@ -2,6 +2,7 @@
 
 #include <dirent.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cstdlib>
@@ -346,6 +347,65 @@ TEST(MeshParseSandboxTest, LeavesNoFileDescriptorsOrDirectoriesBehind) {
   }
   EXPECT_EQ(fds_after, fds_before);
   EXPECT_TRUE(std::filesystem::is_empty(scratch.path()));
+  EXPECT_TRUE(NoChildrenLeft());
+}
+
+// With on_vertices set, the child sends the final vertices in a frame of their own before it
+// analyses the topology; the caller's callback gets them once, in the caller's process.
+TEST(MeshParseSandboxTest, StreamedVerticesComeOnceAndAreTheMeshes) {
+  LoadOptions plain;
+  const auto expected = geometry::ReadMeshFromMemory(LargeStl(), plain);
+  ASSERT_TRUE(expected.ok()) << expected.status();
+  for (SandboxLaunch launch : kLaunches) {
+    SCOPED_TRACE(Name(launch));
+    LoadOptions options;
+    int calls = 0;
+    std::vector<Eigen::Vector3d> streamed;
+    const pid_t caller = ::getpid();
+    options.on_vertices = [&](const std::vector<Eigen::Vector3d>& vertices) {
+      EXPECT_EQ(::getpid(), caller);
+      ++calls;
+      streamed = vertices;
+    };
+    const auto loaded = LoadMeshIsolated(LargeStl(), options, Launch(launch));
+    ASSERT_TRUE(loaded.ok()) << loaded.status();
+    EXPECT_EQ(calls, 1);
+    EXPECT_EQ(streamed, loaded->mesh.vertices);
+    ExpectSameMesh(*loaded, *expected);
+  }
+  EXPECT_TRUE(NoChildrenLeft());
+}
+
+TEST(MeshParseSandboxTest, AFailedLoadStreamsNoVertices) {
+  const std::string flat = ReadFileBytes(SharedMesh("debian-assimp-testmodels/STL/triangle.stl"));
+  for (SandboxLaunch launch : kLaunches) {
+    SCOPED_TRACE(Name(launch));
+    LoadOptions options = Hinted("x.stl");
+    int calls = 0;
+    options.on_vertices = [&](const std::vector<Eigen::Vector3d>&) { ++calls; };
+    const auto loaded = LoadMeshIsolated(flat, options, Launch(launch));
+    ASSERT_FALSE(loaded.ok());
+    EXPECT_EQ(loaded.status().reason(), "zero_volume") << loaded.status();
+    EXPECT_EQ(calls, 0);
+  }
+}
+
+TEST(MeshParseSandboxTest, AChildThatDiesAfterItsVerticesIsABadReply) {
+  // A vertices frame of one point (magic "PDBR", version 2, kind 2, count 1, 24 zero bytes,
+  // end mark "END!"), and then nothing.
+  testing::TempDir dir;
+  SandboxOptions sandbox = Launch(SandboxLaunch::kForkExec);
+  sandbox.helper_binary = HelperScript(
+      dir, "printf 'PDBR\\002\\000\\000\\000\\002\\001\\000\\000\\000\\000\\000\\000\\000'\n"
+           "head -c 24 /dev/zero\nprintf 'END!'\nexit 0");
+  LoadOptions options;
+  std::vector<Eigen::Vector3d> streamed;
+  options.on_vertices = [&](const std::vector<Eigen::Vector3d>& vertices) { streamed = vertices; };
+  const auto loaded = LoadMeshIsolated(LargeStl(), options, sandbox);
+  ASSERT_FALSE(loaded.ok());
+  EXPECT_EQ(loaded.status().reason(), "sandbox_bad_reply") << loaded.status();
+  ASSERT_EQ(streamed.size(), 1u);
+  EXPECT_EQ(streamed[0], Eigen::Vector3d::Zero());
   EXPECT_TRUE(NoChildrenLeft());
 }
 
