@@ -2,6 +2,7 @@
 #include "geometry/convex_hull.h"
 
 #include <Eigen/Geometry>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <future>
@@ -29,19 +30,6 @@ constexpr double kFlatTolerance = 1e-9;
 // Relative distance within which a hull point counts as lying on a plane of its neighbours:
 // float32 coordinates (STL) carry about 1e-7 of relative round-off.
 constexpr double kCornerTolerance = 1e-7;
-
-int FarthestAlong(std::span<const Vector3d> points, const Vector3d& direction) {
-  int best = 0;
-  double best_value = -1e300;
-  for (size_t i = 0; i < points.size(); ++i) {
-    const double value = points[i].dot(direction);
-    if (value > best_value) {
-      best_value = value;
-      best = static_cast<int>(i);
-    }
-  }
-  return best;
-}
 
 int FarthestFrom(std::span<const Vector3d> points, const Vector3d& from) {
   int best = 0;
@@ -106,28 +94,59 @@ struct CoordinateHash {
 };
 
 
-// Directions of a 26-sided discrete orientation polytope: the extreme input points along them
-// span a polytope inside the hull, and points well inside it cannot be hull vertices.
-std::vector<Vector3d> FilterDirections() {
-  std::vector<Vector3d> directions;
+// Half the directions of a 26-sided discrete orientation polytope (the other half are their
+// negatives): the extreme input points along them span a polytope inside the hull, and points
+// well inside it cannot be hull vertices.
+constexpr int kFilterAxes = 13;
+std::array<Vector3d, kFilterAxes> FilterAxes() {
+  std::array<Vector3d, kFilterAxes> axes;
+  int n = 0;
   for (int x = -1; x <= 1; ++x) {
     for (int y = -1; y <= 1; ++y) {
       for (int z = -1; z <= 1; ++z) {
-        if (x != 0 || y != 0 || z != 0) directions.push_back(Vector3d(x, y, z).normalized());
+        // One of each pair d, -d: the first non-zero component positive.
+        const bool first_of_pair = x > 0 || (x == 0 && (y > 0 || (y == 0 && z > 0)));
+        if (first_of_pair) axes[n++] = Vector3d(x, y, z);
       }
     }
   }
-  return directions;
+  return axes;
+}
+
+// The points extreme along +d and -d for each filter axis d, in one pass over the points (the
+// first of equals, as a scan per direction would pick).
+std::vector<CgalPoint> FilterExtremes(std::span<const Vector3d> points) {
+  const std::array<Vector3d, kFilterAxes> axes = FilterAxes();
+  std::array<double, kFilterAxes> lo, hi;
+  std::array<int, kFilterAxes> lo_at{}, hi_at{};
+  lo.fill(1e300);
+  hi.fill(-1e300);
+  for (int i = 0; i < static_cast<int>(points.size()); ++i) {
+    for (int a = 0; a < kFilterAxes; ++a) {
+      const double value = points[i].dot(axes[a]);
+      if (value > hi[a]) {
+        hi[a] = value;
+        hi_at[a] = i;
+      }
+      if (value < lo[a]) {
+        lo[a] = value;
+        lo_at[a] = i;
+      }
+    }
+  }
+  std::vector<CgalPoint> extremes;
+  for (int a = 0; a < kFilterAxes; ++a) {
+    for (int i : {hi_at[a], lo_at[a]}) {
+      extremes.emplace_back(points[i].x(), points[i].y(), points[i].z());
+    }
+  }
+  return extremes;
 }
 
 // Akl-Toussaint pre-filter: the points that may be on the hull. Conservative: a point is
 // dropped only when it is inside every plane of the inner polytope by a clear margin.
 std::vector<Vector3d> HullCandidates(std::span<const Vector3d> points, double extent) {
-  std::vector<CgalPoint> extremes;
-  for (const Vector3d& d : FilterDirections()) {
-    const Vector3d& p = points[FarthestAlong(points, d)];
-    extremes.emplace_back(p.x(), p.y(), p.z());
-  }
+  const std::vector<CgalPoint> extremes = FilterExtremes(points);
   CgalMesh inner;
   CGAL::convex_hull_3(extremes.begin(), extremes.end(), inner);
   std::vector<std::pair<Vector3d, double>> planes;

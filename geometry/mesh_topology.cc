@@ -29,8 +29,12 @@ std::uint64_t Mix(std::uint64_t x) {
   return x ^ (x >> 31);
 }
 
+// The three products are independent (no chain of three finalisers), and the finaliser
+// spreads their sum over the top bits that pick the slot.
 std::uint64_t PositionHash(const Vector3d& p) {
-  return Mix(CoordinateBits(p.x()) ^ Mix(CoordinateBits(p.y()) ^ Mix(CoordinateBits(p.z()))));
+  return Mix(CoordinateBits(p.x()) * 0x9E3779B97F4A7C15ull +
+             CoordinateBits(p.y()) * 0xC2B2AE3D27D4EB4Full +
+             CoordinateBits(p.z()) * 0x165667B19E3779F9ull);
 }
 
 bool SameBits(const Vector3d& a, const Vector3d& b) {
