@@ -51,6 +51,9 @@ constexpr std::size_t kVerticesFrameHead = 4 + 4 + 1 + 8;
 
 class Writer {
  public:
+  Writer() = default;
+  // Reserved at once: a megabyte reply grown by doubling is copied and faulted in twice over.
+  explicit Writer(std::size_t expected_bytes) { out_.reserve(expected_bytes); }
   template <typename T>
   void Put(T value) {
     const auto* p = reinterpret_cast<const char*>(&value);
@@ -179,7 +182,7 @@ void PutVertices(Writer& out, const std::vector<Eigen::Vector3d>& vertices) {
 }
 
 std::string EncodeVerticesFrame(const std::vector<Eigen::Vector3d>& vertices) {
-  Writer out;
+  Writer out(kVerticesFrameHead + vertices.size() * 3 * sizeof(double) + 4);
   out.Put<std::uint32_t>(kReplyMagic);
   out.Put<std::uint32_t>(kVersion);
   out.Put<std::uint8_t>(kReplyVertices);
@@ -190,7 +193,8 @@ std::string EncodeVerticesFrame(const std::vector<Eigen::Vector3d>& vertices) {
 
 // The mesh reply; without the vertices (kReplyMeshRest) when a vertices frame went first.
 std::string EncodeMeshReply(const LoadedMesh& loaded, bool vertices_sent) {
-  Writer out;
+  const std::size_t vertex_bytes = vertices_sent ? 0 : loaded.mesh.vertices.size() * 24;
+  Writer out(4096 + vertex_bytes + loaded.mesh.triangles.size() * 12);
   out.Put<std::uint32_t>(kReplyMagic);
   out.Put<std::uint32_t>(kVersion);
   out.Put<std::uint8_t>(vertices_sent ? kReplyMeshRest : kReplyMesh);
@@ -523,10 +527,12 @@ struct ChildOutcome {
 // side can block on a full socket buffer; then reaps the child. Kills it at the deadline.
 // `on_reply_data` sees the reply so far after each read.
 ChildOutcome Converse(pid_t pid, int fd, std::string_view header, std::string_view bytes,
-                      std::size_t max_reply, Clock::time_point deadline,
+                      std::size_t expected_reply, std::size_t max_reply,
+                      Clock::time_point deadline,
                       const std::function<void(std::string_view)>& on_reply_data) {
   constexpr auto kExitGrace = std::chrono::seconds(2);
   ChildOutcome out;
+  out.reply.reserve(std::min(expected_reply, max_reply));
   ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) | O_NONBLOCK);
   std::string_view pending[2] = {header, bytes};
   int segment = 0;
@@ -598,6 +604,10 @@ ChildOutcome Converse(pid_t pid, int fd, std::string_view header, std::string_vi
   }
   return out;
 }
+
+// A first guess of the reply's size, to reserve: a binary STL's welded mesh takes about half
+// its bytes, text formats about as many as theirs.
+std::size_t ExpectedReplyBytes(std::size_t input_bytes) { return input_bytes + (64u << 10); }
 
 // Watches a reply as it arrives for a complete vertices frame, and hands its vertices to the
 // caller's callback at once, so its work on them overlaps the child's.
@@ -760,7 +770,8 @@ core::Result<LoadedMesh> LoadMeshIsolated(std::string_view bytes, const LoadOpti
   VerticesFrameWatcher watcher(options);
   const ChildOutcome outcome =
       Converse(pid, fds[0], send_request ? std::string_view(header) : std::string_view(),
-               send_request ? bytes : std::string_view(), max_reply, deadline,
+               send_request ? bytes : std::string_view(), ExpectedReplyBytes(bytes.size()),
+               max_reply, deadline,
                [&watcher](std::string_view reply) { watcher.Look(reply); });
   core::Result<LoadedMesh> reply =
       DecodeReply(std::string_view(outcome.reply).substr(watcher.frame_size()), watcher.vertices());
