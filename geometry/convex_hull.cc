@@ -5,7 +5,6 @@
 #include <array>
 #include <cmath>
 #include <cstring>
-#include <future>
 #include <numeric>
 #include <unordered_map>
 
@@ -200,7 +199,7 @@ bool ManyOnAnAxisPlane(const std::vector<Vector3d>& points) {
 
 // The hull surface of `points`, triangulated, possibly with points inside its faces and edges:
 // quickhull in general, a 3D triangulation where quickhull would degrade.
-CgalMesh SerialHullSurface(const std::vector<Vector3d>& points) {
+CgalMesh HullSurface(const std::vector<Vector3d>& points) {
   std::vector<CgalPoint> cgal_points;
   cgal_points.reserve(points.size());
   for (const Vector3d& p : points) cgal_points.emplace_back(p.x(), p.y(), p.z());
@@ -212,40 +211,6 @@ CgalMesh SerialHullSurface(const std::vector<Vector3d>& points) {
     CGAL::convex_hull_3(cgal_points.begin(), cgal_points.end(), surface);
   }
   return surface;
-}
-
-std::vector<Vector3d> SurfacePoints(const CgalMesh& surface) {
-  std::vector<Vector3d> out;
-  out.reserve(surface.number_of_vertices());
-  for (CgalMesh::Vertex_index v : surface.vertices()) {
-    const CgalPoint& p = surface.point(v);
-    out.emplace_back(p.x(), p.y(), p.z());
-  }
-  return out;
-}
-
-// Below this many points a second thread costs more than it saves.
-constexpr std::size_t kSplitHullPoints = 8192;
-
-// SerialHullSurface, on two cores for large inputs: the hull of the union of the two halves'
-// hulls is the hull of all points, and the halves' hull vertices are few (measured on the
-// 30k-vertex hammer scan: 8.5 ms serial, 5 ms split).
-CgalMesh HullSurface(const std::vector<Vector3d>& points) {
-  if (points.size() < kSplitHullPoints) return SerialHullSurface(points);
-  const auto middle = points.begin() + static_cast<std::ptrdiff_t>(points.size() / 2);
-  std::vector<Vector3d> first(points.begin(), middle);
-  // A half may be flat (the first half of a plate's points all on its top face), and a flat
-  // point set is not what the 3D hull code expects: then do it in one go.
-  if (!CheckFullDimensional(first).ok() || !CheckFullDimensional({middle, points.end()}).ok()) {
-    return SerialHullSurface(points);
-  }
-  auto first_hull = std::async(std::launch::async, [&first] {
-    return SurfacePoints(SerialHullSurface(first));
-  });
-  std::vector<Vector3d> merged = SurfacePoints(SerialHullSurface({middle, points.end()}));
-  const std::vector<Vector3d> other = first_hull.get();
-  merged.insert(merged.end(), other.begin(), other.end());
-  return SerialHullSurface(merged);
 }
 
 // Plane of a surface triangle, unit normal and offset.

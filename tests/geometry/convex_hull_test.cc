@@ -120,8 +120,8 @@ TEST(ConvexHullTest, SurfaceModeMayKeepCoplanarPointsButIsStillAHull) {
   ExpectValidHull(*hull, grid.vertices);
 }
 
-// Large inputs are hulled in two halves on two threads (convex_hull.cc): the result must be
-// the one hull of all the points, whatever their order.
+// Large inputs: the hull is the one hull of all the points, whatever their order, and a flat
+// subset (the first half of a plate's points) does not upset it.
 TEST(ConvexHullTest, LargeSphereCloudKeepsEveryPointInAnyOrder) {
   std::vector<Vector3d> points;
   std::mt19937 random(11);
