@@ -159,9 +159,10 @@ void main() {
 
 // The same lighting for the common case of one uniform colour and no highlight (every top
 // view), evaluated per vertex: llvmpipe sets up every varying of every triangle, and two
-// varyings instead of seven took a 50,000-triangle top view from 18 to 12 ms. Lambert light
-// varies slowly across a triangle, so per vertex and per pixel differ by under one grey level
-// on the parts drawn here; flat faces are identical.
+// varyings instead of seven took a 50,000-triangle top view from 16.5-20.6 to 9.4-10.5 ms
+// (bench/RESULTS.md). Lambert light varies slowly across a triangle, so per vertex and per
+// pixel differ by at most 2 grey levels on a smooth sphere (renderer_test); flat faces are
+// identical.
 constexpr char kLambertVertexShader[] = R"(#version 330 core
 layout(location = 0) in vec3 position_M;
 layout(location = 1) in vec3 normal_M;
