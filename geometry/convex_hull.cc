@@ -2,6 +2,7 @@
 #include "geometry/convex_hull.h"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstring>
@@ -11,7 +12,9 @@
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Surface_mesh.h>
 #include <CGAL/Triangulation_3.h>
+#include <CGAL/Triangulation_vertex_base_with_info_3.h>
 #include <CGAL/convex_hull_3.h>
+#include <CGAL/boost/graph/Euler_operations.h>
 #include <CGAL/convex_hull_3_to_face_graph.h>
 
 namespace posedb::geometry {
@@ -21,6 +24,11 @@ using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
 using CgalPoint = Kernel::Point_3;
 using CgalMesh = CGAL::Surface_mesh<CgalPoint>;
 using Triangulation = CGAL::Triangulation_3<Kernel>;
+// A triangulation whose vertices remember the index of their input point.
+using IndexedTriangulation = CGAL::Triangulation_3<
+    Kernel, CGAL::Triangulation_data_structure_3<
+                CGAL::Triangulation_vertex_base_with_info_3<int, Kernel>,
+                CGAL::Triangulation_cell_base_3<Kernel>>>;
 using Eigen::Vector3d;
 
 // Relative thickness below which a point set counts as flat: far below float32 resolution of
@@ -236,12 +244,13 @@ double MaxDistance(const CgalMesh& surface, CgalMesh::Face_index f,
   return worst;
 }
 
-// The surface's vertices that are corners: on three or more distinct planes. Planes closer
-// than `tol` count as one, so float round-off on a flat or a straight edge makes no corner.
-std::vector<Vector3d> Corners(const CgalMesh& surface, double tol) {
+// Which of the surface's vertices are corners: on three or more distinct planes, indexed by
+// vertex. Planes closer than `tol` count as one, so float round-off on a flat or a straight
+// edge makes no corner.
+std::vector<bool> CornerFlags(const CgalMesh& surface, double tol) {
   std::vector<std::pair<Vector3d, double>> planes(surface.number_of_faces());
   for (CgalMesh::Face_index f : surface.faces()) planes[f.idx()] = PlaneOf(surface, f);
-  std::vector<Vector3d> corners;
+  std::vector<bool> corner(surface.number_of_vertices(), false);
   for (CgalMesh::Vertex_index v : surface.vertices()) {
     std::vector<CgalMesh::Face_index> faces;
     for (CgalMesh::Face_index f : surface.faces_around_target(surface.halfedge(v))) {
@@ -254,12 +263,117 @@ std::vector<Vector3d> Corners(const CgalMesh& surface, double tol) {
                               MaxDistance(surface, a, planes[b.idx()]) <= tol;
       if (!same_plane) ++changes;
     }
-    if (changes >= 3) {
-      const CgalPoint& p = surface.point(v);
-      corners.emplace_back(p.x(), p.y(), p.z());
+    corner[v.idx()] = changes >= 3;
+  }
+  return corner;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Removing the few vertices that are not corners from a hull surface, without hulling the
+// corners again (which costs as much as the first hull when nearly all points are corners).
+
+using Halfedge = CgalMesh::Halfedge_index;
+
+std::vector<Halfedge> FaceLoop(const CgalMesh& mesh, Halfedge h) {
+  std::vector<Halfedge> loop;
+  for (Halfedge g : mesh.halfedges_around_face(h)) loop.push_back(g);
+  return loop;
+}
+
+// Whether the triangle a, b, c (outward) may be a hull face of the points `others`: none is
+// outside its plane (exact predicates), and it has an area.
+bool IsHullTriangle(const CgalPoint& a, const CgalPoint& b, const CgalPoint& c,
+                    const std::vector<CgalPoint>& others) {
+  if (CGAL::collinear(a, b, c)) return false;
+  for (const CgalPoint& d : others) {
+    if (CGAL::orientation(a, b, c, d) == CGAL::POSITIVE) return false;
+  }
+  return true;
+}
+
+// Triangulates the polygon face of `h` by cutting off ears that no corner of the polygon lies
+// outside of; `made` gets the triangles. False when no such ear is left.
+bool CutIntoHullTriangles(CgalMesh& mesh, Halfedge h, std::vector<CgalMesh::Face_index>& made) {
+  for (;;) {
+    const std::vector<Halfedge> loop = FaceLoop(mesh, h);  // loop[j] from corner j to j + 1
+    const int k = static_cast<int>(loop.size());
+    if (k == 3) {
+      made.push_back(mesh.face(h));
+      return true;
+    }
+    std::vector<CgalPoint> corner(k);
+    for (int j = 0; j < k; ++j) corner[j] = mesh.point(mesh.source(loop[j]));
+    int ear = -1;
+    for (int i = 0; i < k && ear < 0; ++i) {
+      if (IsHullTriangle(corner[(i + k - 1) % k], corner[i], corner[(i + 1) % k], corner)) ear = i;
+    }
+    if (ear < 0) return false;
+    // The diagonal from corner ear + 1 to corner ear - 1 cuts off the ear, which keeps the
+    // halfedges loop[ear - 1] and loop[ear].
+    const Halfedge cut = CGAL::Euler::split_face(loop[ear], loop[(ear + k - 2) % k], mesh);
+    made.push_back(mesh.face(loop[ear]));
+    h = mesh.face(cut) == mesh.face(loop[ear]) ? mesh.opposite(cut) : cut;
+  }
+}
+
+// Whether the surface is convex across every edge of `faces`: the far corner of each
+// neighbouring triangle is not outside the face's plane.
+bool LocallyConvex(const CgalMesh& mesh, const std::vector<CgalMesh::Face_index>& faces) {
+  for (CgalMesh::Face_index f : faces) {
+    const Halfedge h = mesh.halfedge(f);
+    const CgalPoint& a = mesh.point(mesh.source(h));
+    const CgalPoint& b = mesh.point(mesh.target(h));
+    const CgalPoint& c = mesh.point(mesh.target(mesh.next(h)));
+    if (CGAL::collinear(a, b, c)) return false;
+    for (Halfedge g : mesh.halfedges_around_face(h)) {
+      const CgalPoint& far = mesh.point(mesh.target(mesh.next(mesh.opposite(g))));
+      if (CGAL::orientation(a, b, c, far) == CGAL::POSITIVE) return false;
     }
   }
-  return corners;
+  return true;
+}
+
+// Removes vertex v and fills its hole with hull triangles of its neighbours: on a convex
+// surface whose vertices are all extreme, the faces that replace a removed vertex's star
+// span its neighbours only. False when that fails the exact checks.
+bool RemoveVertex(CgalMesh& mesh, CgalMesh::Vertex_index v) {
+  constexpr std::size_t kMaxLink = 64;
+  if (mesh.degree(v) > kMaxLink) return false;
+  const Halfedge hole = CGAL::Euler::remove_center_vertex(mesh.halfedge(v), mesh);
+  std::vector<CgalMesh::Face_index> made;
+  return CutIntoHullTriangles(mesh, hole, made) && LocallyConvex(mesh, made);
+}
+
+// The surface without its vertices that are not corners, or false when the cheap local
+// removal does not apply (too many of them, or a hole it cannot fill exactly).
+bool RemoveNonCorners(CgalMesh& surface, const std::vector<bool>& corner) {
+  std::vector<CgalMesh::Vertex_index> remove;
+  for (CgalMesh::Vertex_index v : surface.vertices()) {
+    if (!corner[v.idx()]) remove.push_back(v);
+  }
+  const std::size_t limit = std::max<std::size_t>(16, surface.number_of_vertices() / 32);
+  if (remove.size() > limit || surface.number_of_vertices() - remove.size() < 8) return false;
+  for (CgalMesh::Vertex_index v : remove) {
+    if (!RemoveVertex(surface, v)) return false;
+  }
+  surface.collect_garbage();
+  return true;
+}
+
+// The surface with its corners only: locally where few vertices are not corners, otherwise
+// as the hull of the corners.
+CgalMesh CornersOnly(CgalMesh surface, double tol) {
+  const std::vector<bool> corner = CornerFlags(surface, tol);
+  const auto corner_count = static_cast<std::size_t>(std::count(corner.begin(), corner.end(), true));
+  if (corner_count == surface.number_of_vertices()) return surface;
+  std::vector<Vector3d> corners;
+  for (CgalMesh::Vertex_index v : surface.vertices()) {
+    if (!corner[v.idx()]) continue;
+    const CgalPoint& p = surface.point(v);
+    corners.emplace_back(p.x(), p.y(), p.z());
+  }
+  if (RemoveNonCorners(surface, corner)) return surface;
+  return HullSurface(corners);
 }
 
 // Rotates a triangle so that its smallest index comes first (orientation kept).
@@ -344,14 +458,19 @@ ConvexHull Canonical(const CgalMesh& mesh) {
   return hull;
 }
 
-}  // namespace
-
-core::Result<ConvexHull> ConvexHullOf(std::span<const Vector3d> points, HullPoints which) {
+core::Status CheckFinite(std::span<const Vector3d> points) {
   for (const Vector3d& p : points) {
     if (!p.allFinite()) {
       return core::InvalidArgumentError("non_finite", "a point has a NaN or infinite coordinate");
     }
   }
+  return core::OkStatus();
+}
+
+}  // namespace
+
+core::Result<ConvexHull> ConvexHullOf(std::span<const Vector3d> points, HullPoints which) {
+  POSEDB_RETURN_IF_ERROR(CheckFinite(points));
   POSEDB_RETURN_IF_ERROR(CheckFullDimensional(points));
   Vector3d lo = points[0], hi = points[0];
   for (const Vector3d& p : points) {
@@ -366,8 +485,7 @@ core::Result<ConvexHull> ConvexHullOf(std::span<const Vector3d> points, HullPoin
     const double extent = (hi - lo).norm();
     hull_mesh = HullSurface(HullCandidates(points, extent));
     if (which == HullPoints::kCorners) {
-      const std::vector<Vector3d> corners = Corners(hull_mesh, kCornerTolerance * extent);
-      if (corners.size() < hull_mesh.number_of_vertices()) hull_mesh = HullSurface(corners);
+      hull_mesh = CornersOnly(std::move(hull_mesh), kCornerTolerance * extent);
     }
   } catch (const std::exception& e) {
     return core::InternalError("convex_hull", std::string("CGAL hull failed: ") + e.what());
@@ -391,6 +509,42 @@ core::Result<ConvexHull> ConvexHullOf(std::span<const Vector3d> points, HullPoin
     }
   }
   return hull;
+}
+
+core::Result<std::vector<Triangle>> HullSurfaceTriangles(std::span<const Vector3d> points) {
+  POSEDB_RETURN_IF_ERROR(CheckFinite(points));
+  std::vector<Triangle> triangles;
+  try {
+    // Inserted in input order, each next to the last: the order a caller gives is kept, and
+    // neighbouring points (the normals of neighbouring faces) are found quickly.
+    IndexedTriangulation triangulation;
+    IndexedTriangulation::Vertex_handle hint;
+    for (size_t i = 0; i < points.size(); ++i) {
+      const std::size_t before = triangulation.number_of_vertices();
+      hint = triangulation.insert(CgalPoint(points[i].x(), points[i].y(), points[i].z()), hint);
+      if (triangulation.number_of_vertices() > before) hint->info() = static_cast<int>(i);
+    }
+    if (triangulation.dimension() < 3) {
+      return core::InvalidArgumentError("zero_volume",
+                                        "the points span less than three dimensions");
+    }
+    // Each cell on the infinite vertex holds one hull triangle, opposite that vertex; this
+    // vertex order is the one CGAL's convex_hull_3_to_face_graph gives, outward.
+    std::vector<IndexedTriangulation::Cell_handle> cells;
+    triangulation.incident_cells(triangulation.infinite_vertex(), std::back_inserter(cells));
+    triangles.reserve(cells.size());
+    for (const IndexedTriangulation::Cell_handle& cell : cells) {
+      const int infinite = cell->index(triangulation.infinite_vertex());
+      Triangle t;
+      for (int k = 0; k < 3; ++k) {
+        t[k] = cell->vertex(IndexedTriangulation::vertex_triple_index(infinite, k))->info();
+      }
+      triangles.push_back(t);
+    }
+  } catch (const std::exception& e) {
+    return core::InternalError("convex_hull", std::string("CGAL triangulation failed: ") + e.what());
+  }
+  return triangles;
 }
 
 }  // namespace posedb::geometry

@@ -30,4 +30,12 @@ enum class HullPoints {
 core::Result<ConvexHull> ConvexHullOf(std::span<const Eigen::Vector3d> points,
                                       HullPoints which = HullPoints::kCorners);
 
+// The triangles of the surface of conv(points), indices into `points`, outward (counter-
+// clockwise seen from outside), in no canonical order. Points on the surface (inside a face or
+// an edge) may be vertices too; of equal points the first is used. Faster than ConvexHullOf
+// where most points are extreme (no pre-filter, no canonical form): for the polar dual of a
+// hull's face planes. kInvalidArgument "zero_volume" or "non_finite" as ConvexHullOf.
+// Deterministic for a given input order. Thread-safe.
+core::Result<std::vector<Triangle>> HullSurfaceTriangles(std::span<const Eigen::Vector3d> points);
+
 }  // namespace posedb::geometry

@@ -193,15 +193,18 @@ core::Result<ConvexPolyhedron> PolyhedronFromPlanes(const std::vector<Vector3d>&
     }
     dual_points[i] = normals[i] / heights[i];
   }
-  POSEDB_ASSIGN_OR_RETURN(const ConvexHull dual, ConvexHullOf(dual_points, HullPoints::kSurface));
+  // The dual points are nearly all extreme, so the hull's pre-filter and canonical form would
+  // only cost time; dual indices are plane indices.
+  POSEDB_ASSIGN_OR_RETURN(const std::vector<Triangle> dual_triangles,
+                          HullSurfaceTriangles(dual_points));
 
   // Each dual triangle is one polar vertex y with y . q = 1 for its three points q.
-  const size_t triangle_count = dual.triangles.size();
+  const size_t triangle_count = dual_triangles.size();
   std::vector<Vector3d> polar(triangle_count);
   for (size_t t = 0; t < triangle_count; ++t) {
-    const Vector3d& a = dual.vertices[dual.triangles[t][0]];
-    const Vector3d normal = (dual.vertices[dual.triangles[t][1]] - a)
-                                .cross(dual.vertices[dual.triangles[t][2]] - a);
+    const Vector3d& a = dual_points[dual_triangles[t][0]];
+    const Vector3d normal = (dual_points[dual_triangles[t][1]] - a)
+                                .cross(dual_points[dual_triangles[t][2]] - a);
     polar[t] = normal / normal.dot(a);
   }
 
@@ -209,7 +212,7 @@ core::Result<ConvexPolyhedron> PolyhedronFromPlanes(const std::vector<Vector3d>&
   std::unordered_map<std::uint64_t, int> edge_owner;
   for (size_t t = 0; t < triangle_count; ++t) {
     for (int k = 0; k < 3; ++k) {
-      edge_owner[EdgeKey(dual.triangles[t][k], dual.triangles[t][(k + 1) % 3])] =
+      edge_owner[EdgeKey(dual_triangles[t][k], dual_triangles[t][(k + 1) % 3])] =
           static_cast<int>(t);
     }
   }
@@ -217,7 +220,7 @@ core::Result<ConvexPolyhedron> PolyhedronFromPlanes(const std::vector<Vector3d>&
   std::iota(parent.begin(), parent.end(), 0);
   for (size_t t = 0; t < triangle_count; ++t) {
     for (int k = 0; k < 3; ++k) {
-      auto it = edge_owner.find(EdgeKey(dual.triangles[t][(k + 1) % 3], dual.triangles[t][k]));
+      auto it = edge_owner.find(EdgeKey(dual_triangles[t][(k + 1) % 3], dual_triangles[t][k]));
       if (it == edge_owner.end()) {
         return core::InternalError("polyhedron", "the dual hull is not closed");
       }
@@ -242,32 +245,32 @@ core::Result<ConvexPolyhedron> PolyhedronFromPlanes(const std::vector<Vector3d>&
   for (size_t v = 0; v < poly.vertices.size(); ++v) poly.vertices[v] /= count[v];
 
   // Around each dual point (one plane), its triangles in order give the polar face's cycle.
-  std::vector<int> corner_triangle(dual.vertices.size(), -1);
-  std::vector<int> corner_slot(dual.vertices.size(), -1);
+  std::vector<int> corner_triangle(dual_points.size(), -1);
+  std::vector<int> corner_slot(dual_points.size(), -1);
   for (size_t t = 0; t < triangle_count; ++t) {
     for (int k = 0; k < 3; ++k) {
-      corner_triangle[dual.triangles[t][k]] = static_cast<int>(t);
-      corner_slot[dual.triangles[t][k]] = k;
+      corner_triangle[dual_triangles[t][k]] = static_cast<int>(t);
+      corner_slot[dual_triangles[t][k]] = k;
     }
   }
-  for (size_t d = 0; d < dual.vertices.size(); ++d) {
+  for (size_t d = 0; d < dual_points.size(); ++d) {
     if (corner_triangle[d] < 0) continue;
     std::vector<int> cycle;
     int t = corner_triangle[d], k = corner_slot[d];
     for (size_t guard = 0; guard <= triangle_count; ++guard) {
       const int v = vertex_of[t];
       if (cycle.empty() || cycle.back() != v) cycle.push_back(v);
-      const int previous = dual.triangles[t][(k + 2) % 3];
+      const int previous = dual_triangles[t][(k + 2) % 3];
       auto it = edge_owner.find(EdgeKey(static_cast<int>(d), previous));
       if (it == edge_owner.end()) return core::InternalError("polyhedron", "broken dual ring");
       t = it->second;
       k = 0;
-      while (dual.triangles[t][k] != static_cast<int>(d)) ++k;
+      while (dual_triangles[t][k] != static_cast<int>(d)) ++k;
       if (t == corner_triangle[d]) break;
     }
     while (cycle.size() > 1 && cycle.front() == cycle.back()) cycle.pop_back();
     if (cycle.size() < 3) continue;
-    const int plane = dual.source_index[d];
+    const int plane = static_cast<int>(d);
     if (NewellNormal(poly.vertices, cycle).dot(normals[plane]) < 0) {
       std::reverse(cycle.begin(), cycle.end());
     }

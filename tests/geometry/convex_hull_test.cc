@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <random>
 #include <set>
@@ -161,6 +162,91 @@ TEST(ConvexHullTest, LargeInputWhoseFirstHalfIsFlat) {
   EXPECT_EQ(hull->vertices.size(), 8u);
   EXPECT_EQ(hull->triangles.size(), 12u);
   ExpectValidHull(*hull, points);
+}
+
+// Points a hair outside a face or an edge of a hull (float round-off on a flat, 1e-10 of the
+// size) are on the first surface but are not corners: whether a few (removed one by one) or
+// many (the corners hulled again), the hull equals the hull of the corners alone.
+TEST(ConvexHullTest, PointsJustOutsideFacesAndEdgesAreNotCorners) {
+  std::vector<Vector3d> sphere;
+  std::mt19937 random(3);
+  std::normal_distribution<double> gauss(0, 1);
+  for (int i = 0; i < 500; ++i) {
+    sphere.push_back(40 * Vector3d(gauss(random), gauss(random), gauss(random)).normalized());
+  }
+  const auto corners_only = ConvexHullOf(sphere);
+  ASSERT_TRUE(corners_only.ok()) << corners_only.status();
+  ASSERT_EQ(corners_only->vertices.size(), 500u);
+  for (const int extra : {6, 60}) {
+    std::vector<Vector3d> points = sphere;
+    for (int i = 0; i < extra; ++i) {
+      const Triangle& t = corners_only->triangles[7 * i % corners_only->triangles.size()];
+      const Vector3d& a = corners_only->vertices[t[0]];
+      const Vector3d& b = corners_only->vertices[t[1]];
+      const Vector3d& c = corners_only->vertices[t[2]];
+      const Vector3d out = (b - a).cross(c - a).normalized();
+      // Alternately inside the face and on its first edge, just outside the hull.
+      const Vector3d on = i % 2 == 0 ? Vector3d((a + b + c) / 3) : Vector3d((a + b) / 2);
+      points.push_back(on + 4e-9 * out);
+    }
+    const auto hull = ConvexHullOf(points);
+    ASSERT_TRUE(hull.ok()) << hull.status();
+    EXPECT_EQ(hull->vertices, corners_only->vertices) << extra << " points off the corners";
+    EXPECT_EQ(hull->triangles, corners_only->triangles) << extra << " points off the corners";
+    for (size_t v = 0; v < hull->vertices.size(); ++v) {
+      EXPECT_EQ(points[hull->source_index[v]], hull->vertices[v]);
+    }
+  }
+}
+
+// The triangulated surface alone, as the polar dual uses it: indices into the input, outward,
+// closed, on every extreme point, the first of equal points, and no interior point.
+TEST(HullSurfaceTrianglesTest, SphereCloudWithDuplicatesAndInteriorPoints) {
+  std::vector<Vector3d> points;
+  std::mt19937 random(5);
+  std::normal_distribution<double> gauss(0, 1);
+  for (int i = 0; i < 1000; ++i) {
+    points.push_back(20 * Vector3d(gauss(random), gauss(random), gauss(random)).normalized());
+  }
+  for (int i = 0; i < 200; ++i) points.push_back(0.5 * points[i]);  // inside
+  for (int i = 0; i < 100; ++i) points.push_back(points[i]);        // equal to an earlier one
+  const auto triangles = HullSurfaceTriangles(points);
+  ASSERT_TRUE(triangles.ok()) << triangles.status();
+  std::set<int> used;
+  std::set<std::pair<int, int>> edges;
+  for (const Triangle& t : *triangles) {
+    const Vector3d& a = points[t[0]];
+    const Vector3d n = (points[t[1]] - a).cross(points[t[2]] - a);
+    ASSERT_GT(n.norm(), 0);
+    for (const Vector3d& p : points) EXPECT_LE(n.normalized().dot(p - a), 1e-9 * 20);
+    for (int k = 0; k < 3; ++k) {
+      used.insert(t[k]);
+      EXPECT_TRUE(edges.emplace(t[k], t[(k + 1) % 3]).second) << "edge used twice";
+    }
+  }
+  for (const auto& [a, b] : edges) EXPECT_TRUE(edges.count({b, a})) << "edge without twin";
+  EXPECT_EQ(used.size(), 1000u);
+  EXPECT_EQ(*used.rbegin(), 999);  // no interior point, no later duplicate
+  EXPECT_EQ(static_cast<long>(used.size()) - static_cast<long>(edges.size() / 2) +
+                static_cast<long>(triangles->size()),
+            2);
+}
+
+TEST(HullSurfaceTrianglesTest, OctahedronAndDegenerateInputs) {
+  const std::vector<Vector3d> axes = {Vector3d(1, 0, 0),  Vector3d(-1, 0, 0), Vector3d(0, 1, 0),
+                                      Vector3d(0, -1, 0), Vector3d(0, 0, 1),  Vector3d(0, 0, -1)};
+  const auto octahedron = HullSurfaceTriangles(axes);
+  ASSERT_TRUE(octahedron.ok()) << octahedron.status();
+  EXPECT_EQ(octahedron->size(), 8u);
+
+  std::vector<Vector3d> plane;
+  for (int i = 0; i < 10; ++i) plane.emplace_back(i, (i * i) % 7, 5);
+  EXPECT_EQ(HullSurfaceTriangles(plane).status().reason(), "zero_volume");
+  const std::vector<Vector3d> three = {Vector3d(0, 0, 0), Vector3d(1, 0, 0), Vector3d(0, 1, 0)};
+  EXPECT_EQ(HullSurfaceTriangles(three).status().reason(), "zero_volume");
+  std::vector<Vector3d> bad = axes;
+  bad[2].y() = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(HullSurfaceTriangles(bad).status().reason(), "non_finite");
 }
 
 }  // namespace
