@@ -671,8 +671,10 @@ void AddWarnings(const Collected& collected, MeshReport& report) {
   if (report.bodies > 1) w.push_back(std::to_string(report.bodies) + " bodies");
 }
 
-core::Result<LoadedMesh> Finish(Collected collected, const std::string& format,
-                                const LoadOptions& options) {
+// The welded mesh out of `collected`, checked for triangles and volume. Its vertices go to
+// options.on_vertices at once: a caller's hull waits for them.
+core::Result<TriangleMesh> WeldedMesh(Collected& collected, const std::string& format,
+                                      const LoadOptions& options) {
   if (collected.input_triangles == 0) {
     return core::InvalidArgumentError(
         "no_triangles",
@@ -683,12 +685,20 @@ core::Result<LoadedMesh> Finish(Collected collected, const std::string& format,
     return core::InvalidArgumentError("zero_volume",
                                       "every triangle of the " + format + " file repeats a vertex");
   }
+  TriangleMesh mesh;
+  mesh.vertices = collected.welder.TakePositions();
+  mesh.triangles = std::move(collected.triangles);
+  mesh = WithoutUnusedVertices(std::move(mesh));
+  POSEDB_RETURN_IF_ERROR(CheckHasVolume(mesh));
+  if (options.on_vertices) options.on_vertices(mesh.vertices);
+  return mesh;
+}
+
+// The mesh with its report: topology, orientation, and what the collection dropped.
+LoadedMesh Finish(TriangleMesh mesh, const Collected& collected, const std::string& format,
+                  const LoadOptions& options) {
   LoadedMesh loaded;
-  loaded.mesh.vertices = collected.welder.TakePositions();
-  loaded.mesh.triangles = std::move(collected.triangles);
-  loaded.mesh = WithoutUnusedVertices(std::move(loaded.mesh));
-  POSEDB_RETURN_IF_ERROR(CheckHasVolume(loaded.mesh));
-  if (options.on_vertices) options.on_vertices(loaded.mesh.vertices);
+  loaded.mesh = std::move(mesh);
   loaded.report = options.orientation == Orientation::kOutward
                       ? OrientOutwardAndAnalyze(loaded.mesh)
                       : AnalyzeTopology(loaded.mesh);
@@ -724,8 +734,11 @@ core::Result<LoadedMesh> Attempt(Assimp::Importer& importer, std::string_view by
   collected.welder = PositionWelder(ExpectedPositions(*run.scene));
   POSEDB_RETURN_IF_ERROR(
       CollectTriangles(*run.scene, MillimetresPerUnit(options.unit), options, collected));
-  importer.FreeScene();  // before the topology: assimp's copy is no longer needed
-  return Finish(std::move(collected), format, options);
+  POSEDB_ASSIGN_OR_RETURN(TriangleMesh mesh, WeldedMesh(collected, format, options));
+  // assimp's copy is no longer needed: freed before the topology (whose pages reuse it) but
+  // after the vertices are out, since freeing 60,000 face arrays takes a millisecond or more.
+  importer.FreeScene();
+  return Finish(std::move(mesh), collected, format, options);
 }
 
 // Errors that may mean the hinted reader was the wrong one for the content.
