@@ -339,7 +339,10 @@ class FlowSolver {
     }
     std::stable_sort(starts.begin(), starts.end(),
                      [](const auto& x, const auto& y) { return x.first < y.first; });
+    // A piece that ends where its predecessor ends is no new piece: fewer cuts for the arcs
+    // that enter this region, and so fewer lunes to measure downstream.
     for (const auto& [phi, outcome] : starts) {
+      if (!profile.outcome.empty() && profile.outcome.back() == outcome) continue;
       profile.phi.push_back(phi);
       profile.outcome.push_back(outcome);
     }
@@ -365,7 +368,7 @@ class FlowSolver {
     std::vector<std::pair<double, int>> cuts;  // (azimuth, outcome from there on)
     cuts.emplace_back(lo, profile.OutcomeAt(lo));
     for (size_t j = 0; j < profile.phi.size(); ++j) {
-      if (profile.phi[j] > lo && profile.phi[j] < hi) {
+      if (profile.phi[j] > lo && profile.phi[j] < hi && profile.outcome[j] != cuts.back().second) {
         cuts.emplace_back(profile.phi[j], profile.outcome[j]);
       }
     }
