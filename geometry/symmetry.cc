@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <unordered_map>
 
 namespace posedb::geometry {
@@ -82,13 +83,16 @@ bool AllNear(const std::vector<Vector3d>& points, double angle, const PointGrid&
   return true;
 }
 
+// Whether `a` and `b` agree in the measures that any rotation about z keeps: a cheap test
+// that most pairs of distinct poses fail.
+bool SameInvariants(const RestingPoints& a, const RestingPoints& b, double tol) {
+  return a.points.size() == b.points.size() && std::abs(a.max_z - b.max_z) <= tol &&
+         std::abs(a.max_radius - b.max_radius) <= tol;
+}
+
 // Whether some rotation about z maps `a` onto `b` (both ways, within tol).
 bool Equivalent(const RestingPoints& a, const RestingPoints& b, const PointGrid& grid_a,
                 const PointGrid& grid_b, double tol) {
-  if (a.points.size() != b.points.size()) return false;
-  if (std::abs(a.max_z - b.max_z) > tol || std::abs(a.max_radius - b.max_radius) > tol) {
-    return false;
-  }
   const Vector3d& r = a.points[a.farthest];
   const double angle_r = std::atan2(r.y(), r.x());
   for (const Vector3d& s : b.points) {
@@ -110,16 +114,22 @@ std::vector<int> SymmetryClasses(const std::vector<Eigen::Isometry3d>& X_RM,
   std::vector<RestingPoints> rest;
   rest.reserve(X_RM.size());
   for (const Eigen::Isometry3d& X : X_RM) rest.push_back(AtRest(X, hull_M));
-  std::vector<PointGrid> grids;
-  grids.reserve(rest.size());
-  for (const RestingPoints& r : rest) grids.emplace_back(r.points, tol_mm);
+  // A pose's grid only once a pair with it passes SameInvariants: usually never.
+  std::vector<std::optional<PointGrid>> grids(rest.size());
+  const auto grid = [&](size_t i) -> const PointGrid& {
+    if (!grids[i]) grids[i].emplace(rest[i].points, tol_mm);
+    return *grids[i];
+  };
 
   std::vector<int> cls(X_RM.size(), -1);
   std::vector<size_t> representatives;
   for (size_t i = 0; i < rest.size(); ++i) {
     for (size_t c = 0; c < representatives.size() && cls[i] < 0; ++c) {
       const size_t j = representatives[c];
-      if (Equivalent(rest[i], rest[j], grids[i], grids[j], tol_mm)) cls[i] = static_cast<int>(c);
+      if (SameInvariants(rest[i], rest[j], tol_mm) &&
+          Equivalent(rest[i], rest[j], grid(i), grid(j), tol_mm)) {
+        cls[i] = static_cast<int>(c);
+      }
     }
     if (cls[i] < 0) {
       cls[i] = static_cast<int>(representatives.size());
