@@ -156,8 +156,11 @@ std::vector<Vector3d> HullCandidates(std::span<const Vector3d> points, double ex
   const std::vector<CgalPoint> extremes = FilterExtremes(points);
   CgalMesh inner;
   CGAL::convex_hull_3(extremes.begin(), extremes.end(), inner);
-  std::vector<std::pair<Vector3d, double>> planes;
+  // The planes as columns of coefficient arrays: one point is tested against all of them in
+  // a few vector instructions (no branch per plane; most points are inside every plane).
   const double margin = 1e-9 * extent;
+  std::vector<Vector3d> normals;
+  std::vector<double> offsets;
   for (CgalMesh::Face_index f : inner.faces()) {
     std::vector<Vector3d> corner;
     for (CgalMesh::Vertex_index v : inner.vertices_around_face(inner.halfedge(f))) {
@@ -167,19 +170,22 @@ std::vector<Vector3d> HullCandidates(std::span<const Vector3d> points, double ex
     const Vector3d n = (corner[1] - corner[0]).cross(corner[2] - corner[0]);
     if (n.norm() <= 0) continue;
     const Vector3d unit = n.normalized();
-    planes.emplace_back(unit, unit.dot(corner[0]) - margin);
+    normals.push_back(unit);
+    offsets.push_back(unit.dot(corner[0]) - margin);
   }
-  if (planes.size() < 4) return std::vector<Vector3d>(points.begin(), points.end());
+  if (normals.size() < 4) return std::vector<Vector3d>(points.begin(), points.end());
+  const auto count = static_cast<Eigen::Index>(normals.size());
+  Eigen::ArrayXd nx(count), ny(count), nz(count), offset(count);
+  for (Eigen::Index j = 0; j < count; ++j) {
+    nx[j] = normals[j].x();
+    ny[j] = normals[j].y();
+    nz[j] = normals[j].z();
+    offset[j] = offsets[j];
+  }
   std::vector<Vector3d> candidates;
   for (const Vector3d& p : points) {
-    bool inside = true;
-    for (const auto& [n, offset] : planes) {
-      if (n.dot(p) >= offset) {
-        inside = false;
-        break;
-      }
-    }
-    if (!inside) candidates.push_back(p);
+    // Outside (or on) some plane: n . p - offset >= 0 for that plane.
+    if ((nx * p.x() + ny * p.y() + nz * p.z() - offset).maxCoeff() >= 0) candidates.push_back(p);
   }
   return candidates;
 }
