@@ -6,17 +6,74 @@
 #include <cstdint>
 #include <numbers>
 #include <numeric>
-#include <unordered_map>
 
 namespace posedb::geometry {
 namespace {
 
 using Eigen::Vector3d;
 
-std::uint64_t EdgeKey(int a, int b) {
-  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a)) << 32) |
-         static_cast<std::uint32_t>(b);
-}
+// The directed edges of a polygon mesh grouped by their first vertex, so that an edge (and
+// so its twin) is found among the few edges leaving one vertex: no hash map, and three
+// allocations instead of one per edge.
+class EdgeIndex {
+ public:
+  struct Slot {
+    int face = -1;
+    int slot = -1;  // the edge runs from faces[face][slot] to the next corner
+  };
+
+  // `faces`: vertex cycles (std::array or std::vector of int), indices below vertex_count.
+  template <class Faces>
+  EdgeIndex(const Faces& faces, std::size_t vertex_count) : first_(vertex_count + 1, 0) {
+    for (const auto& face : faces) {
+      for (int v : face) ++first_[static_cast<std::size_t>(v) + 1];
+    }
+    for (std::size_t v = 0; v < vertex_count; ++v) first_[v + 1] += first_[v];
+    entries_.resize(static_cast<std::size_t>(first_[vertex_count]));
+    std::vector<int> fill(first_.begin(), first_.end() - 1);
+    for (std::size_t f = 0; f < faces.size(); ++f) {
+      const auto& face = faces[f];
+      const int n = static_cast<int>(face.size());
+      for (int k = 0; k < n; ++k) {
+        entries_[static_cast<std::size_t>(fill[face[k]]++)] = {face[(k + 1) % n],
+                                                               {static_cast<int>(f), k}};
+      }
+    }
+  }
+
+  // The edge from a to b; face -1 when there is none.
+  Slot Find(int a, int b) const {
+    for (int i = first_[a]; i < first_[a + 1]; ++i) {
+      if (entries_[static_cast<std::size_t>(i)].to == b) return entries_[static_cast<std::size_t>(i)].at;
+    }
+    return {};
+  }
+
+  // Whether some edge is used twice in the same direction.
+  bool HasRepeatedEdge() const {
+    for (std::size_t v = 0; v + 1 < first_.size(); ++v) {
+      for (int i = first_[v]; i < first_[v + 1]; ++i) {
+        for (int j = i + 1; j < first_[v + 1]; ++j) {
+          if (entries_[static_cast<std::size_t>(i)].to == entries_[static_cast<std::size_t>(j)].to) {
+            return true;
+          }
+        }
+      }
+    }
+    return false;
+  }
+
+  std::size_t size() const { return entries_.size(); }
+  std::size_t Degree(int v) const { return static_cast<std::size_t>(first_[v + 1] - first_[v]); }
+
+ private:
+  struct Entry {
+    int to;
+    Slot at;
+  };
+  std::vector<int> first_;  // entries of vertex v: [first_[v], first_[v + 1])
+  std::vector<Entry> entries_;
+};
 
 // Smallest tolerance ever used: float32 coordinates of one CAD plane scatter normals by ~1e-5 rad.
 constexpr double kMinMergeTolDeg = 0.01;
@@ -25,20 +82,13 @@ struct TriangleAdjacency {
   std::vector<std::array<int, 3>> across;  // across[t][k]: triangle across edge (t[k], t[k+1])
 };
 
-TriangleAdjacency AdjacencyOf(const std::vector<Triangle>& triangles) {
-  std::unordered_map<std::uint64_t, int> owner;
-  owner.reserve(triangles.size() * 3);
-  for (size_t t = 0; t < triangles.size(); ++t) {
-    for (int k = 0; k < 3; ++k) {
-      owner[EdgeKey(triangles[t][k], triangles[t][(k + 1) % 3])] = static_cast<int>(t);
-    }
-  }
+TriangleAdjacency AdjacencyOf(const std::vector<Triangle>& triangles, std::size_t vertex_count) {
+  const EdgeIndex edges(triangles, vertex_count);
   TriangleAdjacency adjacency;
   adjacency.across.resize(triangles.size());
   for (size_t t = 0; t < triangles.size(); ++t) {
     for (int k = 0; k < 3; ++k) {
-      auto it = owner.find(EdgeKey(triangles[t][(k + 1) % 3], triangles[t][k]));
-      adjacency.across[t][k] = it == owner.end() ? -1 : it->second;
+      adjacency.across[t][k] = edges.Find(triangles[t][(k + 1) % 3], triangles[t][k]).face;
     }
   }
   return adjacency;
@@ -101,7 +151,7 @@ std::vector<MergedFace> MergeHullTriangles(const ConvexHull& hull, double tol_de
 
   const double cos_tol =
       std::cos(std::max(tol_deg, kMinMergeTolDeg) * std::numbers::pi / 180.0);
-  const TriangleAdjacency adjacency = AdjacencyOf(hull.triangles);
+  const TriangleAdjacency adjacency = AdjacencyOf(hull.triangles, hull.vertices.size());
   std::vector<int> face_of(n, -1);
   std::vector<MergedFace> faces;
   for (int seed : order) {
@@ -209,23 +259,15 @@ core::Result<ConvexPolyhedron> PolyhedronFromPlanes(const std::vector<Vector3d>&
   }
 
   // Coinciding polar vertices (four or more planes through one point) become one vertex.
-  std::unordered_map<std::uint64_t, int> edge_owner;
-  for (size_t t = 0; t < triangle_count; ++t) {
-    for (int k = 0; k < 3; ++k) {
-      edge_owner[EdgeKey(dual_triangles[t][k], dual_triangles[t][(k + 1) % 3])] =
-          static_cast<int>(t);
-    }
-  }
+  const EdgeIndex dual_edges(dual_triangles, dual_points.size());
   std::vector<int> parent(triangle_count);
   std::iota(parent.begin(), parent.end(), 0);
   for (size_t t = 0; t < triangle_count; ++t) {
     for (int k = 0; k < 3; ++k) {
-      auto it = edge_owner.find(EdgeKey(dual_triangles[t][(k + 1) % 3], dual_triangles[t][k]));
-      if (it == edge_owner.end()) {
-        return core::InternalError("polyhedron", "the dual hull is not closed");
-      }
-      if ((polar[t] - polar[it->second]).norm() <= merge_tol) {
-        parent[FindRoot(parent, static_cast<int>(t))] = FindRoot(parent, it->second);
+      const int twin = dual_edges.Find(dual_triangles[t][(k + 1) % 3], dual_triangles[t][k]).face;
+      if (twin < 0) return core::InternalError("polyhedron", "the dual hull is not closed");
+      if ((polar[t] - polar[twin]).norm() <= merge_tol) {
+        parent[FindRoot(parent, static_cast<int>(t))] = FindRoot(parent, twin);
       }
     }
   }
@@ -261,9 +303,8 @@ core::Result<ConvexPolyhedron> PolyhedronFromPlanes(const std::vector<Vector3d>&
       const int v = vertex_of[t];
       if (cycle.empty() || cycle.back() != v) cycle.push_back(v);
       const int previous = dual_triangles[t][(k + 2) % 3];
-      auto it = edge_owner.find(EdgeKey(static_cast<int>(d), previous));
-      if (it == edge_owner.end()) return core::InternalError("polyhedron", "broken dual ring");
-      t = it->second;
+      t = dual_edges.Find(static_cast<int>(d), previous).face;
+      if (t < 0) return core::InternalError("polyhedron", "broken dual ring");
       k = 0;
       while (dual_triangles[t][k] != static_cast<int>(d)) ++k;
       if (t == corner_triangle[d]) break;
@@ -284,18 +325,18 @@ core::Result<ConvexPolyhedron> PolyhedronFromPlanes(const std::vector<Vector3d>&
 }
 
 core::Result<PolyhedronTopology> BuildTopology(const ConvexPolyhedron& poly) {
-  std::unordered_map<std::uint64_t, std::pair<int, int>> edge_at;
-  size_t directed = 0;
-  for (size_t f = 0; f < poly.faces.size(); ++f) {
-    const auto& face = poly.faces[f];
-    for (size_t k = 0; k < face.size(); ++k) {
-      const auto key = EdgeKey(face[k], face[(k + 1) % face.size()]);
-      if (!edge_at.emplace(key, std::make_pair(static_cast<int>(f), static_cast<int>(k))).second) {
-        return core::InternalError("polyhedron", "an edge is used twice in the same direction");
+  for (const auto& face : poly.faces) {
+    for (int v : face) {
+      if (v < 0 || static_cast<std::size_t>(v) >= poly.vertices.size()) {
+        return core::InternalError("polyhedron", "a face refers to a vertex that does not exist");
       }
-      ++directed;
     }
   }
+  const EdgeIndex edges(poly.faces, poly.vertices.size());
+  if (edges.HasRepeatedEdge()) {
+    return core::InternalError("polyhedron", "an edge is used twice in the same direction");
+  }
+  const size_t directed = edges.size();
   PolyhedronTopology topology;
   topology.neighbor.resize(poly.faces.size());
   std::vector<std::pair<int, int>> first_corner(poly.vertices.size(), {-1, -1});
@@ -303,9 +344,9 @@ core::Result<PolyhedronTopology> BuildTopology(const ConvexPolyhedron& poly) {
     const auto& face = poly.faces[f];
     topology.neighbor[f].resize(face.size());
     for (size_t k = 0; k < face.size(); ++k) {
-      auto it = edge_at.find(EdgeKey(face[(k + 1) % face.size()], face[k]));
-      if (it == edge_at.end()) return core::InternalError("polyhedron", "an edge has no twin");
-      topology.neighbor[f][k] = it->second.first;
+      const int twin = edges.Find(face[(k + 1) % face.size()], face[k]).face;
+      if (twin < 0) return core::InternalError("polyhedron", "an edge has no twin");
+      topology.neighbor[f][k] = twin;
       if (first_corner[face[k]].first < 0) {
         first_corner[face[k]] = {static_cast<int>(f), static_cast<int>(k)};
       }
@@ -317,12 +358,16 @@ core::Result<PolyhedronTopology> BuildTopology(const ConvexPolyhedron& poly) {
     auto [f, k] = first_corner[v];
     if (f < 0) return core::InternalError("polyhedron", "a vertex lies on no face");
     const auto start = first_corner[v];
+    topology.vertex_faces[v].reserve(edges.Degree(static_cast<int>(v)));
+    topology.vertex_neighbors[v].reserve(edges.Degree(static_cast<int>(v)));
     for (size_t guard = 0; guard <= poly.faces.size(); ++guard) {
       const auto& face = poly.faces[f];
       const int previous = face[(k + face.size() - 1) % face.size()];
       topology.vertex_faces[v].push_back(f);
       topology.vertex_neighbors[v].push_back(previous);
-      std::tie(f, k) = edge_at.at(EdgeKey(static_cast<int>(v), previous));
+      const EdgeIndex::Slot next = edges.Find(static_cast<int>(v), previous);
+      if (next.face < 0) return core::InternalError("polyhedron", "an edge has no twin");
+      std::tie(f, k) = std::make_pair(next.face, next.slot);
       if (std::make_pair(f, k) == start) break;
     }
     if (topology.vertex_faces[v].size() < 3) {
