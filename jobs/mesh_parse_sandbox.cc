@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <malloc.h>
 #include <poll.h>
+#include <sched.h>
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
@@ -363,6 +364,11 @@ int ParseAndReply(std::string_view bytes, LoadOptions options, bool stream_verti
       if (stream_vertices) {
         options.on_vertices = [&](const std::vector<Eigen::Vector3d>& vertices) {
           vertices_sent = WriteAll(out_fd, EncodeVerticesFrame(vertices));
+          // The caller was woken by this write, on this core if the scheduler kept the pair
+          // together: let it take the vertices and start its hull now, not after a time
+          // slice of topology (measured: 2.5 ms median from the last write to the caller's
+          // read, 0.12 ms with the yield).
+          ::sched_yield();
         };
       }
       core::Result<LoadedMesh> loaded = geometry::ReadMeshFromMemory(bytes, options);
