@@ -5,8 +5,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
+#include <utility>
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "core/stopwatch.h"
 #include "geometry/mesh_io.h"
@@ -165,32 +169,77 @@ core::Result<geometry::LoadOptions> LoadOptionsFrom(const ParsedArgs& args) {
 
 namespace {
 
-// One read of the known size into one buffer: a stream copy grows and copies a 3 MB STL
-// several times over (measured: 4 to 5 ms, against under 1 ms).
-core::Result<std::string> ReadWholeFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return core::NotFoundError("file_not_found", "cannot open " + path);
-  const std::streamoff size = in.seekg(0, std::ios::end) ? std::streamoff(in.tellg()) : -1;
-  std::string bytes;
-  if (size > 0 && in.seekg(0)) {
-    bytes.resize(static_cast<std::size_t>(size));
-    if (!in.read(bytes.data(), size)) {
-      return core::DataLossError("read_failed", "cannot read all of " + path);
+// The bytes of a mesh file. A regular file is mapped, not read: no copy into fresh pages
+// (3 MB took 1.6 to 2.1 ms to read), and the parse child forked from this process faults the
+// page-cache pages in itself. This process never touches them, so a file truncated meanwhile
+// can only take down the child, which reports it. Other files (a pipe) are read.
+class FileBytes {
+ public:
+  static core::Result<FileBytes> Open(const std::string& path) {
+    FileBytes file;
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return core::NotFoundError("file_not_found", "cannot open " + path);
+    struct stat info {};
+    const bool stated = ::fstat(fd, &info) == 0;
+    if (stated && S_ISDIR(info.st_mode)) {
+      ::close(fd);
+      return core::InvalidArgumentError("not_a_file", path + " is a directory, not a mesh file");
     }
-    return bytes;
+    if (stated && S_ISREG(info.st_mode) && info.st_size > 0) {
+      void* map = ::mmap(nullptr, static_cast<std::size_t>(info.st_size), PROT_READ, MAP_PRIVATE,
+                         fd, 0);
+      if (map != MAP_FAILED) {
+        file.map_ = map;
+        file.size_ = static_cast<std::size_t>(info.st_size);
+      }
+    }
+    // No size to go by (a pipe, a /proc file) or no mapping: read it from this descriptor
+    // (opening a pipe again would wait for a second writer).
+    const bool read_all = file.map_ != nullptr || ReadToEnd(fd, file.copy_);
+    ::close(fd);
+    if (!read_all) return core::DataLossError("read_failed", "cannot read all of " + path);
+    return file;
   }
-  // No size to go by (a pipe, a /proc file): stream it.
-  in.clear();
-  std::ostringstream stream;
-  stream << in.rdbuf();
-  return std::move(stream).str();
-}
+
+  FileBytes() = default;
+  FileBytes(FileBytes&& other) noexcept { *this = std::move(other); }
+  FileBytes& operator=(FileBytes&& other) noexcept {
+    std::swap(map_, other.map_);
+    std::swap(size_, other.size_);
+    copy_.swap(other.copy_);
+    return *this;
+  }
+  ~FileBytes() {
+    if (map_ != nullptr) ::munmap(map_, size_);
+  }
+
+  std::string_view view() const {
+    return map_ != nullptr ? std::string_view(static_cast<const char*>(map_), size_)
+                           : std::string_view(copy_);
+  }
+
+ private:
+  static bool ReadToEnd(int fd, std::string& out) {
+    char buffer[1 << 16];
+    for (;;) {
+      const ssize_t n = ::read(fd, buffer, sizeof buffer);
+      if (n == 0) return true;
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0) return false;
+      out.append(buffer, static_cast<std::size_t>(n));
+    }
+  }
+
+  void* map_ = nullptr;
+  std::size_t size_ = 0;
+  std::string copy_;
+};
 
 }  // namespace
 
 core::Result<geometry::LoadedMesh> LoadMeshFile(const std::string& path,
                                                 geometry::LoadOptions options) {
-  POSEDB_ASSIGN_OR_RETURN(const std::string bytes, ReadWholeFile(path));
+  POSEDB_ASSIGN_OR_RETURN(const FileBytes file, FileBytes::Open(path));
   if (options.format_hint.empty()) {
     std::string extension = std::filesystem::path(path).extension().string();
     if (!extension.empty()) extension.erase(0, 1);
@@ -201,7 +250,7 @@ core::Result<geometry::LoadedMesh> LoadMeshFile(const std::string& path,
   options.base_directory = std::filesystem::absolute(path).parent_path().string();
   jobs::SandboxOptions sandbox;
   sandbox.launch = jobs::SandboxLaunch::kFork;
-  return jobs::LoadMeshIsolated(bytes, options, sandbox);
+  return jobs::LoadMeshIsolated(file.view(), options, sandbox);
 }
 
 core::Result<geometry::PartAnalysis> AnalyzeMeshFile(const std::string& path,

@@ -1,6 +1,12 @@
 // The posedb binary's `poses` subcommand, run as a user runs it.
 #include <cmath>
+#include <fstream>
 #include <string>
+#include <thread>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -90,6 +96,7 @@ TEST(CliPosesTest, BadInputsGiveOneReadableLineAndANonZeroExit) {
   };
   const std::vector<Case> cases = {
       {{"poses", dir.File("missing.stl")}, 1, "cannot open"},
+      {{"poses", dir.File("")}, 1, "is a directory"},
       {{"poses", dir.File("empty.stl")}, 1, "empty"},
       {{"poses", dir.File("noise.bin")}, 1, "no mesh reader recognises"},
       {{"poses", dir.File("empty.stl"), "--unit", "furlong"}, 2, "--unit"},
@@ -109,6 +116,26 @@ TEST(CliPosesTest, BadInputsGiveOneReadableLineAndANonZeroExit) {
     EXPECT_NE(run.err.find(c.message), std::string::npos) << run.err;
     EXPECT_TRUE(run.out.empty());
   }
+}
+
+// A regular file is mapped; anything else (here a named pipe) is read as a stream.
+TEST(CliPosesTest, ReadsAMeshFromANamedPipe) {
+  testing::TempDir dir;
+  testing::WriteBinaryStl(dir.File("box.stl"), testing::Box(30, 20, 10));
+  const std::string bytes = testing::ReadFileBytes(dir.File("box.stl"));
+  const std::string pipe = dir.File("box-pipe");
+  ASSERT_EQ(::mkfifo(pipe.c_str(), 0600), 0);
+  std::thread writer([&] { std::ofstream(pipe, std::ios::binary) << bytes; });
+  const auto run = RunCommand({PosedbBinary(), "poses", pipe, "--format", "stl", "--json"});
+  // Should posedb not have opened the pipe, this lets the writer finish.
+  const int unblock = ::open(pipe.c_str(), O_RDONLY | O_NONBLOCK);
+  writer.join();
+  if (unblock >= 0) ::close(unblock);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const nlohmann::json doc = nlohmann::json::parse(run.out);
+  EXPECT_EQ(doc["mesh"]["triangles"], 12);
+  EXPECT_EQ(doc["poses"].size(), 6u);
+  EXPECT_NEAR(doc["mass"]["volume_mm3"].get<double>(), 6000, 1e-6);
 }
 
 TEST(CliPosesTest, ParserCrashIsAnErrorLineNotACrash) {
