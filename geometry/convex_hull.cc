@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
+#include <climits>
 #include <cmath>
 #include <cstring>
 #include <numeric>
@@ -229,14 +230,15 @@ CgalMesh HullSurface(const std::vector<Vector3d>& points) {
 
 // Plane of a surface triangle, unit normal and offset.
 std::pair<Vector3d, double> PlaneOf(const CgalMesh& surface, CgalMesh::Face_index f) {
-  std::vector<Vector3d> p;
-  for (CgalMesh::Vertex_index v : surface.vertices_around_face(surface.halfedge(f))) {
-    const CgalPoint& q = surface.point(v);
-    p.emplace_back(q.x(), q.y(), q.z());
-  }
-  const Vector3d n = (p[1] - p[0]).cross(p[2] - p[0]);
+  const auto at = [&](CgalMesh::Halfedge_index h) {
+    const CgalPoint& q = surface.point(surface.target(h));
+    return Vector3d(q.x(), q.y(), q.z());
+  };
+  const CgalMesh::Halfedge_index h = surface.halfedge(f);
+  const Vector3d p0 = at(h), p1 = at(surface.next(h)), p2 = at(surface.next(surface.next(h)));
+  const Vector3d n = (p1 - p0).cross(p2 - p0);
   const Vector3d unit = n.norm() > 0 ? Vector3d(n.normalized()) : Vector3d::Zero();
-  return {unit, unit.dot(p[0])};
+  return {unit, unit.dot(p0)};
 }
 
 double MaxDistance(const CgalMesh& surface, CgalMesh::Face_index f,
@@ -257,8 +259,9 @@ std::vector<bool> CornerFlags(const CgalMesh& surface, double tol) {
   std::vector<std::pair<Vector3d, double>> planes(surface.number_of_faces());
   for (CgalMesh::Face_index f : surface.faces()) planes[f.idx()] = PlaneOf(surface, f);
   std::vector<bool> corner(surface.number_of_vertices(), false);
+  std::vector<CgalMesh::Face_index> faces;
   for (CgalMesh::Vertex_index v : surface.vertices()) {
-    std::vector<CgalMesh::Face_index> faces;
+    faces.clear();
     for (CgalMesh::Face_index f : surface.faces_around_target(surface.halfedge(v))) {
       if (f != CgalMesh::null_face()) faces.push_back(f);
     }
@@ -444,15 +447,19 @@ ConvexHull Canonical(const CgalMesh& mesh) {
                                               rank[mesh.target(h).idx()]);
     }
   }
+  std::vector<int> loop;
   for (auto& edges : boundary) {
-    std::unordered_map<int, int> next;
-    int start = edges[0].first;
-    for (const auto& [from, to] : edges) {
-      next[from] = to;
-      start = std::min(start, from);
-    }
-    std::vector<int> loop{start};
-    for (int v = next[start]; v != start && loop.size() <= edges.size(); v = next[v]) {
+    // Sorted by first vertex, each next edge is a binary search away (no map per face: most
+    // faces of a scan's hull are single triangles), and the loop starts at its smallest vertex.
+    std::sort(edges.begin(), edges.end());
+    const auto next_of = [&edges](int v) {
+      const auto it = std::lower_bound(edges.begin(), edges.end(), std::make_pair(v, INT_MIN));
+      return it != edges.end() && it->first == v ? it->second : -1;
+    };
+    const int start = edges[0].first;
+    loop.assign(1, start);
+    for (int v = next_of(start); v != start && v >= 0 && loop.size() <= edges.size();
+         v = next_of(v)) {
       loop.push_back(v);
     }
     for (size_t k = 1; k + 1 < loop.size(); ++k) {
