@@ -8,6 +8,7 @@
 #include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
+#include <sys/syscall.h>
 #include <sys/time.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -586,6 +587,9 @@ ChildOutcome Converse(pid_t pid, int fd, std::string_view header, std::string_vi
   // that has closed its socket is exiting: it gets a short grace, not the whole deadline.
   if (out.wall_timeout || out.reply_too_large) ::kill(pid, SIGKILL);
   deadline = std::min(deadline, Clock::now() + kExitGrace);
+  // The child's exit is waited for on its pidfd (Linux 5.3 and later), so the reply is ready
+  // the moment the child is gone; without one, in naps of a millisecond.
+  const int pidfd = static_cast<int>(::syscall(SYS_pidfd_open, pid, 0));
   rusage usage;
   for (;;) {
     const pid_t r = ::wait4(pid, &out.wait_status, WNOHANG, &usage);
@@ -602,8 +606,14 @@ ChildOutcome Converse(pid_t pid, int fd, std::string_view header, std::string_vi
       out.reaped = true;
       break;
     }
-    ::poll(nullptr, 0, 1);
+    if (pidfd >= 0) {
+      pollfd exited = {pidfd, POLLIN, 0};
+      ::poll(&exited, 1, std::max(1, MillisecondsUntil(deadline)));
+    } else {
+      ::poll(nullptr, 0, 1);
+    }
   }
+  if (pidfd >= 0) ::close(pidfd);
   if (out.reaped) {
     out.cpu_seconds = static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
                       1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
