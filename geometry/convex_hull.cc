@@ -482,7 +482,7 @@ core::Status CheckFinite(std::span<const Vector3d> points) {
 
 }  // namespace
 
-core::Result<ConvexHull> ConvexHullOf(std::span<const Vector3d> points, HullPoints which) {
+core::Result<ConvexHull> ConvexHullOf(std::span<const Vector3d> points) {
   POSEDB_RETURN_IF_ERROR(CheckFinite(points));
   POSEDB_RETURN_IF_ERROR(CheckFullDimensional(points));
   Vector3d lo = points[0], hi = points[0];
@@ -496,10 +496,8 @@ core::Result<ConvexHull> ConvexHullOf(std::span<const Vector3d> points, HullPoin
     // Triangulate the candidates' hull, keep its corners, and triangulate those alone: the
     // result has extreme points only, as qhull and the paper count hull vertices.
     const double extent = (hi - lo).norm();
-    hull_mesh = HullSurface(HullCandidates(points, extent));
-    if (which == HullPoints::kCorners) {
-      hull_mesh = CornersOnly(std::move(hull_mesh), kCornerTolerance * extent);
-    }
+    hull_mesh = CornersOnly(HullSurface(HullCandidates(points, extent)),
+                            kCornerTolerance * extent);
   } catch (const std::exception& e) {
     return core::InternalError("convex_hull", std::string("CGAL hull failed: ") + e.what());
   }

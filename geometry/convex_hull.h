@@ -13,22 +13,17 @@
 namespace posedb::geometry {
 
 struct ConvexHull {
-  std::vector<Eigen::Vector3d> vertices;  // p_M, mm: corners (see HullPoints)
+  std::vector<Eigen::Vector3d> vertices;  // p_M, mm: the extreme points only (corners)
   std::vector<int> source_index;          // index of each hull vertex in the input points
   std::vector<Triangle> triangles;        // outward, counter-clockwise seen from outside
 };
 
-// Which points a hull keeps as vertices.
-enum class HullPoints {
-  kCorners,  // extreme points only, as qhull and the paper count hull vertices
-  kSurface,  // also points inside faces and edges: cheaper, for callers that merge faces anyway
-};
-
-// Convex hull of `points`. Duplicates are allowed. kInvalidArgument "zero_volume" when the
-// points span less than three dimensions (fewer than four points, all collinear or coplanar,
-// relative to their extent). O(n log n) expected, also with many coplanar points. Thread-safe.
-core::Result<ConvexHull> ConvexHullOf(std::span<const Eigen::Vector3d> points,
-                                      HullPoints which = HullPoints::kCorners);
+// Convex hull of `points` with the extreme points as vertices (as qhull and the paper count
+// hull vertices): points inside a face or an edge, also within float round-off, are not
+// vertices. Duplicates are allowed. kInvalidArgument "zero_volume" when the points span less
+// than three dimensions (fewer than four points, all collinear or coplanar, relative to their
+// extent). O(n log n) expected, also with many coplanar points. Thread-safe.
+core::Result<ConvexHull> ConvexHullOf(std::span<const Eigen::Vector3d> points);
 
 // The triangles of the surface of conv(points), indices into `points`, outward (counter-
 // clockwise seen from outside), in no canonical order. Points on the surface (inside a face or

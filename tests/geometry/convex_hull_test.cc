@@ -113,14 +113,6 @@ TEST(ConvexHullTest, ThinPlateIsNotFlat) {
   EXPECT_EQ(hull->vertices.size(), 8u);
 }
 
-TEST(ConvexHullTest, SurfaceModeMayKeepCoplanarPointsButIsStillAHull) {
-  const TriangleMesh grid = testing::ScannedBox(30, 20, 10, 5.0, 0.0, 1);
-  const auto hull = ConvexHullOf(grid.vertices, HullPoints::kSurface);
-  ASSERT_TRUE(hull.ok());
-  EXPECT_GE(hull->vertices.size(), 8u);
-  ExpectValidHull(*hull, grid.vertices);
-}
-
 // Large inputs: the hull is the one hull of all the points, whatever their order, and a flat
 // subset (the first half of a plate's points) does not upset it.
 TEST(ConvexHullTest, LargeSphereCloudKeepsEveryPointInAnyOrder) {

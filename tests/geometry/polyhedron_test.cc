@@ -26,11 +26,15 @@ void CubePlanes(std::vector<Vector3d>& normals, std::vector<double>& heights) {
   }
 }
 
-TEST(PolyhedronTest, CubeFromItsSixPlanes) {
+core::Result<ConvexPolyhedron> Cube() {
   std::vector<Vector3d> normals;
   std::vector<double> heights;
   CubePlanes(normals, heights);
-  const auto cube = PolyhedronFromPlanes(normals, heights, 1e-9);
+  return PolyhedronFromPlanes(normals, heights, 1e-9);
+}
+
+TEST(PolyhedronTest, CubeFromItsSixPlanes) {
+  const auto cube = Cube();
   ASSERT_TRUE(cube.ok()) << cube.status();
   EXPECT_EQ(cube->vertices.size(), 8u);
   ASSERT_EQ(cube->faces.size(), 6u);
@@ -92,10 +96,7 @@ TEST(PolyhedronTest, ACentreOnAPlaneIsAnError) {
 }
 
 TEST(PolyhedronTest, BrokenFaceListsAreClearErrors) {
-  std::vector<Vector3d> normals;
-  std::vector<double> heights;
-  CubePlanes(normals, heights);
-  const auto cube = PolyhedronFromPlanes(normals, heights, 1e-9);
+  const auto cube = Cube();
   ASSERT_TRUE(cube.ok()) << cube.status();
 
   ConvexPolyhedron open = *cube;  // one face missing: its four edges have no twin
