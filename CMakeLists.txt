@@ -57,9 +57,8 @@ add_subdirectory(jobs)
 add_subdirectory(api)
 add_subdirectory(server)
 
-# Shapes, STL writing and paths shared by the tests and the benchmarks' data generators.
-set(POSEDB_TESTDATA_DIR "${PROJECT_SOURCE_DIR}/../shared/testdata" CACHE PATH
-    "Folder with the shared test meshes and manifest.tsv")
+# Shapes, STL writing and paths shared by the tests and the benchmarks' data generators. Their
+# meshes are in tests/data (meshes/ and manifest.tsv), inside the repository.
 if(POSEDB_BUILD_TESTS OR POSEDB_BUILD_BENCH)
   add_subdirectory(tests/support)
 endif()

@@ -1,6 +1,6 @@
 find_package(benchmark REQUIRED)
 
-# Writes the benchmark meshes (binary STL) into a folder: real parts from ../shared/testdata and
+# Writes the benchmark meshes (binary STL) into a folder: real parts from tests/data/meshes and
 # generated ones of known size.
 add_executable(make_bench_meshes make_bench_meshes.cc)
 target_link_libraries(make_bench_meshes PRIVATE posedb::test_support posedb::geometry)

@@ -19,7 +19,7 @@ int Write(const std::string& path, const TriangleMesh& mesh) {
 }
 
 int Convert(const std::string& out, const std::string& shared_mesh) {
-  const auto loaded = posedb::geometry::ReadMeshFile(posedb::testing::SharedMesh(shared_mesh), {});
+  const auto loaded = posedb::geometry::ReadMeshFile(posedb::testing::CorpusMesh(shared_mesh), {});
   if (!loaded.ok()) {
     std::fprintf(stderr, "%s: %s\n", shared_mesh.c_str(), loaded.status().ToString().c_str());
     return 1;

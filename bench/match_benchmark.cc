@@ -292,7 +292,7 @@ int main(int argc, char** argv) {
   parts.push_back(MakePart("box_30x20x10", testing::RenderMesh(testing::Box(30, 20, 10))));
   parts.push_back(MakePart("openbeam_lbracket",
                            testing::RenderMeshFile(testing::TestDataFile("lbracket.stl"))));
-  parts.push_back(MakePart("x_end_idler", testing::RenderMeshFile(testing::SharedMesh(
+  parts.push_back(MakePart("x_end_idler", testing::RenderMeshFile(testing::CorpusMesh(
                                               "prusa-i3-mk3s/x-end-idler.stl"))));
   vision::IndexSnapshot snapshot;
   std::printf("parts:\n");

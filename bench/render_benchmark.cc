@@ -38,7 +38,7 @@ Renderer& TheRenderer() {
 
 const geometry::PartAnalysis& Hammer() {
   static const geometry::PartAnalysis analysis = [] {
-    auto loaded = geometry::ReadMeshFile(testing::SharedMesh("odedstein-meshes/hammer.obj"), {});
+    auto loaded = geometry::ReadMeshFile(testing::CorpusMesh("odedstein-meshes/hammer.obj"), {});
     if (!loaded.ok()) std::exit(1);
     auto analysis = geometry::AnalyzePart(std::move(*loaded), {});
     if (!analysis.ok()) std::exit(1);

@@ -20,7 +20,6 @@ function(posedb_test)
   add_executable(${ARG_NAME} ${ARG_SRCS})
   target_link_libraries(${ARG_NAME} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gmock GTest::gtest_main)
   target_compile_definitions(${ARG_NAME} PRIVATE
-    POSEDB_TESTDATA_DIR="${POSEDB_TESTDATA_DIR}"
     POSEDB_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
     POSEDB_BINARY="$<TARGET_FILE:posedb>")
   add_dependencies(${ARG_NAME} posedb)

@@ -23,7 +23,7 @@ trap 'rm -rf "$work"' EXIT
 # Seeds: the first byte of a mesh seed selects the format hint (see fuzz_mesh_parse.cc).
 mkdir -p "$work/mesh" "$work/http" "$work/frame"
 cp "$root"/fuzz/seeds/frames/*.{png,jpg,pgm,ppm} "$work/frame/"
-meshes="$root/../shared/testdata/meshes"
+meshes="$root/tests/data/meshes"
 i=0
 for pair in "0:debian-cgal-data/sphere.stl" "0:debian-openscad-testdata/stl/toomanyvertices.stl" \
             "1:debian-assimp-testmodels/OBJ/box.obj" "2:debian-assimp-testmodels/PLY/cube.ply" \
@@ -31,7 +31,7 @@ for pair in "0:debian-cgal-data/sphere.stl" "0:debian-openscad-testdata/stl/toom
             "5:debian-assimp-testmodels/glTF2/BoxTextured-glTF-Binary/BoxTextured.glb" \
             "6:3mf-consortium-samples/core_box.3mf" "6:3mf-consortium-samples/MUSTPASS_Components.3mf"; do
   hint="${pair%%:*}" file="$meshes/${pair#*:}"
-  [[ -f "$file" ]] || continue
+  [[ -f "$file" ]] || { echo "missing fuzz seed $file" >&2; exit 1; }
   { printf "\\x$(printf %02x "$hint")"; head -c 20000 "$file"; } > "$work/mesh/seed$((i++))"
 done
 printf 'GET /v1/models?limit=5 HTTP/1.1\r\nHost: x\r\n\r\n' > "$work/http/get"

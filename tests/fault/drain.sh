@@ -16,7 +16,7 @@ trap 'touch "$dir/stop"; for p in "${client_pids[@]}"; do kill "$p" 2>/dev/null 
       [[ -z "$pid" ]] || kill -9 "$pid" 2>/dev/null || true
       [[ -n "${KEEP:-}" ]] || rm -rf "$dir"' EXIT
 db="$dir/posedb.sqlite"
-meshes="$root/../shared/testdata/meshes"
+meshes="$root/tests/data/meshes"
 bracket="$root/tests/data/lbracket.stl"
 # Past the grace period a job stops at its next progress point, and index builds in flight
 # finish: seconds on this loaded 2-core machine (at most 3.1 s seen with --grace-s 0).
@@ -133,10 +133,10 @@ drain_under_load() {
 # Several pose jobs queued before the first start.
 : > "$dir/acked"
 start_server "$db" --workers 0
-for f in trimesh-models/cycloidal.ply odedstein-meshes/hammer.obj trimesh-models/ADIS16480.STL \
-         ycb-scanned/YcbMustardBottle.obj ycb-scanned/YcbFoamBrick.obj \
-         debian-cgal-data/diplodocus.off; do
-  [[ -f "$meshes/$f" ]] || continue
+for f in odedstein-meshes/hammer.obj ycb-scanned/YcbPowerDrill.obj \
+         3mf-consortium-samples/core_heartgears.3mf debian-prusaslicer-shapes/M3x10_screw.stl \
+         prusa-i3-mk3s/x-end-idler.stl diy8bit-openbeam/CardGuide.stl; do
+  [[ -f "$meshes/$f" ]] || { echo "missing test mesh $meshes/$f"; exit 1; }
   id="$(upload "slow" "$meshes/$f" "&format=${f##*.}")"
   [[ -n "$id" ]] && echo "$id" >> "$dir/acked"
 done

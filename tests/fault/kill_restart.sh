@@ -10,7 +10,7 @@ trap 'kill -9 "$pid" 2>/dev/null || true; [[ -n "${KEEP:-}" ]] || rm -rf "$dir"'
 db="$dir/posedb.sqlite"
 parts=("$root/tests/data/lbracket.stl")
 for extra in openbuilds-generated/corner_bracket.stl prusa-i3-mk3s/endstop-block.stl; do
-  [[ -f "$root/../shared/testdata/meshes/$extra" ]] && parts+=("$root/../shared/testdata/meshes/$extra")
+  parts+=("$root/tests/data/meshes/$extra")
 done
 : > "$dir/acked"
 integrity_ok=0

@@ -20,10 +20,8 @@ trap cleanup EXIT
 db="$dir/posedb.sqlite"
 answers="$dir/answers"
 : > "$answers"
-meshes="$root/../shared/testdata/meshes"
-slow="$meshes/trimesh-models/cycloidal.ply"
-[[ -f "$slow" ]] || slow="$meshes/odedstein-meshes/hammer.obj"
-[[ -f "$slow" ]] || { echo "no slow mesh under $meshes"; exit 1; }
+slow="$root/tests/data/meshes/odedstein-meshes/hammer.obj"
+[[ -f "$slow" ]] || { echo "missing test mesh $slow"; exit 1; }
 
 SERVER_LOG="$dir/a.log" start_server "$db" --workers 1 --lease-s 2
 pid_a=$pid base_a=$base

@@ -33,7 +33,7 @@ using testing::Box;
 using testing::EncodeAsciiStl;
 using testing::EncodeBinaryStl;
 using testing::ReadFileBytes;
-using testing::SharedMesh;
+using testing::CorpusMesh;
 using testing::TempDir;
 
 LoadOptions BesideFile() {
@@ -43,7 +43,7 @@ LoadOptions BesideFile() {
 }
 
 core::Result<LoadedMesh> LoadShared(std::string_view path, LoadOptions options = BesideFile()) {
-  return ReadMeshFile(SharedMesh(path), std::move(options));
+  return ReadMeshFile(CorpusMesh(path), std::move(options));
 }
 
 core::Result<LoadedMesh> LoadBytes(std::string_view bytes, std::string hint = "") {
@@ -189,7 +189,7 @@ TEST(MeshIoTest, DetectsTheFormatFromTheContent) {
       {"converted-formats/lbracket.obj", "obj"}, {"converted-formats/lbracket.glb", "glb"},
       {"converted-formats/lbracket.3mf", "3mf"}, {"debian-cgal-data/corner.off", "off"}};
   for (const auto& [path, format] : files) {
-    const std::string bytes = ReadFileBytes(SharedMesh(path));
+    const std::string bytes = ReadFileBytes(CorpusMesh(path));
     for (const char* hint : {"", "xyz", "stl", "obj", "ply", "3mf", "glb"}) {
       SCOPED_TRACE(path + " hinted '" + hint + "'");
       const auto loaded = LoadBytes(bytes, hint);
@@ -339,7 +339,6 @@ TEST(MeshIoTest, EachBadFileGetsItsOwnReason) {
       {"trimesh-models/emptyIO/ply_empty_header.ply", kInvalid, "no_triangles"},
       {"trimesh-models/emptyIO/obj_wireframe.obj", kInvalid, "no_triangles"},
       {"debian-assimp-testmodels/PLY/points.ply", kInvalid, "no_triangles"},
-      {"debian-assimp-testmodels/PLY/pond.0.ply", kInvalid, "no_triangles"},
       {"debian-assimp-testmodels/OBJ/point_cloud.obj", kInvalid, "no_triangles"},
       {"debian-assimp-testmodels/OBJ/testline.obj", kInvalid, "no_triangles"},
       {"debian-assimp-testmodels/glTF2/TestNoRootNode/SceneWithoutNodes.gltf", kInvalid,
@@ -375,6 +374,24 @@ TEST(MeshIoTest, EachBadFileGetsItsOwnReason) {
     EXPECT_FALSE(loaded.status().message().empty());
     EXPECT_EQ(loaded.status().message().find('\n'), std::string::npos);
   }
+}
+
+// The corpus's debian-assimp-testmodels/PLY/pond.0.ply (2 MB, not kept in tests/data): a binary
+// point cloud without faces, cut short by 69 bytes. The same shape, made here.
+TEST(MeshIoTest, TruncatedBinaryPointCloudHasNoTriangles) {
+  const int kVertices = 1000;
+  std::string ply =
+      "ply\nformat binary_little_endian 1.0\nelement vertex " + std::to_string(kVertices) +
+      "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  for (int i = 0; i < kVertices * 3; ++i) {
+    const float coordinate = static_cast<float>(i % 97) * 0.5f;
+    ply.append(reinterpret_cast<const char*>(&coordinate), sizeof coordinate);
+  }
+  ply.resize(ply.size() - 69);
+  const auto loaded = LoadBytes(ply, "ply");
+  ASSERT_FALSE(loaded.ok());
+  EXPECT_EQ(loaded.status().code(), StatusCode::kInvalidArgument) << loaded.status();
+  EXPECT_EQ(loaded.status().reason(), "no_triangles") << loaded.status();
 }
 
 TEST(MeshIoTest, WhitespaceIsAnEmptyFile) {
@@ -444,7 +461,7 @@ TEST(MeshIoTest, RandomBytesAreAnUnsupportedFormat) {
 }
 
 TEST(MeshIoTest, LimitsGiveTooLarge) {
-  const std::string nut = ReadFileBytes(SharedMesh("debian-prusaslicer-shapes/M3_hex_nut.stl"));
+  const std::string nut = ReadFileBytes(CorpusMesh("debian-prusaslicer-shapes/M3_hex_nut.stl"));
   LoadOptions few_bytes;
   few_bytes.max_bytes = 1000;
   LoadOptions few_triangles;
@@ -463,7 +480,7 @@ TEST(MeshIoTest, LimitsGiveTooLarge) {
   const auto huge = ReadMeshFromMemory(EncodeBinaryStl(Box(20000, 1, 1)), metres);
   ASSERT_FALSE(huge.ok());
   EXPECT_EQ(huge.status().reason(), "too_large");
-  const auto file = ReadMeshFile(SharedMesh("debian-prusaslicer-shapes/M3_hex_nut.stl"), few_bytes);
+  const auto file = ReadMeshFile(CorpusMesh("debian-prusaslicer-shapes/M3_hex_nut.stl"), few_bytes);
   ASSERT_FALSE(file.ok());
   EXPECT_EQ(file.status().reason(), "too_large");
 }
@@ -520,7 +537,7 @@ TEST(MeshIoTest, ObjMtllibNeverOpensAFileOutsideItsDirectory) {
 }
 
 TEST(MeshIoTest, GltfBuffersOpenOnlyBesideTheFile) {
-  const std::string source = SharedMesh("debian-assimp-testmodels/glTF2/BoxTextured-glTF");
+  const std::string source = CorpusMesh("debian-assimp-testmodels/glTF2/BoxTextured-glTF");
   const std::string gltf = ReadFileBytes(source + "/BoxTextured.gltf");
   const std::string bin = ReadFileBytes(source + "/BoxTextured0.bin");
   TempDir here, elsewhere;
@@ -579,7 +596,7 @@ TEST(MeshIoTest, AgreesWithTheManifest) {
     SCOPED_TRACE(row.path);
     LoadOptions options = BesideFile();
     options.orientation = Orientation::kAsInFile;
-    const auto loaded = ReadMeshFile(testing::SharedTestdataDir() + "/" + row.path, options);
+    const auto loaded = ReadMeshFile(testing::MeshCorpusDir() + "/" + row.path, options);
     // Files without faces, and flat ones (the manifest has no hull for them), are refused.
     if (row.triangles == 0) {
       EXPECT_EQ(loaded.status().reason(), "no_triangles");
@@ -606,7 +623,7 @@ TEST(MeshIoTest, AgreesWithTheManifest) {
     EXPECT_EQ(r.oriented, row.oriented == "yes");
     ++checked;
   }
-  EXPECT_GE(checked, 170);
+  EXPECT_GE(checked, 120);
   EXPECT_EQ(refused, 8);
 }
 
@@ -616,13 +633,13 @@ TEST(MeshIoTest, EveryClosedManifestMeshLoadsOutward) {
     if (row.assimp != "ok" || row.status != "OK" || row.closed != "yes") continue;
     ++checked;
     SCOPED_TRACE(row.path);
-    const auto loaded = ReadMeshFile(testing::SharedTestdataDir() + "/" + row.path, BesideFile());
+    const auto loaded = ReadMeshFile(testing::MeshCorpusDir() + "/" + row.path, BesideFile());
     ASSERT_TRUE(loaded.ok()) << loaded.status();
     EXPECT_TRUE(loaded->report.watertight);
     EXPECT_EQ(loaded->report.misoriented_edges, 0);
     EXPECT_GT(SignedVolume(loaded->mesh), 0);
   }
-  EXPECT_GE(checked, 135);
+  EXPECT_GE(checked, 98);
 }
 
 TEST(MeshIoTest, EveryFileAssimpRejectsGetsADocumentedError) {
@@ -635,12 +652,12 @@ TEST(MeshIoTest, EveryFileAssimpRejectsGetsADocumentedError) {
   for (const testing::ManifestRow& row : testing::ReadManifest()) {
     if (row.assimp != "fail" || sandbox_only.count(row.path)) continue;
     SCOPED_TRACE(row.path);
-    const auto loaded = ReadMeshFile(testing::SharedTestdataDir() + "/" + row.path, BesideFile());
+    const auto loaded = ReadMeshFile(testing::MeshCorpusDir() + "/" + row.path, BesideFile());
     ASSERT_FALSE(loaded.ok());
     EXPECT_TRUE(DocumentedReasons().count(loaded.status().reason())) << loaded.status();
     ++checked;
   }
-  EXPECT_GE(checked, 33);
+  EXPECT_GE(checked, 32);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -653,7 +670,7 @@ TEST(MeshIoTest, ConcurrentLoadsGiveTheSameMeshes) {
   std::vector<std::string> bytes;
   std::vector<LoadedMesh> expected;
   for (const std::string& path : paths) {
-    bytes.push_back(ReadFileBytes(SharedMesh(path)));
+    bytes.push_back(ReadFileBytes(CorpusMesh(path)));
     auto loaded = LoadShared(path);
     ASSERT_TRUE(loaded.ok()) << loaded.status();
     expected.push_back(*loaded);

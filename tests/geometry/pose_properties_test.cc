@@ -96,12 +96,12 @@ INSTANTIATE_TEST_SUITE_P(Shapes, GeneratedShapePropertiesTest,
                          ::testing::ValuesIn(GeneratedShapes()),
                          [](const auto& info) { return info.param.name; });
 
-// Every mesh of the shared test set that loads must give poses with the same properties.
-TEST(SharedMeshPropertiesTest, EveryLoadableMeshGivesConsistentPoses) {
+// Every mesh of the corpus (tests/data/meshes) that loads must give poses with the same properties.
+TEST(CorpusMeshPropertiesTest, EveryLoadableMeshGivesConsistentPoses) {
   int analysed = 0, poincare_ok = 0;
   for (const testing::ManifestRow& row : testing::ReadManifest()) {
     if (row.assimp != "ok" || row.status != "OK" || row.hull_vertices < 4) continue;
-    const std::string path = testing::SharedTestdataDir() + "/" + row.path;
+    const std::string path = testing::MeshCorpusDir() + "/" + row.path;
     LoadOptions options;
     const auto loaded = ReadMeshFile(path, options);
     if (!loaded.ok()) {
@@ -115,7 +115,7 @@ TEST(SharedMeshPropertiesTest, EveryLoadableMeshGivesConsistentPoses) {
     ++analysed;
     poincare_ok += analysis->poses.equilibria.PoincareHopfHolds() ? 1 : 0;
   }
-  EXPECT_GT(analysed, 120);
+  EXPECT_GE(analysed, 110);
   // Degenerate equilibria (a COM exactly above an edge) can break the count on real parts;
   // they must stay rare.
   EXPECT_GE(poincare_ok, analysed * 9 / 10);

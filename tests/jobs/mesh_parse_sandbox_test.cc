@@ -26,7 +26,7 @@ using core::StatusCode;
 using geometry::LoadedMesh;
 using geometry::LoadOptions;
 using testing::ReadFileBytes;
-using testing::SharedMesh;
+using testing::CorpusMesh;
 
 SandboxOptions Launch(SandboxLaunch launch) {
   SandboxOptions sandbox;
@@ -103,7 +103,7 @@ TEST(MeshParseSandboxTest, FilesThatCrashAssimpFailCleanly) {
   for (SandboxLaunch launch : kLaunches) {
     for (const std::string& path : crashing) {
       SCOPED_TRACE(path + " by " + Name(launch));
-      const std::string bytes = ReadFileBytes(testing::SharedTestdataDir() + "/" + path);
+      const std::string bytes = ReadFileBytes(testing::MeshCorpusDir() + "/" + path);
       const auto loaded = LoadMeshIsolated(bytes, Hinted(path), Launch(launch));
       ASSERT_FALSE(loaded.ok());
       EXPECT_EQ(loaded.status().code(), StatusCode::kInvalidArgument);
@@ -114,7 +114,7 @@ TEST(MeshParseSandboxTest, FilesThatCrashAssimpFailCleanly) {
     }
     for (const std::string& path : fragile) {
       SCOPED_TRACE(path + " by " + Name(launch));
-      const std::string bytes = ReadFileBytes(testing::SharedTestdataDir() + "/" + path);
+      const std::string bytes = ReadFileBytes(testing::MeshCorpusDir() + "/" + path);
       const auto loaded = LoadMeshIsolated(bytes, Hinted(path), Launch(launch));
       ASSERT_FALSE(loaded.ok());
       EXPECT_TRUE(clean.count(loaded.status().reason())) << loaded.status();
@@ -127,7 +127,7 @@ TEST(MeshParseSandboxTest, GivesTheSameMeshAsInProcess) {
   for (const std::string& path : std::vector<std::string>{
            "debian-prusaslicer-shapes/M3x10_screw.stl", "converted-formats/lbracket.3mf",
            "debian-cgal-data/beam.off", "trimesh-models/idler_riser.STL"}) {
-    const std::string bytes = ReadFileBytes(SharedMesh(path));
+    const std::string bytes = ReadFileBytes(CorpusMesh(path));
     const auto expected = geometry::ReadMeshFromMemory(bytes, Hinted(path));
     ASSERT_TRUE(expected.ok()) << expected.status();
     for (SandboxLaunch launch : kLaunches) {
@@ -148,7 +148,7 @@ TEST(MeshParseSandboxTest, PassesTheParsersErrorsThroughUnchanged) {
       {"debian-assimp-testmodels/STL/triangle.stl", "zero_volume"},
       {"debian-assimp-testmodels/invalid/empty.obj", "empty_file"}};
   for (const auto& [path, reason] : cases) {
-    const std::string bytes = ReadFileBytes(SharedMesh(path));
+    const std::string bytes = ReadFileBytes(CorpusMesh(path));
     const auto expected = geometry::ReadMeshFromMemory(bytes, Hinted(path));
     for (SandboxLaunch launch : kLaunches) {
       SCOPED_TRACE(path + " by " + Name(launch));
@@ -163,7 +163,7 @@ TEST(MeshParseSandboxTest, PassesTheParsersErrorsThroughUnchanged) {
 TEST(MeshParseSandboxTest, FilesBesideTheMeshAreReadable) {
   // The child works in an empty directory; the base directory still reaches the .bin.
   const std::string gltf =
-      SharedMesh("debian-assimp-testmodels/glTF2/BoxTextured-glTF/BoxTextured.gltf");
+      CorpusMesh("debian-assimp-testmodels/glTF2/BoxTextured-glTF/BoxTextured.gltf");
   LoadOptions options;
   options.format_hint = "gltf";
   options.external_files = geometry::ExternalFiles::kAllowBesideFile;
@@ -233,7 +233,7 @@ TEST(MeshParseSandboxTest, FourThreadsLoadAtOnce) {
   std::vector<std::string> bytes;
   std::vector<LoadedMesh> expected;
   for (const std::string& path : paths) {
-    bytes.push_back(ReadFileBytes(SharedMesh(path)));
+    bytes.push_back(ReadFileBytes(CorpusMesh(path)));
     auto loaded = geometry::ReadMeshFromMemory(bytes.back(), Hinted(path));
     ASSERT_TRUE(loaded.ok()) << loaded.status();
     expected.push_back(*loaded);
@@ -332,7 +332,7 @@ TEST(MeshParseSandboxTest, LeavesNoFileDescriptorsOrDirectoriesBehind) {
   const std::string saved = old_tmpdir != nullptr ? old_tmpdir : "";
   ::setenv("TMPDIR", scratch.path().c_str(), 1);
   const int fds_before = OpenFileDescriptors();
-  const std::string bytes = ReadFileBytes(SharedMesh("converted-formats/lbracket.ply"));
+  const std::string bytes = ReadFileBytes(CorpusMesh("converted-formats/lbracket.ply"));
   for (SandboxLaunch launch : kLaunches) {
     EXPECT_TRUE(LoadMeshIsolated(bytes, Hinted("x.ply"), Launch(launch)).ok());
     SandboxOptions tiny = Launch(launch);
@@ -377,7 +377,7 @@ TEST(MeshParseSandboxTest, StreamedVerticesComeOnceAndAreTheMeshes) {
 }
 
 TEST(MeshParseSandboxTest, AFailedLoadStreamsNoVertices) {
-  const std::string flat = ReadFileBytes(SharedMesh("debian-assimp-testmodels/STL/triangle.stl"));
+  const std::string flat = ReadFileBytes(CorpusMesh("debian-assimp-testmodels/STL/triangle.stl"));
   for (SandboxLaunch launch : kLaunches) {
     SCOPED_TRACE(Name(launch));
     LoadOptions options = Hinted("x.stl");

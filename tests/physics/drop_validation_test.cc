@@ -170,7 +170,7 @@ TEST(DropValidationTest, WasherAndLongProfileBothSettleInComputedPoses) {
 
 TEST(DropValidationTest, RealLBracketMeshHasNoTypeTwoErrors) {
   auto loaded =
-      geometry::ReadMeshFile(posedb::testing::SharedMesh("diy8bit-openbeam/lbracket.stl"), {});
+      geometry::ReadMeshFile(posedb::testing::CorpusMesh("diy8bit-openbeam/lbracket.stl"), {});
   ASSERT_TRUE(loaded.ok()) << loaded.status();
   auto part = geometry::AnalyzePart(std::move(*loaded), {});
   ASSERT_TRUE(part.ok()) << part.status();

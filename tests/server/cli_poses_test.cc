@@ -139,9 +139,9 @@ TEST(CliPosesTest, ReadsAMeshFromANamedPipe) {
 }
 
 TEST(CliPosesTest, ParserCrashIsAnErrorLineNotACrash) {
-  // Debian's assimp 5.2.5 segfaults on this valid 3MF file (../shared/testdata/README.md).
+  // Debian's assimp 5.2.5 segfaults on this valid 3MF file (tests/data/README.md).
   const std::string crasher =
-      testing::SharedMesh("3mf-consortium-samples/MUSTPASS_PartsRelationships.3mf");
+      testing::CorpusMesh("3mf-consortium-samples/MUSTPASS_PartsRelationships.3mf");
   const auto run = RunCommand({PosedbBinary(), "poses", crasher});
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_EQ(LineCount(run.err), 1) << run.err;

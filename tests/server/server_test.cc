@@ -270,7 +270,7 @@ TEST_F(ServerTest, BadInputsGetTheirStatusAndLoseNothing) {
                 "'kind'");
   // A file that crashes Debian's assimp 5.2.5: contained in the parser's child process.
   const std::string crasher = testing::ReadFileBytes(
-      testing::SharedMesh("3mf-consortium-samples/MUSTPASS_PartsRelationships.3mf"));
+      testing::CorpusMesh("3mf-consortium-samples/MUSTPASS_PartsRelationships.3mf"));
   ExpectProblem(client_->Post("/v1/models?format=3mf", crasher, "application/octet-stream"), 422,
                 "crashed");
   auto health = client_->Get("/healthz");

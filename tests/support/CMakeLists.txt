@@ -5,6 +5,5 @@ target_include_directories(posedb_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(posedb_test_support PUBLIC posedb::geometry posedb::core
                       nlohmann_json::nlohmann_json PRIVATE PkgConfig::HTTPLIB)
 target_compile_definitions(posedb_test_support PRIVATE
-  POSEDB_TESTDATA_DIR="${POSEDB_TESTDATA_DIR}"
   POSEDB_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
   POSEDB_BINARY="$<TARGET_FILE:posedb>")

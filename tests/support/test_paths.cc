@@ -27,10 +27,10 @@ int ParseCount(const std::string& text) {
 
 }  // namespace
 
-std::string SharedTestdataDir() { return POSEDB_TESTDATA_DIR; }
+std::string MeshCorpusDir() { return POSEDB_TEST_DATA_DIR; }
 
-std::string SharedMesh(std::string_view relative_path) {
-  return SharedTestdataDir() + "/meshes/" + std::string(relative_path);
+std::string CorpusMesh(std::string_view relative_path) {
+  return MeshCorpusDir() + "/meshes/" + std::string(relative_path);
 }
 
 std::string TestDataFile(std::string_view name) {
@@ -66,14 +66,14 @@ TempDir::~TempDir() {
 }
 
 std::vector<ManifestRow> ReadManifest() {
-  std::ifstream in(SharedTestdataDir() + "/manifest.tsv");
-  if (!in) throw std::runtime_error("manifest.tsv not found under " + SharedTestdataDir());
+  std::ifstream in(MeshCorpusDir() + "/manifest.tsv");
+  if (!in) throw std::runtime_error("manifest.tsv not found under " + MeshCorpusDir());
   std::vector<ManifestRow> rows;
   std::string line;
   std::getline(in, line);  // header
   while (std::getline(in, line)) {
     const std::vector<std::string> f = SplitTabs(line);
-    if (f.size() < 19) continue;
+    if (f.size() < 21) throw std::runtime_error("manifest.tsv: short row: " + line);
     ManifestRow row;
     row.path = f[0];
     row.group = f[1];
@@ -93,6 +93,8 @@ std::vector<ManifestRow> ReadManifest() {
     row.volume = f[16].empty() ? 0.0 : std::strtod(f[16].c_str(), nullptr);
     row.assimp = f[17];
     row.purpose = f[18];
+    row.source = f[19];
+    row.licence = f[20];
     rows.push_back(std::move(row));
   }
   return rows;

@@ -8,9 +8,9 @@
 namespace posedb::testing {
 
 // ../shared/testdata (the curated third-party meshes and manifest.tsv).
-std::string SharedTestdataDir();
-// A file under ../shared/testdata/meshes, e.g. SharedMesh("debian-cgal-data/corner.off").
-std::string SharedMesh(std::string_view relative_path);
+std::string MeshCorpusDir();
+// A file under ../shared/testdata/meshes, e.g. CorpusMesh("debian-cgal-data/corner.off").
+std::string CorpusMesh(std::string_view relative_path);
 // A file under tests/data.
 std::string TestDataFile(std::string_view name);
 // The built posedb executable.
@@ -33,7 +33,7 @@ class TempDir {
   std::string path_;
 };
 
-// One row of ../shared/testdata/manifest.tsv: the expected facts about one file.
+// One row of tests/data/manifest.tsv: the expected facts about one file.
 struct ManifestRow {
   std::string path;   // relative to the testdata folder: "meshes/..."
   std::string group;
@@ -53,6 +53,8 @@ struct ManifestRow {
   double volume = 0;
   std::string assimp;    // "ok", "fail", "CRASH(-11)", ...
   std::string purpose;
+  std::string source;
+  std::string licence;
 };
 
 std::vector<ManifestRow> ReadManifest();
