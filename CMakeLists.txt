@@ -26,9 +26,9 @@ if(POSEDB_WERROR)
   add_compile_options(-Werror)
 endif()
 
-# Third-party libraries, all from Debian's packages (../shared/DEBIAN-PACKAGES.md). They are
+# Third-party libraries, all from Debian's packages (docs/DEBIAN-PACKAGES.md). They are
 # found here, once, so that every layer's target can name them; each is linked PRIVATE by the
-# one layer that owns it (STYLE.md rule 3).
+# one layer that owns it (docs/STYLE.md rule 3).
 find_package(PkgConfig REQUIRED)
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -45,7 +45,7 @@ pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet-float64)
 
 include(cmake/PosedbLibrary.cmake)
 
-# Layers, lowest first (DESIGN.md section 4): each folder is one library target.
+# Layers, lowest first (docs/DESIGN.md section 4): each folder is one library target.
 add_subdirectory(core)
 add_subdirectory(geometry)
 foreach(layer render physics vision storage)

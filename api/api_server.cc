@@ -7,8 +7,8 @@
 #include <optional>
 #include <set>
 
-#include "api/httplib_include.h"
 #include <nlohmann/json.hpp>
+#include "api/httplib_include.h"
 
 #include "api/http_util.h"
 #include "api/match_service.h"
@@ -110,8 +110,9 @@ class ApiServer::Impl {
       }
       POSEDB_LOG(Error) << "error " << id << " in " << req.method << " " << req.path << ": "
                         << what;
-      Problem problem = MakeProblem(500, "internal", "an internal error occurred; quote error id " +
-                                                         id + " when reporting it");
+      Problem problem =
+          MakeProblem(500, "internal",
+                      "an internal error occurred; quote error id " + id + " when reporting it");
       problem.extra["error_id"] = id;
       ReplyProblem(res, problem);
     });
@@ -121,7 +122,8 @@ class ApiServer::Impl {
       RequestScope& scope = CurrentRequest();
       const bool screened = scope.start != std::chrono::steady_clock::time_point{};
       const double seconds =
-          screened ? std::chrono::duration<double>(std::chrono::steady_clock::now() - scope.start).count()
+          screened ? std::chrono::duration<double>(std::chrono::steady_clock::now() - scope.start)
+                         .count()
                    : 0.0;
       metrics_.ObserveRequest(screened ? scope.route : "unparsed", req.method, res.status, seconds);
       POSEDB_LOG(Info) << LogSafe(req.method) << " " << LogSafe(req.path) << " " << res.status
@@ -179,8 +181,10 @@ class ApiServer::Impl {
       ReplyProblem(res, MakeProblem(status, reason, std::move(detail)));
       return false;
     };
-    if (req.target.size() > 4096) return refuse(414, "uri_too_long", "the request target is too long");
-    if (req.headers.size() > 64) return refuse(431, "too_many_headers", "more than 64 header fields");
+    if (req.target.size() > 4096)
+      return refuse(414, "uri_too_long", "the request target is too long");
+    if (req.headers.size() > 64)
+      return refuse(431, "too_many_headers", "more than 64 header fields");
     for (const auto& [name, value] : req.headers) {
       if (name.size() + value.size() > 8192) {
         return refuse(431, "header_too_large", "header " + name + " is too large");
@@ -189,8 +193,8 @@ class ApiServer::Impl {
     if (auto framing = CheckFraming(req)) {
       return refuse(framing->status, framing->reason, std::move(framing->detail));
     }
-    static const std::set<std::string> kMethods = {"GET", "HEAD", "POST", "PUT", "DELETE",
-                                                   "OPTIONS"};
+    static const std::set<std::string> kMethods = {"GET", "HEAD",   "POST",
+                                                   "PUT", "DELETE", "OPTIONS"};
     if (!kMethods.count(req.method)) {
       return refuse(405, "method_not_allowed", req.method + " is not a method this API knows");
     }
@@ -256,16 +260,17 @@ class ApiServer::Impl {
                                     "a request that changes data, authenticated by the " +
                                         std::string(kKeyCookie) +
                                         " cookie, must come from this server's own pages, not "
-                                        "from " + LogSafe(req.get_header_value("Origin"))));
+                                        "from " +
+                                        LogSafe(req.get_header_value("Origin"))));
       return false;
     }
     const Role needed = RequiredRole(req);
     if (principal->role < needed) {
-      ReplyProblem(res, MakeProblem(403, "forbidden",
-                                    "a " + std::string(RoleName(principal->role)) +
-                                        " key may not " + req.method + " " + req.path +
-                                        "; it needs the " + std::string(RoleName(needed)) +
-                                        " role"));
+      ReplyProblem(res,
+                   MakeProblem(403, "forbidden",
+                               "a " + std::string(RoleName(principal->role)) + " key may not " +
+                                   req.method + " " + req.path + "; it needs the " +
+                                   std::string(RoleName(needed)) + " role"));
       return false;
     }
     int retry_after_s = 1;
@@ -307,7 +312,8 @@ class ApiServer::Impl {
   // Cameras read and match; engineers change data; admins manage keys.
   static Role RequiredRole(const Request& req) {
     if (req.path.starts_with("/v1/keys")) return Role::kAdmin;
-    if (req.method == "GET" || req.method == "HEAD" || req.method == "OPTIONS") return Role::kCamera;
+    if (req.method == "GET" || req.method == "HEAD" || req.method == "OPTIONS")
+      return Role::kCamera;
     if (req.method == "POST" && req.path == "/v1/match") return Role::kCamera;
     return Role::kEngineer;
   }
@@ -321,8 +327,8 @@ class ApiServer::Impl {
 };
 
 ApiServer::ApiServer(storage::Store& store, ApiOptions options, ApiHooks hooks)
-    : options_(options), impl_(std::make_unique<Impl>(store, std::move(options), std::move(hooks),
-                                                      metrics_)) {}
+    : options_(options),
+      impl_(std::make_unique<Impl>(store, std::move(options), std::move(hooks), metrics_)) {}
 
 ApiServer::~ApiServer() = default;
 

@@ -12,14 +12,14 @@
 #include "jobs/mesh_parse_sandbox.h"
 #include "storage/store.h"
 
-// The HTTP API of DESIGN.md section 5 on cpp-httplib: routes, problem+json errors, limits,
+// The HTTP API of docs/DESIGN.md section 5 on cpp-httplib: routes, problem+json errors, limits,
 // metrics and request logging. The contract is openapi.yaml at the repository root.
 namespace posedb::api {
 
 struct ApiOptions {
   std::string bind = "127.0.0.1";
-  int port = 8080;              // 0: any free port (see ApiServer::port)
-  int threads = 64;             // one per open connection; keep-alive connections hold one
+  int port = 8080;                   // 0: any free port (see ApiServer::port)
+  int threads = 64;                  // one per open connection; keep-alive connections hold one
   int max_waiting_connections = 16;  // beyond threads + these, connections get 503 at once
   int listen_backlog = 1024;
   std::size_t max_upload_bytes = std::size_t{256} << 20;
@@ -33,8 +33,8 @@ struct ApiOptions {
 
 // What the server around the API provides.
 struct ApiHooks {
-  std::function<void()> job_queued;  // wake a worker
-  std::function<int()> busy_workers; // for /healthz and /metrics
+  std::function<void()> job_queued;   // wake a worker
+  std::function<int()> busy_workers;  // for /healthz and /metrics
   int workers = 0;
 };
 

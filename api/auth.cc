@@ -28,9 +28,12 @@ core::Status Unauthenticated(std::string detail) {
 
 std::string_view RoleName(Role role) {
   switch (role) {
-    case Role::kCamera: return "camera";
-    case Role::kEngineer: return "engineer";
-    case Role::kAdmin: return "admin";
+    case Role::kCamera:
+      return "camera";
+    case Role::kEngineer:
+      return "engineer";
+    case Role::kAdmin:
+      return "admin";
   }
   return "camera";
 }
@@ -39,8 +42,8 @@ core::Result<Role> ParseRole(std::string_view name) {
   if (name == "camera") return Role::kCamera;
   if (name == "engineer") return Role::kEngineer;
   if (name == "admin") return Role::kAdmin;
-  return core::InvalidArgumentError("role", "role must be admin, engineer or camera, not '" +
-                                                std::string(name) + "'");
+  return core::InvalidArgumentError(
+      "role", "role must be admin, engineer or camera, not '" + std::string(name) + "'");
 }
 
 std::string GenerateApiKey() {
@@ -103,7 +106,7 @@ core::Result<Principal> Authenticator::AuthenticateKey(std::string_view key) {
     auto it = known_.find(sha);
     if (it != known_.end()) return it->second;
   }
-  // No lock across the database read (STYLE.md rule 16).
+  // No lock across the database read (docs/STYLE.md rule 16).
   const auto record = store_.FindApiKey(sha);
   if (!record.ok()) {
     if (record.status().code() == core::StatusCode::kNotFound) {
@@ -121,9 +124,12 @@ core::Result<Principal> Authenticator::AuthenticateKey(std::string_view key) {
 
 double Authenticator::RateOf(Role role) const {
   switch (role) {
-    case Role::kCamera: return options_.camera_rate;
-    case Role::kEngineer: return options_.engineer_rate;
-    case Role::kAdmin: return options_.admin_rate;
+    case Role::kCamera:
+      return options_.camera_rate;
+    case Role::kEngineer:
+      return options_.engineer_rate;
+    case Role::kAdmin:
+      return options_.admin_rate;
   }
   return options_.engineer_rate;
 }

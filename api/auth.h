@@ -10,7 +10,7 @@
 #include "core/result.h"
 #include "storage/store.h"
 
-// Who may do what (DESIGN.md section 1 users): API keys sent as "Authorization: Bearer" (or,
+// Who may do what (docs/DESIGN.md section 1 users): API keys sent as "Authorization: Bearer" (or,
 // by the dashboard, as the cookie kKeyCookie), stored as SHA-256, with roles, and per-key rate
 // limits. Thread-safe.
 namespace posedb::api {
@@ -72,8 +72,8 @@ class Authenticator {
   storage::Store& store_;
   const AuthOptions options_;
   std::mutex mu_;
-  std::map<std::string, Principal> known_;  // GUARDED_BY(mu_): key sha256 -> principal
-  std::map<std::string, Bucket> buckets_;   // GUARDED_BY(mu_): key id -> bucket
+  std::map<std::string, Principal> known_;              // GUARDED_BY(mu_): key sha256 -> principal
+  std::map<std::string, Bucket> buckets_;               // GUARDED_BY(mu_): key id -> bucket
   std::chrono::steady_clock::time_point known_loaded_;  // GUARDED_BY(mu_)
 };
 

@@ -8,7 +8,7 @@
 #include "storage/records.h"
 #include "vision/camera.h"
 
-// Camera calibrations as JSON (DESIGN.md section 5): {"mm_per_px", "origin_px": [u, v]} or
+// Camera calibrations as JSON (docs/DESIGN.md section 5): {"mm_per_px", "origin_px": [u, v]} or
 // {"homography": [[3x3]]} (image pixel to table mm) or {"points": [{"px": [u, v], "mm": [x, y]},
 // ...]} (a homography is fitted), plus optional "intrinsics" {"fx", "fy", "cx", "cy"},
 // "distortion" [k1, k2, p1, p2(, k3(, k4, k5, k6))], "height_mm", "T_cam_table" [[4x4]] and

@@ -9,7 +9,7 @@
 #include "physics/drop_simulation.h"
 #include "physics/drop_statistics.h"
 
-// JSON and CSV codecs of drop tests (DESIGN.md section 5, "A drop result"): one field naming
+// JSON and CSV codecs of drop tests (docs/DESIGN.md section 5, "A drop result"): one field naming
 // for the CLI's --json, the jobs and the HTTP API.
 namespace posedb::api {
 

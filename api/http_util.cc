@@ -16,7 +16,6 @@ RequestScope& CurrentRequest() {
   return scope;
 }
 
-
 void ReplyJson(Response& res, int status, const Json& body) {
   res.status = status;
   res.set_content(JsonText(body), "application/json");
@@ -43,8 +42,9 @@ core::Result<int> IntParam(const Request& req, const std::string& name, int fall
   char* end = nullptr;
   const long value = std::strtol(text->c_str(), &end, 10);
   if (text->empty() || *end != '\0' || value < lo || value > hi) {
-    return core::InvalidArgumentError(name, "query parameter '" + name + "' must be an integer from " +
-                                                std::to_string(lo) + " to " + std::to_string(hi));
+    return core::InvalidArgumentError(name, "query parameter '" + name +
+                                                "' must be an integer from " + std::to_string(lo) +
+                                                " to " + std::to_string(hi));
   }
   return static_cast<int>(value);
 }
@@ -74,11 +74,11 @@ bool NotModified(const Request& req, Response& res, const std::string& sha256) {
   return false;
 }
 
-
 void ReplyOverloaded(httplib::Response& res) {
   CurrentRequest().route = "shed";
-  ReplyProblem(res, MakeProblem(503, "overloaded",
-                                "the server has no thread free for this connection; retry in a moment"));
+  ReplyProblem(res,
+               MakeProblem(503, "overloaded",
+                           "the server has no thread free for this connection; retry in a moment"));
   res.set_header("Retry-After", "1");
   res.set_header("Connection", "close");
 }
@@ -89,7 +89,7 @@ void DrainBody(const httplib::ContentReader& reader) {
 
 httplib::Server::Handler Wrap(std::string route_label, StatusHandler handler) {
   return [route_label = std::move(route_label), handler = std::move(handler)](const Request& req,
-                                                                            Response& res) {
+                                                                              Response& res) {
     if (ShedThisConnection()) return ReplyOverloaded(res);
     CurrentRequest().route = route_label;
     const core::Status status = handler(req, res);

@@ -5,8 +5,8 @@
 #include <optional>
 #include <string>
 
-#include "api/httplib_include.h"
 #include <nlohmann/json.hpp>
+#include "api/httplib_include.h"
 
 #include "api/auth.h"
 #include "api/problem.h"

@@ -8,7 +8,7 @@
 #include "vision/matcher.h"
 #include "vision/pose_index.h"
 
-// Match results and pose indexes as JSON (DESIGN.md section 5 shapes), shared by
+// Match results and pose indexes as JSON (docs/DESIGN.md section 5 shapes), shared by
 // POST /v1/match and `posedb match --json`.
 namespace posedb::api {
 

@@ -82,8 +82,8 @@ std::optional<MatchService::Slot> MatchService::TryAcquire(double* waited_ms) {
   // wakes only it), so a wait is bounded by the queue ahead of it, not by luck.
   Waiter waiter;
   waiters_.push_back(&waiter);
-  const bool granted = waiter.ready.wait_for(
-      lock, std::chrono::milliseconds(options_.max_wait_ms), [&] { return waiter.granted; });
+  const bool granted = waiter.ready.wait_for(lock, std::chrono::milliseconds(options_.max_wait_ms),
+                                             [&] { return waiter.granted; });
   if (waited_ms) *waited_ms = watch.ElapsedMs();
   if (!granted) {
     waiters_.erase(std::find(waiters_.begin(), waiters_.end(), &waiter));

@@ -20,7 +20,7 @@
 #include "vision/match_index.h"
 #include "vision/matcher.h"
 
-// The matching side of the server (DESIGN.md section 2 step 12): the in-memory pose index of
+// The matching side of the server (docs/DESIGN.md section 2 step 12): the in-memory pose index of
 // every ready model and a cache of the cameras, kept in step with the store by a background
 // thread, and a bounded number of concurrent matches. The match path reads only memory: it
 // never waits for the job queue or the database writer.
@@ -124,8 +124,8 @@ class MatchService {
     bool granted = false;  // GUARDED_BY(slots_mu_)
   };
   std::mutex slots_mu_;
-  int active_ = 0;                // slots held, handed-over ones included; GUARDED_BY(slots_mu_)
-  std::deque<Waiter*> waiters_;   // in arrival order; GUARDED_BY(slots_mu_)
+  int active_ = 0;               // slots held, handed-over ones included; GUARDED_BY(slots_mu_)
+  std::deque<Waiter*> waiters_;  // in arrival order; GUARDED_BY(slots_mu_)
 
   std::mutex sync_mu_;
   std::condition_variable sync_wake_;

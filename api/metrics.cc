@@ -63,13 +63,13 @@ std::string Metrics::Render(const std::vector<Gauge>& gauges) const {
     long cumulative = 0;
     for (size_t i = 0; i < Buckets().size(); ++i) {
       cumulative += h.counts[i];
-      out << "posedb_http_request_duration_seconds_bucket{route=\"" << Escape(route)
-          << "\",le=\"" << Buckets()[i] << "\"} " << cumulative << "\n";
+      out << "posedb_http_request_duration_seconds_bucket{route=\"" << Escape(route) << "\",le=\""
+          << Buckets()[i] << "\"} " << cumulative << "\n";
     }
     out << "posedb_http_request_duration_seconds_bucket{route=\"" << Escape(route)
         << "\",le=\"+Inf\"} " << h.total << "\n";
-    out << "posedb_http_request_duration_seconds_sum{route=\"" << Escape(route) << "\"} "
-        << h.sum << "\n";
+    out << "posedb_http_request_duration_seconds_sum{route=\"" << Escape(route) << "\"} " << h.sum
+        << "\n";
     out << "posedb_http_request_duration_seconds_count{route=\"" << Escape(route) << "\"} "
         << h.total << "\n";
   }
@@ -80,8 +80,7 @@ std::string Metrics::Render(const std::vector<Gauge>& gauges) const {
         << count << "\n";
   }
   for (const Gauge& gauge : gauges) {
-    out << "# HELP " << gauge.name << " " << gauge.help << "\n# TYPE " << gauge.name
-        << " gauge\n";
+    out << "# HELP " << gauge.name << " " << gauge.help << "\n# TYPE " << gauge.name << " gauge\n";
     for (const auto& [labels, value] : gauge.values) {
       out << gauge.name << (labels.empty() ? "" : "{" + labels + "}") << " " << value << "\n";
     }

@@ -34,8 +34,8 @@ class Metrics {
   };
   mutable std::mutex mu_;
   std::map<std::tuple<std::string, std::string, int>, long> requests_;  // GUARDED_BY(mu_)
-  std::map<std::string, Histogram> latency_;                              // GUARDED_BY(mu_)
-  std::map<std::pair<std::string, std::string>, long> jobs_;              // GUARDED_BY(mu_)
+  std::map<std::string, Histogram> latency_;                            // GUARDED_BY(mu_)
+  std::map<std::pair<std::string, std::string>, long> jobs_;            // GUARDED_BY(mu_)
 };
 
 }  // namespace posedb::api

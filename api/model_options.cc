@@ -31,7 +31,7 @@ core::Result<double> NumberParam(const ParamLookup& lookup, const std::string& n
 // The file formats posedb accepts by name (assimp reads more, detected from the content).
 bool KnownFormat(const std::string& format) {
   static const char* const kFormats[] = {"stl", "obj", "ply", "off", "3mf", "gltf", "glb",
-                                         "dae", "fbx", "amf", "3ds", "x3d", "x", "ifc"};
+                                         "dae", "fbx", "amf", "3ds", "x3d", "x",    "ifc"};
   for (const char* known : kFormats) {
     if (format == known) return true;
   }
@@ -52,8 +52,8 @@ core::Result<jobs::ModelOptions> ModelOptionsFromParams(const ParamLookup& looku
     for (char c : *format) lower += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     if (!lower.empty() && lower[0] == '.') lower.erase(0, 1);
     if (!KnownFormat(lower)) {
-      return core::InvalidArgumentError("unsupported_format",
-                                        "format '" + *format + "' is not a mesh format posedb reads");
+      return core::InvalidArgumentError(
+          "unsupported_format", "format '" + *format + "' is not a mesh format posedb reads");
     }
     options.load.format_hint = lower;
   }
@@ -76,7 +76,8 @@ core::Result<jobs::ModelOptions> ModelOptionsFromParams(const ParamLookup& looku
   }
   poses.max_poses = static_cast<int>(max_poses);
   const core::Status valid = geometry::ValidatePoseOptions(poses);
-  if (!valid.ok()) return BadParameter(valid.reason(), valid.message().substr(valid.reason().size() + 1));
+  if (!valid.ok())
+    return BadParameter(valid.reason(), valid.message().substr(valid.reason().size() + 1));
   return options;
 }
 
@@ -112,11 +113,13 @@ core::Result<jobs::ModelOptions> ModelOptionsFromJson(const std::string& text) {
     poses.family_tilt_deg = json.value("family_tilt_deg", poses.family_tilt_deg);
     return options;
   } catch (const nlohmann::json::exception& e) {
-    return core::DataLossError("options_json", std::string("stored options unreadable: ") + e.what());
+    return core::DataLossError("options_json",
+                               std::string("stored options unreadable: ") + e.what());
   }
 }
 
-core::Result<jobs::ModelOptions> JsonResultCodec::DecodeModelOptions(const std::string& json) const {
+core::Result<jobs::ModelOptions> JsonResultCodec::DecodeModelOptions(
+    const std::string& json) const {
   return ModelOptionsFromJson(json);
 }
 
@@ -136,7 +139,8 @@ std::string JsonResultCodec::EncodePose(const geometry::Pose& pose) const {
 
 core::Result<physics::DropParams> JsonResultCodec::DecodeDropParams(const std::string& json) const {
   const nlohmann::json parsed = nlohmann::json::parse(json, nullptr, /*allow_exceptions=*/false);
-  if (parsed.is_discarded()) return core::InvalidArgumentError("params", "stored drop parameters are not JSON");
+  if (parsed.is_discarded())
+    return core::InvalidArgumentError("params", "stored drop parameters are not JSON");
   return DropParamsFromJson(parsed);
 }
 

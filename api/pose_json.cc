@@ -92,7 +92,7 @@ nlohmann::ordered_json PoseOptionsJson(const geometry::PartOptions& options) {
 }
 
 nlohmann::ordered_json PartAnalysisJson(const geometry::PartAnalysis& analysis,
-                                const geometry::PartOptions& options) {
+                                        const geometry::PartOptions& options) {
   nlohmann::ordered_json poses = nlohmann::ordered_json::array();
   for (const geometry::Pose& pose : analysis.poses.poses) poses.push_back(PoseJson(pose));
   const geometry::EquilibriumCounts& eq = analysis.poses.equilibria;

@@ -10,7 +10,7 @@
 #include "geometry/stable_poses.h"
 
 // JSON codecs of the geometry results: one field naming for the CLI's --json and the HTTP API
-// (DESIGN.md section 5, "Shapes that clients rely on").
+// (docs/DESIGN.md section 5, "Shapes that clients rely on").
 namespace posedb::api {
 
 nlohmann::ordered_json Vector3Json(const Eigen::Vector3d& v);
@@ -28,6 +28,6 @@ nlohmann::ordered_json PoseOptionsJson(const geometry::PartOptions& options);
 // {"mesh", "hull", "mass", "equilibria", "poses", "options", "warnings"}; callers add
 // "timing_ms".
 nlohmann::ordered_json PartAnalysisJson(const geometry::PartAnalysis& analysis,
-                                const geometry::PartOptions& options);
+                                        const geometry::PartOptions& options);
 
 }  // namespace posedb::api

@@ -21,48 +21,81 @@ int HttpStatusFor(const core::Status& status) {
   if (reason == "unsupported_format") return 415;
   if (IsMeshDefect(reason)) return 422;
   switch (status.code()) {
-    case core::StatusCode::kOk: return 200;
-    case core::StatusCode::kInvalidArgument: return 400;
-    case core::StatusCode::kNotFound: return 404;
-    case core::StatusCode::kAlreadyExists: return 409;
-    case core::StatusCode::kFailedPrecondition: return 409;
+    case core::StatusCode::kOk:
+      return 200;
+    case core::StatusCode::kInvalidArgument:
+      return 400;
+    case core::StatusCode::kNotFound:
+      return 404;
+    case core::StatusCode::kAlreadyExists:
+      return 409;
+    case core::StatusCode::kFailedPrecondition:
+      return 409;
     case core::StatusCode::kResourceExhausted:
       if (reason == "disk_full") return 507;
       if (reason == "rate_limited") return 429;
       return 413;
-    case core::StatusCode::kUnavailable: return 503;
-    case core::StatusCode::kDeadlineExceeded: return 504;
-    case core::StatusCode::kCancelled: return 499;
-    case core::StatusCode::kUnimplemented: return 501;
-    default: return 500;
+    case core::StatusCode::kUnavailable:
+      return 503;
+    case core::StatusCode::kDeadlineExceeded:
+      return 504;
+    case core::StatusCode::kCancelled:
+      return 499;
+    case core::StatusCode::kUnimplemented:
+      return 501;
+    default:
+      return 500;
   }
 }
 
 std::string_view ReasonPhrase(int http_status) {
   switch (http_status) {
-    case 400: return "Bad Request";
-    case 401: return "Unauthorized";
-    case 403: return "Forbidden";
-    case 404: return "Not Found";
-    case 405: return "Method Not Allowed";
-    case 406: return "Not Acceptable";
-    case 408: return "Request Timeout";
-    case 409: return "Conflict";
-    case 411: return "Length Required";
-    case 413: return "Content Too Large";
-    case 414: return "URI Too Long";
-    case 415: return "Unsupported Media Type";
-    case 416: return "Range Not Satisfiable";
-    case 422: return "Unprocessable Content";
-    case 429: return "Too Many Requests";
-    case 431: return "Request Header Fields Too Large";
-    case 499: return "Client Closed Request";
-    case 500: return "Internal Server Error";
-    case 501: return "Not Implemented";
-    case 503: return "Service Unavailable";
-    case 504: return "Gateway Timeout";
-    case 507: return "Insufficient Storage";
-    default: return "Error";
+    case 400:
+      return "Bad Request";
+    case 401:
+      return "Unauthorized";
+    case 403:
+      return "Forbidden";
+    case 404:
+      return "Not Found";
+    case 405:
+      return "Method Not Allowed";
+    case 406:
+      return "Not Acceptable";
+    case 408:
+      return "Request Timeout";
+    case 409:
+      return "Conflict";
+    case 411:
+      return "Length Required";
+    case 413:
+      return "Content Too Large";
+    case 414:
+      return "URI Too Long";
+    case 415:
+      return "Unsupported Media Type";
+    case 416:
+      return "Range Not Satisfiable";
+    case 422:
+      return "Unprocessable Content";
+    case 429:
+      return "Too Many Requests";
+    case 431:
+      return "Request Header Fields Too Large";
+    case 499:
+      return "Client Closed Request";
+    case 500:
+      return "Internal Server Error";
+    case 501:
+      return "Not Implemented";
+    case 503:
+      return "Service Unavailable";
+    case 504:
+      return "Gateway Timeout";
+    case 507:
+      return "Insufficient Storage";
+    default:
+      return "Error";
   }
 }
 

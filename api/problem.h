@@ -8,7 +8,7 @@
 #include "core/status.h"
 
 // Errors as application/problem+json (RFC 9457) and the one table that maps Status codes to
-// HTTP (STYLE.md rule 15). Nothing below api/ knows HTTP.
+// HTTP (docs/STYLE.md rule 15). Nothing below api/ knows HTTP.
 namespace posedb::api {
 
 inline constexpr std::string_view kProblemJson = "application/problem+json";

@@ -7,7 +7,7 @@
 
 #include "storage/records.h"
 
-// The API's views of stored records (DESIGN.md section 5 shapes): models, jobs, poses, with
+// The API's views of stored records (docs/DESIGN.md section 5 shapes): models, jobs, poses, with
 // links to their sub-resources.
 namespace posedb::api {
 

@@ -8,7 +8,7 @@
 #include "api/metrics.h"
 #include "storage/store.h"
 
-// The API's routes, one Install function per resource (DESIGN.md section 5). Internal to api/.
+// The API's routes, one Install function per resource (docs/DESIGN.md section 5). Internal to api/.
 namespace posedb::api {
 
 // What handlers reach; owned by the ApiServer and alive as long as it is.
@@ -43,7 +43,6 @@ namespace posedb::api {
 // Makes an API key in the store (for the keys route and `posedb keys add`); returns the record
 // and the key, which is shown this once and stored only as its SHA-256.
 core::Result<std::pair<storage::ApiKeyRecord, std::string>> MakeApiKey(storage::Store& store,
-                                                                        Role role,
-                                                                        std::string name);
+                                                                       Role role, std::string name);
 
 }  // namespace posedb::api

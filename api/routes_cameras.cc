@@ -1,7 +1,7 @@
-#include <nlohmann/json.hpp>
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
+#include <nlohmann/json.hpp>
 
 #include "api/httplib_include.h"
 

@@ -1,5 +1,5 @@
-#include "api/httplib_include.h"
 #include <nlohmann/json.hpp>
+#include "api/httplib_include.h"
 
 #include "api/drop_json.h"
 #include "api/http_util.h"
@@ -46,16 +46,11 @@ Json DropRunJson(const storage::DropRunRecord& run) {
 // A run as listed: the figures without the per-pose tables.
 Json DropRunSummaryJson(const storage::DropRunRecord& run) {
   const Json params = Json::parse(run.params_json, nullptr, /*allow_exceptions=*/false);
-  return {{"id", run.id},
-          {"model_id", run.model_id},
-          {"job_id", run.job_id},
-          {"params", params.is_discarded() ? Json::object() : params},
-          {"drops", run.drops},
-          {"type_i", run.type_i},
-          {"type_ii", run.type_ii},
-          {"tv_distance", run.tv_distance},
-          {"seconds", run.seconds},
-          {"created_at", TimeJson(run.created_ms)},
+  return {{"id", run.id},           {"model_id", run.model_id},
+          {"job_id", run.job_id},   {"params", params.is_discarded() ? Json::object() : params},
+          {"drops", run.drops},     {"type_i", run.type_i},
+          {"type_ii", run.type_ii}, {"tv_distance", run.tv_distance},
+          {"seconds", run.seconds}, {"created_at", TimeJson(run.created_ms)},
           {"links", DropLinks(run)}};
 }
 
@@ -119,9 +114,8 @@ core::Status LandingImage(RouteContext& ctx, const Request& req, Response& res) 
 
 void InstallDropRoutes(httplib::Server& http, RouteContext& ctx) {
   http.Post(R"(/v1/models/([A-Za-z0-9_]+)/drops)",
-            Wrap("/v1/models/{id}/drops", [&ctx](const Request& req, Response& res) {
-              return QueueDrops(ctx, req, res);
-            }));
+            Wrap("/v1/models/{id}/drops",
+                 [&ctx](const Request& req, Response& res) { return QueueDrops(ctx, req, res); }));
   http.Get(R"(/v1/models/([A-Za-z0-9_]+)/drops)",
            Wrap("/v1/models/{id}/drops", [&ctx](const Request& req, Response& res) {
              POSEDB_ASSIGN_OR_RETURN(const auto model, ctx.store.GetModel(req.matches[1]));
@@ -150,9 +144,8 @@ void InstallDropRoutes(httplib::Server& http, RouteContext& ctx) {
              return core::OkStatus();
            }));
   http.Get(R"(/v1/drops/([A-Za-z0-9_]+)/landing\.png)",
-           Wrap("/v1/drops/{id}/landing.png", [&ctx](const Request& req, Response& res) {
-             return LandingImage(ctx, req, res);
-           }));
+           Wrap("/v1/drops/{id}/landing.png",
+                [&ctx](const Request& req, Response& res) { return LandingImage(ctx, req, res); }));
 }
 
 }  // namespace posedb::api

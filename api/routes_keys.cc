@@ -29,8 +29,8 @@ Json KeyJson(const storage::ApiKeyRecord& key) {
 
 // Makes a key with `role` and `name` in the store; returns the record and the key itself.
 core::Result<std::pair<storage::ApiKeyRecord, std::string>> MakeApiKey(storage::Store& store,
-                                                                        Role role,
-                                                                        std::string name) {
+                                                                       Role role,
+                                                                       std::string name) {
   const std::string key = GenerateApiKey();
   storage::ApiKeyRecord record;
   record.id = storage::NewId("k");
@@ -61,10 +61,10 @@ void InstallKeyRoutes(httplib::Server& http, RouteContext& ctx) {
               if (!body.is_object()) {
                 return core::InvalidArgumentError("body", "the body must be a JSON object");
               }
+              POSEDB_ASSIGN_OR_RETURN(const Role role,
+                                      ParseRole(body.value("role", std::string("camera"))));
               POSEDB_ASSIGN_OR_RETURN(
-                  const Role role, ParseRole(body.value("role", std::string("camera"))));
-              POSEDB_ASSIGN_OR_RETURN(auto made,
-                                      MakeApiKey(ctx.store, role, body.value("name", std::string())));
+                  auto made, MakeApiKey(ctx.store, role, body.value("name", std::string())));
               Json json = KeyJson(made.first);
               json["key"] = made.second;
               ReplyJson(res, 201, json);

@@ -9,7 +9,7 @@
 #include "core/stopwatch.h"
 #include "vision/frame_io.h"
 
-// POST /v1/match: a camera frame in, the parts on the table out (DESIGN.md section 5), and
+// POST /v1/match: a camera frame in, the parts on the table out (docs/DESIGN.md section 5), and
 // each model's pose index for inspection.
 namespace posedb::api {
 namespace {

@@ -1,5 +1,5 @@
-#include "api/httplib_include.h"
 #include <nlohmann/json.hpp>
+#include "api/httplib_include.h"
 
 #include "api/http_util.h"
 #include "api/model_options.h"
@@ -100,7 +100,6 @@ std::string ContentTypeOf(const std::string& format) {
   return "application/octet-stream";
 }
 
-
 core::Status Image(RouteContext& ctx, const Request& req, Response& res,
                    const std::string& model_id, int pose_index, const std::string& kind) {
   POSEDB_ASSIGN_OR_RETURN(storage::RenderRecord render,
@@ -120,8 +119,8 @@ core::Status HandleUpload(RouteContext& ctx, const Request& req, Response& res,
   UploadBody upload = ReadUpload(req, reader, ctx.options.max_upload_bytes);
   if (upload.too_large) {
     return core::ResourceExhaustedError(
-        "upload_too_large", "the upload is larger than " +
-                                std::to_string(ctx.options.max_upload_bytes >> 20) + " MiB");
+        "upload_too_large",
+        "the upload is larger than " + std::to_string(ctx.options.max_upload_bytes >> 20) + " MiB");
   }
   if (upload.missing_file_part) {
     return core::InvalidArgumentError("file",
@@ -138,8 +137,9 @@ core::Status HandleUpload(RouteContext& ctx, const Request& req, Response& res,
   const storage::TimestampMs now = jobs::WallClockMs();
   storage::NewModel in;
   in.model.id = storage::NewId("m");
-  in.model.name = SanitizedName(Param(req, "name").value_or(
-      upload.filename.empty() ? std::string("part") : StemOf(upload.filename)));
+  in.model.name = SanitizedName(
+      Param(req, "name")
+          .value_or(upload.filename.empty() ? std::string("part") : StemOf(upload.filename)));
   in.model.format = checked.report.format;
   in.model.unit = std::string(geometry::LengthUnitName(options.load.unit));
   in.model.options_json = ModelOptionsJson(options);
@@ -156,15 +156,14 @@ core::Status HandleUpload(RouteContext& ctx, const Request& req, Response& res,
   POSEDB_ASSIGN_OR_RETURN(const storage::CreatedModel created, ctx.store.CreateModel(in));
   if (created.created && ctx.hooks.job_queued) ctx.hooks.job_queued();
   const int status = created.created ? 202 : 200;
-  res.set_header("Location", created.created ? "/v1/jobs/" + created.job.id
-                                             : "/v1/models/" + created.model.id);
+  res.set_header("Location",
+                 created.created ? "/v1/jobs/" + created.job.id : "/v1/models/" + created.model.id);
   ReplyJson(res, status,
             {{"model", ModelJson(created.model)},
              {"job", JobJson(created.job)},
              {"created", created.created}});
   return core::OkStatus();
 }
-
 
 }  // namespace
 
@@ -244,16 +243,16 @@ void InstallModelRoutes(httplib::Server& http, RouteContext& ctx) {
              ReplyJson(res, 200, PoseApiJson(pose, renders));
              return core::OkStatus();
            }));
-  http.Get(R"(/v1/models/([A-Za-z0-9_]+)/poses/([0-9]{1,6})/image\.png)",
-           Wrap("/v1/models/{id}/poses/{index}/image.png",
-                [&ctx](const Request& req, Response& res) {
-                  const std::string kind = Param(req, "kind").value_or("shaded");
-                  if (kind != "shaded" && kind != "mask" && kind != "height") {
-                    return core::InvalidArgumentError(
-                        "kind", "query parameter 'kind' must be shaded, mask or height");
-                  }
-                  return Image(ctx, req, res, req.matches[1], std::stoi(req.matches[2]), kind);
-                }));
+  http.Get(
+      R"(/v1/models/([A-Za-z0-9_]+)/poses/([0-9]{1,6})/image\.png)",
+      Wrap("/v1/models/{id}/poses/{index}/image.png", [&ctx](const Request& req, Response& res) {
+        const std::string kind = Param(req, "kind").value_or("shaded");
+        if (kind != "shaded" && kind != "mask" && kind != "height") {
+          return core::InvalidArgumentError(
+              "kind", "query parameter 'kind' must be shaded, mask or height");
+        }
+        return Image(ctx, req, res, req.matches[1], std::stoi(req.matches[2]), kind);
+      }));
   http.Get(R"(/v1/models/([A-Za-z0-9_]+)/overview\.png)",
            Wrap("/v1/models/{id}/overview.png", [&ctx](const Request& req, Response& res) {
              return Image(ctx, req, res, req.matches[1], -1, "overview");
@@ -274,6 +273,5 @@ void InstallModelRoutes(httplib::Server& http, RouteContext& ctx) {
              return core::OkStatus();
            }));
 }
-
 
 }  // namespace posedb::api

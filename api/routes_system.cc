@@ -1,5 +1,5 @@
-#include "api/httplib_include.h"
 #include <nlohmann/json.hpp>
+#include "api/httplib_include.h"
 
 #include "api/embedded.h"
 #include "api/http_util.h"
@@ -18,23 +18,26 @@ void InstallSystemRoutes(httplib::Server& http, RouteContext& ctx) {
                           {"database", counts.ok() ? "ok" : counts.status().message()},
                           {"workers", ctx.hooks.workers},
                           {"busy_workers", ctx.hooks.busy_workers ? ctx.hooks.busy_workers() : 0}};
-             if (counts.ok()) body["queue"] = {{"queued", counts->queued}, {"running", counts->running}};
+             if (counts.ok())
+               body["queue"] = {{"queued", counts->queued}, {"running", counts->running}};
              ReplyJson(res, counts.ok() ? 200 : 503, body);
              return core::OkStatus();
            }));
   http.Get("/metrics", Wrap("/metrics", [&ctx](const Request&, Response& res) {
              std::vector<Metrics::Gauge> gauges;
              if (const auto counts = ctx.store.CountJobs(); counts.ok()) {
-               gauges.push_back({"posedb_jobs", "Jobs in the database, by state.",
+               gauges.push_back({"posedb_jobs",
+                                 "Jobs in the database, by state.",
                                  {{"state=\"queued\"", counts->queued},
                                   {"state=\"running\"", counts->running},
                                   {"state=\"succeeded\"", counts->succeeded},
                                   {"state=\"failed\"", counts->failed},
                                   {"state=\"canceled\"", counts->canceled}}});
-               gauges.push_back({"posedb_queue_depth", "Jobs waiting for a worker.",
-                                 {{"", counts->queued}}});
+               gauges.push_back(
+                   {"posedb_queue_depth", "Jobs waiting for a worker.", {{"", counts->queued}}});
              }
-             gauges.push_back({"posedb_workers_busy", "Workers running a job.",
+             gauges.push_back({"posedb_workers_busy",
+                               "Workers running a job.",
                                {{"", ctx.hooks.busy_workers ? ctx.hooks.busy_workers() : 0}}});
              res.set_content(ctx.metrics.Render(gauges), "text/plain; version=0.0.4");
              return core::OkStatus();
@@ -48,6 +51,5 @@ void InstallSystemRoutes(httplib::Server& http, RouteContext& ctx) {
              return core::OkStatus();
            }));
 }
-
 
 }  // namespace posedb::api

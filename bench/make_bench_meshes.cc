@@ -44,7 +44,7 @@ int main(int argc, char** argv) {
   failures += Convert(dir + "/heartgears_15184v.stl", "3mf-consortium-samples/core_heartgears.3mf");
   failures += Convert(dir + "/hammer_scan_30082v.stl", "odedstein-meshes/hammer.obj");
   // A finely meshed scanned box: about 200,000 vertices, every face jittered by 0.02 mm.
-  failures += Write(dir + "/scanned_box_200k.stl",
-                    posedb::testing::ScannedBox(60, 40, 20, 0.21, 0.02, 11));
+  failures +=
+      Write(dir + "/scanned_box_200k.stl", posedb::testing::ScannedBox(60, 40, 20, 0.21, 0.02, 11));
   return failures == 0 ? 0 : 1;
 }

@@ -40,8 +40,8 @@ class LogMessage {
 
 // POSEDB_LOG(Info) << "job " << id << " running"; the stream is not evaluated when the level
 // is off. A for statement rather than if/else, so it nests safely in an unbraced if.
-#define POSEDB_LOG(severity)                                                             \
-  for (bool posedb_log_on_ =                                                             \
-           ::posedb::core::LogLevel::k##severity >= ::posedb::core::GetLogLevel();       \
-       posedb_log_on_; posedb_log_on_ = false)                                           \
+#define POSEDB_LOG(severity)                                                       \
+  for (bool posedb_log_on_ =                                                       \
+           ::posedb::core::LogLevel::k##severity >= ::posedb::core::GetLogLevel(); \
+       posedb_log_on_; posedb_log_on_ = false)                                     \
   ::posedb::core::internal::LogMessage(::posedb::core::LogLevel::k##severity)

@@ -44,7 +44,7 @@ class [[nodiscard]] Result {
 }  // namespace posedb::core
 
 // `lhs = value of rexpr` or return its error from the enclosing function.
-#define POSEDB_ASSIGN_OR_RETURN(lhs, rexpr)                                              \
+#define POSEDB_ASSIGN_OR_RETURN(lhs, rexpr) \
   POSEDB_ASSIGN_OR_RETURN_IMPL_(POSEDB_STATUS_CONCAT_(posedb_result_, __LINE__), lhs, rexpr)
 
 #define POSEDB_ASSIGN_OR_RETURN_IMPL_(result, lhs, rexpr) \

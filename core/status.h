@@ -5,7 +5,7 @@
 #include <string_view>
 #include <utility>
 
-// Status: the one error type of posedb (STYLE.md rule 13), after absl::Status and LevelDB.
+// Status: the one error type of posedb (docs/STYLE.md rule 13), after absl::Status and LevelDB.
 namespace posedb::core {
 
 // Canonical codes (Abseil's set, minus the ones posedb has no use for). api/ maps them to HTTP.
@@ -80,8 +80,8 @@ Status DataLossError(std::string reason, std::string message);
 #define POSEDB_STATUS_CONCAT_(a, b) POSEDB_STATUS_CONCAT_INNER_(a, b)
 
 // Evaluates `expr` (a Status) and returns it from the enclosing function when it is an error.
-#define POSEDB_RETURN_IF_ERROR(expr)                     \
-  do {                                                   \
-    ::posedb::core::Status posedb_status_ = (expr);      \
-    if (!posedb_status_.ok()) return posedb_status_;     \
+#define POSEDB_RETURN_IF_ERROR(expr)                 \
+  do {                                               \
+    ::posedb::core::Status posedb_status_ = (expr);  \
+    if (!posedb_status_.ok()) return posedb_status_; \
   } while (false)

@@ -39,8 +39,10 @@ Fixture& Server() {
     options.read_timeout_s = 1;
     options.keep_alive_timeout_s = 1;
     options.max_upload_bytes = 1 << 20;
-    options.sandbox.helper_binary = std::getenv("POSEDB_BINARY") ? std::getenv("POSEDB_BINARY") : "";
-    f->server = std::make_unique<posedb::api::ApiServer>(*f->store, options, posedb::api::ApiHooks{});
+    options.sandbox.helper_binary =
+        std::getenv("POSEDB_BINARY") ? std::getenv("POSEDB_BINARY") : "";
+    f->server =
+        std::make_unique<posedb::api::ApiServer>(*f->store, options, posedb::api::ApiHooks{});
     if (!f->server->Bind().ok()) std::abort();
     f->port = f->server->port();
     f->serving = std::thread([f] { f->server->Serve(); });
@@ -55,7 +57,8 @@ bool Complete(const std::string& reply) {
   if (end == std::string::npos) return false;
   std::size_t length = 0;
   const std::size_t field = reply.find("Content-Length: ");
-  if (field != std::string::npos && field < end) length = std::strtoull(reply.c_str() + field + 16, nullptr, 10);
+  if (field != std::string::npos && field < end)
+    length = std::strtoull(reply.c_str() + field + 16, nullptr, 10);
   return reply.size() >= end + 4 + length;
 }
 
@@ -99,8 +102,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     std::string health;
     for (int attempt = 0; attempt < 30 && health.rfind("HTTP/1.1 200", 0) != 0; ++attempt) {
       if (attempt > 0) std::this_thread::sleep_for(std::chrono::milliseconds(200));
-      health = Exchange(server.port, reinterpret_cast<const std::uint8_t*>(kHealth),
-                        sizeof kHealth - 1);
+      health =
+          Exchange(server.port, reinterpret_cast<const std::uint8_t*>(kHealth), sizeof kHealth - 1);
     }
     if (health.rfind("HTTP/1.1 200", 0) != 0) {  // the server stopped serving
       std::fprintf(stderr, "health check answered: [%s]\n", health.substr(0, 300).c_str());

@@ -1,5 +1,5 @@
 # Geometry depends on core alone. assimp lives only in mesh_io.cc and CGAL only in
-# convex_hull.cc (STYLE.md rule 3); Eigen is the vocabulary of the interface.
+# convex_hull.cc (docs/STYLE.md rule 3); Eigen is the vocabulary of the interface.
 posedb_library(NAME geometry
   SRCS
     mesh_io.cc

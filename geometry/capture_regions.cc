@@ -17,11 +17,11 @@ constexpr int kInProgress = -3;
 constexpr int kLost = -1;
 
 // How the flow behaves on the arc between a vertex region R_v and its neighbour R_w
-// (ALGORITHMS.md section 3, "Edge arcs").
+// (docs/ALGORITHMS.md section 3, "Edge arcs").
 enum class ArcKind {
-  kValley,    // 0 < t < 1: points slide along the arc away from the saddle
-  kOutflow,   // t >= 1: points leave R_v and move on in R_w
-  kInflow,    // t <= 0: points come from R_w into R_v
+  kValley,   // 0 < t < 1: points slide along the arc away from the saddle
+  kOutflow,  // t >= 1: points leave R_v and move on in R_w
+  kInflow,   // t <= 0: points come from R_w into R_v
 };
 
 // A piece of a region's boundary on which every point ends at the same sink.
@@ -451,8 +451,8 @@ EquilibriumCounts CountEquilibria(const ConvexPolyhedron& polyhedron,
     for (size_t i = 0; i < faces.size(); ++i) {
       const int w = topology.vertex_neighbors[v][i];
       // Each edge once: from its lower-numbered end.
-      if (static_cast<int>(v) < w && solver.KindOf(static_cast<int>(v), static_cast<int>(i)) ==
-                                         ArcKind::kValley &&
+      if (static_cast<int>(v) < w &&
+          solver.KindOf(static_cast<int>(v), static_cast<int>(i)) == ArcKind::kValley &&
           solver.SaddleInside(static_cast<int>(v), static_cast<int>(i), nullptr)) {
         ++counts.saddle;
       }

@@ -5,7 +5,7 @@
 #include "geometry/polyhedron.h"
 #include "geometry/stable_poses.h"
 
-// Quasi-static capture regions on the sphere of orientations (ALGORITHMS.md section 3): the
+// Quasi-static capture regions on the sphere of orientations (docs/ALGORITHMS.md section 3): the
 // exact fraction of starting orientations that roll down into each resting face. Internal to
 // geometry/.
 namespace posedb::geometry {

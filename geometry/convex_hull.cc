@@ -1,4 +1,5 @@
-// The only file that includes CGAL (STYLE.md rule 3): CGAL's Convex_hull_3 is GPL-3.0-or-later.
+// The only file that includes CGAL (docs/STYLE.md rule 3): CGAL's Convex_hull_3 is
+// GPL-3.0-or-later.
 #include "geometry/convex_hull.h"
 
 #include <Eigen/Geometry>
@@ -14,8 +15,8 @@
 #include <CGAL/Surface_mesh.h>
 #include <CGAL/Triangulation_3.h>
 #include <CGAL/Triangulation_vertex_base_with_info_3.h>
-#include <CGAL/convex_hull_3.h>
 #include <CGAL/boost/graph/Euler_operations.h>
+#include <CGAL/convex_hull_3.h>
 #include <CGAL/convex_hull_3_to_face_graph.h>
 
 namespace posedb::geometry {
@@ -27,9 +28,9 @@ using CgalMesh = CGAL::Surface_mesh<CgalPoint>;
 using Triangulation = CGAL::Triangulation_3<Kernel>;
 // A triangulation whose vertices remember the index of their input point.
 using IndexedTriangulation = CGAL::Triangulation_3<
-    Kernel, CGAL::Triangulation_data_structure_3<
-                CGAL::Triangulation_vertex_base_with_info_3<int, Kernel>,
-                CGAL::Triangulation_cell_base_3<Kernel>>>;
+    Kernel,
+    CGAL::Triangulation_data_structure_3<CGAL::Triangulation_vertex_base_with_info_3<int, Kernel>,
+                                         CGAL::Triangulation_cell_base_3<Kernel>>>;
 using Eigen::Vector3d;
 
 // Relative thickness below which a point set counts as flat: far below float32 resolution of
@@ -100,7 +101,6 @@ struct CoordinateHash {
     return h;
   }
 };
-
 
 // Half the directions of a 26-sided discrete orientation polytope (the other half are their
 // negatives): the extreme input points along them span a polytope inside the hull, and points
@@ -246,8 +246,8 @@ double MaxDistance(const CgalMesh& surface, CgalMesh::Face_index f,
   double worst = 0;
   for (CgalMesh::Vertex_index v : surface.vertices_around_face(surface.halfedge(f))) {
     const CgalPoint& q = surface.point(v);
-    worst = std::max(worst, std::abs(plane.first.dot(Vector3d(q.x(), q.y(), q.z())) -
-                                     plane.second));
+    worst =
+        std::max(worst, std::abs(plane.first.dot(Vector3d(q.x(), q.y(), q.z())) - plane.second));
   }
   return worst;
 }
@@ -373,7 +373,8 @@ bool RemoveNonCorners(CgalMesh& surface, const std::vector<bool>& corner) {
 // as the hull of the corners.
 CgalMesh CornersOnly(CgalMesh surface, double tol) {
   const std::vector<bool> corner = CornerFlags(surface, tol);
-  const auto corner_count = static_cast<std::size_t>(std::count(corner.begin(), corner.end(), true));
+  const auto corner_count =
+      static_cast<std::size_t>(std::count(corner.begin(), corner.end(), true));
   if (corner_count == surface.number_of_vertices()) return surface;
   std::vector<Vector3d> corners;
   for (CgalMesh::Vertex_index v : surface.vertices()) {
@@ -496,8 +497,7 @@ core::Result<ConvexHull> ConvexHullOf(std::span<const Vector3d> points) {
     // Triangulate the candidates' hull, keep its corners, and triangulate those alone: the
     // result has extreme points only, as qhull and the paper count hull vertices.
     const double extent = (hi - lo).norm();
-    hull_mesh = CornersOnly(HullSurface(HullCandidates(points, extent)),
-                            kCornerTolerance * extent);
+    hull_mesh = CornersOnly(HullSurface(HullCandidates(points, extent)), kCornerTolerance * extent);
   } catch (const std::exception& e) {
     return core::InternalError("convex_hull", std::string("CGAL hull failed: ") + e.what());
   }
@@ -553,7 +553,8 @@ core::Result<std::vector<Triangle>> HullSurfaceTriangles(std::span<const Vector3
       triangles.push_back(t);
     }
   } catch (const std::exception& e) {
-    return core::InternalError("convex_hull", std::string("CGAL triangulation failed: ") + e.what());
+    return core::InternalError("convex_hull",
+                               std::string("CGAL triangulation failed: ") + e.what());
   }
   return triangles;
 }

@@ -20,19 +20,19 @@ struct TriangleMesh {
 
 // What the loader and the topology analysis found out about a mesh.
 struct MeshReport {
-  std::string format;          // "stl", "obj", ... as detected
-  int input_triangles = 0;     // triangles as the file gave them, before clean-up
-  int vertices = 0;            // after welding equal positions
-  int triangles = 0;           // after dropping triangles with a repeated vertex
+  std::string format;            // "stl", "obj", ... as detected
+  int input_triangles = 0;       // triangles as the file gave them, before clean-up
+  int vertices = 0;              // after welding equal positions
+  int triangles = 0;             // after dropping triangles with a repeated vertex
   int degenerate_triangles = 0;  // dropped (repeated vertex) or of zero area
-  int bodies = 0;              // connected components (triangles sharing a vertex)
-  int boundary_edges = 0;      // edges used by one triangle
-  int nonmanifold_edges = 0;   // edges used by more than two triangles
-  int misoriented_edges = 0;   // two-triangle edges traversed twice in the same direction
-  int flipped_triangles = 0;   // reversed by the loader to face outward (OrientOutward)
-  bool closed = false;         // no boundary and no non-manifold edge
-  bool oriented = false;       // closed, every edge traversed once each way, volume > 0
-  bool watertight = false;     // closed and oriented: the mesh bounds a solid as it stands
+  int bodies = 0;                // connected components (triangles sharing a vertex)
+  int boundary_edges = 0;        // edges used by one triangle
+  int nonmanifold_edges = 0;     // edges used by more than two triangles
+  int misoriented_edges = 0;     // two-triangle edges traversed twice in the same direction
+  int flipped_triangles = 0;     // reversed by the loader to face outward (OrientOutward)
+  bool closed = false;           // no boundary and no non-manifold edge
+  bool oriented = false;         // closed, every edge traversed once each way, volume > 0
+  bool watertight = false;       // closed and oriented: the mesh bounds a solid as it stands
   std::vector<std::string> warnings;
 };
 

@@ -833,7 +833,7 @@ double MillimetresPerUnit(LengthUnit unit) {
 }
 
 core::Result<LoadedMesh> ReadMeshFromMemory(std::string_view bytes, const LoadOptions& options) {
-  // Exceptions stop here (STYLE.md rule 14): assimp's and our own allocations.
+  // Exceptions stop here (docs/STYLE.md rule 14): assimp's and our own allocations.
   try {
     return ReadMesh(bytes, options);
   } catch (const std::bad_alloc&) {

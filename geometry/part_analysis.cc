@@ -11,12 +11,12 @@ namespace posedb::geometry {
 namespace {
 
 // Mass properties of the solid the mesh bounds, when it bounds one; otherwise an explanation.
-core::Result<MassProperties> MeshMass(TriangleMesh& mesh, const MeshReport& report,
-                                      double density, std::vector<std::string>& warnings) {
+core::Result<MassProperties> MeshMass(TriangleMesh& mesh, const MeshReport& report, double density,
+                                      std::vector<std::string>& warnings) {
   if (report.boundary_edges > 0 || report.triangles == 0) {
     return core::FailedPreconditionError(
-        "not_closed", "the mesh is not closed (" + std::to_string(report.boundary_edges) +
-                          " boundary edges)");
+        "not_closed",
+        "the mesh is not closed (" + std::to_string(report.boundary_edges) + " boundary edges)");
   }
   // The loader orients closed shells already; meshes built in memory may still need it.
   const int flipped = report.oriented ? 0 : OrientOutward(mesh);
@@ -84,17 +84,16 @@ core::Result<PartAnalysis> Analyze(LoadedMesh& loaded, const PartOptions& option
     analysis.mass = *mesh_mass;
     analysis.warnings.insert(analysis.warnings.end(), mass_warnings.begin(), mass_warnings.end());
   } else {
-    const std::string why = mesh_mass.ok() ? "its centre of mass falls outside its hull"
-                                           : mesh_mass.status().message();
-    POSEDB_ASSIGN_OR_RETURN(analysis.mass,
-                            SolidMassProperties(HullMesh(analysis.hull), options.density_kg_per_m3));
+    const std::string why =
+        mesh_mass.ok() ? "its centre of mass falls outside its hull" : mesh_mass.status().message();
+    POSEDB_ASSIGN_OR_RETURN(
+        analysis.mass, SolidMassProperties(HullMesh(analysis.hull), options.density_kg_per_m3));
     analysis.mass.source = MassSource::kHull;
     analysis.warnings.push_back("mass properties come from the convex hull, not the mesh: " + why);
   }
   analysis.timings.mass_ms += watch.Lap();
 
-  POSEDB_ASSIGN_OR_RETURN(analysis.poses,
-                          StablePoses(analysis.hull, analysis.mass, options.poses));
+  POSEDB_ASSIGN_OR_RETURN(analysis.poses, StablePoses(analysis.hull, analysis.mass, options.poses));
   analysis.timings.poses_ms = watch.Lap();
   analysis.warnings.insert(analysis.warnings.end(), analysis.poses.warnings.begin(),
                            analysis.poses.warnings.end());
@@ -105,8 +104,7 @@ core::Result<PartAnalysis> Analyze(LoadedMesh& loaded, const PartOptions& option
 }  // namespace
 
 PendingHull StartHull(std::vector<Eigen::Vector3d> vertices) {
-  return std::async(std::launch::async,
-                    [owned = std::move(vertices)] { return TimedHull(owned); });
+  return std::async(std::launch::async, [owned = std::move(vertices)] { return TimedHull(owned); });
 }
 
 core::Result<PartAnalysis> AnalyzePart(LoadedMesh loaded, const PartOptions& options) {

@@ -11,8 +11,8 @@
 #include "geometry/mesh.h"
 #include "geometry/stable_poses.h"
 
-// The geometry pipeline for one part: mass properties, hull, stable poses (DESIGN.md section 2,
-// steps 2-9). The CLI, the jobs and the tests all call this.
+// The geometry pipeline for one part: mass properties, hull, stable poses (docs/DESIGN.md section
+// 2, steps 2-9). The CLI, the jobs and the tests all call this.
 namespace posedb::geometry {
 
 struct PartOptions {

@@ -44,7 +44,8 @@ class EdgeIndex {
   // The edge from a to b; face -1 when there is none.
   Slot Find(int a, int b) const {
     for (int i = first_[a]; i < first_[a + 1]; ++i) {
-      if (entries_[static_cast<std::size_t>(i)].to == b) return entries_[static_cast<std::size_t>(i)].at;
+      if (entries_[static_cast<std::size_t>(i)].to == b)
+        return entries_[static_cast<std::size_t>(i)].at;
     }
     return {};
   }
@@ -54,7 +55,8 @@ class EdgeIndex {
     for (std::size_t v = 0; v + 1 < first_.size(); ++v) {
       for (int i = first_[v]; i < first_[v + 1]; ++i) {
         for (int j = i + 1; j < first_[v + 1]; ++j) {
-          if (entries_[static_cast<std::size_t>(i)].to == entries_[static_cast<std::size_t>(j)].to) {
+          if (entries_[static_cast<std::size_t>(i)].to ==
+              entries_[static_cast<std::size_t>(j)].to) {
             return true;
           }
         }
@@ -149,8 +151,7 @@ std::vector<MergedFace> MergeHullTriangles(const ConvexHull& hull, double tol_de
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return areas[a] > areas[b]; });
 
-  const double cos_tol =
-      std::cos(std::max(tol_deg, kMinMergeTolDeg) * std::numbers::pi / 180.0);
+  const double cos_tol = std::cos(std::max(tol_deg, kMinMergeTolDeg) * std::numbers::pi / 180.0);
   const TriangleAdjacency adjacency = AdjacencyOf(hull.triangles, hull.vertices.size());
   std::vector<int> face_of(n, -1);
   std::vector<MergedFace> faces;
@@ -253,8 +254,8 @@ core::Result<ConvexPolyhedron> PolyhedronFromPlanes(const std::vector<Vector3d>&
   std::vector<Vector3d> polar(triangle_count);
   for (size_t t = 0; t < triangle_count; ++t) {
     const Vector3d& a = dual_points[dual_triangles[t][0]];
-    const Vector3d normal = (dual_points[dual_triangles[t][1]] - a)
-                                .cross(dual_points[dual_triangles[t][2]] - a);
+    const Vector3d normal =
+        (dual_points[dual_triangles[t][1]] - a).cross(dual_points[dual_triangles[t][2]] - a);
     polar[t] = normal / normal.dot(a);
   }
 

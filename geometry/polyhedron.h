@@ -8,12 +8,12 @@
 #include "geometry/convex_hull.h"
 
 // Planar faces of a hull and the convex polyhedron they bound: the shape the stable-pose and
-// capture-region computations work on (ALGORITHMS.md sections 2-4). Internal to geometry/.
+// capture-region computations work on (docs/ALGORITHMS.md sections 2-4). Internal to geometry/.
 namespace posedb::geometry {
 
 // A planar face grown from hull triangles.
 struct MergedFace {
-  std::vector<int> triangles;  // hull triangle indices
+  std::vector<int> triangles;                        // hull triangle indices
   Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // area-weighted, unit, outward
   double area_mm2 = 0;
 };
@@ -22,7 +22,7 @@ struct MergedFace {
 // triangle first) over shared edges, taking neighbours whose normal is within `tol_deg` of the
 // seed's normal; the face's mean normal is then used to grow it once more from the seed.
 // Never chained neighbour to neighbour, so a finely faceted cylinder does not melt into one
-// face (ALGORITHMS.md section 4). Deterministic.
+// face (docs/ALGORITHMS.md section 4). Deterministic.
 std::vector<MergedFace> MergeHullTriangles(const ConvexHull& hull, double tol_deg);
 
 // A convex polyhedron in coordinates relative to the centre of mass (y = p_M - c), which lies

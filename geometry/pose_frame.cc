@@ -63,7 +63,7 @@ Matrix2d AreaMoments(const std::vector<Vector2d>& polygon) {
   return moments;
 }
 
-// The in-plane direction that becomes +x (ALGORITHMS.md section 5 and the header's rule).
+// The in-plane direction that becomes +x (docs/ALGORITHMS.md section 5 and the header's rule).
 Vector2d CanonicalAxis(const std::vector<Vector2d>& points, std::span<const int> tie_index,
                        double tol) {
   const std::vector<int> hull = ConvexHull2d(points);
@@ -95,17 +95,15 @@ Vector2d CanonicalAxis(const std::vector<Vector2d>& points, std::span<const int>
   }
   if (high - (-low) > tol) return axis;
   if ((-low) - high > tol) return -axis;
-  const int pick = lowest_index_among([&](int i) {
-    return std::abs(points[i].dot(axis)) >= std::max(high, -low) - tol;
-  });
+  const int pick = lowest_index_among(
+      [&](int i) { return std::abs(points[i].dot(axis)) >= std::max(high, -low) - tol; });
   return (pick >= 0 && points[pick].dot(axis) < 0) ? Vector2d(-axis) : axis;
 }
 
 }  // namespace
 
 Eigen::Isometry3d RestFrame(const Vector3d& normal_M, std::span<const Vector3d> hull_M,
-                            std::span<const int> tie_index, const Vector3d& com_M,
-                            double size_mm) {
+                            std::span<const int> tie_index, const Vector3d& com_M, double size_mm) {
   // Rows r1, r2, r3 with r3 = -n: an exact rotation taking n to -z for any n (Eigen's
   // FromTwoVectors loses orthogonality when n is nearly +z). The in-plane turn comes next.
   const Vector3d n = normal_M.normalized();

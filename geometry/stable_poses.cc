@@ -20,7 +20,7 @@ using Eigen::Vector3d;
 constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr double kGravity = 9.80665;  // m/s^2
 
-// How a face of the merged polyhedron holds the part up (ALGORITHMS.md section 2).
+// How a face of the merged polyhedron holds the part up (docs/ALGORITHMS.md section 2).
 struct FaceStability {
   bool stable = false;
   std::vector<double> edge_distance;  // in-plane distance from the COM projection to each edge
@@ -69,7 +69,7 @@ int FindRoot(std::vector<int>& parent, int i) {
   return i;
 }
 
-// Neutral families (ALGORITHMS.md section 4): adjacent stable faces of equal COM height with
+// Neutral families (docs/ALGORITHMS.md section 4): adjacent stable faces of equal COM height with
 // a small tilt from one to the other are one pose.
 std::vector<Candidate> GroupFamilies(const ConvexPolyhedron& poly, const PolyhedronTopology& topo,
                                      const std::vector<FaceStability>& stability,
@@ -182,8 +182,8 @@ core::Result<ConvexPolyhedron> FacePolyhedron(const ConvexHull& hull, const Vect
     }
     const double offset = best - face.normal.dot(c);
     if (!(offset > 1e-9 * size)) {
-      return core::FailedPreconditionError(
-          "com_outside_hull", "the centre of mass lies on or outside the convex hull");
+      return core::FailedPreconditionError("com_outside_hull",
+                                           "the centre of mass lies on or outside the convex hull");
     }
     normals.push_back(face.normal);
     heights.push_back(offset);
@@ -209,8 +209,8 @@ std::vector<bool> KeptCandidates(const std::vector<Candidate>& candidates,
   int count = 0;
   for (int i : order) {
     const Candidate& c = candidates[i];
-    const bool micro = c.tilt_rad < options.min_tilt_deg * kDeg ||
-                       c.probability < options.min_probability;
+    const bool micro =
+        c.tilt_rad < options.min_tilt_deg * kDeg || c.probability < options.min_probability;
     const bool over_limit = options.max_poses > 0 && count >= options.max_poses;
     if (!micro && !over_limit) {
       kept[i] = true;
@@ -222,7 +222,7 @@ std::vector<bool> KeptCandidates(const std::vector<Candidate>& candidates,
 }
 
 // Where each candidate's probability ends up once the removed ones hand theirs on
-// (ALGORITHMS.md section 4): a removed candidate tips over its easiest edge that leads out of
+// (docs/ALGORITHMS.md section 4): a removed candidate tips over its easiest edge that leads out of
 // its own basin, and the part then rolls wherever the flow takes the face beyond that edge.
 // Exact without a second flow, because removing a sink changes only what happens after a
 // motion reaches it. A candidate with no way out, or a removal cycle, stays a pose.
@@ -329,8 +329,7 @@ core::Result<PoseAnalysis> StablePoses(const ConvexHull& hull, const MassPropert
   const FlowResult flow = QuasiStaticFlow(poly, topo, FlowSetup{stable});
   for (Candidate& cand : candidates) cand.probability = SumOver(cand.faces, flow.probability);
   std::vector<bool> kept = KeptCandidates(candidates, options);
-  const std::vector<double> final_probability =
-      HandOver(candidates, kept, flow, poly.faces.size());
+  const std::vector<double> final_probability = HandOver(candidates, kept, flow, poly.faces.size());
   analysis.removed_poses = static_cast<int>(std::count(kept.begin(), kept.end(), false));
   if (flow.lost > 1e-6) {
     analysis.warnings.push_back("capture regions: " + Percent(flow.lost) +

@@ -10,8 +10,8 @@
 #include "geometry/convex_hull.h"
 #include "geometry/mass_properties.h"
 
-// Stable resting poses of a rigid solid on a horizontal table (DESIGN.md section 2, steps 4-9;
-// the mathematics in ALGORITHMS.md sections 2-5).
+// Stable resting poses of a rigid solid on a horizontal table (docs/DESIGN.md section 2, steps 4-9;
+// the mathematics in docs/ALGORITHMS.md sections 2-5).
 namespace posedb::geometry {
 
 struct PoseOptions {
@@ -41,12 +41,12 @@ struct Pose {
   // down at rest (X_RM.linear() * normal_M == (0, 0, -1)).
   Eigen::Vector3d normal_M = Eigen::Vector3d::Zero();
   // T_pose: model frame M to rest frame R (z up, table at z = 0, COM at x = y = 0, principal
-  // axis of the projected hull along +x; DESIGN.md section 3, ALGORITHMS.md section 5).
+  // axis of the projected hull along +x; docs/DESIGN.md section 3, docs/ALGORITHMS.md section 5).
   Eigen::Isometry3d X_RM = Eigen::Isometry3d::Identity();
-  double probability = 0;       // quasi-static capture-region fraction; sums to 1 over poses
-  double com_height_mm = 0;     // height of the COM above the table
-  double tilt_deg = 0;          // smallest tilt that topples the part out of this pose
-  double energy_barrier_mm = 0; // rise of the COM needed to tip over the easiest edge
+  double probability = 0;        // quasi-static capture-region fraction; sums to 1 over poses
+  double com_height_mm = 0;      // height of the COM above the table
+  double tilt_deg = 0;           // smallest tilt that topples the part out of this pose
+  double energy_barrier_mm = 0;  // rise of the COM needed to tip over the easiest edge
   double energy_barrier_mj = 0;
   double potential_energy_mj = 0;  // m g h
   double support_area_mm2 = 0;

@@ -6,7 +6,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
-// Symmetry classes of poses (ALGORITHMS.md section 5). Internal to geometry/.
+// Symmetry classes of poses (docs/ALGORITHMS.md section 5). Internal to geometry/.
 namespace posedb::geometry {
 
 // Two poses are equivalent when a rotation about the table normal maps the hull points at

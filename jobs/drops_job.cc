@@ -121,7 +121,8 @@ core::Status RunDropsJob(JobContext& context, const ResultCodec& codec,
     return core::FailedPreconditionError("model_not_ready",
                                          "the model's poses are not computed; drop it when ready");
   }
-  POSEDB_ASSIGN_OR_RETURN(const physics::DropParams params, codec.DecodeDropParams(job.params_json));
+  POSEDB_ASSIGN_OR_RETURN(const physics::DropParams params,
+                          codec.DecodeDropParams(job.params_json));
   POSEDB_ASSIGN_OR_RETURN(const ModelOptions model_options,
                           codec.DecodeModelOptions(model.options_json));
   POSEDB_ASSIGN_OR_RETURN(const std::string original, context.store().GetOriginal(model.id));

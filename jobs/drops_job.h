@@ -8,7 +8,7 @@
 
 // The drop job: rebuild the part from its stored upload exactly as the poses job did, drop it
 // params.drops times in Bullet, classify the landings against the stored poses, draw the
-// landing map, and write the run in one transaction (DESIGN.md section 2 step 11, section 7).
+// landing map, and write the run in one transaction (docs/DESIGN.md section 2 step 11, section 7).
 namespace posedb::jobs {
 
 struct DropsJobOptions {

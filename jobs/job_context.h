@@ -17,7 +17,8 @@ storage::TimestampMs WallClockMs();
 
 class JobContext {
  public:
-  JobContext(storage::Store& store, storage::Lease lease, Clock clock, storage::TimestampMs lease_ms)
+  JobContext(storage::Store& store, storage::Lease lease, Clock clock,
+             storage::TimestampMs lease_ms)
       : store_(store), lease_(std::move(lease)), clock_(std::move(clock)), lease_ms_(lease_ms) {}
   JobContext(const JobContext&) = delete;
   JobContext& operator=(const JobContext&) = delete;

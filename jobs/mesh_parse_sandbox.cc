@@ -534,8 +534,7 @@ struct ChildOutcome {
 // side can block on a full socket buffer; then reaps the child. Kills it at the deadline.
 // `on_reply_data` sees the reply so far after each read.
 ChildOutcome Converse(pid_t pid, int fd, std::string_view header, std::string_view bytes,
-                      std::size_t expected_reply, std::size_t max_reply,
-                      Clock::time_point deadline,
+                      std::size_t expected_reply, std::size_t max_reply, Clock::time_point deadline,
                       const std::function<void(std::string_view)>& on_reply_data) {
   constexpr auto kExitGrace = std::chrono::seconds(2);
   ChildOutcome out;
@@ -767,8 +766,8 @@ core::Result<LoadedMesh> LoadMeshIsolated(std::string_view bytes, const LoadOpti
     // copying the caller's pages on write (measured: a third faster for a 54k-triangle STL).
     ::malloc_trim(0);
     LimitAddressSpace(sandbox.limits.address_space_bytes);
-    ::_exit(ParseAndReply(bytes, sent, static_cast<bool>(options.on_vertices), reply_fd,
-                          memory_reply));
+    ::_exit(
+        ParseAndReply(bytes, sent, static_cast<bool>(options.on_vertices), reply_fd, memory_reply));
   }
   const int fork_errno = errno;
   ::pthread_sigmask(SIG_SETMASK, &previous, nullptr);
@@ -787,8 +786,7 @@ core::Result<LoadedMesh> LoadMeshIsolated(std::string_view bytes, const LoadOpti
   const ChildOutcome outcome =
       Converse(pid, fds[0], send_request ? std::string_view(header) : std::string_view(),
                send_request ? bytes : std::string_view(), ExpectedReplyBytes(bytes.size()),
-               max_reply, deadline,
-               [&watcher](std::string_view reply) { watcher.Look(reply); });
+               max_reply, deadline, [&watcher](std::string_view reply) { watcher.Look(reply); });
   core::Result<LoadedMesh> reply =
       DecodeReply(std::string_view(outcome.reply).substr(watcher.frame_size()), watcher.vertices());
   if (reply.ok() || reply.status().reason() != "sandbox_bad_reply") return reply;

@@ -8,14 +8,14 @@
 #include "geometry/mesh.h"
 #include "geometry/mesh_io.h"
 
-// Parsing untrusted mesh files in a child process (DESIGN.md section 7), so that a parser that
+// Parsing untrusted mesh files in a child process (docs/DESIGN.md section 7), so that a parser that
 // crashes, loops or eats memory fails one load, never the caller.
 namespace posedb::jobs {
 
 struct SandboxLimits {
   std::size_t address_space_bytes = std::size_t{4} << 30;  // RLIMIT_AS of the child
-  int cpu_seconds = 60;                                     // RLIMIT_CPU of the child
-  int wall_ms = 120'000;                                    // killed after this long
+  int cpu_seconds = 60;                                    // RLIMIT_CPU of the child
+  int wall_ms = 120'000;                                   // killed after this long
 };
 
 enum class SandboxLaunch {

@@ -64,8 +64,7 @@ core::Status RunPosesJob(JobContext& context, const ResultCodec& codec,
                          const PosesJobOptions& options) {
   const storage::JobRecord& job = context.job();
   POSEDB_RETURN_IF_ERROR(context.Progress(0.0, /*force=*/true));
-  POSEDB_ASSIGN_OR_RETURN(const storage::ModelRecord model,
-                          context.store().GetModel(job.model_id));
+  POSEDB_ASSIGN_OR_RETURN(const storage::ModelRecord model, context.store().GetModel(job.model_id));
   POSEDB_ASSIGN_OR_RETURN(const ModelOptions model_options,
                           codec.DecodeModelOptions(model.options_json));
   POSEDB_ASSIGN_OR_RETURN(const std::string original, context.store().GetOriginal(model.id));

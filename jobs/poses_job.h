@@ -8,7 +8,7 @@
 #include "render/part_renders.h"
 
 // The poses job: parse the stored upload in a sandbox, analyse it, render every pose, and
-// write it all in one transaction (DESIGN.md section 2 steps 1-10, section 7).
+// write it all in one transaction (docs/DESIGN.md section 2 steps 1-10, section 7).
 namespace posedb::jobs {
 
 struct PosesJobOptions {

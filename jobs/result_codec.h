@@ -10,7 +10,7 @@
 
 // How jobs write their results down and read their parameters: the API's JSON codecs, handed
 // in by the server, so that jobs/ needs no JSON library and both speak the same field names
-// (api/ owns the codecs, DESIGN.md section 4).
+// (api/ owns the codecs, docs/DESIGN.md section 4).
 namespace posedb::jobs {
 
 struct ModelOptions {
@@ -30,7 +30,7 @@ class ResultCodec {
   virtual std::string EncodePose(const geometry::Pose& pose) const = 0;
   // A drop job's parameters (its params_json), as validated when it was queued.
   virtual core::Result<physics::DropParams> DecodeDropParams(const std::string& json) const = 0;
-  // The drop result document (DESIGN.md section 5, "A drop result"), as `posedb drop --json`.
+  // The drop result document (docs/DESIGN.md section 5, "A drop result"), as `posedb drop --json`.
   virtual std::string EncodeDropResult(const physics::DropResult& result, const std::string& id,
                                        const std::string& model_id) const = 0;
 };

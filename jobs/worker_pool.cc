@@ -13,16 +13,24 @@ namespace {
 
 std::string ErrorJson(const core::Status& status) {
   // Titles for people; the detail is the status message, which never carries exception text
-  // from third-party code (STYLE.md rule 14 stops those at the adapters).
+  // from third-party code (docs/STYLE.md rule 14 stops those at the adapters).
   std::string title;
   switch (status.code()) {
-    case core::StatusCode::kInvalidArgument: title = "Invalid input"; break;
-    case core::StatusCode::kFailedPrecondition: title = "Cannot compute"; break;
+    case core::StatusCode::kInvalidArgument:
+      title = "Invalid input";
+      break;
+    case core::StatusCode::kFailedPrecondition:
+      title = "Cannot compute";
+      break;
     case core::StatusCode::kResourceExhausted:
       title = status.reason() == "disk_full" ? "Disk full" : "Too large";
       break;
-    case core::StatusCode::kDeadlineExceeded: title = "Took too long"; break;
-    default: title = "Internal error"; break;
+    case core::StatusCode::kDeadlineExceeded:
+      title = "Took too long";
+      break;
+    default:
+      title = "Internal error";
+      break;
   }
   auto escape = [](const std::string& text) {
     std::string out;
@@ -46,8 +54,7 @@ std::string ErrorJson(const core::Status& status) {
 
 bool Retryable(const core::Status& status, int failures_before) {
   const std::string& reason = status.reason();
-  if (reason == "parser_crashed" || reason == "parser_timeout" ||
-      reason == "parser_memory_limit") {
+  if (reason == "parser_crashed" || reason == "parser_timeout" || reason == "parser_memory_limit") {
     return failures_before == 0;
   }
   // A full disk is the server's state, not the job's: the next attempt may find room.
@@ -109,8 +116,8 @@ void WorkerPool::Drain(std::chrono::milliseconds grace) {
   heartbeat_.join();
   // Whatever was interrupted goes back to the queue for the next start.
   for (int i = 0; i < options_.workers; ++i) {
-    const auto released = store_.ReleaseLeases(
-        options_.instance_id + "/" + std::to_string(i), options_.clock());
+    const auto released =
+        store_.ReleaseLeases(options_.instance_id + "/" + std::to_string(i), options_.clock());
     if (released.ok() && *released > 0) {
       POSEDB_LOG(Info) << "handed " << *released << " interrupted job(s) back to the queue";
     }
@@ -179,8 +186,8 @@ void WorkerPool::RunJob(const storage::Lease& lease) {
   } else {
     const bool retry =
         Retryable(status, lease.job.failures) && lease.job.failures + 1 < lease.job.max_attempts;
-    const core::Status written = store_.FailJob(lease, ErrorJson(status), retry,
-                                                now + RetryDelayMs(lease.attempt), now);
+    const core::Status written =
+        store_.FailJob(lease, ErrorJson(status), retry, now + RetryDelayMs(lease.attempt), now);
     Emit(lease.job, retry ? "retry" : "failed", status.ToString(), seconds);
     if (!written.ok()) POSEDB_LOG(Warning) << "recording the failure: " << written;
   }
@@ -218,8 +225,7 @@ void WorkerPool::HeartbeatLoop() {
 void WorkerPool::Emit(const storage::JobRecord& job, const std::string& transition,
                       const std::string& detail, double seconds) {
   POSEDB_LOG(Info) << "job " << job.id << " (" << storage::JobTypeName(job.type) << ", model "
-                   << job.model_id << ") " << transition << (detail.empty() ? "" : ": ")
-                   << detail;
+                   << job.model_id << ") " << transition << (detail.empty() ? "" : ": ") << detail;
   if (observer_) observer_(JobEvent{&job, transition, detail, seconds});
 }
 

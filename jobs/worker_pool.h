@@ -15,7 +15,7 @@
 #include "jobs/job_context.h"
 #include "storage/store.h"
 
-// The worker pool (DESIGN.md section 7): N threads claim jobs from the database with a lease,
+// The worker pool (docs/DESIGN.md section 7): N threads claim jobs from the database with a lease,
 // run their handler, and end them succeeded, failed (after retries with back-off) or
 // canceled. A heartbeat renews the leases of running jobs and requeues expired ones.
 namespace posedb::jobs {
@@ -79,8 +79,8 @@ class WorkerPool {
   void WorkerLoop(int index);
   void HeartbeatLoop();
   void RunJob(const storage::Lease& lease);
-  void Emit(const storage::JobRecord& job, const std::string& transition,
-            const std::string& detail, double seconds);
+  void Emit(const storage::JobRecord& job, const std::string& transition, const std::string& detail,
+            double seconds);
 
   storage::Store& store_;
   const std::map<storage::JobType, JobHandler> handlers_;
@@ -89,8 +89,8 @@ class WorkerPool {
 
   std::mutex mu_;
   std::condition_variable wake_;
-  bool stopping_ = false;                        // GUARDED_BY(mu_)
-  std::map<std::string, JobContext*> active_;    // GUARDED_BY(mu_): job id -> its context
+  bool stopping_ = false;                      // GUARDED_BY(mu_)
+  std::map<std::string, JobContext*> active_;  // GUARDED_BY(mu_): job id -> its context
   std::atomic<int> running_{0};
   std::vector<std::thread> threads_;
   std::thread heartbeat_;

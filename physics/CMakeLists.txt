@@ -1,5 +1,5 @@
 # Drop-test simulation. Bullet (double precision: pkg-config bullet-float64) lives only in
-# drop_simulation.cc (STYLE.md rule 3).
+# drop_simulation.cc (docs/STYLE.md rule 3).
 posedb_library(NAME physics
   SRCS
     rigid_body.cc

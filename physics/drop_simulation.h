@@ -10,9 +10,9 @@
 #include "core/result.h"
 #include "physics/rigid_body.h"
 
-// Drop-test simulation on Bullet (DESIGN.md section 2, step 11; the paper's section 6): a rigid
-// body released in a random orientation above a static ground plane, simulated until it comes
-// to rest. Bullet appears only in drop_simulation.cc (STYLE.md rule 3).
+// Drop-test simulation on Bullet (docs/DESIGN.md section 2, step 11; the paper's section 6): a
+// rigid body released in a random orientation above a static ground plane, simulated until it comes
+// to rest. Bullet appears only in drop_simulation.cc (docs/STYLE.md rule 3).
 //
 // World frame W: z up, the ground plane z = 0, gravity (0, 0, -9.81) m/s^2, SI units
 // (rigid_body.h). The body is the convex hull of the part with the solid's mass and principal

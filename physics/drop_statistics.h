@@ -9,8 +9,8 @@
 #include "physics/drop_simulation.h"
 
 // Classifying drop outcomes into computed poses and comparing landing frequencies with the
-// quasi-static probabilities (DESIGN.md section 2 step 11, ALGORITHMS.md section 6; the paper's
-// section 6, Table 3).
+// quasi-static probabilities (docs/DESIGN.md section 2 step 11, docs/ALGORITHMS.md section 6; the
+// paper's section 6, Table 3).
 namespace posedb::physics {
 
 // Landings of one computed pose.
@@ -35,7 +35,7 @@ struct UnmatchedCluster {
   double spread_deg = 0;  // largest angle between a member direction and normal_M
 };
 
-// The drop result (DESIGN.md section 5, "A drop result"; ids are the caller's).
+// The drop result (docs/DESIGN.md section 5, "A drop result"; ids are the caller's).
 struct DropResult {
   DropParams params;
   int drops = 0;        // simulated

@@ -9,7 +9,7 @@
 #include "geometry/mass_properties.h"
 
 // The rigid body that the drop test simulates, derived from the geometry core's results
-// (DESIGN.md section 2, step 11): the convex hull as collision shape (exact against a plane),
+// (docs/DESIGN.md section 2, step 11): the convex hull as collision shape (exact against a plane),
 // mass, centre of mass and inertia of the solid.
 //
 // Scale: the simulation works in SI units (metres, kilograms, seconds), the scale Bullet's

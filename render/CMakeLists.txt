@@ -1,6 +1,6 @@
 # Render depends on geometry and core. OSMesa lives only in osmesa_renderer.cc, OpenGL only in
 # the .cc files of this folder, OpenCV (PNG encoding, text) only here and in vision/
-# (STYLE.md rule 3).
+# (docs/STYLE.md rule 3).
 posedb_library(NAME render
   SRCS
     gl_renderer.cc

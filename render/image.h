@@ -8,7 +8,7 @@
 namespace posedb::render {
 
 // `kChannels` values of type T per pixel; pixel (u, v) is column u, row v from the top, and
-// covers [u, u+1) x [v, v+1) in continuous pixel coordinates (DESIGN.md section 3).
+// covers [u, u+1) x [v, v+1) in continuous pixel coordinates (docs/DESIGN.md section 3).
 template <typename T, int kChannels>
 struct Image {
   int width = 0;

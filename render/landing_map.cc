@@ -12,11 +12,8 @@ namespace {
 
 // Stops of a sequential yellow-orange-red scale (ColorBrewer YlOrRd), readable on gray and
 // in print; the most frequent face is the darkest.
-constexpr std::array<Rgb, 5> kHeatStops = {{{255, 237, 160},
-                                            {254, 178, 76},
-                                            {240, 59, 32},
-                                            {189, 0, 38},
-                                            {110, 0, 30}}};
+constexpr std::array<Rgb, 5> kHeatStops = {
+    {{255, 237, 160}, {254, 178, 76}, {240, 59, 32}, {189, 0, 38}, {110, 0, 30}}};
 
 std::string Percent(double fraction) {
   char text[32];
@@ -72,8 +69,7 @@ core::Result<RgbImage> LandingMap(Renderer& renderer, const geometry::TriangleMe
   const std::vector<Rgb> colors =
       SupportFaceColors(mesh_M, hull_M, poses, style.colors, options.overview);
   POSEDB_ASSIGN_OR_RETURN(const MeshHandle mesh, renderer.AddMesh(mesh_M, colors, options.upload));
-  core::Result<RgbImage> picture =
-      Overview(renderer, mesh, hull_M, poses, style, options.overview);
+  core::Result<RgbImage> picture = Overview(renderer, mesh, hull_M, poses, style, options.overview);
   const core::Status removed = renderer.RemoveMesh(mesh);
   if (picture.ok() && !removed.ok()) return removed;
   return picture;

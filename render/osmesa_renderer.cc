@@ -44,7 +44,8 @@ const OsMesaApi& Api() {
         reinterpret_cast<decltype(loaded.create_context)>(symbol("OSMesaCreateContextAttribs"));
     loaded.destroy_context =
         reinterpret_cast<decltype(loaded.destroy_context)>(symbol("OSMesaDestroyContext"));
-    loaded.make_current = reinterpret_cast<decltype(loaded.make_current)>(symbol("OSMesaMakeCurrent"));
+    loaded.make_current =
+        reinterpret_cast<decltype(loaded.make_current)>(symbol("OSMesaMakeCurrent"));
     loaded.current_context =
         reinterpret_cast<decltype(loaded.current_context)>(symbol("OSMesaGetCurrentContext"));
     loaded.get_proc_address =

@@ -193,7 +193,8 @@ int LegendEntryWidth(const OverviewStyle& style) {
   int widest = 0;
   for (const std::string& label : style.labels) {
     int baseline = 0;
-    widest = std::max(widest, cv::getTextSize(label, cv::FONT_HERSHEY_SIMPLEX, 0.5, 1, &baseline).width);
+    widest =
+        std::max(widest, cv::getTextSize(label, cv::FONT_HERSHEY_SIMPLEX, 0.5, 1, &baseline).width);
   }
   return std::max(kLegendEntryWidth, widest + 24 + 16);
 }
@@ -285,7 +286,8 @@ core::Result<RgbImage> Overview(Renderer& renderer, const MeshHandle& colored_me
     return core::InvalidArgumentError("bad_size", "the overview's view size must lie in 64..4096");
   }
   if (style.colors.size() != poses.size() || style.labels.size() != poses.size()) {
-    return core::InvalidArgumentError("bad_style", "the overview needs a colour and a label per pose");
+    return core::InvalidArgumentError("bad_style",
+                                      "the overview needs a colour and a label per pose");
   }
   // The support polygons, uploaded for this picture only.
   std::vector<Rgb> overlay_colors;

@@ -33,10 +33,10 @@ struct OverviewOptions {
 // the poses job, is PoseColor and the quasi-static probability; the drop test's landing map
 // (render/landing_map.h) colours by measured frequency instead.
 struct OverviewStyle {
-  std::vector<Rgb> colors;           // colors[i] for poses[i]
-  std::vector<std::string> labels;   // labels[i] for poses[i]
-  std::string title;                 // drawn above the views when not empty
-  std::string footnote;              // drawn under the legend when not empty
+  std::vector<Rgb> colors;          // colors[i] for poses[i]
+  std::vector<std::string> labels;  // labels[i] for poses[i]
+  std::string title;                // drawn above the views when not empty
+  std::string footnote;             // drawn under the legend when not empty
 };
 // PoseColor(pose.index) and "pose i  p %".
 OverviewStyle PoseProbabilityStyle(std::span<const geometry::Pose> poses);

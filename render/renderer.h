@@ -42,7 +42,7 @@ struct MeshUploadOptions {
 // Where the camera looks from. `clip_from_world` maps scene points p_W to OpenGL clip
 // coordinates; after the divide by w, image column u = (x + 1) / 2 * width_px and image row
 // v = (1 - y) / 2 * height_px (row 0 at the top), depth (z + 1) / 2 in [0, 1], 0 nearest.
-// Continuous pixel coordinates as DESIGN.md section 3: pixel (u, v) is drawn when its centre
+// Continuous pixel coordinates as docs/DESIGN.md section 3: pixel (u, v) is drawn when its centre
 // (u + 0.5, v + 0.5) is covered (a centre exactly on an edge goes to the triangle on its right
 // and below). The mapping must not mirror: back faces of closed outward meshes are culled.
 struct Camera {

@@ -12,7 +12,7 @@
 #include "render/renderer.h"
 
 // Orthographic top views of a part in its poses: what a camera straight above the table sees
-// (DESIGN.md section 3). These images are what matching compares against, so their geometry is
+// (docs/DESIGN.md section 3). These images are what matching compares against, so their geometry is
 // exact: a pixel is part of the silhouette exactly when its centre is covered.
 namespace posedb::render {
 
@@ -30,8 +30,8 @@ struct TopViewOptions {
   int fit_px = 512;
 };
 
-// Scale and placement of one picture (DESIGN.md section 3): rest-frame point (x, y) lies at the
-// continuous pixel position (u0 + x * px_per_mm, v0 - y * px_per_mm), the image's top-left
+// Scale and placement of one picture (docs/DESIGN.md section 3): rest-frame point (x, y) lies at
+// the continuous pixel position (u0 + x * px_per_mm, v0 - y * px_per_mm), the image's top-left
 // corner being (0, 0) and pixel centres at half-integers. The rest-frame origin (below the COM)
 // is at origin_px. Image +x is rest +x, image +y (down) is rest -y: never mirrored.
 struct RenderInfo {

@@ -90,9 +90,8 @@ core::Result<double> ParsedArgs::GetDouble(std::string_view name, double fallbac
   errno = 0;
   const double value = std::strtod(text->c_str(), &end);
   if (text->empty() || *end != '\0' || errno != 0 || !std::isfinite(value)) {
-    return core::InvalidArgumentError(std::string(name),
-                                      "--" + std::string(name) + " must be a number, not '" +
-                                          *text + "'");
+    return core::InvalidArgumentError(
+        std::string(name), "--" + std::string(name) + " must be a number, not '" + *text + "'");
   }
   return value;
 }
@@ -105,9 +104,8 @@ core::Result<int> ParsedArgs::GetInt(std::string_view name, int fallback) const 
   const long value = std::strtol(text->c_str(), &end, 10);
   if (text->empty() || *end != '\0' || errno != 0 || value < -1'000'000'000 ||
       value > 1'000'000'000) {
-    return core::InvalidArgumentError(std::string(name),
-                                      "--" + std::string(name) + " must be an integer, not '" +
-                                          *text + "'");
+    return core::InvalidArgumentError(
+        std::string(name), "--" + std::string(name) + " must be an integer, not '" + *text + "'");
   }
   return static_cast<int>(value);
 }
@@ -159,8 +157,8 @@ core::Result<geometry::LoadOptions> LoadOptionsFrom(const ParsedArgs& args) {
   geometry::LoadOptions options;
   const auto unit = geometry::ParseLengthUnit(args.Get("unit").value_or("mm"));
   if (!unit.ok()) {
-    return core::InvalidArgumentError("unit", "--unit must be mm, cm, m or in, not '" +
-                                                  args.Get("unit").value_or("") + "'");
+    return core::InvalidArgumentError(
+        "unit", "--unit must be mm, cm, m or in, not '" + args.Get("unit").value_or("") + "'");
   }
   options.unit = *unit;
   options.format_hint = args.Get("format").value_or("");
@@ -186,8 +184,8 @@ class FileBytes {
       return core::InvalidArgumentError("not_a_file", path + " is a directory, not a mesh file");
     }
     if (stated && S_ISREG(info.st_mode) && info.st_size > 0) {
-      void* map = ::mmap(nullptr, static_cast<std::size_t>(info.st_size), PROT_READ, MAP_PRIVATE,
-                         fd, 0);
+      void* map =
+          ::mmap(nullptr, static_cast<std::size_t>(info.st_size), PROT_READ, MAP_PRIVATE, fd, 0);
       if (map != MAP_FAILED) {
         file.map_ = map;
         file.size_ = static_cast<std::size_t>(info.st_size);

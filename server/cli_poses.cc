@@ -40,8 +40,9 @@ void PrintTable(const geometry::PartAnalysis& a, const std::string& path, double
   std::printf("mass (from the %s): %.4g mm^3, %.4g kg, centre of mass (%.3f, %.3f, %.3f) mm\n",
               std::string(geometry::MassSourceName(a.mass.source)).c_str(), a.mass.volume_mm3,
               a.mass.mass_kg, c.x(), c.y(), c.z());
-  std::printf("\n  #  probability  normal                    COM height  tilt    area      "
-              "family\n");
+  std::printf(
+      "\n  #  probability  normal                    COM height  tilt    area      "
+      "family\n");
   std::printf("                                            mm          deg     mm^2\n");
   for (const geometry::Pose& p : a.poses.poses) {
     std::printf("%3d  %-11.4f  (%6.3f, %6.3f, %6.3f)  %-10.3f  %-6.2f  %-8.1f  %zu\n", p.index,

@@ -40,7 +40,8 @@ std::vector<OptionSpec> Specs() {
       {"max-upload-mb", true, "largest accepted upload in MiB (default 256)"},
       {"http-threads", true, "connections served at once; more wait or get 503 (default 64)"},
       {"grace-s", true, "seconds running jobs get to finish on shutdown (default 20)"},
-      {"lease-s", true, "job lease in seconds; a worker silent this long loses its job (default 15)"},
+      {"lease-s", true,
+       "job lease in seconds; a worker silent this long loses its job (default 15)"},
       {"auth", true, "API keys: on, off, or auto (default: on unless bound to loopback)"},
       {"rate-camera", true, "requests per second per camera key (default 500)"},
       {"rate-engineer", true, "requests per second per engineer or admin key (default 50)"},
@@ -62,7 +63,8 @@ sigset_t BlockShutdownSignals() {
 std::string InstanceId() {
   char host[64] = "host";
   gethostname(host, sizeof host - 1);
-  return std::string(host) + ":" + std::to_string(getpid()) + ":" + storage::NewId("w").substr(2, 6);
+  return std::string(host) + ":" + std::to_string(getpid()) + ":" +
+         storage::NewId("w").substr(2, 6);
 }
 
 }  // namespace
@@ -88,7 +90,8 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   if (*workers < 0 || *workers > 256) return UsageError("--workers must be from 0 to 256");
   if (*max_upload_mb < 1) return UsageError("--max-upload-mb must be at least 1");
   if (*lease_s < 1 || *lease_s > 3600) return UsageError("--lease-s must be from 1 to 3600");
-  if (*drop_threads < 1 || *drop_threads > 256) return UsageError("--drop-threads must be from 1 to 256");
+  if (*drop_threads < 1 || *drop_threads > 256)
+    return UsageError("--drop-threads must be from 1 to 256");
   if (*http_threads < 2 || *http_threads > 4096) {
     return UsageError("--http-threads must be from 2 to 4096");
   }
@@ -118,14 +121,13 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   // Renew several times per lease, so one slow renewal does not lose a healthy job.
   pool_options.heartbeat = std::chrono::milliseconds(pool_options.lease_ms / 5);
   std::unique_ptr<api::ApiServer> api_server;
-  jobs::WorkerPool pool(**store, std::move(handlers), pool_options,
-                        [&api_server](const jobs::JobEvent& event) {
-                          if (api_server) {
-                            api_server->metrics().CountJob(
-                                std::string(storage::JobTypeName(event.job->type)),
-                                event.transition);
-                          }
-                        });
+  jobs::WorkerPool pool(
+      **store, std::move(handlers), pool_options, [&api_server](const jobs::JobEvent& event) {
+        if (api_server) {
+          api_server->metrics().CountJob(std::string(storage::JobTypeName(event.job->type)),
+                                         event.transition);
+        }
+      });
 
   api::ApiOptions api_options;
   api_options.bind = args->Get("bind").value_or("127.0.0.1");
@@ -134,7 +136,8 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   api_options.threads = *http_threads;
   api_options.sandbox.helper_binary = parse_helper;
   const std::string auth = args->Get("auth").value_or("auto");
-  if (auth != "on" && auth != "off" && auth != "auto") return UsageError("--auth must be on, off or auto");
+  if (auth != "on" && auth != "off" && auth != "auto")
+    return UsageError("--auth must be on, off or auto");
   const bool loopback = api_options.bind == "127.0.0.1" || api_options.bind == "::1" ||
                         api_options.bind == "localhost";
   api_options.auth.enabled = auth == "on" || (auth == "auto" && !loopback);

@@ -8,9 +8,9 @@
 
 #include "jobs/mesh_parse_sandbox.h"
 #include "server/cli_backup.h"
-#include "server/cli_keys.h"
 #include "server/cli_common.h"
 #include "server/cli_drop.h"
+#include "server/cli_keys.h"
 #include "server/cli_match.h"
 #include "server/cli_poses.h"
 #include "server/cli_render.h"

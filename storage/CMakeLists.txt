@@ -1,4 +1,4 @@
-# Storage knows nothing of HTTP; SQLite lives only here (STYLE.md rule 3).
+# Storage knows nothing of HTTP; SQLite lives only here (docs/STYLE.md rule 3).
 posedb_library(NAME storage
   SRCS records.cc schema.cc sqlite_db.cc sqlite_store.cc sqlite_backup.cc
   DEPS posedb::core

@@ -35,9 +35,7 @@ std::string_view JobTypeName(JobType type) { return kJobTypeNames[static_cast<si
 std::optional<JobType> JobTypeFromName(std::string_view name) {
   return FromName<JobType>(kJobTypeNames, name);
 }
-std::string_view JobStateName(JobState state) {
-  return kJobStateNames[static_cast<size_t>(state)];
-}
+std::string_view JobStateName(JobState state) { return kJobStateNames[static_cast<size_t>(state)]; }
 std::optional<JobState> JobStateFromName(std::string_view name) {
   return FromName<JobState>(kJobStateNames, name);
 }

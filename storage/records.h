@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-// What posedb keeps: plain records, one per table row (DESIGN.md section 6). Storage knows
+// What posedb keeps: plain records, one per table row (docs/DESIGN.md section 6). Storage knows
 // neither HTTP nor geometry: structured parts travel as JSON text, matrices as numbers.
 namespace posedb::storage {
 
@@ -31,7 +31,7 @@ struct ModelRecord {
   // mass, equilibria, warnings), as the API shows it.
   std::string summary_json;
   int pose_count = 0;
-  std::string error_json;  // {"title", "detail"} when failed
+  std::string error_json;    // {"title", "detail"} when failed
   std::string owner_key_id;  // the API key that uploaded it ("" without authentication)
 };
 

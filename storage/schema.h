@@ -3,7 +3,7 @@
 #include <string_view>
 #include <vector>
 
-// Numbered schema migrations (STYLE.md rule 18): never edited once landed; a change is a new
+// Numbered schema migrations (docs/STYLE.md rule 18): never edited once landed; a change is a new
 // entry. Migration i takes user_version i to i + 1. Internal to storage/.
 namespace posedb::storage {
 

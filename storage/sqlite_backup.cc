@@ -61,7 +61,8 @@ core::Status CheckIntegrity(const std::string& path) {
   POSEDB_RETURN_IF_ERROR(Open(path, SQLITE_OPEN_READONLY, &db));
   sqlite3_stmt* stmt = nullptr;
   if (sqlite3_prepare_v2(db.get(), "PRAGMA integrity_check", -1, &stmt, nullptr) != SQLITE_OK) {
-    return core::DataLossError("corrupt", std::string("integrity check: ") + sqlite3_errmsg(db.get()));
+    return core::DataLossError("corrupt",
+                               std::string("integrity check: ") + sqlite3_errmsg(db.get()));
   }
   std::string first;
   if (sqlite3_step(stmt) == SQLITE_ROW) {

@@ -5,7 +5,7 @@
 namespace posedb::storage::sqlite {
 namespace {
 
-// SQLite's result codes in canonical terms (STYLE.md rule 13).
+// SQLite's result codes in canonical terms (docs/STYLE.md rule 13).
 core::Status StatusFor(int code, std::string message) {
   switch (code & 0xff) {
     case SQLITE_BUSY:
@@ -66,8 +66,7 @@ core::Status Connection::Execute(std::string_view sql) {
 
 core::Result<Statement> Connection::Prepare(std::string_view sql) {
   sqlite3_stmt* stmt = nullptr;
-  const int rc =
-      sqlite3_prepare_v2(db_, sql.data(), static_cast<int>(sql.size()), &stmt, nullptr);
+  const int rc = sqlite3_prepare_v2(db_, sql.data(), static_cast<int>(sql.size()), &stmt, nullptr);
   if (rc != SQLITE_OK) return LastError("prepare");
   return Statement(stmt, this);
 }
@@ -75,8 +74,7 @@ core::Result<Statement> Connection::Prepare(std::string_view sql) {
 std::int64_t Connection::Changes() const { return sqlite3_changes64(db_); }
 
 core::Status Connection::LastError(std::string_view what) const {
-  return StatusFor(sqlite3_extended_errcode(db_),
-                   std::string(what) + ": " + sqlite3_errmsg(db_));
+  return StatusFor(sqlite3_extended_errcode(db_), std::string(what) + ": " + sqlite3_errmsg(db_));
 }
 
 Statement::~Statement() { sqlite3_finalize(stmt_); }

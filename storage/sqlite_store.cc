@@ -126,14 +126,15 @@ CameraRecord ReadCamera(const Statement& s) {
 // up in problem type URNs, which have no spaces.
 core::Status NotFound(std::string_view what, const std::string& id) {
   std::string reason(what);
-  for (char& c : reason) c = c == ' ' ? '_' : static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  for (char& c : reason)
+    c = c == ' ' ? '_' : static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return core::NotFoundError(reason + "_not_found", std::string(what) + " " + id + " not found");
 }
 
 core::Status LeaseLost(const Lease& lease) {
-  return core::FailedPreconditionError(
-      "lease_lost", "job " + lease.job.id + " attempt " + std::to_string(lease.attempt) +
-                        " no longer holds its lease");
+  return core::FailedPreconditionError("lease_lost", "job " + lease.job.id + " attempt " +
+                                                         std::to_string(lease.attempt) +
+                                                         " no longer holds its lease");
 }
 
 // Connections for concurrent readers; each is used by one thread at a time.
@@ -266,10 +267,10 @@ class SqliteStore final : public Store {
 
   core::Result<std::vector<ModelRecord>> ListModels(const Page& page) override {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
-    POSEDB_ASSIGN_OR_RETURN(
-        Statement s, db->Prepare(Sql("SELECT ", kModelColumns,
-                                     " FROM models ORDER BY created_ms DESC, id LIMIT ?1 "
-                                     "OFFSET ?2")));
+    POSEDB_ASSIGN_OR_RETURN(Statement s,
+                            db->Prepare(Sql("SELECT ", kModelColumns,
+                                            " FROM models ORDER BY created_ms DESC, id LIMIT ?1 "
+                                            "OFFSET ?2")));
     s.Bind(1, page.limit).Bind(2, page.offset);
     std::vector<ModelRecord> models;
     for (;;) {
@@ -430,11 +431,21 @@ class SqliteStore final : public Store {
       if (!row) break;
       const int n = static_cast<int>(s.Int(1));
       switch (JobStateFromName(s.Text(0)).value_or(JobState::kFailed)) {
-        case JobState::kQueued: counts.queued = n; break;
-        case JobState::kRunning: counts.running = n; break;
-        case JobState::kSucceeded: counts.succeeded = n; break;
-        case JobState::kFailed: counts.failed = n; break;
-        case JobState::kCanceled: counts.canceled = n; break;
+        case JobState::kQueued:
+          counts.queued = n;
+          break;
+        case JobState::kRunning:
+          counts.running = n;
+          break;
+        case JobState::kSucceeded:
+          counts.succeeded = n;
+          break;
+        case JobState::kFailed:
+          counts.failed = n;
+          break;
+        case JobState::kCanceled:
+          counts.canceled = n;
+          break;
       }
     }
     return counts;
@@ -460,8 +471,8 @@ class SqliteStore final : public Store {
     lease.attempt = lease.job.attempts;
     POSEDB_RETURN_IF_ERROR(claim.Run());
     if (lease.job.type == JobType::kPoses) {
-      POSEDB_RETURN_IF_ERROR(SetModelStatus(*db, lease.job.model_id, ModelStatus::kComputing,
-                                            "", now_ms));
+      POSEDB_RETURN_IF_ERROR(
+          SetModelStatus(*db, lease.job.model_id, ModelStatus::kComputing, "", now_ms));
     }
     POSEDB_RETURN_IF_ERROR(tx.Commit());
     return std::optional<Lease>(std::move(lease));
@@ -504,8 +515,8 @@ class SqliteStore final : public Store {
                     "error_json = '', updated_ms = ?3 WHERE id = ?4"));
     model.Bind(1, results.summary_json).Bind(2, static_cast<int>(results.poses.size()));
     POSEDB_RETURN_IF_ERROR(model.Bind(3, now_ms).Bind(4, model_id).Run());
-    POSEDB_RETURN_IF_ERROR(FinishJob(*db, lease, JobState::kSucceeded, results.job_result_json,
-                                     "", now_ms));
+    POSEDB_RETURN_IF_ERROR(
+        FinishJob(*db, lease, JobState::kSucceeded, results.job_result_json, "", now_ms));
     return tx.Commit();
   }
 
@@ -530,11 +541,12 @@ class SqliteStore final : public Store {
           db->Prepare("INSERT INTO drop_counts (drop_id, pose_index, count, frequency, ci_low, "
                       "ci_high, probability) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)"));
       count.Bind(1, run.id).Bind(2, c.pose_index).Bind(3, c.count).Bind(4, c.frequency);
-      POSEDB_RETURN_IF_ERROR(count.Bind(5, c.ci_low).Bind(6, c.ci_high).Bind(7, c.probability).Run());
+      POSEDB_RETURN_IF_ERROR(
+          count.Bind(5, c.ci_low).Bind(6, c.ci_high).Bind(7, c.probability).Run());
     }
     for (const RenderRecord& r : results.renders) POSEDB_RETURN_IF_ERROR(InsertRender(*db, r));
-    POSEDB_RETURN_IF_ERROR(FinishJob(*db, lease, JobState::kSucceeded, results.job_result_json,
-                                     "", now_ms));
+    POSEDB_RETURN_IF_ERROR(
+        FinishJob(*db, lease, JobState::kSucceeded, results.job_result_json, "", now_ms));
     return tx.Commit();
   }
 
@@ -556,7 +568,8 @@ class SqliteStore final : public Store {
           Statement retry,
           db->Prepare("UPDATE jobs SET state = 'queued', lease_owner = '', lease_expires_ms = 0, "
                       "not_before_ms = ?1, error_json = ?2 WHERE id = ?3"));
-      POSEDB_RETURN_IF_ERROR(retry.Bind(1, retry_at_ms).Bind(2, error_json).Bind(3, lease.job.id).Run());
+      POSEDB_RETURN_IF_ERROR(
+          retry.Bind(1, retry_at_ms).Bind(2, error_json).Bind(3, lease.job.id).Run());
       if (lease.job.type == JobType::kPoses) {
         POSEDB_RETURN_IF_ERROR(
             SetModelStatus(*db, lease.job.model_id, ModelStatus::kQueued, "", now_ms));
@@ -580,9 +593,9 @@ class SqliteStore final : public Store {
                                      R"({"title":"Canceled","detail":"canceled on request"})",
                                      now_ms));
     if (lease.job.type == JobType::kPoses) {
-      POSEDB_RETURN_IF_ERROR(SetModelStatus(
-          *db, lease.job.model_id, ModelStatus::kFailed,
-          R"({"title":"Canceled","detail":"the poses job was canceled"})", now_ms));
+      POSEDB_RETURN_IF_ERROR(
+          SetModelStatus(*db, lease.job.model_id, ModelStatus::kFailed,
+                         R"({"title":"Canceled","detail":"the poses job was canceled"})", now_ms));
     }
     return tx.Commit();
   }
@@ -699,9 +712,9 @@ class SqliteStore final : public Store {
 
   core::Result<CameraRecord> UpdateCamera(const CameraRecord& camera) override {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
-    POSEDB_ASSIGN_OR_RETURN(
-        Statement s, db->Prepare("UPDATE cameras SET name = ?1, calibration_json = ?2, "
-                                 "updated_ms = ?3 WHERE id = ?4"));
+    POSEDB_ASSIGN_OR_RETURN(Statement s,
+                            db->Prepare("UPDATE cameras SET name = ?1, calibration_json = ?2, "
+                                        "updated_ms = ?3 WHERE id = ?4"));
     s.Bind(1, camera.name).Bind(2, camera.calibration_json).Bind(3, camera.updated_ms);
     POSEDB_RETURN_IF_ERROR(s.Bind(4, camera.id).Run());
     if (db->Changes() == 0) return NotFound("camera", camera.id);
@@ -739,8 +752,7 @@ class SqliteStore final : public Store {
     s.Bind(1, model_id);
     POSEDB_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) {
-      return core::NotFoundError("match_index",
-                                 "model " + model_id + " has no stored match index");
+      return core::NotFoundError("match_index", "model " + model_id + " has no stored match index");
     }
     MatchIndexRecord r;
     r.model_id = model_id;
@@ -766,14 +778,13 @@ class SqliteStore final : public Store {
 
   core::Result<CameraBackgroundRecord> GetCameraBackground(const std::string& camera_id) override {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
-    POSEDB_ASSIGN_OR_RETURN(
-        Statement s, db->Prepare("SELECT image, width, height, sha256, updated_ms FROM "
-                                 "camera_backgrounds WHERE camera_id = ?1"));
+    POSEDB_ASSIGN_OR_RETURN(Statement s,
+                            db->Prepare("SELECT image, width, height, sha256, updated_ms FROM "
+                                        "camera_backgrounds WHERE camera_id = ?1"));
     s.Bind(1, camera_id);
     POSEDB_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) {
-      return core::NotFoundError("background",
-                                 "camera " + camera_id + " has no background frame");
+      return core::NotFoundError("background", "camera " + camera_id + " has no background frame");
     }
     CameraBackgroundRecord r;
     r.camera_id = camera_id;
@@ -791,8 +802,7 @@ class SqliteStore final : public Store {
                             db->Prepare("DELETE FROM camera_backgrounds WHERE camera_id = ?1"));
     POSEDB_RETURN_IF_ERROR(s.Bind(1, camera_id).Run());
     if (db->Changes() == 0) {
-      return core::NotFoundError("background",
-                                 "camera " + camera_id + " has no background frame");
+      return core::NotFoundError("background", "camera " + camera_id + " has no background frame");
     }
     return core::OkStatus();
   }
@@ -801,18 +811,16 @@ class SqliteStore final : public Store {
 
   core::Status CreateApiKey(const ApiKeyRecord& key) override {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
-    POSEDB_ASSIGN_OR_RETURN(
-        Statement s, db->Prepare(Sql("INSERT INTO api_keys (", kKeyColumns,
-                                     ") VALUES (?1, ?2, ?3, ?4, ?5, ?6, 0)")));
+    POSEDB_ASSIGN_OR_RETURN(Statement s, db->Prepare(Sql("INSERT INTO api_keys (", kKeyColumns,
+                                                         ") VALUES (?1, ?2, ?3, ?4, ?5, ?6, 0)")));
     s.Bind(1, key.id).Bind(2, key.name).Bind(3, key.role).Bind(4, key.key_sha256);
     return s.Bind(5, key.prefix).Bind(6, key.created_ms).Run();
   }
 
   core::Result<ApiKeyRecord> FindApiKey(const std::string& key_sha256) override {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
-    POSEDB_ASSIGN_OR_RETURN(
-        Statement s,
-        db->Prepare(Sql("SELECT ", kKeyColumns, " FROM api_keys WHERE key_sha256 = ?1")));
+    POSEDB_ASSIGN_OR_RETURN(Statement s, db->Prepare(Sql("SELECT ", kKeyColumns,
+                                                         " FROM api_keys WHERE key_sha256 = ?1")));
     s.Bind(1, key_sha256);
     POSEDB_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) return core::NotFoundError("api_key", "no such API key");
@@ -868,10 +876,10 @@ class SqliteStore final : public Store {
   }
 
   core::Result<JobRecord> LatestJobOf(Connection& db, const std::string& model_id, JobType type) {
-    POSEDB_ASSIGN_OR_RETURN(
-        Statement s, db.Prepare(Sql("SELECT ", kJobColumns,
-                                    " FROM jobs WHERE model_id = ?1 AND type = ?2 ORDER BY "
-                                    "created_ms DESC, id LIMIT 1")));
+    POSEDB_ASSIGN_OR_RETURN(Statement s,
+                            db.Prepare(Sql("SELECT ", kJobColumns,
+                                           " FROM jobs WHERE model_id = ?1 AND type = ?2 ORDER BY "
+                                           "created_ms DESC, id LIMIT 1")));
     s.Bind(1, model_id).Bind(2, JobTypeName(type));
     POSEDB_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) return NotFound("job of model", model_id);
@@ -939,9 +947,9 @@ class SqliteStore final : public Store {
 
   // The fence: the job is running, on this attempt, under this owner.
   core::Result<bool> StillHeld(Connection& db, const Lease& lease) {
-    POSEDB_ASSIGN_OR_RETURN(
-        Statement s, db.Prepare("SELECT 1 FROM jobs WHERE id = ?1 AND state = 'running' AND "
-                                "attempts = ?2 AND lease_owner = ?3"));
+    POSEDB_ASSIGN_OR_RETURN(Statement s,
+                            db.Prepare("SELECT 1 FROM jobs WHERE id = ?1 AND state = 'running' AND "
+                                       "attempts = ?2 AND lease_owner = ?3"));
     s.Bind(1, lease.job.id).Bind(2, lease.attempt).Bind(3, lease.owner);
     return s.Step();
   }
@@ -964,8 +972,7 @@ class SqliteStore final : public Store {
                                  TimestampMs now_ms, const std::string& why) {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
     POSEDB_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(*db));
-    const std::string error =
-        R"({"title":"Worker lost","detail":")" + why + R"("})";
+    const std::string error = R"({"title":"Worker lost","detail":")" + why + R"("})";
     // A lost lease is the server's misfortune, not the job's fault: it fails only when its
     // claims run far past its attempts (a job that kills its server every time).
     const std::string exhausted =
@@ -974,7 +981,8 @@ class SqliteStore final : public Store {
         Statement failed_models,
         db->Prepare("UPDATE models SET status = 'failed', error_json = ?3, updated_ms = ?1 WHERE "
                     "id IN (SELECT model_id FROM jobs WHERE state = 'running' AND type = "
-                    "'poses' AND " + exhausted + " AND " + where + ")"));
+                    "'poses' AND " +
+                    exhausted + " AND " + where + ")"));
     failed_models.Bind(1, now_ms).Bind(2, owner).Bind(3, error);
     POSEDB_RETURN_IF_ERROR(failed_models.Run());
     POSEDB_ASSIGN_OR_RETURN(
@@ -985,10 +993,14 @@ class SqliteStore final : public Store {
     POSEDB_RETURN_IF_ERROR(requeued_models.Bind(1, now_ms).Bind(2, owner).Run());
     POSEDB_ASSIGN_OR_RETURN(
         Statement jobs,
-        db->Prepare("UPDATE jobs SET state = CASE WHEN " + exhausted + " THEN 'failed' ELSE "
-                    "'queued' END, finished_ms = CASE WHEN " + exhausted + " THEN ?1 ELSE 0 "
+        db->Prepare("UPDATE jobs SET state = CASE WHEN " + exhausted +
+                    " THEN 'failed' ELSE "
+                    "'queued' END, finished_ms = CASE WHEN " +
+                    exhausted +
+                    " THEN ?1 ELSE 0 "
                     "END, error_json = ?3, lease_owner = '', lease_expires_ms = 0 WHERE state = "
-                    "'running' AND " + where));
+                    "'running' AND " +
+                    where));
     POSEDB_RETURN_IF_ERROR(jobs.Bind(1, now_ms).Bind(2, owner).Bind(3, error).Run());
     const int count = static_cast<int>(db->Changes());
     POSEDB_RETURN_IF_ERROR(tx.Commit());

@@ -8,22 +8,22 @@
 #include "core/result.h"
 #include "storage/records.h"
 
-// The persistence interface of posedb (DESIGN.md section 6). SQLite implements it today
+// The persistence interface of posedb (docs/DESIGN.md section 6). SQLite implements it today
 // (storage/sqlite_store.h); a PostgreSQL backend can follow without anything above storage
 // changing. Every method is thread-safe and atomic. Errors: kNotFound for unknown ids,
 // kResourceExhausted "disk_full", kUnavailable "busy", kDataLoss "corrupt", kInternal.
 namespace posedb::storage {
 
 struct NewModel {
-  ModelRecord model;       // id, name, format, unit, options_json, sha256, size_bytes
-  std::string original;    // the upload, byte for byte
-  JobRecord job;           // the poses job to queue with it
+  ModelRecord model;     // id, name, format, unit, options_json, sha256, size_bytes
+  std::string original;  // the upload, byte for byte
+  JobRecord job;         // the poses job to queue with it
 };
 
 struct CreatedModel {
   ModelRecord model;
   JobRecord job;
-  bool created = false;    // false: the same bytes with the same options existed already
+  bool created = false;  // false: the same bytes with the same options existed already
 };
 
 struct Page {
@@ -91,15 +91,14 @@ class Store {
   // Every render of a model without its PNG bytes: kinds, sizes, scales, hashes.
   virtual core::Result<std::vector<RenderRecord>> ListRenders(const std::string& model_id) = 0;
 
-  // Jobs: queued -> running -> succeeded | failed | canceled (DESIGN.md section 7).
+  // Jobs: queued -> running -> succeeded | failed | canceled (docs/DESIGN.md section 7).
   virtual core::Result<JobRecord> EnqueueJob(const JobRecord& job) = 0;
   virtual core::Result<JobRecord> GetJob(const std::string& id) = 0;
   virtual core::Result<std::vector<JobRecord>> ListJobs(const Page& page,
                                                         const std::string& model_id) = 0;
   virtual core::Result<QueueCounts> CountJobs() = 0;
   // Claims the oldest runnable queued job for `owner` in one statement, or nullopt.
-  virtual core::Result<std::optional<Lease>> ClaimJob(const std::string& owner,
-                                                      TimestampMs now_ms,
+  virtual core::Result<std::optional<Lease>> ClaimJob(const std::string& owner, TimestampMs now_ms,
                                                       TimestampMs lease_ms) = 0;
   // Extends the lease and records progress; only the holder of `lease` can.
   virtual core::Result<LeaseStatus> RenewLease(const Lease& lease, double progress,

@@ -12,7 +12,7 @@ add_subdirectory(jobs)
 add_subdirectory(api)
 add_subdirectory(server)
 
-# The layer graph of DESIGN.md section 4, checked on every test run.
+# The layer graph of docs/DESIGN.md section 4, checked on every test run.
 add_test(NAME LayerIncludes COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-layers)
 set_tests_properties(LayerIncludes PROPERTIES LABELS unit)
 

@@ -1,5 +1,5 @@
 # Vision depends on geometry and core. OpenCV lives only in the .cc files of this folder (and
-# render/), linked PRIVATE (STYLE.md rule 3): core, imgproc and calib3d (homography, chessboard),
+# render/), linked PRIVATE (docs/STYLE.md rule 3): core, imgproc and calib3d (homography, chessboard),
 # never imgcodecs, which loads GDAL and a hundred more libraries; frame_io.cc decodes with libpng
 # and libjpeg instead.
 posedb_library(NAME vision

@@ -11,7 +11,7 @@
 #include "core/result.h"
 #include "vision/image.h"
 
-// Cell cameras: how a frame's pixels map to the table (DESIGN.md sections 3 and 5), and the
+// Cell cameras: how a frame's pixels map to the table (docs/DESIGN.md sections 3 and 5), and the
 // calibrations that find that mapping. The table frame T is right-handed, z up, the table at
 // z = 0; pixels are continuous image coordinates (top-left corner (0, 0), centres at
 // half-integers).

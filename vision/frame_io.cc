@@ -71,11 +71,11 @@ core::Status CheckSides(std::uint64_t width, std::uint64_t height) {
   }
   if (width == 0 || height == 0) return Undecodable("the frame has no pixels");
   if (width * height > static_cast<std::uint64_t>(kMaxFramePixels)) {
-    return core::InvalidArgumentError(
-        "frame_dimensions", "the frame is " + std::to_string(width) + " x " +
-                                std::to_string(height) + " pixels; at most " +
-                                std::to_string(kMaxFramePixels / (1 << 20)) +
-                                " megapixels are accepted");
+    return core::InvalidArgumentError("frame_dimensions",
+                                      "the frame is " + std::to_string(width) + " x " +
+                                          std::to_string(height) + " pixels; at most " +
+                                          std::to_string(kMaxFramePixels / (1 << 20)) +
+                                          " megapixels are accepted");
   }
   return core::OkStatus();
 }

@@ -5,7 +5,8 @@
 
 // Camera frames and template images as plain 8-bit gray pixels: row-major, top row first, no
 // library types, so the API, the CLI and the tests can hold them. Continuous pixel coordinates
-// as DESIGN.md section 3: pixel (u, v) covers [u, u+1) x [v, v+1), its centre is (u+0.5, v+0.5).
+// as docs/DESIGN.md section 3: pixel (u, v) covers [u, u+1) x [v, v+1), its centre is (u+0.5,
+// v+0.5).
 namespace posedb::vision {
 
 // An owned 8-bit gray image.

@@ -322,7 +322,7 @@ int NeededOrder(const std::vector<const ModelIndex*>& models) {
 // first; options are reordered but never invented. `OptionT` has h, extra and support.
 template <typename OptionT>
 void ResolveByInnerEdges(const TablePart& part, const Region& region, const Coverage& cov,
-                             std::vector<OptionT>& options, int band_px) {
+                         std::vector<OptionT>& options, int band_px) {
   bool any_edges = false;
   for (const OptionT& o : options) any_edges = any_edges || !o.h.pose->inner_edges_R.empty();
   if (!any_edges) return;

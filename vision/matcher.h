@@ -12,7 +12,7 @@
 #include "vision/image.h"
 #include "vision/match_index.h"
 
-// Matching a camera frame against the pose index (DESIGN.md section 2 step 12): segment the
+// Matching a camera frame against the pose index (docs/DESIGN.md section 2 step 12): segment the
 // parts, measure each silhouette's coverage moments, classify it into a model's pose, and
 // locate it (x, y, theta) to sub-pixel precision.
 //

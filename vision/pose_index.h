@@ -12,12 +12,12 @@
 #include "vision/image.h"
 #include "vision/moments.h"
 
-// The pose index of one model (DESIGN.md section 2 step 12): per stable pose, what its top
+// The pose index of one model (docs/DESIGN.md section 2 step 12): per stable pose, what its top
 // view's silhouette looks like to a camera, built from the pose's mask render (and its shaded
 // render for inner edges) at the model's render scale, in rest-frame millimetres.
 namespace posedb::vision {
 
-// What the index is built from: one pose's renders (DESIGN.md section 3 image frame: rest
+// What the index is built from: one pose's renders (docs/DESIGN.md section 3 image frame: rest
 // point (x, y) at pixel (u0 + x * s, v0 - y * s)).
 struct PoseRenders {
   int pose_index = 0;

@@ -8,7 +8,8 @@ namespace posedb::core {
 namespace {
 
 Result<int> Half(int value) {
-  if (value % 2 != 0) return InvalidArgumentError("odd", "value " + std::to_string(value) + " is odd");
+  if (value % 2 != 0)
+    return InvalidArgumentError("odd", "value " + std::to_string(value) + " is odd");
   return value / 2;
 }
 

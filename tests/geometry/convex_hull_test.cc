@@ -7,8 +7,8 @@
 #include <random>
 #include <set>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "tests/support/shapes.h"
 
@@ -31,8 +31,7 @@ void ExpectValidHull(const ConvexHull& hull, const std::vector<Vector3d>& points
     for (int k = 0; k < 3; ++k) edges.emplace(t[k], t[(k + 1) % 3]);
   }
   for (const auto& [a, b] : edges) EXPECT_TRUE(edges.count({b, a})) << "edge without twin";
-  const long euler = static_cast<long>(hull.vertices.size()) -
-                     static_cast<long>(edges.size() / 2) +
+  const long euler = static_cast<long>(hull.vertices.size()) - static_cast<long>(edges.size() / 2) +
                      static_cast<long>(hull.triangles.size());
   EXPECT_EQ(euler, 2);
   for (size_t i = 0; i < hull.vertices.size(); ++i) {

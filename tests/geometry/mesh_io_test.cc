@@ -30,10 +30,10 @@ namespace {
 using core::StatusCode;
 using Eigen::Vector3d;
 using testing::Box;
+using testing::CorpusMesh;
 using testing::EncodeAsciiStl;
 using testing::EncodeBinaryStl;
 using testing::ReadFileBytes;
-using testing::CorpusMesh;
 using testing::TempDir;
 
 LoadOptions BesideFile() {
@@ -380,9 +380,9 @@ TEST(MeshIoTest, EachBadFileGetsItsOwnReason) {
 // point cloud without faces, cut short by 69 bytes. The same shape, made here.
 TEST(MeshIoTest, TruncatedBinaryPointCloudHasNoTriangles) {
   const int kVertices = 1000;
-  std::string ply =
-      "ply\nformat binary_little_endian 1.0\nelement vertex " + std::to_string(kVertices) +
-      "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  std::string ply = "ply\nformat binary_little_endian 1.0\nelement vertex " +
+                    std::to_string(kVertices) +
+                    "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
   for (int i = 0; i < kVertices * 3; ++i) {
     const float coordinate = static_cast<float>(i % 97) * 0.5f;
     ply.append(reinterpret_cast<const char*>(&coordinate), sizeof coordinate);

@@ -105,8 +105,7 @@ TEST(PolyhedronTest, BrokenFaceListsAreClearErrors) {
 
   ConvexPolyhedron twice = *cube;  // a face listed twice: its edges repeat in one direction
   twice.faces.push_back(twice.faces[0]);
-  EXPECT_EQ(BuildTopology(twice).status().message(),
-            "an edge is used twice in the same direction");
+  EXPECT_EQ(BuildTopology(twice).status().message(), "an edge is used twice in the same direction");
 
   ConvexPolyhedron dangling = *cube;
   dangling.faces[0][0] = 8;

@@ -1,10 +1,10 @@
-// Properties every pose of every part must have (STYLE.md rule 21): over generated solids and
+// Properties every pose of every part must have (docs/STYLE.md rule 21): over generated solids and
 // over every loadable mesh of the shared test set.
 #include <cmath>
 #include <string>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "geometry/convex_hull.h"
 #include "geometry/mass_properties.h"
@@ -18,11 +18,12 @@ namespace {
 
 using Eigen::Vector3d;
 
-// Checks DESIGN.md section 3's frame conventions and the probability sum for one analysis.
+// Checks docs/DESIGN.md section 3's frame conventions and the probability sum for one analysis.
 void ExpectPoseProperties(const ConvexHull& hull, const MassProperties& mass,
                           const PoseAnalysis& analysis, const std::string& name) {
   double size = 0;
-  for (const Vector3d& p : hull.vertices) size = std::max(size, (p - mass.center_of_mass_mm).norm());
+  for (const Vector3d& p : hull.vertices)
+    size = std::max(size, (p - mass.center_of_mass_mm).norm());
   const double tol = 1e-9 * size;
   double sum = 0;
   ASSERT_FALSE(analysis.poses.empty()) << name;

@@ -25,8 +25,8 @@ namespace {
 using core::StatusCode;
 using geometry::LoadedMesh;
 using geometry::LoadOptions;
-using testing::ReadFileBytes;
 using testing::CorpusMesh;
+using testing::ReadFileBytes;
 
 SandboxOptions Launch(SandboxLaunch launch) {
   SandboxOptions sandbox;
@@ -396,8 +396,9 @@ TEST(MeshParseSandboxTest, AChildThatDiesAfterItsVerticesIsABadReply) {
   testing::TempDir dir;
   SandboxOptions sandbox = Launch(SandboxLaunch::kForkExec);
   sandbox.helper_binary = HelperScript(
-      dir, "printf 'PDBR\\002\\000\\000\\000\\002\\001\\000\\000\\000\\000\\000\\000\\000'\n"
-           "head -c 24 /dev/zero\nprintf 'END!'\nexit 0");
+      dir,
+      "printf 'PDBR\\002\\000\\000\\000\\002\\001\\000\\000\\000\\000\\000\\000\\000'\n"
+      "head -c 24 /dev/zero\nprintf 'END!'\nexit 0");
   LoadOptions options;
   std::vector<Eigen::Vector3d> streamed;
   options.on_vertices = [&](const std::vector<Eigen::Vector3d>& vertices) { streamed = vertices; };

@@ -129,8 +129,9 @@ TEST(WorkerPoolTest, JobsAndTheThreadsTheyStartRunAtTheWorkersNiceness) {
   std::map<JobType, JobHandler> handlers;
   handlers[JobType::kPoses] = [&](JobContext& context) {
     job_nice = ::getpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()));
-    std::thread([&] { child_nice = ::getpriority(PRIO_PROCESS, static_cast<id_t>(::gettid())); })
-        .join();
+    std::thread([&] {
+      child_nice = ::getpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()));
+    }).join();
     storage::PosesJobResults results;
     results.summary_json = "{}";
     results.job_result_json = "{}";

@@ -25,7 +25,7 @@ geometry::PartAnalysis AnalyzeShape(const geometry::TriangleMesh& mesh);
 std::unique_ptr<Renderer> NewRenderer();
 
 // Pixels whose centre lies inside (or on the edge of) any triangle of `mesh` moved by X_RM and
-// projected as `info` says (DESIGN.md section 3): 255 inside, 0 outside.
+// projected as `info` says (docs/DESIGN.md section 3): 255 inside, 0 outside.
 GrayImage ProjectedSilhouette(const geometry::TriangleMesh& mesh, const Eigen::Isometry3d& X_RM,
                               const RenderInfo& info);
 

@@ -1,5 +1,5 @@
 // Top views measured against geometry: areas, heights, the analytic silhouette of every pose,
-// and where the rest-frame origin falls (DESIGN.md section 3).
+// and where the rest-frame origin falls (docs/DESIGN.md section 3).
 #include "render/top_view.h"
 
 #include <cmath>

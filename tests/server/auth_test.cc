@@ -20,9 +20,8 @@ namespace {
 using nlohmann::json;
 
 std::string MakeKey(const std::string& db, const std::string& role) {
-  const auto run =
-      testing::RunCommand({testing::PosedbBinary(), "keys", "add", "--db", db, "--role", role,
-                           "--name", role + " for tests"});
+  const auto run = testing::RunCommand({testing::PosedbBinary(), "keys", "add", "--db", db,
+                                        "--role", role, "--name", role + " for tests"});
   EXPECT_EQ(run.exit_code, 0) << run.err;
   std::string key = run.out;
   while (!key.empty() && key.back() == '\n') key.pop_back();
@@ -101,7 +100,8 @@ TEST_F(AuthTest, RolesDecideWhatAKeyMayDo) {
   auto as_camera = client_->Post("/v1/models", Bearer(camera_), stl, "application/octet-stream");
   ASSERT_TRUE(as_camera);
   EXPECT_EQ(as_camera->status, 403) << as_camera->body;
-  auto as_engineer = client_->Post("/v1/models", Bearer(engineer_), stl, "application/octet-stream");
+  auto as_engineer =
+      client_->Post("/v1/models", Bearer(engineer_), stl, "application/octet-stream");
   ASSERT_TRUE(as_engineer);
   ASSERT_EQ(as_engineer->status, 202) << as_engineer->body;
   const std::string id = json::parse(as_engineer->body)["model"]["id"];

@@ -51,9 +51,9 @@ TEST(CliPosesTest, JsonHasTheDocumentedShape) {
   ASSERT_EQ(doc["poses"].size(), 6u);
   double sum = 0, previous = 1;
   for (const auto& pose : doc["poses"]) {
-    for (const char* key : {"index", "normal", "transform", "probability", "com_height_mm",
-                            "tilt_deg", "support_area_mm2", "support_polygon_mm", "family_size",
-                            "family_normals"}) {
+    for (const char* key :
+         {"index", "normal", "transform", "probability", "com_height_mm", "tilt_deg",
+          "support_area_mm2", "support_polygon_mm", "family_size", "family_normals"}) {
       EXPECT_TRUE(pose.contains(key)) << key;
     }
     ASSERT_EQ(pose["transform"].size(), 4u);

@@ -18,8 +18,8 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
-#include "api/httplib_include.h"
 #include <nlohmann/json.hpp>
+#include "api/httplib_include.h"
 
 namespace posedb {
 namespace {
@@ -109,9 +109,9 @@ TEST_F(DropsTest, ARunGivesTheResultItsCsvAndALandingMapAndEqualsTheCli) {
   // The same seed offline, on however many threads the CLI picks: the same counts.
   const std::string mesh_path = dir_.File("box.stl");
   testing::WriteFileBytes(mesh_path, stl);
-  const testing::CommandResult cli = testing::RunCommand(
-      {testing::PosedbBinary(), "drop", mesh_path, "--drops", "400", "--seed", "7", "--json",
-       "--threads", "1"});
+  const testing::CommandResult cli =
+      testing::RunCommand({testing::PosedbBinary(), "drop", mesh_path, "--drops", "400", "--seed",
+                           "7", "--json", "--threads", "1"});
   ASSERT_EQ(cli.exit_code, 0) << cli.err;
   const json offline = json::parse(cli.out);
   ASSERT_EQ(offline["poses"].size(), result["poses"].size());

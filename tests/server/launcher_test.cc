@@ -61,8 +61,8 @@ TEST(LauncherTest, WithoutTheFullBinaryOneLineSaysWhatIsMissing) {
   std::filesystem::permissions(alone, std::filesystem::perms::owner_all);
   const auto run = RunCommand({alone, "serve"});
   EXPECT_EQ(run.exit_code, 127);
-  EXPECT_EQ(run.err, "posedb: cannot start " + dir.File("posedb-full") +
-                         ": No such file or directory\n");
+  EXPECT_EQ(run.err,
+            "posedb: cannot start " + dir.File("posedb-full") + ": No such file or directory\n");
   EXPECT_EQ(LineCount(run.err), 1);
   // What it runs itself still works.
   EXPECT_EQ(RunCommand({alone, "version"}).exit_code, 0);

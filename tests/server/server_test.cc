@@ -25,8 +25,8 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
-#include "api/httplib_include.h"
 #include <nlohmann/json.hpp>
+#include "api/httplib_include.h"
 
 namespace posedb {
 namespace {
@@ -186,9 +186,9 @@ TEST_F(ServerTest, EveryImageDecodesWithItsDeclaredSize) {
 }
 
 TEST_F(ServerTest, MultipartUploadTakesNameAndFormatFromTheFile) {
-  httplib::MultipartFormDataItems items = {
-      {"file", testing::EncodeAsciiStl(testing::HexNut(13, 6.5, 8)), "nut-m8.stl",
-       "application/octet-stream"}};
+  httplib::MultipartFormDataItems items = {{"file",
+                                            testing::EncodeAsciiStl(testing::HexNut(13, 6.5, 8)),
+                                            "nut-m8.stl", "application/octet-stream"}};
   auto res = client_->Post("/v1/models", items);
   ASSERT_TRUE(res);
   ASSERT_EQ(res->status, 202) << res->body;
@@ -196,9 +196,9 @@ TEST_F(ServerTest, MultipartUploadTakesNameAndFormatFromTheFile) {
   EXPECT_EQ(created["model"]["name"], "nut-m8");
   EXPECT_EQ(created["model"]["format"], "stl");
   EXPECT_EQ(WaitForJob(*client_, created["job"]["id"])["state"], "succeeded");
-  EXPECT_EQ(Body(client_->Get("/v1/models/" + created["model"]["id"].get<std::string>()))
-                ["pose_count"],
-            8);
+  EXPECT_EQ(
+      Body(client_->Get("/v1/models/" + created["model"]["id"].get<std::string>()))["pose_count"],
+      8);
 }
 
 TEST_F(ServerTest, OriginalDownloadsByteForByteWithAStrongETag) {
@@ -251,16 +251,16 @@ TEST_F(ServerTest, BadInputsGetTheirStatusAndLoseNothing) {
   ExpectProblem(client_->Post("/v1/models", std::string(2000, '\x07'), "application/octet-stream"),
                 415, "no mesh reader");
   ExpectProblem(client_->Post("/v1/models", "", "application/octet-stream"), 422, "empty");
-  ExpectProblem(client_->Post("/v1/models",
-                              "solid x\n facet normal 0 0 1\n outer loop\n vertex 0 0 blah\n",
-                              "application/octet-stream"),
-                422, "");
-  ExpectProblem(client_->Post("/v1/models?unit=furlong", BoxStl(), "application/octet-stream"),
-                400, "'unit'");
+  ExpectProblem(
+      client_->Post("/v1/models", "solid x\n facet normal 0 0 1\n outer loop\n vertex 0 0 blah\n",
+                    "application/octet-stream"),
+      422, "");
+  ExpectProblem(client_->Post("/v1/models?unit=furlong", BoxStl(), "application/octet-stream"), 400,
+                "'unit'");
   ExpectProblem(client_->Post("/v1/models?max_poses=lots", BoxStl(), "application/octet-stream"),
                 400, "'max_poses'");
-  ExpectProblem(client_->Post("/v1/models?format=docx", BoxStl(), "application/octet-stream"),
-                415, "docx");
+  ExpectProblem(client_->Post("/v1/models?format=docx", BoxStl(), "application/octet-stream"), 415,
+                "docx");
   ExpectProblem(client_->Get("/v1/models?limit=0"), 400, "'limit'");
   ExpectProblem(client_->Get("/v1/models/m_0123456789abcdef"), 404, "not found");
   ExpectProblem(client_->Get("/v1/jobs/j_0123456789abcdef"), 404, "not found");
@@ -305,16 +305,18 @@ TEST_F(ServerTest, TheFirewallRefusesOversizeRequestsBeforeReadingThem) {
   EXPECT_EQ(crowded->status, 431);
   // Small JSON routes take 1 MiB and no chunks; the check comes from the headers alone, so
   // the answer comes before the body is sent.
-  const std::string big_json = RawExchange(
-      server_->port(), "POST /v1/keys HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
-                       "Content-Length: 2097152\r\n\r\n{");
+  const std::string big_json =
+      RawExchange(server_->port(),
+                  "POST /v1/keys HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                  "Content-Length: 2097152\r\n\r\n{");
   EXPECT_EQ(big_json.rfind("HTTP/1.1 413", 0), 0u) << big_json;
   EXPECT_NE(big_json.find("Connection: close"), std::string::npos) << big_json;
   // Raw, because the refusal may close the socket before a streaming client sends its last
   // chunk, and httplib's client then reports the write error instead of the answer.
-  const std::string chunked = RawExchange(
-      server_->port(), "POST /v1/keys HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
-                       "Transfer-Encoding: chunked\r\n\r\n2\r\n{}\r\n0\r\n\r\n");
+  const std::string chunked =
+      RawExchange(server_->port(),
+                  "POST /v1/keys HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                  "Transfer-Encoding: chunked\r\n\r\n2\r\n{}\r\n0\r\n\r\n");
   EXPECT_EQ(chunked.rfind("HTTP/1.1 411", 0), 0u) << chunked;
   // The connection still serves after every refusal.
   auto fine = client_->Get("/healthz");
@@ -343,12 +345,13 @@ TEST_F(ServerTest, SmugglingAndInjectionProbesAreEachRefused) {
       {"a transfer coding other than chunked",
        "POST /v1/models HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: gzip, chunked\r\n\r\n0\r\n\r\n",
        501},
-      {"a signed Content-Length",
-       "POST /v1/keys HTTP/1.1\r\nHost: x\r\nContent-Length: -1\r\n\r\n", 400},
+      {"a signed Content-Length", "POST /v1/keys HTTP/1.1\r\nHost: x\r\nContent-Length: -1\r\n\r\n",
+       400},
       {"a bare CR inside a header", "GET /healthz HTTP/1.1\r\nHost: x\rX-Injected: 1\r\n\r\n", 400},
       {"a gzip bomb on the match route",
        "POST /v1/match?camera=c HTTP/1.1\r\nHost: x\r\nContent-Encoding: gzip\r\n"
-       "Content-Length: 20\r\n\r\n\x1f\x8b" + std::string(18, '\0'),
+       "Content-Length: 20\r\n\r\n\x1f\x8b" +
+           std::string(18, '\0'),
        415},
       {"2,000 ranges", "GET /v1/models HTTP/1.1\r\nHost: x\r\nRange: " + ranges + "\r\n\r\n", 400},
       {"a NUL in the path", std::string("GET /v1/models/\0x HTTP/1.1\r\nHost: x\r\n\r\n", 36), 400},
@@ -373,9 +376,9 @@ TEST_F(ServerTest, SmugglingAndInjectionProbesAreEachRefused) {
 // Found by fuzz/fuzz_http_request: the 404 problem echoes the path, and nlohmann's dump()
 // threw on the invalid UTF-8 in it from inside the error handler, ending the process.
 TEST_F(ServerTest, InvalidUtf8InThePathGetsAProblemAndTheServerLives) {
-  const std::string reply = RawExchange(
-      server_->port(), "GET /v1/models/\xff\xfe%C0%80\x80 HTTP/1.1\r\nHost: x\r\n"
-                       "Connection: close\r\n\r\n");
+  const std::string reply = RawExchange(server_->port(),
+                                        "GET /v1/models/\xff\xfe%C0%80\x80 HTTP/1.1\r\nHost: x\r\n"
+                                        "Connection: close\r\n\r\n");
   EXPECT_EQ(reply.rfind("HTTP/1.1 404", 0), 0u) << reply;
   EXPECT_NE(reply.find("application/problem+json"), std::string::npos) << reply;
   EXPECT_NE(reply.find("\xEF\xBF\xBD"), std::string::npos) << "invalid bytes become U+FFFD";
@@ -395,15 +398,17 @@ TEST(ServerLimitsTest, UploadsOverTheLimitGet413AlsoWhenChunked) {
       server.port(), "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 3145728\r\n\r\n");
   EXPECT_EQ(sized.rfind("HTTP/1.1 413", 0), 0u) << sized;
   // A client that asks first (curl does for large bodies) hears it instead of "100 Continue".
-  const std::string asked = RawExchange(
-      server.port(), "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 3145728\r\n"
-                     "Expect: 100-continue\r\n\r\n");
+  const std::string asked =
+      RawExchange(server.port(),
+                  "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 3145728\r\n"
+                  "Expect: 100-continue\r\n\r\n");
   EXPECT_EQ(asked.rfind("HTTP/1.1 413", 0), 0u) << asked;
   EXPECT_NE(asked.find("application/problem+json"), std::string::npos) << asked;
   // Under the limit it may go on.
-  const std::string welcome = RawExchange(
-      server.port(), "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 1000\r\n"
-                     "Expect: 100-continue\r\n\r\n");
+  const std::string welcome =
+      RawExchange(server.port(),
+                  "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 1000\r\n"
+                  "Expect: 100-continue\r\n\r\n");
   EXPECT_EQ(welcome.rfind("HTTP/1.1 100 Continue", 0), 0u) << welcome;
   // A chunked body has no length to judge: it is read to the limit, the rest drained, and
   // the 413 arrives intact.
@@ -469,7 +474,8 @@ TEST(ServerOverloadTest, ConnectionsBeyondThreadsAndWaitListGet503AndServiceReco
   std::string health;
   for (int attempt = 0; attempt < 50 && health.rfind("HTTP/1.1 200", 0) != 0; ++attempt) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    health = RawExchange(server.port(), "GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+    health =
+        RawExchange(server.port(), "GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
   }
   EXPECT_EQ(health.rfind("HTTP/1.1 200", 0), 0u) << health;
   httplib::Client client("127.0.0.1", server.port());
@@ -495,7 +501,8 @@ TEST_F(ServerTest, CancelEndsAQueuedJob) {
 TEST_F(ServerTest, MetricsCountRequestsByRoute) {
   for (int i = 0; i < 3; ++i) ASSERT_TRUE(client_->Get("/healthz"));
   // Requests are counted when their response has gone out: poll until the third is.
-  const std::string line = "posedb_http_requests_total{route=\"/healthz\",method=\"GET\",status=\"200\"} 3";
+  const std::string line =
+      "posedb_http_requests_total{route=\"/healthz\",method=\"GET\",status=\"200\"} 3";
   std::string body;
   for (int attempt = 0; attempt < 50 && body.find(line) == std::string::npos; ++attempt) {
     auto res = client_->Get("/metrics");

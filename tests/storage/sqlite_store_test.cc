@@ -189,7 +189,8 @@ TEST_F(SqliteStoreTest, AStaleWorkerCannotOverwriteARerun) {
 }
 
 TEST_F(SqliteStoreTest, ConcurrentWorkersClaimEveryJobExactlyOnce) {
-  for (int i = 0; i < 40; ++i) ASSERT_TRUE(store_->CreateModel(Upload("p" + std::to_string(i))).ok());
+  for (int i = 0; i < 40; ++i)
+    ASSERT_TRUE(store_->CreateModel(Upload("p" + std::to_string(i))).ok());
   std::mutex mu;
   std::multiset<std::string> claimed;
   std::vector<std::thread> workers;

@@ -15,7 +15,8 @@
 
 namespace posedb::testing {
 
-ServerProcess::ServerProcess(const std::string& db_path, const std::vector<std::string>& extra_args) {
+ServerProcess::ServerProcess(const std::string& db_path,
+                             const std::vector<std::string>& extra_args) {
   // A client that is still writing when the server refuses a request and closes the socket
   // (413, 431, ...) must see EPIPE, not die of SIGPIPE: the refusal is what the test checks.
   ::signal(SIGPIPE, SIG_IGN);

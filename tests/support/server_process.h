@@ -12,7 +12,8 @@ class ServerProcess {
  public:
   // Starts `posedb serve --db db_path --port 0 extra_args...` and waits until it listens.
   // Throws std::runtime_error when it does not come up within 20 s.
-  explicit ServerProcess(const std::string& db_path, const std::vector<std::string>& extra_args = {});
+  explicit ServerProcess(const std::string& db_path,
+                         const std::vector<std::string>& extra_args = {});
   // Stops it with SIGTERM (SIGKILL after 30 s) unless it already exited.
   ~ServerProcess();
   ServerProcess(const ServerProcess&) = delete;

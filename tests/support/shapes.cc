@@ -10,10 +10,10 @@
 namespace posedb::testing {
 namespace {
 
-using geometry::Triangle;
-using geometry::TriangleMesh;
 using Eigen::Vector2d;
 using Eigen::Vector3d;
+using geometry::Triangle;
+using geometry::TriangleMesh;
 
 int AddVertex(TriangleMesh& mesh, const Vector3d& p) {
   mesh.vertices.push_back(p);
@@ -79,8 +79,7 @@ TriangleMesh Box(double sx, double sy, double sz) {
                            {2, 3, 7, 6}, {0, 2, 6, 4}, {1, 3, 7, 5}};
   for (const auto& f : faces) {
     const Vector3d mid =
-        (mesh.vertices[f[0]] + mesh.vertices[f[1]] + mesh.vertices[f[2]] + mesh.vertices[f[3]]) /
-        4;
+        (mesh.vertices[f[0]] + mesh.vertices[f[1]] + mesh.vertices[f[2]] + mesh.vertices[f[3]]) / 4;
     AddQuad(mesh, f[0], f[1], f[2], f[3], mid - centre);
   }
   return mesh;
@@ -116,8 +115,7 @@ TriangleMesh Cylinder(double radius, double height, int segments) {
     const int j = (i + 1) % segments;
     AddTriangle(mesh, bottom_centre, bottom[i], bottom[j], Vector3d(0, 0, -1));
     AddTriangle(mesh, top_centre, top[i], top[j], Vector3d(0, 0, 1));
-    const Vector3d radial =
-        (mesh.vertices[bottom[i]] + mesh.vertices[bottom[j]]).normalized();
+    const Vector3d radial = (mesh.vertices[bottom[i]] + mesh.vertices[bottom[j]]).normalized();
     AddQuad(mesh, bottom[i], bottom[j], top[j], top[i], radial);
   }
   return mesh;
@@ -194,8 +192,8 @@ TriangleMesh ScannedBox(double sx, double sy, double sz, double cell_mm, double 
     const auto key = std::make_tuple(i, j, k);
     auto it = lattice.find(key);
     if (it != lattice.end()) return it->second;
-    const int index = AddVertex(mesh, Vector3d(size[0] * i / n[0], size[1] * j / n[1],
-                                               size[2] * k / n[2]));
+    const int index =
+        AddVertex(mesh, Vector3d(size[0] * i / n[0], size[1] * j / n[1], size[2] * k / n[2]));
     lattice.emplace(key, index);
     return index;
   };
@@ -237,9 +235,9 @@ TriangleMesh UvSphere(double radius, int rings, int segments) {
     const double polar = std::numbers::pi * r / rings;
     for (int s = 0; s < segments; ++s) {
       const double azimuth = 2 * std::numbers::pi * s / segments;
-      ring[r - 1][s] = AddVertex(mesh, radius * Vector3d(std::sin(polar) * std::cos(azimuth),
-                                                         std::sin(polar) * std::sin(azimuth),
-                                                         -std::cos(polar)));
+      ring[r - 1][s] =
+          AddVertex(mesh, radius * Vector3d(std::sin(polar) * std::cos(azimuth),
+                                            std::sin(polar) * std::sin(azimuth), -std::cos(polar)));
     }
   }
   for (int s = 0; s < segments; ++s) {

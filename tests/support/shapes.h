@@ -39,15 +39,14 @@ geometry::TriangleMesh HexNut(double across_flats, double thickness, double bore
 
 // Box whose faces are subdivided into cells of about `cell_mm` and whose vertices are each
 // moved by a uniform random offset in [-jitter_mm, jitter_mm]^3, like a 3D scan.
-geometry::TriangleMesh ScannedBox(double sx, double sy, double sz, double cell_mm,
-                                  double jitter_mm, std::uint32_t seed);
+geometry::TriangleMesh ScannedBox(double sx, double sy, double sz, double cell_mm, double jitter_mm,
+                                  std::uint32_t seed);
 
 // UV sphere-like convex polyhedron: `rings` x `segments`, radius r, centred at the origin.
 geometry::TriangleMesh UvSphere(double radius, int rings, int segments);
 
 // The mesh with every vertex moved by X (p' = X * p).
-geometry::TriangleMesh Transformed(const geometry::TriangleMesh& mesh,
-                                   const Eigen::Isometry3d& X);
+geometry::TriangleMesh Transformed(const geometry::TriangleMesh& mesh, const Eigen::Isometry3d& X);
 
 // The mesh with every triangle's winding reversed (inside out).
 geometry::TriangleMesh Inverted(const geometry::TriangleMesh& mesh);

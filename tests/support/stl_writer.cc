@@ -19,8 +19,8 @@ void AppendFloat(std::string& out, double value) {
 }
 
 Eigen::Vector3d FacetNormal(const geometry::TriangleMesh& mesh, const geometry::Triangle& t) {
-  const Eigen::Vector3d n = (mesh.vertices[t[1]] - mesh.vertices[t[0]])
-                                .cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]);
+  const Eigen::Vector3d n =
+      (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]);
   return n.norm() > 0 ? Eigen::Vector3d(n.normalized()) : Eigen::Vector3d::Zero();
 }
 

@@ -7,9 +7,9 @@
 // Where the tests find their data and the posedb binary, and scratch directories.
 namespace posedb::testing {
 
-// ../shared/testdata (the curated third-party meshes and manifest.tsv).
+// tests/data: the curated third-party mesh corpus (meshes/, manifest.tsv) and small files.
 std::string MeshCorpusDir();
-// A file under ../shared/testdata/meshes, e.g. CorpusMesh("debian-cgal-data/corner.off").
+// A file under tests/data/meshes, e.g. CorpusMesh("debian-cgal-data/corner.off").
 std::string CorpusMesh(std::string_view relative_path);
 // A file under tests/data.
 std::string TestDataFile(std::string_view name);
@@ -35,7 +35,7 @@ class TempDir {
 
 // One row of tests/data/manifest.tsv: the expected facts about one file.
 struct ManifestRow {
-  std::string path;   // relative to the testdata folder: "meshes/..."
+  std::string path;  // relative to the testdata folder: "meshes/..."
   std::string group;
   std::string format;
   std::string role;
@@ -48,10 +48,10 @@ struct ManifestRow {
   int misoriented = -1;
   int components = -1;
   int hull_vertices = -1;
-  std::string closed;    // "yes" / "no" / ""
+  std::string closed;  // "yes" / "no" / ""
   std::string oriented;
   double volume = 0;
-  std::string assimp;    // "ok", "fail", "CRASH(-11)", ...
+  std::string assimp;  // "ok", "fail", "CRASH(-11)", ...
   std::string purpose;
   std::string source;
   std::string licence;

@@ -1,4 +1,4 @@
-// Camera models and calibrations: the scale mapping of DESIGN.md section 5, homographies from
+// Camera models and calibrations: the scale mapping of docs/DESIGN.md section 5, homographies from
 // point pairs and from a chessboard drawn with OpenCV, lens distortion, parallax.
 #include "vision/camera.h"
 
