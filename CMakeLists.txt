@@ -9,7 +9,9 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
 endif()
 
-option(POSEDB_WERROR "Treat compiler warnings as errors" ON)
+# Warnings are errors in the project's own builds (scripts/build and CI turn this on), not in a
+# plain `cmake` build of a user, whose newer compiler may warn about more.
+option(POSEDB_WERROR "Treat compiler warnings as errors" OFF)
 option(POSEDB_BUILD_TESTS "Build the tests" ON)
 option(POSEDB_BUILD_BENCH "Build the benchmarks" ON)
 option(POSEDB_FUZZ "Build the libFuzzer targets in fuzz/ (clang)" OFF)
