@@ -15,6 +15,9 @@ add_subdirectory(server)
 # The layer graph of docs/DESIGN.md section 4, checked on every test run.
 add_test(NAME LayerIncludes COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-layers)
 set_tests_properties(LayerIncludes PROPERTIES LABELS unit)
+# Every C++ file is formatted as .clang-format says (docs/STYLE.md rule 23).
+add_test(NAME Formatting COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-format)
+set_tests_properties(Formatting PROPERTIES LABELS unit)
 
 # openapi.yaml lints clean and the real server's responses match it (Node; scripts/test runs
 # `npm ci` in tests/contract first).
