@@ -207,7 +207,7 @@ core::Result<std::shared_ptr<const vision::ModelIndex>> MatchService::Load(
     }
     if (by_key.count({pose.index, "height"})) {
       POSEDB_ASSIGN_OR_RETURN(const auto height, store_.GetRender(model_id, pose.index, "height"));
-      POSEDB_ASSIGN_OR_RETURN(const vision::Gray16Image h, vision::DecodeGray16(height.png));
+      POSEDB_ASSIGN_OR_RETURN(const core::Gray16Image h, vision::DecodeGray16(height.png));
       if (h.width == in.mask.width && h.height == in.mask.height) {
         in.height = h.pixels;
         std::uint16_t top = 0;

@@ -13,10 +13,10 @@
 #include <thread>
 #include <vector>
 
+#include "core/image.h"
 #include "core/result.h"
 #include "storage/store.h"
 #include "vision/camera.h"
-#include "vision/image.h"
 #include "vision/match_index.h"
 #include "vision/matcher.h"
 
@@ -45,7 +45,7 @@ MatchServiceOptions MatchServiceOptionsFromEnv();
 struct CameraEntry {
   storage::CameraRecord record;
   vision::CameraModel camera;
-  std::optional<vision::GrayImage> background;
+  std::optional<core::GrayImage> background;
 };
 
 // Thread-safe.

@@ -183,7 +183,7 @@ void InstallCameraRoutes(httplib::Server& http, RouteContext& ctx,
               "pattern", "query parameters 'cols' and 'rows' (inner corners) are needed");
         }
         POSEDB_ASSIGN_OR_RETURN(const double square_mm, DoubleParam(req, "square_mm"));
-        POSEDB_ASSIGN_OR_RETURN(const vision::GrayImage image, vision::DecodeFrame(req.body));
+        POSEDB_ASSIGN_OR_RETURN(const core::GrayImage image, vision::DecodeFrame(req.body));
         POSEDB_ASSIGN_OR_RETURN(const vision::CameraCalibration lens, CalibrationOf(camera));
         POSEDB_ASSIGN_OR_RETURN(const vision::ChessboardFit fit,
                                 vision::CalibrateChessboard(image, cols, rows, square_mm, &lens));
@@ -199,7 +199,7 @@ void InstallCameraRoutes(httplib::Server& http, RouteContext& ctx,
       std::string(kCameraPath) + "/background",
       WrapVision("/v1/cameras/{id}/background", [&ctx, match](const Request& req, Response& res) {
         POSEDB_ASSIGN_OR_RETURN(storage::CameraRecord camera, ctx.store.GetCamera(req.matches[1]));
-        POSEDB_ASSIGN_OR_RETURN(const vision::GrayImage image, vision::DecodeFrame(req.body));
+        POSEDB_ASSIGN_OR_RETURN(const core::GrayImage image, vision::DecodeFrame(req.body));
         storage::CameraBackgroundRecord record;
         record.camera_id = camera.id;
         record.image = req.body;

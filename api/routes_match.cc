@@ -93,7 +93,7 @@ core::Status HandleMatch(MatchService& match, const Request& req, Response& res,
                                                          " slots); retry in a moment");
   }
   core::Stopwatch decode;
-  vision::GrayImage decoded;
+  core::GrayImage decoded;
   vision::GrayView frame;
   if (width > 0) {
     POSEDB_ASSIGN_OR_RETURN(frame, vision::RawFrame(body, width, height));

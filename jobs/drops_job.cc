@@ -73,7 +73,7 @@ core::Result<storage::RenderRecord> LandingRecord(const geometry::PartAnalysis& 
                                                   const render::LandingMapOptions& options) {
   POSEDB_ASSIGN_OR_RETURN(render::Renderer * renderer, ThreadRenderer());
   const std::vector<render::LandedFace> faces = LandedFaces(result, analysis.poses.poses);
-  POSEDB_ASSIGN_OR_RETURN(const render::RgbImage picture,
+  POSEDB_ASSIGN_OR_RETURN(const core::RgbImage picture,
                           render::LandingMap(*renderer, analysis.loaded.mesh, analysis.hull, faces,
                                              result.at_rest, options));
   POSEDB_ASSIGN_OR_RETURN(std::string png, render::EncodePng(picture));

@@ -122,7 +122,7 @@ int RunMatchCommand(const std::vector<std::string>& raw_args) {
     while ((n = std::fread(buffer, 1, sizeof buffer, f)) > 0) bytes.append(buffer, n);
     std::fclose(f);
   }
-  vision::GrayImage decoded;
+  core::GrayImage decoded;
   vision::GrayView frame;
   if (*width > 0) {
     auto raw = vision::RawFrame(bytes, *width, *height);

@@ -33,12 +33,6 @@ core::Result<GrayImage> DecodeFrame(std::string_view bytes);
 // The view borrows `bytes`. Thread-safe.
 core::Result<GrayView> RawFrame(std::string_view bytes, int width, int height);
 
-// A 16-bit gray image (height maps: 0.01 mm per unit).
-struct Gray16Image {
-  int width = 0;
-  int height = 0;
-  std::vector<std::uint16_t> pixels;
-};
 // Decodes a 16-bit (or 8-bit, widened without scaling) gray PNG; colour is converted as by
 // DecodeFrame, JPEG and PGM/PPM are read too (PGM/PPM samples unscaled). Errors as DecodeFrame.
 core::Result<Gray16Image> DecodeGray16(std::string_view bytes);

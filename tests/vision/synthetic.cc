@@ -14,12 +14,6 @@
 namespace posedb::testing {
 namespace {
 
-vision::GrayImage ToVision(const render::GrayImage& image) {
-  vision::GrayImage out(image.width, image.height);
-  out.pixels = image.pixels;
-  return out;
-}
-
 RenderedPart RenderLoaded(geometry::LoadedMesh loaded, double px_per_mm) {
   RenderedPart part;
   auto analysis = geometry::AnalyzePart(std::move(loaded), geometry::PartOptions{});
@@ -85,8 +79,8 @@ vision::PoseRenders PoseRendersOf(const geometry::Pose& pose, const render::TopV
   r.symmetry_class = pose.symmetry_class;
   r.px_per_mm = view.info.px_per_mm;
   r.origin_px = view.info.origin_px;
-  r.mask = ToVision(view.mask);
-  r.shaded = ToVision(view.shaded);
+  r.mask = view.mask;
+  r.shaded = view.shaded;
   r.height = view.height.pixels;
   std::uint16_t top = 0;
   for (std::uint16_t h : view.height.pixels) top = std::max(top, h);
