@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "core/png.h"
 #include "tests/support/shapes.h"
 #include "tests/support/test_paths.h"
 #include "tests/vision/synthetic.h"
@@ -278,7 +279,7 @@ int main(int argc, char** argv) {
       FrameStyle style = RandomStyle(rng);
       const vision::GrayImage frame =
           testing::SynthesizeFrame(640, 480, camera, part, {{1, 5, -3, 20 * kDeg, 1}}, style, 1);
-      const std::string png = *vision::EncodePng(frame);
+      const std::string png = *core::EncodePng(frame);
       std::FILE* f = std::fopen(argv[i + 1], "wb");
       if (f == nullptr || std::fwrite(png.data(), 1, png.size(), f) != png.size()) return 1;
       std::fclose(f);
@@ -356,7 +357,7 @@ int main(int argc, char** argv) {
     const auto camera = testing::ScaleCamera(0.2, w, h);
     const vision::GrayImage frame = testing::SynthesizeFrame(
         w, h, camera, parts[0].rendered, {{0, 0, 0, 0.3, 1}}, RandomStyle(rng), 1);
-    const std::string png = *vision::EncodePng(frame);
+    const std::string png = *core::EncodePng(frame);
     std::vector<double> ms;
     for (int k = 0; k < 50; ++k) {
       const auto start = std::chrono::steady_clock::now();

@@ -10,11 +10,11 @@
 
 #include <benchmark/benchmark.h>
 
+#include "core/png.h"
 #include "geometry/mesh_io.h"
 #include "geometry/part_analysis.h"
 #include "render/overview.h"
 #include "render/part_renders.h"
-#include "render/png.h"
 #include "render/renderer.h"
 #include "render/top_view.h"
 #include "tests/support/shapes.h"
@@ -85,9 +85,9 @@ void BM_TopViewSphere50kAt512WithPngs(benchmark::State& state) {
   for (auto _ : state) {
     auto view = RenderTopView(TheRenderer(), s.mesh, s.X_RM, s.info);
     if (!view.ok()) state.SkipWithError(view.status().ToString().c_str());
-    benchmark::DoNotOptimize(EncodePng(view->shaded));
-    benchmark::DoNotOptimize(EncodePng(view->mask));
-    benchmark::DoNotOptimize(EncodePng(view->height));
+    benchmark::DoNotOptimize(core::EncodePng(view->shaded));
+    benchmark::DoNotOptimize(core::EncodePng(view->mask));
+    benchmark::DoNotOptimize(core::EncodePng(view->height));
   }
 }
 BENCHMARK(BM_TopViewSphere50kAt512WithPngs)->Unit(benchmark::kMillisecond)->UseRealTime();

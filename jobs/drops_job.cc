@@ -5,10 +5,10 @@
 #include <utility>
 #include <vector>
 
+#include "core/png.h"
 #include "geometry/part_analysis.h"
 #include "jobs/job_renders.h"
 #include "physics/drop_statistics.h"
-#include "render/png.h"
 #include "storage/store.h"
 
 namespace posedb::jobs {
@@ -76,7 +76,7 @@ core::Result<storage::RenderRecord> LandingRecord(const geometry::PartAnalysis& 
   POSEDB_ASSIGN_OR_RETURN(const core::RgbImage picture,
                           render::LandingMap(*renderer, analysis.loaded.mesh, analysis.hull, faces,
                                              result.at_rest, options));
-  POSEDB_ASSIGN_OR_RETURN(std::string png, render::EncodePng(picture));
+  POSEDB_ASSIGN_OR_RETURN(std::string png, core::EncodePng(picture));
   render::RenderInfo info;
   info.width_px = picture.width;
   info.height_px = picture.height;

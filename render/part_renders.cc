@@ -2,7 +2,7 @@
 
 #include <utility>
 
-#include "render/png.h"
+#include "core/png.h"
 
 namespace posedb::render {
 namespace {

@@ -46,7 +46,7 @@ struct PartPngs {
   std::string contact_sheet;
 };
 
-// Errors of EncodePng. Thread-safe.
+// Errors of core::EncodePng. Thread-safe.
 core::Result<PartPngs> EncodePartRenders(const PartRenders& renders);
 
 }  // namespace posedb::render

@@ -1,7 +1,7 @@
 # Vision depends on geometry and core. OpenCV lives only in the .cc files of this folder (and
 # render/), linked PRIVATE (docs/STYLE.md rule 3): core, imgproc and calib3d (homography, chessboard),
-# never imgcodecs, which loads GDAL and a hundred more libraries; frame_io.cc decodes with libpng
-# and libjpeg instead.
+# never imgcodecs, which loads GDAL and a hundred more libraries; frame_io.cc decodes with libjpeg
+# and core/png.h instead.
 posedb_library(NAME vision
   SRCS
     frame_io.cc
@@ -13,5 +13,5 @@ posedb_library(NAME vision
     match_index.cc
     matcher.cc
   DEPS posedb::geometry posedb::core Eigen3::Eigen
-  PRIVATE_DEPS opencv_core opencv_imgproc opencv_calib3d PNG::PNG JPEG::JPEG)
+  PRIVATE_DEPS opencv_core opencv_imgproc opencv_calib3d JPEG::JPEG)
 target_include_directories(posedb_vision PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -5,28 +5,25 @@
 
 #include <jerror.h>
 #include <jpeglib.h>
-#include <png.h>
 
-#include <bit>
 #include <csetjmp>
 #include <cstdint>
 #include <cstring>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
-// libpng and libjpeg directly rather than OpenCV's imgcodecs, which pulls GDAL and a hundred more
-// shared libraries into every posedb process (render/png.cc encodes with libpng likewise).
+#include "core/png.h"
+
+// libjpeg directly (and libpng through core/png.h) rather than OpenCV's imgcodecs, which pulls
+// GDAL and a hundred more shared libraries into every posedb process.
 //
-// Both C libraries report errors by longjmp. Each setjmp lives in a small function whose locals
-// are all trivially destructible, and the buffers they fill are owned by the caller, so a jump
-// never skips a C++ destructor.
+// libjpeg reports errors by longjmp. Each setjmp lives in a small function whose locals are all
+// trivially destructible, and the buffers they fill are owned by the caller, so a jump never
+// skips a C++ destructor.
 namespace posedb::vision {
 namespace {
-
-// A fixed zlib level and the default filters, as the OpenCV encoder this replaces used (level 3:
-// a fraction of level 6's time for a few percent more bytes).
-constexpr int kPngCompressionLevel = 3;
 
 // ITU-R BT.601 luma, Y = 0.299 R + 0.587 G + 0.114 B, in 15-bit fixed point: the weights and
 // rounding of OpenCV 4.6's cvtColor (equal on every 8-bit RGB triple and on random 16-bit ones),
@@ -80,145 +77,22 @@ core::Status CheckSides(std::uint64_t width, std::uint64_t height) {
   return core::OkStatus();
 }
 
-// ---- PNG ------------------------------------------------------------------------------------
-
-// What libpng reads from (decoding only) and the text of the last error it reported.
-struct PngContext {
-  const std::uint8_t* data = nullptr;
-  size_t size = 0;
-  size_t offset = 0;
-  char message[128] = "";
-};
-
-[[noreturn]] void PngError(png_structp png, png_const_charp message) {
-  auto* source = static_cast<PngContext*>(png_get_error_ptr(png));
-  std::snprintf(source->message, sizeof(source->message), "%s", message);
-  png_longjmp(png, 1);
-}
-
-// Warnings (a bad ancillary chunk's CRC, say) are recovered from; they must not reach stderr.
-void PngWarning(png_structp, png_const_charp) {}
-
-void PngRead(png_structp png, png_bytep out, png_size_t length) {
-  auto* source = static_cast<PngContext*>(png_get_io_ptr(png));
-  if (length > source->size - source->offset) png_error(png, "the PNG is truncated");
-  std::memcpy(out, source->data + source->offset, length);
-  source->offset += length;
-}
-
-// A libpng read struct and its info struct, destroyed together.
-class PngReader {
- public:
-  explicit PngReader(PngContext* source)
-      : png_(png_create_read_struct(PNG_LIBPNG_VER_STRING, source, PngError, PngWarning)),
-        info_(png_ != nullptr ? png_create_info_struct(png_) : nullptr) {}
-  ~PngReader() { png_destroy_read_struct(&png_, &info_, nullptr); }
-  PngReader(const PngReader&) = delete;
-  PngReader& operator=(const PngReader&) = delete;
-
-  bool ok() const { return info_ != nullptr; }
-  png_structp png() const { return png_; }
-  png_infop info() const { return info_; }
-
- private:
-  png_structp png_;
-  png_infop info_;
-};
-
-// Reads the header and asks libpng for 1 (gray) or 3 (RGB) channels of 8 or 16 bits in native
-// byte order: palettes and 1-, 2-, 4-bit gray expanded, alpha dropped, interlacing undone.
-// False on a libpng error.
-bool ReadPngHeader(png_structp png, png_infop info, PngContext* source) {
-  if (setjmp(png_jmpbuf(png))) return false;
-  png_set_read_fn(png, source, PngRead);
-  png_read_info(png, info);
-  const int colour = png_get_color_type(png, info);
-  const int bit_depth = png_get_bit_depth(png, info);
-  if (colour == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(png);
-  if (colour == PNG_COLOR_TYPE_GRAY && bit_depth < 8) png_set_expand_gray_1_2_4_to_8(png);
-  // A palette's tRNS chunk becomes an alpha channel when the palette expands; dropped likewise.
-  const bool has_transparency = png_get_valid(png, info, PNG_INFO_tRNS) != 0;
-  if ((colour & PNG_COLOR_MASK_ALPHA) != 0 || has_transparency) png_set_strip_alpha(png);
-  if (bit_depth == 16 && std::endian::native == std::endian::little) png_set_swap(png);
-  png_set_interlace_handling(png);
-  png_read_update_info(png, info);
-  return true;
-}
-
-// Decodes the rows, then reads on to IEND so that a truncated file is an error. False on a
-// libpng error.
-bool ReadPngRows(png_structp png, png_bytepp rows) {
-  if (setjmp(png_jmpbuf(png))) return false;
-  png_read_image(png, rows);
-  png_read_end(png, nullptr);
-  return true;
-}
-
-// Row pointers into the samples, `row_bytes` apart.
-std::vector<png_bytep> RowsOf(Samples& samples) {
-  const size_t row_values = static_cast<size_t>(samples.width) * samples.channels;
-  std::vector<png_bytep> rows(static_cast<size_t>(samples.height));
-  for (size_t v = 0; v < rows.size(); ++v) {
-    rows[v] = samples.wide() ? reinterpret_cast<png_bytep>(samples.u16.data() + v * row_values)
-                             : samples.u8.data() + v * row_values;
-  }
-  return rows;
-}
+// ---- PNG (core/png.h) -----------------------------------------------------------------------
 
 core::Result<Samples> DecodePng(std::string_view bytes) {
-  PngContext source{reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size()};
-  PngReader reader(&source);
-  if (!reader.ok()) return core::InternalError("png_decode", "libpng could not start");
-  if (!ReadPngHeader(reader.png(), reader.info(), &source)) {
-    return Undecodable(std::string("the PNG header cannot be read: ") + source.message);
+  core::Result<core::PngPixels> png = core::DecodePng(bytes, CheckSides);
+  if (!png.ok()) {
+    const core::Status status = png.status();
+    return status.reason() == "undecodable_png" ? Undecodable(status.message()) : status;
   }
-  POSEDB_RETURN_IF_ERROR(CheckSides(png_get_image_width(reader.png(), reader.info()),
-                                    png_get_image_height(reader.png(), reader.info())));
   Samples samples;
-  samples.width = static_cast<int>(png_get_image_width(reader.png(), reader.info()));
-  samples.height = static_cast<int>(png_get_image_height(reader.png(), reader.info()));
-  samples.channels = png_get_channels(reader.png(), reader.info());
-  const int bit_depth = png_get_bit_depth(reader.png(), reader.info());
-  samples.max_value = bit_depth == 16 ? 65535 : 255;
-  const size_t row_bytes = static_cast<size_t>(samples.width) * samples.channels * bit_depth / 8;
-  // The transforms above leave no other layout; checked so the rows cannot overflow.
-  if ((samples.channels != 1 && samples.channels != 3) || (bit_depth != 8 && bit_depth != 16) ||
-      png_get_rowbytes(reader.png(), reader.info()) != row_bytes) {
-    return core::InternalError("png_decode", "libpng gave an unexpected pixel layout");
-  }
-  samples.Allocate();
-  std::vector<png_bytep> rows = RowsOf(samples);
-  if (!ReadPngRows(reader.png(), rows.data())) {
-    return Undecodable(std::string("the PNG cannot be decoded: ") + source.message);
-  }
+  samples.width = png->width;
+  samples.height = png->height;
+  samples.channels = png->channels;
+  samples.max_value = png->bit_depth == 16 ? 65535 : 255;
+  samples.u8 = std::move(png->u8);
+  samples.u16 = std::move(png->u16);
   return samples;
-}
-
-bool IsPng(std::string_view bytes) {
-  return bytes.size() >= 8 &&
-         png_sig_cmp(reinterpret_cast<png_const_bytep>(bytes.data()), 0, 8) == 0;
-}
-
-void PngWrite(png_structp png, png_bytep data, png_size_t length) {
-  static_cast<std::string*>(png_get_io_ptr(png))
-      ->append(reinterpret_cast<const char*>(data), length);
-}
-
-void PngFlush(png_structp) {}
-
-// Writes an 8-bit gray PNG of `rows` into `out`. False on a libpng error.
-bool WriteGrayPng(png_structp png, png_infop info, GrayView image, png_bytepp rows,
-                  std::string* out) {
-  if (setjmp(png_jmpbuf(png))) return false;
-  png_set_write_fn(png, out, PngWrite, PngFlush);
-  png_set_compression_level(png, kPngCompressionLevel);
-  png_set_IHDR(png, info, static_cast<png_uint_32>(image.width),
-               static_cast<png_uint_32>(image.height), 8, PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
-               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-  png_write_info(png, info);
-  png_write_image(png, rows);
-  png_write_end(png, nullptr);
-  return true;
 }
 
 // ---- JPEG -----------------------------------------------------------------------------------
@@ -454,7 +328,7 @@ bool IsPnm(std::string_view bytes) {
 
 core::Result<Samples> DecodeSamples(std::string_view bytes) {
   if (bytes.empty()) return Undecodable("the frame is empty");
-  if (IsPng(bytes)) return DecodePng(bytes);
+  if (core::IsPng(bytes)) return DecodePng(bytes);
   if (IsJpeg(bytes)) return DecodeJpeg(bytes);
   if (IsPnm(bytes)) return DecodePnm(bytes);
   return Undecodable("the frame is not a PNG, JPEG or PGM/PPM image");
@@ -547,22 +421,6 @@ core::Result<GrayView> RawFrame(std::string_view bytes, int width, int height) {
                               std::to_string(bytes.size()));
   }
   return GrayView(reinterpret_cast<const std::uint8_t*>(bytes.data()), width, height, width);
-}
-
-core::Result<std::string> EncodePng(GrayView image) {
-  if (image.empty()) return core::InvalidArgumentError("bad_image", "the image is empty");
-  PngContext context;
-  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &context, PngError, PngWarning);
-  png_infop info = png != nullptr ? png_create_info_struct(png) : nullptr;
-  std::string out;
-  std::vector<png_bytep> rows(static_cast<size_t>(image.height));
-  for (size_t v = 0; v < rows.size(); ++v) {
-    rows[v] = const_cast<png_bytep>(image.data + v * static_cast<size_t>(image.stride));
-  }
-  const bool written = info != nullptr && WriteGrayPng(png, info, image, rows.data(), &out);
-  png_destroy_write_struct(&png, &info);
-  if (!written) return core::InternalError("png_encode", std::string("libpng: ") + context.message);
-  return out;
 }
 
 GrayImage CopyOf(GrayView view) {

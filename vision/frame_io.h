@@ -1,14 +1,12 @@
 #pragma once
 
 #include <cstdint>
-#include <string>
 #include <string_view>
-#include <vector>
 
 #include "core/result.h"
 #include "vision/image.h"
 
-// Camera frames in and out of bytes: PNG (libpng), baseline and progressive JPEG (libjpeg) and
+// Camera frames from bytes: PNG (core/png.h), baseline and progressive JPEG (libjpeg) and
 // binary or plain PGM/PPM bodies decoded to 8-bit gray, raw 8-bit gray bodies viewed in place.
 // Other formats (BMP, TIFF, WebP, ...) are not read.
 namespace posedb::vision {
@@ -36,10 +34,6 @@ core::Result<GrayView> RawFrame(std::string_view bytes, int width, int height);
 // Decodes a 16-bit (or 8-bit, widened without scaling) gray PNG; colour is converted as by
 // DecodeFrame, JPEG and PGM/PPM are read too (PGM/PPM samples unscaled). Errors as DecodeFrame.
 core::Result<Gray16Image> DecodeGray16(std::string_view bytes);
-
-// PNG bytes of a gray image (for tests, the benchmark and stored background frames).
-// kInvalidArgument "bad_image" for an empty image. Thread-safe.
-core::Result<std::string> EncodePng(GrayView image);
 
 // A copy of the viewed pixels.
 GrayImage CopyOf(GrayView view);

@@ -4,7 +4,6 @@ posedb_test(NAME render_tests
     picture_checks.cc
     renderer_test.cc
     top_view_test.cc
-    png_test.cc
     pictures_test.cc
     threads_test.cc
   DEPS posedb::render posedb::geometry posedb::test_support ${OpenCV_LIBS})

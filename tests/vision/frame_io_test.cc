@@ -24,6 +24,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/png.h"
+
 namespace posedb::vision {
 namespace {
 
@@ -359,7 +361,7 @@ TEST(FrameIoTest, EncodePngRoundTripsExactlyIncludingAStridedView) {
   for (int v = 0; v < image.height; ++v) {
     for (int u = 0; u < image.width; ++u) image.at(u, v) = static_cast<std::uint8_t>(u * v % 251);
   }
-  const auto png = EncodePng(image);
+  const auto png = core::EncodePng(image);
   ASSERT_TRUE(png.ok()) << png.status();
   const auto decoded = DecodeFrame(*png);
   ASSERT_TRUE(decoded.ok()) << decoded.status();
@@ -367,13 +369,13 @@ TEST(FrameIoTest, EncodePngRoundTripsExactlyIncludingAStridedView) {
 
   // A 100 x 50 window at (7, 9): rows `stride` = 300 bytes apart.
   const GrayView window(image.pixels.data() + 9 * 300 + 7, 100, 50, 300);
-  const auto window_png = EncodePng(window);
+  const auto window_png = core::EncodePng(window);
   ASSERT_TRUE(window_png.ok()) << window_png.status();
   const auto window_decoded = DecodeFrame(*window_png);
   ASSERT_TRUE(window_decoded.ok()) << window_decoded.status();
   EXPECT_EQ(window_decoded->pixels, CopyOf(window).pixels);
 
-  EXPECT_EQ(EncodePng(GrayView()).status().reason(), "bad_image");
+  EXPECT_EQ(core::EncodePng(GrayView()).status().reason(), "bad_image");
 }
 
 // ---- JPEG -----------------------------------------------------------------------------------

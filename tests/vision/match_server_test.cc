@@ -4,6 +4,7 @@
 #include <thread>
 
 // Eigen (through the synthetic frames) before httplib.
+#include "core/png.h"
 #include "tests/support/job_wait.h"
 #include "tests/support/server_process.h"
 #include "tests/support/shapes.h"
@@ -40,7 +41,7 @@ void ExpectProblem(const httplib::Result& res, int status, const std::string& ty
   EXPECT_NE(problem["type"].get<std::string>().find(type_part), std::string::npos) << res->body;
 }
 
-std::string Png(const vision::GrayImage& image) { return *vision::EncodePng(image); }
+std::string Png(const core::GrayImage& image) { return *core::EncodePng(image); }
 
 std::string Jpeg(const vision::GrayImage& image, int quality) {
   const cv::Mat mat(image.height, image.width, CV_8UC1,
