@@ -25,6 +25,8 @@
 #include <utility>
 #include <vector>
 
+#include "core/bytes.h"
+
 namespace posedb::jobs {
 namespace {
 
@@ -36,8 +38,8 @@ using geometry::LoadOptions;
 // ends with an end mark, so a child that dies half-way leaves a reply that does not decode.
 // When the request asks for it, the reply of a mesh comes in two frames: the vertices as soon
 // as they are final, then the rest (triangles and report), so that the caller can start on
-// the vertices (the convex hull) while the child analyses the topology. Both sides are built
-// from one source, so numbers travel in host byte order.
+// the vertices (the convex hull) while the child analyses the topology. Numbers travel
+// little-endian (core/bytes.h).
 
 constexpr std::uint32_t kRequestMagic = 0x51424450;  // "PDBQ"
 constexpr std::uint32_t kReplyMagic = 0x52424450;    // "PDBR"
@@ -51,71 +53,13 @@ constexpr std::uint8_t kReplyMeshRest = 3;  // the second: the mesh without its 
 // Magic, version, kind, vertex count: the fixed start of a vertices frame.
 constexpr std::size_t kVerticesFrameHead = 4 + 4 + 1 + 8;
 
-class Writer {
- public:
-  Writer() = default;
-  // Reserved at once: a megabyte reply grown by doubling is copied and faulted in twice over.
-  explicit Writer(std::size_t expected_bytes) { out_.reserve(expected_bytes); }
-  template <typename T>
-  void Put(T value) {
-    const auto* p = reinterpret_cast<const char*>(&value);
-    out_.append(p, sizeof(T));
-  }
-  void PutString(std::string_view text) {
-    Put<std::uint32_t>(static_cast<std::uint32_t>(text.size()));
-    out_.append(text);
-  }
-  void PutBytes(const void* data, std::size_t size) {
-    out_.append(static_cast<const char*>(data), size);
-  }
-  std::string& str() { return out_; }
-
- private:
-  std::string out_;
-};
-
-// Reads what Writer wrote; any short or malformed field sets failed() for good.
-class Reader {
- public:
-  explicit Reader(std::string_view in) : in_(in) {}
-  template <typename T>
-  T Get() {
-    T value{};
-    if (!Take(&value, sizeof(T))) return T{};
-    return value;
-  }
-  std::string GetString() {
-    const std::uint32_t size = Get<std::uint32_t>();
-    if (failed_ || size > in_.size() - pos_) {
-      failed_ = true;
-      return "";
-    }
-    std::string text(in_.substr(pos_, size));
-    pos_ += size;
-    return text;
-  }
-  bool Take(void* out, std::size_t size) {
-    if (failed_ || size > in_.size() - pos_) {
-      failed_ = true;
-      return false;
-    }
-    std::memcpy(out, in_.data() + pos_, size);
-    pos_ += size;
-    return true;
-  }
-  std::size_t remaining() const { return in_.size() - pos_; }
-  bool failed() const { return failed_; }
-
- private:
-  std::string_view in_;
-  std::size_t pos_ = 0;
-  bool failed_ = false;
-};
+using core::ByteReader;
+using core::ByteWriter;
 
 // The request without the mesh bytes, which follow it on the wire (never copied into it).
 std::string EncodeRequestHeader(const LoadOptions& options, const SandboxLimits& limits,
                                 std::size_t byte_count) {
-  Writer header;
+  ByteWriter header;
   header.Put<std::uint8_t>(options.on_vertices ? 1 : 0);
   header.Put<std::uint8_t>(static_cast<std::uint8_t>(options.unit));
   header.Put<std::uint8_t>(static_cast<std::uint8_t>(options.external_files));
@@ -126,7 +70,7 @@ std::string EncodeRequestHeader(const LoadOptions& options, const SandboxLimits&
   header.Put<std::uint64_t>(options.max_triangles);
   header.Put<double>(options.max_coordinate_mm);
   header.Put<std::uint64_t>(limits.address_space_bytes);
-  Writer frame;
+  ByteWriter frame;
   frame.Put<std::uint32_t>(kRequestMagic);
   frame.Put<std::uint32_t>(kVersion);
   frame.Put<std::uint32_t>(static_cast<std::uint32_t>(header.str().size()));
@@ -142,7 +86,7 @@ struct RequestHeader {
 };
 
 bool DecodeRequestHeader(std::string_view bytes, RequestHeader& out) {
-  Reader in(bytes);
+  ByteReader in(bytes);
   const auto stream = in.Get<std::uint8_t>();
   if (stream > 1) return false;
   out.stream_vertices = stream == 1;
@@ -167,7 +111,7 @@ bool DecodeRequestHeader(std::string_view bytes, RequestHeader& out) {
 }
 
 std::string EncodeStatusReply(const core::Status& status) {
-  Writer out;
+  ByteWriter out;
   out.Put<std::uint32_t>(kReplyMagic);
   out.Put<std::uint32_t>(kVersion);
   out.Put<std::uint8_t>(kReplyStatus);
@@ -178,13 +122,13 @@ std::string EncodeStatusReply(const core::Status& status) {
   return std::move(out.str());
 }
 
-void PutVertices(Writer& out, const std::vector<Eigen::Vector3d>& vertices) {
+void PutVertices(ByteWriter& out, const std::vector<Eigen::Vector3d>& vertices) {
   out.Put<std::uint64_t>(vertices.size());
-  for (const Eigen::Vector3d& p : vertices) out.PutBytes(p.data(), 3 * sizeof(double));
+  for (const Eigen::Vector3d& p : vertices) out.PutArray(p.data(), 3);
 }
 
 std::string EncodeVerticesFrame(const std::vector<Eigen::Vector3d>& vertices) {
-  Writer out(kVerticesFrameHead + vertices.size() * 3 * sizeof(double) + 4);
+  ByteWriter out(kVerticesFrameHead + vertices.size() * 3 * sizeof(double) + 4);
   out.Put<std::uint32_t>(kReplyMagic);
   out.Put<std::uint32_t>(kVersion);
   out.Put<std::uint8_t>(kReplyVertices);
@@ -196,7 +140,7 @@ std::string EncodeVerticesFrame(const std::vector<Eigen::Vector3d>& vertices) {
 // The mesh reply; without the vertices (kReplyMeshRest) when a vertices frame went first.
 std::string EncodeMeshReply(const LoadedMesh& loaded, bool vertices_sent) {
   const std::size_t vertex_bytes = vertices_sent ? 0 : loaded.mesh.vertices.size() * 24;
-  Writer out(4096 + vertex_bytes + loaded.mesh.triangles.size() * 12);
+  ByteWriter out(4096 + vertex_bytes + loaded.mesh.triangles.size() * 12);
   out.Put<std::uint32_t>(kReplyMagic);
   out.Put<std::uint32_t>(kVersion);
   out.Put<std::uint8_t>(vertices_sent ? kReplyMeshRest : kReplyMesh);
@@ -205,7 +149,7 @@ std::string EncodeMeshReply(const LoadedMesh& loaded, bool vertices_sent) {
   out.Put<std::uint64_t>(mesh.triangles.size());
   for (const geometry::Triangle& t : mesh.triangles) {
     const std::int32_t v[3] = {t[0], t[1], t[2]};
-    out.PutBytes(v, sizeof(v));
+    out.PutArray(v, 3);
   }
   const auto& r = loaded.report;
   out.PutString(r.format);
@@ -225,17 +169,17 @@ core::Status BadReply(std::string_view why) {
   return core::InternalError("sandbox_bad_reply", "the mesh parser's reply is " + std::string(why));
 }
 
-bool GetVertices(Reader& in, std::vector<Eigen::Vector3d>& vertices) {
+bool GetVertices(ByteReader& in, std::vector<Eigen::Vector3d>& vertices) {
   const auto count = in.Get<std::uint64_t>();
   if (in.failed() || count > in.remaining() / (3 * sizeof(double))) return false;
   vertices.resize(count);
-  for (Eigen::Vector3d& p : vertices) in.Take(p.data(), 3 * sizeof(double));
+  for (Eigen::Vector3d& p : vertices) in.GetArray(p.data(), 3);
   return !in.failed();
 }
 
 // A mesh reply; `vertices` are those of an earlier vertices frame (kReplyMeshRest), or read
 // here (kReplyMesh) when null.
-core::Result<LoadedMesh> DecodeMesh(Reader& in, std::vector<Eigen::Vector3d>* vertices) {
+core::Result<LoadedMesh> DecodeMesh(ByteReader& in, std::vector<Eigen::Vector3d>* vertices) {
   LoadedMesh loaded;
   if (vertices != nullptr) {
     loaded.mesh.vertices = std::move(*vertices);
@@ -249,8 +193,8 @@ core::Result<LoadedMesh> DecodeMesh(Reader& in, std::vector<Eigen::Vector3d>* ve
   }
   loaded.mesh.triangles.resize(triangle_count);
   for (geometry::Triangle& t : loaded.mesh.triangles) {
-    std::int32_t v[3];
-    in.Take(v, sizeof(v));
+    std::int32_t v[3] = {};
+    in.GetArray(v, 3);
     for (int k = 0; k < 3; ++k) {
       if (v[k] < 0 || static_cast<std::uint64_t>(v[k]) >= vertex_count) {
         return BadReply("garbled (a triangle index is out of range)");
@@ -277,7 +221,7 @@ core::Result<LoadedMesh> DecodeMesh(Reader& in, std::vector<Eigen::Vector3d>* ve
 // The final frame of a reply; `early_vertices` holds the vertices frame's, if one came first.
 core::Result<LoadedMesh> DecodeReply(std::string_view bytes,
                                      std::vector<Eigen::Vector3d>* early_vertices) {
-  Reader in(bytes);
+  ByteReader in(bytes);
   if (in.Get<std::uint32_t>() != kReplyMagic || in.Get<std::uint32_t>() != kVersion) {
     return BadReply(bytes.empty() ? "empty" : "garbled (bad magic)");
   }
@@ -632,7 +576,7 @@ class VerticesFrameWatcher {
 
   void Look(std::string_view reply) {
     if (done_ || !options_.on_vertices || reply.size() < kVerticesFrameHead) return;
-    Reader head(reply.substr(0, kVerticesFrameHead));
+    ByteReader head(reply.substr(0, kVerticesFrameHead));
     if (head.Get<std::uint32_t>() != kReplyMagic || head.Get<std::uint32_t>() != kVersion ||
         head.Get<std::uint8_t>() != kReplyVertices) {
       done_ = true;  // an error reply, or garbled: DecodeReply says which
@@ -646,7 +590,7 @@ class VerticesFrameWatcher {
     const std::size_t size = kVerticesFrameHead + count * 3 * sizeof(double) + 4;
     if (reply.size() < size) return;
     done_ = true;
-    Reader in(reply.substr(kVerticesFrameHead - 8, size - (kVerticesFrameHead - 8)));
+    ByteReader in(reply.substr(kVerticesFrameHead - 8, size - (kVerticesFrameHead - 8)));
     if (!GetVertices(in, vertices_) || in.Get<std::uint32_t>() != kEndMark) {
       vertices_.clear();
       return;

@@ -1,71 +1,30 @@
-// The pose index as bytes: a small versioned little-endian format (the match_index table).
+// The pose index as bytes: a small versioned format, little-endian on every host (core/bytes.h),
+// stored in the match_index table. x86 hosts wrote the same bytes before core/bytes.h, in host
+// order, so indexes stored then read unchanged.
 #include <cstring>
 #include <string>
-#include <type_traits>
 
+#include "core/bytes.h"
 #include "vision/pose_index.h"
 
 namespace posedb::vision {
 namespace {
 
+using core::ByteReader;
+using core::ByteWriter;
+
 constexpr char kMagic[4] = {'P', 'D', 'B', 'X'};
+// The longest model id or digest read back.
+constexpr size_t kMaxStringBytes = 1 << 20;
 
-class Writer {
- public:
-  template <typename T>
-  void Put(T value) {
-    static_assert(std::is_trivially_copyable_v<T>);
-    out_.append(reinterpret_cast<const char*>(&value), sizeof value);
-  }
-  void PutString(const std::string& s) {
-    Put<std::uint32_t>(static_cast<std::uint32_t>(s.size()));
-    out_ += s;
-  }
-  void PutBytes(const void* data, size_t n) { out_.append(static_cast<const char*>(data), n); }
-  std::string Take() { return std::move(out_); }
-
- private:
-  std::string out_;
-};
-
-class Reader {
- public:
-  explicit Reader(std::string_view in) : in_(in) {}
-  template <typename T>
-  bool Get(T* value) {
-    if (in_.size() - pos_ < sizeof(T)) return false;
-    std::memcpy(value, in_.data() + pos_, sizeof(T));
-    pos_ += sizeof(T);
-    return true;
-  }
-  bool GetString(std::string* s, size_t max = 1 << 20) {
-    std::uint32_t n = 0;
-    if (!Get(&n) || n > max || in_.size() - pos_ < n) return false;
-    s->assign(in_.data() + pos_, n);
-    pos_ += n;
-    return true;
-  }
-  bool GetBytes(void* data, size_t n) {
-    if (in_.size() - pos_ < n) return false;
-    std::memcpy(data, in_.data() + pos_, n);
-    pos_ += n;
-    return true;
-  }
-  bool done() const { return pos_ == in_.size(); }
-
- private:
-  std::string_view in_;
-  size_t pos_ = 0;
-};
-
-void PutMatrix(Writer& w, const Eigen::Isometry3d& X) {
+void PutMatrix(ByteWriter& w, const Eigen::Isometry3d& X) {
   const Eigen::Matrix4d m = X.matrix();
   for (int r = 0; r < 4; ++r) {
     for (int c = 0; c < 4; ++c) w.Put<double>(m(r, c));
   }
 }
 
-bool GetMatrix(Reader& r, Eigen::Isometry3d* X) {
+bool GetMatrix(ByteReader& r, Eigen::Isometry3d* X) {
   Eigen::Matrix4d m;
   for (int i = 0; i < 4; ++i) {
     for (int c = 0; c < 4; ++c) {
@@ -84,7 +43,7 @@ core::Status Bad(const std::string& what) {
 }  // namespace
 
 std::string SerializeModelIndex(const ModelIndex& index) {
-  Writer w;
+  ByteWriter w;
   w.PutBytes(kMagic, 4);
   w.Put<std::int32_t>(kIndexFormatVersion);
   w.PutString(index.model_id);
@@ -136,15 +95,15 @@ std::string SerializeModelIndex(const ModelIndex& index) {
 }
 
 core::Result<ModelIndex> DeserializeModelIndex(std::string_view bytes) {
-  Reader r(bytes);
+  ByteReader r(bytes);
   char magic[4];
   std::int32_t version = 0;
   if (!r.GetBytes(magic, 4) || std::memcmp(magic, kMagic, 4) != 0) return Bad("no magic");
   if (!r.Get(&version) || version != kIndexFormatVersion) return Bad("format version");
   ModelIndex index;
   std::uint32_t n = 0;
-  if (!r.GetString(&index.model_id) || !r.GetString(&index.source_sha256) || !r.Get(&n) ||
-      n > 100000) {
+  if (!r.GetString(&index.model_id, kMaxStringBytes) ||
+      !r.GetString(&index.source_sha256, kMaxStringBytes) || !r.Get(&n) || n > 100000) {
     return Bad("header");
   }
   for (std::uint32_t k = 0; k < n; ++k) {

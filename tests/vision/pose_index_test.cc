@@ -3,6 +3,7 @@
 #include "vision/pose_index.h"
 
 #include <algorithm>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -11,6 +12,8 @@
 
 namespace posedb::vision {
 namespace {
+
+using std::string_literals::operator""s;
 
 const PosePair* PairOf(const ModelIndex& index, int a, int b) {
   for (const PosePair& p : index.pairs) {
@@ -130,6 +133,26 @@ TEST(PoseIndexTest, SerializedIndexRoundTrips) {
   EXPECT_EQ(DeserializeModelIndex(bytes.substr(0, bytes.size() / 2)).status().code(),
             core::StatusCode::kDataLoss);
   EXPECT_EQ(DeserializeModelIndex("garbage").status().reason(), "bad_index");
+}
+
+// The stored format is little-endian on every host (core/bytes.h), byte for byte.
+TEST(PoseIndexTest, SerializedIndexIsLittleEndian) {
+  ModelIndex index;
+  index.model_id = "m_x";
+  index.source_sha256 = "ab";
+  index.pairs.push_back({1, 258, 0.5, 0.25, true});
+  const std::string expected = "PDBX"s + "\x01\0\0\0"s +             // format version 1
+                               "\x03\0\0\0m_x"s + "\x02\0\0\0ab"s +  // the model id and the digest
+                               "\0\0\0\0"s +                         // no poses
+                               "\x01\0\0\0"s +  // one pair: 1, 258, 0.5, 0.25, distinguishable
+                               "\x01\0\0\0"s + "\x02\x01\0\0"s + "\0\0\0\0\0\0\xE0\x3F"s +
+                               "\0\0\0\0\0\0\xD0\x3F"s + "\x01"s;
+  EXPECT_EQ(SerializeModelIndex(index), expected);
+  const auto back = DeserializeModelIndex(expected);
+  ASSERT_TRUE(back.ok()) << back.status();
+  ASSERT_EQ(back->pairs.size(), 1u);
+  EXPECT_EQ(back->pairs[0].b, 258);
+  EXPECT_EQ(back->pairs[0].mirror_difference_mm, 0.25);
 }
 
 TEST(PoseIndexTest, RendersWithoutMaskAreRefused) {
