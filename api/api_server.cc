@@ -17,6 +17,7 @@
 #include "api/routes.h"
 #include "api/shed_queue.h"
 #include "core/logging.h"
+#include "core/random.h"
 
 namespace posedb::api {
 
@@ -100,7 +101,7 @@ class ApiServer::Impl {
       ReplyProblem(res, MakeProblem(res.status, "http_" + std::to_string(res.status), detail));
     });
     http.set_exception_handler([](const Request& req, Response& res, std::exception_ptr error) {
-      const std::string id = RandomHex(8);
+      const std::string id = core::RandomHex(8);
       std::string what = "unknown exception";
       try {
         if (error) std::rethrow_exception(error);

@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <random>
 
+#include "core/random.h"
 #include "core/sha256.h"
 
 namespace posedb::api {
@@ -46,17 +46,7 @@ core::Result<Role> ParseRole(std::string_view name) {
       "role", "role must be admin, engineer or camera, not '" + std::string(name) + "'");
 }
 
-std::string GenerateApiKey() {
-  std::random_device device;
-  static constexpr char kHex[] = "0123456789abcdef";
-  std::string key = "pdb_";
-  for (int i = 0; i < 20; ++i) {
-    const unsigned byte = device() & 0xff;
-    key += kHex[byte >> 4];
-    key += kHex[byte & 0xf];
-  }
-  return key;
-}
+std::string GenerateApiKey() { return "pdb_" + core::RandomHex(20); }
 
 std::optional<std::string> CookieValue(std::string_view cookie_header, std::string_view name) {
   while (!cookie_header.empty()) {

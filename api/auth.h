@@ -36,7 +36,7 @@ struct AuthOptions {
   double burst_seconds = 2;  // a bucket holds this many seconds' worth
 };
 
-// A new random key, "pdb_" and 40 hex digits (160 bits from the kernel's entropy pool).
+// A new random key, "pdb_" and 40 hex digits (160 bits from the kernel's CSPRNG, core/random.h).
 std::string GenerateApiKey();
 
 // The value of the cookie `name` in a Cookie header value ("a=1; b=2", RFC 6265 section 5.4;

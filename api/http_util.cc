@@ -1,7 +1,5 @@
 #include "api/http_util.h"
 
-#include <random>
-
 #include "api/json_text.h"
 #include "api/shed_queue.h"
 
@@ -47,18 +45,6 @@ core::Result<int> IntParam(const Request& req, const std::string& name, int fall
                                                 " to " + std::to_string(hi));
   }
   return static_cast<int>(value);
-}
-
-std::string RandomHex(int bytes) {
-  thread_local std::random_device device;
-  std::string hex;
-  static constexpr char kHex[] = "0123456789abcdef";
-  for (int i = 0; i < bytes; ++i) {
-    const unsigned value = device() & 0xff;
-    hex += kHex[value >> 4];
-    hex += kHex[value & 0xf];
-  }
-  return hex;
 }
 
 // Strong ETag validation: 304 when the client already has these bytes.

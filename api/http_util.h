@@ -49,8 +49,6 @@ core::Result<int> IntParam(const httplib::Request& req, const std::string& name,
 // Sets the strong ETag of `sha256`; true (and a 304) when the client has these bytes.
 bool NotModified(const httplib::Request& req, httplib::Response& res, const std::string& sha256);
 
-std::string RandomHex(int bytes);
-
 // A handler that returns a Status; errors become problem+json.
 using StatusHandler = std::function<core::Status(const httplib::Request&, httplib::Response&)>;
 httplib::Server::Handler Wrap(std::string route_label, StatusHandler handler);

@@ -1,9 +1,10 @@
 #include "storage/records.h"
 
 #include <array>
-#include <random>
+#include <string>
 #include <string_view>
 
+#include "core/random.h"
 #include "storage/store.h"
 
 namespace posedb::storage {
@@ -41,19 +42,8 @@ std::optional<JobState> JobStateFromName(std::string_view name) {
 }
 
 std::string NewId(std::string_view prefix) {
-  // random_device reads the kernel's entropy pool: ids are unguessable, not just unique.
-  thread_local std::random_device device;
-  static constexpr char kHex[] = "0123456789abcdef";
-  std::string id(prefix);
-  id += '_';
-  for (int i = 0; i < 4; ++i) {
-    std::uint32_t word = device();
-    for (int k = 0; k < 4; ++k) {
-      id += kHex[word & 0xf];
-      word >>= 4;
-    }
-  }
-  return id;
+  // From the kernel's CSPRNG: ids are unguessable, not just unique.
+  return std::string(prefix) + '_' + core::RandomHex(8);
 }
 
 }  // namespace posedb::storage
