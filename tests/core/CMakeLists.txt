@@ -1,5 +1,5 @@
 # The core layer alone; png_test.cc also decodes with OpenCV's imgcodecs as an independent check.
 posedb_test(NAME core_tests
-  SRCS status_test.cc sha256_test.cc png_test.cc bytes_test.cc random_test.cc
+  SRCS status_test.cc sha256_test.cc image_test.cc png_test.cc bytes_test.cc random_test.cc
   DEPS posedb::core ${OpenCV_LIBS})
 target_include_directories(core_tests PRIVATE ${OpenCV_INCLUDE_DIRS})
