@@ -15,3 +15,12 @@ posedb_library(NAME vision
   DEPS posedb::geometry posedb::core Eigen3::Eigen
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_calib3d PNG::PNG JPEG::JPEG)
 target_include_directories(posedb_vision PRIVATE ${OpenCV_INCLUDE_DIRS})
+
+# Frames from cameras, video files, streams and image folders for `posedb watch`: OpenCV's
+# videoio and imgcodecs, which load about 240 shared libraries (FFmpeg, GStreamer, ...; 0.45 s
+# more to start a process), so a target of its own that only posedb-watch links.
+posedb_library(NAME vision_capture
+  SRCS frame_source.cc
+  DEPS posedb::vision posedb::core
+  PRIVATE_DEPS opencv_videoio opencv_imgcodecs opencv_imgproc opencv_core)
+target_include_directories(posedb_vision_capture PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -24,3 +24,11 @@ posedb_test(NAME vision_server_tests
        ${OpenCV_LIBS}
   LABELS integration)
 target_include_directories(vision_server_tests PRIVATE ${OpenCV_INCLUDE_DIRS})
+
+# Frame sources (folders, video files, missing and unreadable sources) and frame encoding:
+# posedb::vision_capture, with OpenCV's videoio, in a binary of its own.
+posedb_test(NAME vision_capture_tests
+  SRCS frame_source_test.cc
+  DEPS posedb::vision_capture posedb::vision posedb::test_support opencv_videoio opencv_imgcodecs
+       opencv_imgproc opencv_core)
+target_include_directories(vision_capture_tests PRIVATE ${OpenCV_INCLUDE_DIRS})
