@@ -2,8 +2,12 @@
 
 #include <unistd.h>
 
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <system_error>
+#include <vector>
 
 namespace posedb::server {
 
@@ -12,6 +16,16 @@ std::string SiblingBinary(std::string_view name) {
   const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", error);
   if (error) return std::string(name);  // execv then reports what is missing
   return (self.parent_path() / name).string();
+}
+
+int ExecSibling(std::string_view name, int argc, char** argv) {
+  const std::string binary = SiblingBinary(name);
+  std::vector<char*> args(argv, argv + argc);
+  args[0] = const_cast<char*>(binary.c_str());
+  args.push_back(nullptr);
+  ::execv(binary.c_str(), args.data());
+  std::fprintf(stderr, "posedb: cannot start %s: %s\n", binary.c_str(), std::strerror(errno));
+  return 127;
 }
 
 std::string ParseHelperBinary() {

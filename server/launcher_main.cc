@@ -7,12 +7,10 @@
 // dynamic loader alone takes it 10 ms more to start; measured in bench/RESULTS.md. Every other
 // command replaces this process with posedb-full from the same folder, with the same
 // arguments: the same pid, signals, stdio and exit code as if it had been run directly.
+// `watch`, the camera client, goes to posedb-watch, the one binary that links OpenCV's videoio
+// (FFmpeg, GStreamer: about 240 more shared libraries, which posedb-full does not load).
 
-#include <unistd.h>
-
-#include <cerrno>
 #include <cstdio>
-#include <cstring>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -20,20 +18,6 @@
 #include "jobs/mesh_parse_sandbox.h"
 #include "server/cli_poses.h"
 #include "server/launcher.h"
-
-namespace {
-
-int ExecFull(int argc, char** argv) {
-  const std::string full = posedb::server::SiblingBinary(posedb::server::kFullBinaryName);
-  std::vector<char*> args(argv, argv + argc);
-  args[0] = const_cast<char*>(full.c_str());
-  args.push_back(nullptr);
-  ::execv(full.c_str(), args.data());
-  std::fprintf(stderr, "posedb: cannot start %s: %s\n", full.c_str(), std::strerror(errno));
-  return 127;
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   const std::string_view command = argc > 1 ? argv[1] : "";
@@ -45,5 +29,8 @@ int main(int argc, char** argv) {
     std::printf("posedb %s\n", POSEDB_VERSION);
     return 0;
   }
-  return ExecFull(argc, argv);
+  if (command == "watch") {
+    return posedb::server::ExecSibling(posedb::server::kWatchBinaryName, argc, argv);
+  }
+  return posedb::server::ExecSibling(posedb::server::kFullBinaryName, argc, argv);
 }

@@ -15,6 +15,7 @@
 #include "server/cli_poses.h"
 #include "server/cli_render.h"
 #include "server/cli_serve.h"
+#include "server/launcher.h"
 
 namespace {
 
@@ -27,6 +28,8 @@ constexpr std::string_view kUsage =
     "  render MESH    top-view images of every pose (--out DIR)\n"
     "  drop MESH      validate the poses with a simulated drop test\n"
     "  match IMAGE    which parts lie where in a camera frame (--db FILE --camera ID)\n"
+    "  watch          send a camera's frames to a server's /v1/match, one JSON line each\n"
+    "                 (--server URL --camera ID --source DEVICE|FILE|DIR|URL)\n"
     "  keys ...       API keys: add --role R, list, revoke ID (--db FILE)\n"
     "  backup OUT     a consistent copy of the database (--db FILE)\n"
     "  version        print the version\n"
@@ -55,5 +58,9 @@ int main(int argc, char** argv) {
   if (command == "render") return posedb::server::RunRenderCommand(args);
   if (command == "drop") return posedb::server::RunDropCommand(args);
   if (command == "match") return posedb::server::RunMatchCommand(args);
+  // In posedb-watch, which links OpenCV's videoio (server/CMakeLists.txt says why).
+  if (command == "watch") {
+    return posedb::server::ExecSibling(posedb::server::kWatchBinaryName, argc, argv);
+  }
   return posedb::server::UsageError("unknown command '" + command + "' (see 'posedb help')");
 }
