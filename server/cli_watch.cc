@@ -372,6 +372,9 @@ class MatchClient {
   MatchClient(const WatchOptions& options, ServerUrl url)
       : options_(options), url_(std::move(url)), http_(url_.origin) {
     http_.set_keep_alive(true);
+    // Without it the body's last segment waits for a delayed ACK: 40 ms on every PNG or JPEG
+    // frame (measured), whose sizes seldom fill the last segment.
+    http_.set_tcp_nodelay(true);
     const auto timeout = std::chrono::duration_cast<std::chrono::microseconds>(
         std::chrono::duration<double>(options.timeout_s));
     http_.set_connection_timeout(std::chrono::seconds(2));
