@@ -410,6 +410,7 @@ TEST_F(WatchTest, DISABLED_Throughput1280x960) {
       for (const json& line : lines) encode_ms += line["encode_ms"].get<double>();
       std::printf("%-5s encode %.1f ms/frame; %s", format, encode_ms / lines.size(),
                   run.err.c_str());
+      if (round == 0) std::printf("%s\n", run.out.substr(0, run.out.find('\n')).c_str());
     }
   }
 }
