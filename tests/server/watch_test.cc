@@ -94,12 +94,14 @@ class WatchTest : public ::testing::Test {
 
   // A server with the L bracket computed and camera cell-1 (0.25 mm per px, origin at the
   // frame centre).
-  void StartServer(const std::vector<std::pair<const char*, const char*>>& env = {}) {
+  void StartServer(const std::vector<std::pair<const char*, const char*>>& env = {},
+                   const std::vector<std::string>& args = {}, const std::string& key = "") {
     for (const auto& [name, value] : env) setenv(name, value, 1);
-    server_ = std::make_unique<ServerProcess>(dir_.File("posedb.sqlite"));
+    server_ = std::make_unique<ServerProcess>(Db(), args);
     for (const auto& [name, value] : env) unsetenv(name);
     httplib::Client client("127.0.0.1", server_->port());
     client.set_read_timeout(60, 0);
+    if (!key.empty()) client.set_default_headers({{"Authorization", "Bearer " + key}});
     auto res = client.Post("/v1/models?name=bracket&unit=mm",
                            testing::EncodeBinaryStl(testing::LBracket(50, 30, 5, 20)),
                            "application/octet-stream");
@@ -112,6 +114,15 @@ class WatchTest : public ::testing::Test {
     auto made = client.Post("/v1/cameras", camera.dump(), "application/json");
     ASSERT_TRUE(made);
     ASSERT_EQ(made->status, 201) << made->body;
+  }
+
+  std::string Db() const { return dir_.File("posedb.sqlite"); }
+
+  // `posedb keys add`: a key of `role` in the database, before the server starts.
+  std::string MakeKey(const std::string& role) const {
+    const auto run = RunCommand({PosedbBinary(), "keys", "add", "--db", Db(), "--role", role});
+    EXPECT_EQ(run.exit_code, 0) << run.err;
+    return run.out.substr(0, run.out.find('\n'));
   }
 
   std::string Url() const { return "http://127.0.0.1:" + std::to_string(server_->port()); }
@@ -316,6 +327,35 @@ TEST_F(WatchTest, RefusedAndUnreadableFramesGetErrorLinesAndTheClientGoesOn) {
   EXPECT_EQ(LineCount(strict.out), 3);
   EXPECT_EQ(LineCount(strict.err), 1) << strict.err;
   EXPECT_NE(strict.err.find("2 frames in a row failed"), std::string::npos) << strict.err;
+}
+
+TEST_F(WatchTest, TheApiKeyIsSentAndAMissingOneStopsAtOnce) {
+  const std::string engineer = MakeKey("engineer");
+  const std::string camera = MakeKey("camera");
+  StartServer({}, {"--auth", "on"}, engineer);
+  const std::string folder = dir_.File("frames");
+  std::filesystem::create_directory(folder);
+  testing::WriteFileBytes(folder + "/0.png", *vision::EncodePng(Frame(0)));
+  const std::vector<std::string> args = {"--server", Url(),      "--camera",
+                                         "cell-1",   "--source", folder};
+
+  const auto none = Watch(args);
+  EXPECT_EQ(none.exit_code, 1);
+  EXPECT_EQ(LineCount(none.err), 1) << none.err;
+  EXPECT_NE(none.err.find("answered 401"), std::string::npos) << none.err;
+
+  std::vector<std::string> with_key = args;
+  with_key.insert(with_key.end(), {"--api-key", camera});
+  const auto keyed = Watch(with_key);
+  ASSERT_EQ(keyed.exit_code, 0) << keyed.err;
+  ASSERT_EQ(LineCount(keyed.out), 1);
+  ExpectMatched(JsonLines(keyed.out)[0], 0, 0.05);
+
+  setenv("POSEDB_API_KEY", camera.c_str(), 1);
+  const auto from_env = Watch(args);
+  unsetenv("POSEDB_API_KEY");
+  EXPECT_EQ(from_env.exit_code, 0) << from_env.err;
+  EXPECT_EQ(LineCount(from_env.out), 1);
 }
 
 TEST_F(WatchTest, MaxFramesStops) {
