@@ -16,6 +16,7 @@
 #include <memory>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 // Eigen (through the synthetic frames) before httplib.
@@ -368,6 +369,40 @@ TEST_F(WatchTest, MaxFramesStops) {
   ASSERT_EQ(lines.size(), 3u) << run.out;
   for (int k = 0; k < 3; ++k) ExpectMatched(lines[static_cast<size_t>(k)], k, 0.1);
   EXPECT_EQ(run.err.rfind("posedb watch: --max-frames reached: 3 frames", 0), 0u) << run.err;
+}
+
+TEST_F(WatchTest, AStreamIsReadLiveAndSendsItsNewestFrames) {
+  StartServer();
+  // An HTTP stream: the video file served by a small server of the test's own. FFmpeg reads it
+  // faster than real time, so the reading thread skips frames; at its end it is reopened.
+  const std::string video = testing::ReadFileBytes(WriteVideo("clip.avi", 6));
+  httplib::Server http;
+  http.Get("/clip.avi", [&video](const httplib::Request&, httplib::Response& res) {
+    res.set_content(video, "video/x-msvideo");
+  });
+  const int port = http.bind_to_any_port("127.0.0.1");
+  std::thread serving([&http] { http.listen_after_bind(); });
+  const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/clip.avi";
+  const auto run = Watch({"--server", Url(), "--camera", "cell-1", "--source", url, "--max-frames",
+                          "4", "--stats-every-s", "0"});
+  http.stop();
+  serving.join();
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const std::vector<json> lines = JsonLines(run.out);
+  ASSERT_EQ(lines.size(), 4u) << run.out;
+  const double now_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::system_clock::now().time_since_epoch())
+          .count();
+  for (size_t i = 0; i < lines.size(); ++i) {
+    ASSERT_FALSE(lines[i].contains("error")) << lines[i];
+    EXPECT_EQ(lines[i]["parts"].size(), 1u) << lines[i];
+    EXPECT_NEAR(lines[i]["source_ms"].get<double>(), now_ms, 120e3) << "capture time, Unix ms";
+    if (i > 0) {
+      EXPECT_GT(lines[i]["frame"], lines[i - 1]["frame"]);
+    }
+  }
+  EXPECT_NE(run.err.find("--max-frames reached: 4 frames (4 matched"), std::string::npos)
+      << run.err;
 }
 
 TEST_F(WatchTest, SigtermStopsWithASummary) {
