@@ -28,7 +28,8 @@ RUN apt-get update \
  && useradd --system --uid 10001 --home-dir /var/lib/posedb --shell /usr/sbin/nologin posedb \
  && mkdir -p /var/lib/posedb && chown posedb:posedb /var/lib/posedb
 # posedb runs `poses` and the mesh parser itself and hands every other command to
-# posedb-full, which it looks for in its own folder.
+# posedb-full, which it looks for in its own folder. The camera client (posedb-watch, with
+# OpenCV's video libraries) belongs on the cell PC, not in the server's image.
 COPY --from=build /build/server/posedb /build/server/posedb-full /usr/local/bin/
 USER posedb
 WORKDIR /var/lib/posedb
