@@ -20,6 +20,7 @@
 #include <vector>
 
 // Eigen (through the synthetic frames) before httplib.
+#include "core/png.h"
 #include "tests/support/job_wait.h"
 #include "tests/support/server_process.h"
 #include "tests/support/shapes.h"
@@ -207,7 +208,7 @@ TEST_F(WatchTest, AFolderOfThreeFramesGivesThreeLines) {
   StartServer();
   const std::string folder = dir_.File("frames");
   std::filesystem::create_directory(folder);
-  testing::WriteFileBytes(folder + "/frame-000.png", *vision::EncodePng(Frame(0)));
+  testing::WriteFileBytes(folder + "/frame-000.png", *core::EncodePng(Frame(0)));
   cv::imwrite(folder + "/frame-001.bmp", MatOf(Frame(1)));
   cv::imwrite(folder + "/frame-002.pgm", MatOf(Frame(2)));
   testing::WriteFileBytes(folder + "/README.txt", "not a frame");
@@ -246,7 +247,7 @@ TEST_F(WatchTest, AVideoFileGivesOneLinePerFrame) {
 TEST_F(WatchTest, MissingSourceAndUnreachableServerGiveOneErrorLine) {
   const std::string folder = dir_.File("frames");
   std::filesystem::create_directory(folder);
-  testing::WriteFileBytes(folder + "/0.png", *vision::EncodePng(Frame(0)));
+  testing::WriteFileBytes(folder + "/0.png", *core::EncodePng(Frame(0)));
   const std::string nowhere = "http://127.0.0.1:" + std::to_string(UnusedPort());
 
   const auto missing =
@@ -282,7 +283,7 @@ TEST_F(WatchTest, AnswersNoFrameCanChangeStopAtTheFirst) {
   StartServer();
   const std::string folder = dir_.File("frames");
   std::filesystem::create_directory(folder);
-  testing::WriteFileBytes(folder + "/0.png", *vision::EncodePng(Frame(0)));
+  testing::WriteFileBytes(folder + "/0.png", *core::EncodePng(Frame(0)));
   const auto camera = Watch({"--server", Url(), "--camera", "cell-9", "--source", folder});
   EXPECT_EQ(camera.exit_code, 1);
   EXPECT_EQ(LineCount(camera.err), 1) << camera.err;
@@ -300,11 +301,10 @@ TEST_F(WatchTest, RefusedAndUnreadableFramesGetErrorLinesAndTheClientGoesOn) {
   StartServer({{"POSEDB_MATCH_MAX_FRAME_MB", "1"}});
   const std::string folder = dir_.File("frames");
   std::filesystem::create_directory(folder);
-  testing::WriteFileBytes(folder + "/0.png", *vision::EncodePng(Frame(0)));
+  testing::WriteFileBytes(folder + "/0.png", *core::EncodePng(Frame(0)));
   testing::WriteFileBytes(folder + "/1.png", "\x89PNG, damaged");
-  testing::WriteFileBytes(folder + "/2.png",
-                          *vision::EncodePng(vision::GrayImage(1400, 1000, 200)));
-  testing::WriteFileBytes(folder + "/3.png", *vision::EncodePng(Frame(3)));
+  testing::WriteFileBytes(folder + "/2.png", *core::EncodePng(vision::GrayImage(1400, 1000, 200)));
+  testing::WriteFileBytes(folder + "/3.png", *core::EncodePng(Frame(3)));
   const auto run =
       Watch({"--server", Url(), "--camera", "cell-1", "--source", folder, "--format", "gray"});
   ASSERT_EQ(run.exit_code, 0) << run.err;
@@ -336,7 +336,7 @@ TEST_F(WatchTest, TheApiKeyIsSentAndAMissingOneStopsAtOnce) {
   StartServer({}, {"--auth", "on"}, engineer);
   const std::string folder = dir_.File("frames");
   std::filesystem::create_directory(folder);
-  testing::WriteFileBytes(folder + "/0.png", *vision::EncodePng(Frame(0)));
+  testing::WriteFileBytes(folder + "/0.png", *core::EncodePng(Frame(0)));
   const std::vector<std::string> args = {"--server", Url(),      "--camera",
                                          "cell-1",   "--source", folder};
 
