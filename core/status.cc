@@ -28,6 +28,22 @@ std::string_view StatusCodeName(StatusCode code) {
       return "INTERNAL";
     case StatusCode::kDataLoss:
       return "DATA_LOSS";
+    case StatusCode::kUnauthenticated:
+      return "UNAUTHENTICATED";
+    case StatusCode::kPermissionDenied:
+      return "PERMISSION_DENIED";
+    case StatusCode::kAborted:
+      return "ABORTED";
+    case StatusCode::kInvalidContent:
+      return "INVALID_CONTENT";
+    case StatusCode::kUnsupportedFormat:
+      return "UNSUPPORTED_FORMAT";
+    case StatusCode::kParserFailed:
+      return "PARSER_FAILED";
+    case StatusCode::kRateLimited:
+      return "RATE_LIMITED";
+    case StatusCode::kDiskFull:
+      return "DISK_FULL";
   }
   return "UNKNOWN";
 }
@@ -63,6 +79,14 @@ POSEDB_DEFINE_ERROR_(UnimplementedError, kUnimplemented)
 POSEDB_DEFINE_ERROR_(UnavailableError, kUnavailable)
 POSEDB_DEFINE_ERROR_(InternalError, kInternal)
 POSEDB_DEFINE_ERROR_(DataLossError, kDataLoss)
+POSEDB_DEFINE_ERROR_(UnauthenticatedError, kUnauthenticated)
+POSEDB_DEFINE_ERROR_(PermissionDeniedError, kPermissionDenied)
+POSEDB_DEFINE_ERROR_(AbortedError, kAborted)
+POSEDB_DEFINE_ERROR_(InvalidContentError, kInvalidContent)
+POSEDB_DEFINE_ERROR_(UnsupportedFormatError, kUnsupportedFormat)
+POSEDB_DEFINE_ERROR_(ParserFailedError, kParserFailed)
+POSEDB_DEFINE_ERROR_(RateLimitedError, kRateLimited)
+POSEDB_DEFINE_ERROR_(DiskFullError, kDiskFull)
 
 #undef POSEDB_DEFINE_ERROR_
 

@@ -1,5 +1,8 @@
 #include "core/status.h"
 
+#include <set>
+#include <string_view>
+
 #include <gtest/gtest.h>
 
 #include "core/result.h"
@@ -43,6 +46,19 @@ TEST(StatusTest, ErrorCarriesCodeReasonAndMessage) {
   EXPECT_EQ(status.reason(), "model");
   EXPECT_EQ(status.ToString(), "NOT_FOUND (model): no model 7");
   EXPECT_EQ(status.WithContext("GET /v1/models/7").message(), "GET /v1/models/7: no model 7");
+}
+
+TEST(StatusTest, EveryCodeHasItsOwnName) {
+  std::set<std::string_view> names;
+  int value = 0;
+  for (; StatusCodeName(static_cast<StatusCode>(value)) != "UNKNOWN"; ++value) {
+    EXPECT_TRUE(names.insert(StatusCodeName(static_cast<StatusCode>(value))).second) << value;
+  }
+  EXPECT_EQ(value, static_cast<int>(StatusCode::kDiskFull) + 1);
+  EXPECT_EQ(UnauthenticatedError("unauthenticated", "no key").ToString(),
+            "UNAUTHENTICATED (unauthenticated): no key");
+  EXPECT_EQ(InvalidContentError("zero_volume", "flat").code(), StatusCode::kInvalidContent);
+  EXPECT_EQ(ParserFailedError("parser_crashed", "x").code(), StatusCode::kParserFailed);
 }
 
 TEST(ResultTest, AssignOrReturnPropagatesTheFirstError) {
