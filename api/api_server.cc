@@ -240,7 +240,7 @@ class ApiServer::Impl {
     auto principal = by_cookie ? auth_.AuthenticateKey(*cookie_key)
                                : auth_.Authenticate(req.get_header_value("Authorization"));
     if (!principal.ok()) {
-      if (principal.status().reason() == "unauthenticated") {
+      if (principal.status().code() == core::StatusCode::kUnauthenticated) {
         res.set_header("WWW-Authenticate", "Bearer realm=\"posedb\"");
       }
       ReplyStatus(res, principal.status());

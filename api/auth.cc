@@ -21,7 +21,7 @@ std::string_view TrimSpace(std::string_view text) {
 }
 
 core::Status Unauthenticated(std::string detail) {
-  return core::InvalidArgumentError("unauthenticated", std::move(detail));
+  return core::UnauthenticatedError("unauthenticated", std::move(detail));
 }
 
 }  // namespace
@@ -154,7 +154,7 @@ core::Status Authenticator::Admit(const Principal& principal, int* retry_after_s
     return core::OkStatus();
   }
   *retry_after_s = std::max(1, static_cast<int>(std::ceil((1 - bucket.tokens) / rate)));
-  return core::ResourceExhaustedError(
+  return core::RateLimitedError(
       "rate_limited", "key " + principal.key_id + " is over its limit of " +
                           std::to_string(static_cast<int>(rate)) + " requests per second");
 }

@@ -50,15 +50,14 @@ class Authenticator {
 
   bool enabled() const { return options_.enabled; }
 
-  // The principal of an "Authorization" header value. kUnauthenticated-style errors:
-  // kFailedPrecondition is never used here; missing or bad keys are kInvalidArgument with
-  // reason "unauthenticated" (answered 401).
+  // The principal of an "Authorization" header value. kUnauthenticated "unauthenticated" for
+  // a missing, malformed, unknown or revoked key (answered 401); store errors as they come.
   core::Result<Principal> Authenticate(const std::string& authorization);
 
   // The principal of a bare key (the value of the kKeyCookie cookie); errors as Authenticate.
   core::Result<Principal> AuthenticateKey(std::string_view key);
 
-  // Spends one token of the principal's bucket. kResourceExhausted "rate_limited" with the
+  // Spends one token of the principal's bucket. kRateLimited "rate_limited" with the
   // seconds to wait in *retry_after_s when it is empty.
   core::Status Admit(const Principal& principal, int* retry_after_s);
 

@@ -52,7 +52,7 @@ core::Result<jobs::ModelOptions> ModelOptionsFromParams(const ParamLookup& looku
     for (char c : *format) lower += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     if (!lower.empty() && lower[0] == '.') lower.erase(0, 1);
     if (!KnownFormat(lower)) {
-      return core::InvalidArgumentError(
+      return core::UnsupportedFormatError(
           "unsupported_format", "format '" + *format + "' is not a mesh format posedb reads");
     }
     options.load.format_hint = lower;

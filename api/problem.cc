@@ -3,49 +3,48 @@
 #include "api/json_text.h"
 
 namespace posedb::api {
-namespace {
-
-bool IsMeshDefect(const std::string& reason) {
-  return reason == "empty_file" || reason == "unreadable" || reason == "no_triangles" ||
-         reason == "non_finite" || reason == "zero_volume" || reason == "parser_crashed" ||
-         reason == "parser_timeout" || reason == "parser_memory_limit" ||
-         reason == "com_outside_hull" || reason == "out_of_memory";
-}
-
-}  // namespace
 
 int HttpStatusFor(const core::Status& status) {
-  const std::string& reason = status.reason();
-  if (reason == "unauthenticated") return 401;
-  if (reason == "forbidden") return 403;
-  if (reason == "unsupported_format") return 415;
-  if (IsMeshDefect(reason)) return 422;
+  // No default: a new code does not compile until it has its status here.
   switch (status.code()) {
     case core::StatusCode::kOk:
       return 200;
     case core::StatusCode::kInvalidArgument:
       return 400;
+    case core::StatusCode::kUnauthenticated:
+      return 401;
+    case core::StatusCode::kPermissionDenied:
+      return 403;
     case core::StatusCode::kNotFound:
       return 404;
     case core::StatusCode::kAlreadyExists:
-      return 409;
     case core::StatusCode::kFailedPrecondition:
+    case core::StatusCode::kAborted:
       return 409;
     case core::StatusCode::kResourceExhausted:
-      if (reason == "disk_full") return 507;
-      if (reason == "rate_limited") return 429;
       return 413;
+    case core::StatusCode::kUnsupportedFormat:
+      return 415;
+    case core::StatusCode::kInvalidContent:
+    case core::StatusCode::kParserFailed:
+      return 422;
+    case core::StatusCode::kRateLimited:
+      return 429;
+    case core::StatusCode::kCancelled:
+      return 499;
+    case core::StatusCode::kInternal:
+    case core::StatusCode::kDataLoss:
+      return 500;
+    case core::StatusCode::kUnimplemented:
+      return 501;
     case core::StatusCode::kUnavailable:
       return 503;
     case core::StatusCode::kDeadlineExceeded:
       return 504;
-    case core::StatusCode::kCancelled:
-      return 499;
-    case core::StatusCode::kUnimplemented:
-      return 501;
-    default:
-      return 500;
+    case core::StatusCode::kDiskFull:
+      return 507;
   }
+  return 500;
 }
 
 std::string_view ReasonPhrase(int http_status) {

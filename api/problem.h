@@ -21,12 +21,12 @@ struct Problem {
   nlohmann::ordered_json extra = nlohmann::ordered_json::object();  // more members
 };
 
-// The HTTP status for a Status: reasons "unauthenticated" 401 and "forbidden" 403 first;
-// kInvalidArgument 400 (422 for a mesh that does not parse, 415
-// for an unknown format), kNotFound 404, kAlreadyExists 409, kFailedPrecondition 409 (422 for
-// a part that cannot be computed), kResourceExhausted 413 (507 for a full disk, 429 for a rate
-// limit), kUnavailable 503, kDeadlineExceeded 504 (422 for a parser timeout), kCancelled 499,
-// everything else 500.
+// The HTTP status for a Status, from its code alone (core/status.h says what each means):
+// kInvalidArgument 400, kUnauthenticated 401, kPermissionDenied 403, kNotFound 404,
+// kAlreadyExists, kFailedPrecondition and kAborted 409, kResourceExhausted 413,
+// kUnsupportedFormat 415, kInvalidContent and kParserFailed 422, kRateLimited 429,
+// kCancelled 499, kInternal and kDataLoss 500, kUnimplemented 501, kUnavailable 503,
+// kDeadlineExceeded 504, kDiskFull 507. The reason goes into the problem's type only.
 int HttpStatusFor(const core::Status& status);
 
 // A Problem for a Status: title from the HTTP status, detail from the message.

@@ -26,14 +26,12 @@ void InstallJobRoutes(httplib::Server& http, RouteContext& ctx);
 void InstallDropRoutes(httplib::Server& http, RouteContext& ctx);
 
 // Cameras and matching share one MatchService (api/match_service.h); InstallMatchRoutes starts
-// its sync thread. ReplyVisionStatus answers 422 for frames that cannot be read, else as
-// ReplyStatus.
+// its sync thread.
 class MatchService;
 void InstallCameraRoutes(httplib::Server& http, RouteContext& ctx,
                          std::shared_ptr<MatchService> match);
 void InstallMatchRoutes(httplib::Server& http, RouteContext& ctx,
                         std::shared_ptr<MatchService> match);
-void ReplyVisionStatus(httplib::Response& res, const core::Status& status);
 void InstallKeyRoutes(httplib::Server& http, RouteContext& ctx);
 
 }  // namespace posedb::api

@@ -132,13 +132,13 @@ core::Result<double> DoubleParam(const Request& req, const std::string& name) {
   return value;
 }
 
-// Wrap, with frames that cannot be read answered 422 (ReplyVisionStatus).
+// Wrap without its load shedding.
 httplib::Server::Handler WrapVision(std::string route_label, StatusHandler handler) {
   return [route_label = std::move(route_label), handler = std::move(handler)](const Request& req,
                                                                               Response& res) {
     CurrentRequest().route = route_label;
     const core::Status status = handler(req, res);
-    if (!status.ok()) ReplyVisionStatus(res, status);
+    if (!status.ok()) ReplyStatus(res, status);
   };
 }
 

@@ -113,16 +113,6 @@ core::Status HandleMatch(MatchService& match, const Request& req, Response& res,
 
 }  // namespace
 
-void ReplyVisionStatus(httplib::Response& res, const core::Status& status) {
-  const std::string& reason = status.reason();
-  if (reason == "undecodable_frame" || reason == "frame_dimensions" || reason == "bad_frame_size" ||
-      reason == "chessboard_not_found") {
-    ReplyProblem(res, MakeProblem(422, reason, status.message()));
-    return;
-  }
-  ReplyStatus(res, status);
-}
-
 void InstallMatchRoutes(httplib::Server& http, RouteContext& ctx,
                         std::shared_ptr<MatchService> match) {
   (void)ctx;
@@ -134,7 +124,7 @@ void InstallMatchRoutes(httplib::Server& http, RouteContext& ctx,
               }
               CurrentRequest().route = "/v1/match";
               const core::Status status = HandleMatch(*match, req, res, reader);
-              if (!status.ok()) ReplyVisionStatus(res, status);
+              if (!status.ok()) ReplyStatus(res, status);
             });
   http.Get(R"(/v1/models/([A-Za-z0-9_]+)/match-index)",
            Wrap("/v1/models/{id}/match-index", [match](const Request& req, Response& res) {

@@ -212,7 +212,7 @@ void InstallModelRoutes(httplib::Server& http, RouteContext& ctx) {
                 if (caller.role != Role::kAdmin) {
                   POSEDB_ASSIGN_OR_RETURN(const auto model, ctx.store.GetModel(req.matches[1]));
                   if (model.owner_key_id != caller.key_id) {
-                    return core::FailedPreconditionError(
+                    return core::PermissionDeniedError(
                         "forbidden", "engineers may delete only the models they uploaded");
                   }
                 }

@@ -56,14 +56,14 @@ int FarthestFrom(std::span<const Vector3d> points, const Vector3d& from) {
 // Checks that the points span three dimensions, by growing a simplex of extreme points.
 core::Status CheckFullDimensional(std::span<const Vector3d> points) {
   if (points.size() < 4) {
-    return core::InvalidArgumentError("zero_volume",
-                                      "fewer than four distinct points: the part has no volume");
+    return core::InvalidContentError("zero_volume",
+                                     "fewer than four distinct points: the part has no volume");
   }
   const Vector3d p0 = points[FarthestFrom(points, points[0])];
   const Vector3d p1 = points[FarthestFrom(points, p0)];
   const double extent = (p1 - p0).norm();
   if (!(extent > 0)) {
-    return core::InvalidArgumentError("zero_volume", "all points coincide: the part has no volume");
+    return core::InvalidContentError("zero_volume", "all points coincide: the part has no volume");
   }
   const Vector3d axis = (p1 - p0) / extent;
   double best_line = -1;
@@ -76,15 +76,15 @@ core::Status CheckFullDimensional(std::span<const Vector3d> points) {
     }
   }
   if (best_line <= kFlatTolerance * extent) {
-    return core::InvalidArgumentError("zero_volume",
-                                      "all points are collinear: the part has no volume");
+    return core::InvalidContentError("zero_volume",
+                                     "all points are collinear: the part has no volume");
   }
   const Vector3d normal = (p1 - p0).cross(p2 - p0).normalized();
   double thickness = 0;
   for (const Vector3d& p : points) thickness = std::max(thickness, std::abs((p - p0).dot(normal)));
   if (thickness <= kFlatTolerance * extent) {
-    return core::InvalidArgumentError("zero_volume",
-                                      "all points are coplanar: the part has no volume");
+    return core::InvalidContentError("zero_volume",
+                                     "all points are coplanar: the part has no volume");
   }
   return core::OkStatus();
 }
@@ -475,7 +475,7 @@ ConvexHull Canonical(const CgalMesh& mesh) {
 core::Status CheckFinite(std::span<const Vector3d> points) {
   for (const Vector3d& p : points) {
     if (!p.allFinite()) {
-      return core::InvalidArgumentError("non_finite", "a point has a NaN or infinite coordinate");
+      return core::InvalidContentError("non_finite", "a point has a NaN or infinite coordinate");
     }
   }
   return core::OkStatus();
@@ -536,8 +536,7 @@ core::Result<std::vector<Triangle>> HullSurfaceTriangles(std::span<const Vector3
       if (triangulation.number_of_vertices() > before) hint->info() = static_cast<int>(i);
     }
     if (triangulation.dimension() < 3) {
-      return core::InvalidArgumentError("zero_volume",
-                                        "the points span less than three dimensions");
+      return core::InvalidContentError("zero_volume", "the points span less than three dimensions");
     }
     // Each cell on the infinite vertex holds one hull triangle, opposite that vertex; this
     // vertex order is the one CGAL's convex_hull_3_to_face_graph gives, outward.

@@ -20,7 +20,7 @@ struct ConvexHull {
 
 // Convex hull of `points` with the extreme points as vertices (as qhull and the paper count
 // hull vertices): points inside a face or an edge, also within float round-off, are not
-// vertices. Duplicates are allowed. kInvalidArgument "zero_volume" when the points span less
+// vertices. Duplicates are allowed. kInvalidContent "zero_volume" when the points span less
 // than three dimensions (fewer than four points, all collinear or coplanar, relative to their
 // extent). O(n log n) expected, also with many coplanar points. Thread-safe.
 core::Result<ConvexHull> ConvexHullOf(std::span<const Eigen::Vector3d> points);
@@ -29,7 +29,7 @@ core::Result<ConvexHull> ConvexHullOf(std::span<const Eigen::Vector3d> points);
 // clockwise seen from outside), in no canonical order. Points on the surface (inside a face or
 // an edge) may be vertices too; of equal points the first is used. Faster than ConvexHullOf
 // where most points are extreme (no pre-filter, no canonical form): for the polar dual of a
-// hull's face planes. kInvalidArgument "zero_volume" or "non_finite" as ConvexHullOf.
+// hull's face planes. kInvalidContent "zero_volume" or "non_finite" as ConvexHullOf.
 // Deterministic for a given input order. Thread-safe.
 core::Result<std::vector<Triangle>> HullSurfaceTriangles(std::span<const Eigen::Vector3d> points);
 

@@ -36,7 +36,7 @@ core::Result<MassProperties> SolidMassProperties(const TriangleMesh& mesh,
     return core::InvalidArgumentError("density", "density must be a positive number");
   }
   if (mesh.vertices.empty() || mesh.triangles.empty()) {
-    return core::InvalidArgumentError("zero_volume", "the mesh has no triangles");
+    return core::InvalidContentError("zero_volume", "the mesh has no triangles");
   }
   // Integrate about the vertex mean: large coordinates would otherwise cancel catastrophically.
   Vector3d origin = Vector3d::Zero();
@@ -79,10 +79,10 @@ core::Result<MassProperties> SolidMassProperties(const TriangleMesh& mesh,
   const double round_off = 1e-12 * diagonal * diagonal * diagonal;
   if (volume < -round_off) {
     return core::FailedPreconditionError(
-        "inside_out", "the mesh encloses a negative volume: its normals point inwards");
+        kReasonInsideOut, "the mesh encloses a negative volume: its normals point inwards");
   }
   if (volume <= round_off) {
-    return core::InvalidArgumentError("zero_volume", "the mesh encloses no volume");
+    return core::InvalidContentError("zero_volume", "the mesh encloses no volume");
   }
 
   const Vector3d c(integral[1] / volume, integral[2] / volume, integral[3] / volume);

@@ -10,6 +10,9 @@
 // Mass properties of a homogeneous solid bounded by a closed triangle mesh.
 namespace posedb::geometry {
 
+// The reason of SolidMassProperties' error for a mesh whose normals point inwards.
+inline constexpr char kReasonInsideOut[] = "inside_out";
+
 // Steel, the DESIGN default: 7.85 g/cm^3.
 inline constexpr double kDefaultDensityKgPerM3 = 7850.0;
 
@@ -30,7 +33,7 @@ struct MassProperties {
 // Exact polyhedral integration over the triangles (divergence theorem; Mirtich 1996, "Fast and
 // accurate computation of polyhedral mass properties", in Eberly's form). The mesh must be
 // closed and consistently oriented with outward normals; a negative total volume is reported
-// as kFailedPrecondition "inside_out" so callers can flip and retry. kInvalidArgument
+// as kFailedPrecondition kReasonInsideOut so callers can flip and retry. kInvalidContent
 // "zero_volume" when the volume is not positive beyond round-off. Thread-safe.
 core::Result<MassProperties> SolidMassProperties(const TriangleMesh& mesh,
                                                  double density_kg_per_m3);

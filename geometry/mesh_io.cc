@@ -174,10 +174,10 @@ core::Status CheckAsciiStlLoops(std::string_view bytes) {
       ++loop_vertices;
     } else if (loop_vertices >= 0 && word("endloop")) {
       if (loop_vertices != 3) {
-        return core::InvalidArgumentError("unreadable",
-                                          "ASCII STL: facet " + std::to_string(facet) + " has " +
-                                              Plural(loop_vertices, "vertex", "vertices") +
-                                              " (a facet has exactly 3)");
+        return core::InvalidContentError(kReasonUnreadable,
+                                         "ASCII STL: facet " + std::to_string(facet) + " has " +
+                                             Plural(loop_vertices, "vertex", "vertices") +
+                                             " (a facet has exactly 3)");
       }
       loop_vertices = -1;
     }
@@ -232,10 +232,10 @@ core::Status CheckOffCounts(std::string_view bytes, bool hinted_off) {
   SkipOffSpaceAndComments(bytes, i);
   if (!ReadCount(bytes, i, faces)) return core::OkStatus();
   if (vertices > bytes.size() || faces > bytes.size() || vertices + faces > bytes.size()) {
-    return core::InvalidArgumentError(
-        "unreadable", "OFF: the header claims " + std::to_string(vertices) + " vertices and " +
-                          std::to_string(faces) + " faces, more than a file of " +
-                          std::to_string(bytes.size()) + " bytes can hold");
+    return core::InvalidContentError(
+        kReasonUnreadable, "OFF: the header claims " + std::to_string(vertices) + " vertices and " +
+                               std::to_string(faces) + " faces, more than a file of " +
+                               std::to_string(bytes.size()) + " bytes can hold");
   }
   return core::OkStatus();
 }
@@ -280,8 +280,8 @@ core::Status CheckPlyHeader(std::string_view bytes) {
   // Without an end to its header, assimp 5.2.5 can loop for ever (found by
   // fuzz/fuzz_mesh_parse; tests/data/fuzz-ply-no-end-header.ply).
   if (header_end == std::string_view::npos) {
-    return core::InvalidArgumentError("unreadable",
-                                      "PLY: no end_header in the first 64 KiB of the file");
+    return core::InvalidContentError(kReasonUnreadable,
+                                     "PLY: no end_header in the first 64 KiB of the file");
   }
   std::uint64_t vertices = 0, faces = 0, total = 0;
   bool has_vertex_element = false;
@@ -300,8 +300,8 @@ core::Status CheckPlyHeader(std::string_view bytes) {
     const std::string name = Lower(line.substr(k, name_end - k));
     // An element declared twice makes no sense: refuse it before assimp reads it.
     if (!elements.insert(name).second) {
-      return core::InvalidArgumentError("unreadable",
-                                        "PLY: the header declares element '" + name + "' twice");
+      return core::InvalidContentError(kReasonUnreadable,
+                                       "PLY: the header declares element '" + name + "' twice");
     }
     std::size_t c = name_end;
     while (c < line.size() && IsSpace(line[c])) ++c;
@@ -315,15 +315,15 @@ core::Status CheckPlyHeader(std::string_view bytes) {
     if (name == "face" || name == "tristrips") faces += count;
   }
   if (total > bytes.size()) {
-    return core::InvalidArgumentError(
-        "unreadable", "PLY: the header claims " + std::to_string(total) +
-                          " elements, more than a file of " + std::to_string(bytes.size()) +
-                          " bytes can hold");
+    return core::InvalidContentError(
+        kReasonUnreadable, "PLY: the header claims " + std::to_string(total) +
+                               " elements, more than a file of " + std::to_string(bytes.size()) +
+                               " bytes can hold");
   }
   if (!has_vertex_element || vertices == 0 || faces == 0) {
-    return core::InvalidArgumentError("no_triangles", std::string("the PLY file declares no ") +
-                                                          (vertices == 0 ? "vertices" : "faces") +
-                                                          " (a point cloud?)");
+    return core::InvalidContentError(
+        kReasonNoTriangles, std::string("the PLY file declares no ") +
+                                (vertices == 0 ? "vertices" : "faces") + " (a point cloud?)");
   }
   return core::OkStatus();
 }
@@ -333,7 +333,7 @@ core::Status CheckPlyHeader(std::string_view bytes) {
 core::Result<std::string_view> PrepareInput(std::string_view bytes, const std::string& hint,
                                             std::string& storage) {
   if (IsBinaryStlSize(bytes) && bytes.size() == 84) {
-    return core::InvalidArgumentError("no_triangles", "the binary STL file has 0 facets");
+    return core::InvalidContentError(kReasonNoTriangles, "the binary STL file has 0 facets");
   }
   if (LooksLikeAsciiStl(bytes)) POSEDB_RETURN_IF_ERROR(CheckAsciiStlLoops(bytes));
   POSEDB_RETURN_IF_ERROR(CheckPlyHeader(bytes));
@@ -431,16 +431,16 @@ std::string FormatName(const Assimp::Importer& importer, int index, const std::s
 core::Status ImportError(const Import& run, const std::string& format, bool detected) {
   const std::string message = OneLine(run.error);
   if (message.find("bad_alloc") != std::string::npos) {
-    return core::ResourceExhaustedError("out_of_memory",
+    return core::ResourceExhaustedError(kReasonOutOfMemory,
                                         "the " + format + " reader ran out of memory: " + message);
   }
   if (message.find("No suitable reader found") != std::string::npos) {
-    return core::InvalidArgumentError("unsupported_format",
-                                      "no mesh reader recognises this content");
+    return core::UnsupportedFormatError("unsupported_format",
+                                        "no mesh reader recognises this content");
   }
   const std::string who = detected ? "the content looks like " + format + ", but the reader"
                                    : "the " + format + " reader";
-  return core::InvalidArgumentError("unreadable", who + " could not parse it: " + message);
+  return core::InvalidContentError(kReasonUnreadable, who + " could not parse it: " + message);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -460,7 +460,7 @@ struct Collected {
 
 core::Status CoordinateError(const Vector3d& p, double limit) {
   if (!p.allFinite()) {
-    return core::InvalidArgumentError(
+    return core::InvalidContentError(
         "non_finite", "a vertex coordinate is not a finite number (NaN or infinite)");
   }
   return core::ResourceExhaustedError(
@@ -547,8 +547,8 @@ core::Status CollectTriangles(const aiScene& scene, double scale, const LoadOpti
       continue;
     }
     if (item.depth > kMaxNodeDepth) {
-      return core::InvalidArgumentError(
-          "unreadable",
+      return core::InvalidContentError(
+          kReasonUnreadable,
           "the scene graph is nested deeper than " + std::to_string(kMaxNodeDepth) + " levels");
     }
     for (unsigned int k = 0; k < item.node->mNumMeshes && item.node->mMeshes != nullptr; ++k) {
@@ -617,7 +617,7 @@ core::Status CheckHasVolume(const TriangleMesh& mesh) {
   const Vector3d d = p[farthest([&](const Vector3d& q) { return std::abs(n.dot(q - a)); })];
   const double volume = std::abs(n.dot(d - a)) / 6.0;
   if (!(diagonal > 0) || volume < 1e-12 * diagonal * diagonal * diagonal) {
-    return core::InvalidArgumentError(
+    return core::InvalidContentError(
         "zero_volume", "the mesh is flat: all its points lie in one plane (or on a line)");
   }
   return core::OkStatus();
@@ -676,14 +676,14 @@ void AddWarnings(const Collected& collected, MeshReport& report) {
 core::Result<TriangleMesh> WeldedMesh(Collected& collected, const std::string& format,
                                       const LoadOptions& options) {
   if (collected.input_triangles == 0) {
-    return core::InvalidArgumentError(
-        "no_triangles",
+    return core::InvalidContentError(
+        kReasonNoTriangles,
         "the " + format + " file has no triangles (" +
             (collected.skipped_primitives > 0 ? "only points or lines" : "no faces") + ")");
   }
   if (collected.triangles.empty()) {
-    return core::InvalidArgumentError("zero_volume",
-                                      "every triangle of the " + format + " file repeats a vertex");
+    return core::InvalidContentError("zero_volume",
+                                     "every triangle of the " + format + " file repeats a vertex");
   }
   TriangleMesh mesh;
   mesh.vertices = collected.welder.TakePositions();
@@ -743,8 +743,9 @@ core::Result<LoadedMesh> Attempt(Assimp::Importer& importer, std::string_view by
 
 // Errors that may mean the hinted reader was the wrong one for the content.
 bool MayBeWrongReader(const core::Status& status) {
-  return status.reason() == "unreadable" || status.reason() == "no_triangles" ||
-         status.reason() == "unsupported_format";
+  return status.code() == core::StatusCode::kUnsupportedFormat ||
+         (status.code() == core::StatusCode::kInvalidContent &&
+          (status.reason() == kReasonUnreadable || status.reason() == kReasonNoTriangles));
 }
 
 core::Result<LoadedMesh> ReadMesh(std::string_view bytes, const LoadOptions& options) {
@@ -754,7 +755,7 @@ core::Result<LoadedMesh> ReadMesh(std::string_view bytes, const LoadOptions& opt
                          std::to_string(options.max_bytes) + " allowed");
   }
   if (OnlyWhitespace(bytes)) {
-    return core::InvalidArgumentError("empty_file", "the file is empty");
+    return core::InvalidContentError("empty_file", "the file is empty");
   }
   std::string hint = Lower(options.format_hint);
   while (!hint.empty() && hint.front() == '.') hint.erase(0, 1);
@@ -837,11 +838,12 @@ core::Result<LoadedMesh> ReadMeshFromMemory(std::string_view bytes, const LoadOp
   try {
     return ReadMesh(bytes, options);
   } catch (const std::bad_alloc&) {
-    return core::ResourceExhaustedError("out_of_memory", "ran out of memory while parsing");
+    return core::ResourceExhaustedError(kReasonOutOfMemory, "ran out of memory while parsing");
   } catch (const std::exception& e) {
-    return core::InvalidArgumentError("unreadable", "the mesh reader failed: " + OneLine(e.what()));
+    return core::InvalidContentError(kReasonUnreadable,
+                                     "the mesh reader failed: " + OneLine(e.what()));
   } catch (...) {
-    return core::InvalidArgumentError("unreadable", "the mesh reader failed");
+    return core::InvalidContentError(kReasonUnreadable, "the mesh reader failed");
   }
 }
 

@@ -14,6 +14,11 @@
 // Mesh files in, welded triangle meshes in millimetres out (assimp behind this interface).
 namespace posedb::geometry {
 
+// Reasons of ReadMeshFromMemory's errors that callers tell apart within one code.
+inline constexpr char kReasonUnreadable[] = "unreadable";
+inline constexpr char kReasonNoTriangles[] = "no_triangles";
+inline constexpr char kReasonOutOfMemory[] = "out_of_memory";
+
 enum class LengthUnit { kMillimetre, kCentimetre, kMetre, kInch };
 
 // "mm", "cm", "m", "in" (also "inch"). kInvalidArgument (reason "unit") otherwise.
@@ -58,12 +63,12 @@ struct LoadOptions {
 // for it, else from the content; when the hinted reader fails and the content is recognised
 // as another format, that reader is used (with a warning).
 // Errors (code, reason):
-//   kInvalidArgument "empty_file"       the input has no bytes (or only whitespace)
-//   kInvalidArgument "unsupported_format" no reader recognises the content or extension
-//   kInvalidArgument "unreadable"       a reader recognised the format but could not parse it
-//   kInvalidArgument "no_triangles"     parsed, but there is not one triangle (points, lines)
-//   kInvalidArgument "non_finite"       a coordinate is NaN or infinite
-//   kInvalidArgument "zero_volume"      all points are coplanar (or collinear, or one point)
+//   kInvalidContent "empty_file"        the input has no bytes (or only whitespace)
+//   kUnsupportedFormat "unsupported_format" no reader recognises the content or extension
+//   kInvalidContent "unreadable"        a reader recognised the format but could not parse it
+//   kInvalidContent "no_triangles"      parsed, but there is not one triangle (points, lines)
+//   kInvalidContent "non_finite"        a coordinate is NaN or infinite
+//   kInvalidContent "zero_volume"       all points are coplanar (or collinear, or one point)
 //   kResourceExhausted "too_large"      beyond the limits in `options`
 //   kResourceExhausted "out_of_memory"  an allocation failed while parsing
 // Runs the parser in this process: callers that must survive parser crashes use

@@ -25,7 +25,7 @@ core::Result<MassProperties> MeshMass(TriangleMesh& mesh, const MeshReport& repo
                        " triangles were flipped so that the mesh is oriented outward");
   }
   core::Result<MassProperties> mass = SolidMassProperties(mesh, density);
-  if (!mass.ok() && mass.status().reason() == "inside_out") {
+  if (!mass.ok() && mass.status().reason() == kReasonInsideOut) {
     for (Triangle& t : mesh.triangles) std::swap(t[1], t[2]);
     warnings.push_back("the mesh was inside out (normals pointing inwards); it was flipped");
     mass = SolidMassProperties(mesh, density);

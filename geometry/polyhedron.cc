@@ -239,8 +239,8 @@ core::Result<ConvexPolyhedron> PolyhedronFromPlanes(const std::vector<Vector3d>&
   std::vector<Vector3d> dual_points(normals.size());
   for (size_t i = 0; i < normals.size(); ++i) {
     if (!(heights[i] > 0)) {
-      return core::FailedPreconditionError("com_outside_hull",
-                                           "the centre of mass is not inside the convex hull");
+      return core::InvalidContentError("com_outside_hull",
+                                       "the centre of mass is not inside the convex hull");
     }
     dual_points[i] = normals[i] / heights[i];
   }

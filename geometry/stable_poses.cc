@@ -182,8 +182,8 @@ core::Result<ConvexPolyhedron> FacePolyhedron(const ConvexHull& hull, const Vect
     }
     const double offset = best - face.normal.dot(c);
     if (!(offset > 1e-9 * size)) {
-      return core::FailedPreconditionError("com_outside_hull",
-                                           "the centre of mass lies on or outside the convex hull");
+      return core::InvalidContentError("com_outside_hull",
+                                       "the centre of mass lies on or outside the convex hull");
     }
     normals.push_back(face.normal);
     heights.push_back(offset);
@@ -296,7 +296,7 @@ core::Result<PoseAnalysis> StablePoses(const ConvexHull& hull, const MassPropert
   const Vector3d& c = mass.center_of_mass_mm;
   double size = 0;
   for (const Vector3d& p : hull.vertices) size = std::max(size, (p - c).norm());
-  if (!(size > 0)) return core::InvalidArgumentError("zero_volume", "the hull has no extent");
+  if (!(size > 0)) return core::InvalidContentError("zero_volume", "the hull has no extent");
 
   // Steps 4-5: planar faces, and the convex polyhedron their planes bound around the COM.
   POSEDB_ASSIGN_OR_RETURN(const ConvexPolyhedron poly,

@@ -77,7 +77,7 @@ struct PoseAnalysis {
 };
 
 // The stable poses of the solid with convex hull `hull` and mass properties `mass`.
-// kFailedPrecondition "com_outside_hull" when the centre of mass is not strictly inside the
+// kInvalidContent "com_outside_hull" when the centre of mass is not strictly inside the
 // hull; kInvalidArgument for bad options. Deterministic. Thread-safe.
 core::Result<PoseAnalysis> StablePoses(const ConvexHull& hull, const MassProperties& mass,
                                        const PoseOptions& options);

@@ -13,10 +13,10 @@ storage::TimestampMs WallClockMs() {
 core::Status JobContext::Progress(double fraction, bool force) {
   last_progress_.store(fraction);
   if (lost_.load()) {
-    return core::FailedPreconditionError("lease_lost", "another attempt owns this job now");
+    return core::AbortedError("lease_lost", "another attempt owns this job now");
   }
   if (interrupted_.load()) {
-    return core::CancelledError("interrupted", "the server is shutting down");
+    return core::AbortedError("interrupted", "the server is shutting down");
   }
   if (canceled_.load()) return core::CancelledError("canceled", "the job was canceled");
   const storage::TimestampMs now = clock_();
@@ -32,7 +32,7 @@ core::Status JobContext::Progress(double fraction, bool force) {
       return core::CancelledError("canceled", "the job was canceled");
     case storage::LeaseStatus::kLost:
       lost_.store(true);
-      return core::FailedPreconditionError("lease_lost", "another attempt owns this job now");
+      return core::AbortedError("lease_lost", "another attempt owns this job now");
   }
   return core::OkStatus();
 }

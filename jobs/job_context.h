@@ -29,16 +29,18 @@ class JobContext {
   storage::TimestampMs Now() const { return clock_(); }
 
   // Records progress (0..1) and renews the lease. kCancelled when the job was canceled (the
-  // handler stops and returns it), kFailedPrecondition "lease_lost" when another attempt owns
-  // the job now. Cheap to call often: writes at most every 200 ms unless `force`.
+  // handler stops and returns it), kAborted "lease_lost" when another attempt owns the job now
+  // and kAborted "interrupted" when the pool is draining. Cheap to call often: writes at most
+  // every 200 ms unless `force`.
   core::Status Progress(double fraction, bool force = false);
 
   // Set by the worker pool's heartbeat when it learns of a cancel request or a lost lease, and
-  // by a draining pool (the job stops with kCancelled "interrupted" and goes back to the queue).
+  // by a draining pool (the job stops with kAborted "interrupted" and goes back to the queue).
   void MarkCanceled() { canceled_.store(true); }
   void MarkLost() { lost_.store(true); }
   void MarkInterrupted() { interrupted_.store(true); }
   bool Canceled() const { return canceled_.load(); }
+  bool Interrupted() const { return interrupted_.load(); }
 
   // Fenced completions (see storage::Store).
   core::Status CompletePoses(const storage::PosesJobResults& results);

@@ -222,7 +222,8 @@ std::string EncodeMeshReply(const LoadedMesh& loaded, bool vertices_sent) {
 }
 
 core::Status BadReply(std::string_view why) {
-  return core::InternalError("sandbox_bad_reply", "the mesh parser's reply is " + std::string(why));
+  return core::InternalError(kReasonSandboxBadReply,
+                             "the mesh parser's reply is " + std::string(why));
 }
 
 bool GetVertices(Reader& in, std::vector<Eigen::Vector3d>& vertices) {
@@ -288,11 +289,11 @@ core::Result<LoadedMesh> DecodeReply(std::string_view bytes,
     std::string reason = in.GetString();
     std::string message = in.GetString();
     if (in.failed()) return BadReply("truncated");
-    if (code == 0 || code > static_cast<std::uint32_t>(core::StatusCode::kDataLoss)) {
+    const auto status_code = static_cast<core::StatusCode>(code);
+    if (code == 0 || core::StatusCodeName(status_code) == "UNKNOWN") {
       return BadReply("garbled (bad status code)");
     }
-    result =
-        core::Status(static_cast<core::StatusCode>(code), std::move(reason), std::move(message));
+    result = core::Status(status_code, std::move(reason), std::move(message));
   } else if (kind == kReplyMesh && early_vertices == nullptr) {
     result = DecodeMesh(in, nullptr);
     if (!result.ok()) return result;
@@ -338,9 +339,9 @@ bool WriteAll(int fd, std::string_view data) {
 }
 
 core::Status ChildMemoryLimit() {
-  return core::ResourceExhaustedError("parser_memory_limit",
-                                      "the mesh parser ran out of memory (its address-space "
-                                      "limit) on this file");
+  return core::ParserFailedError("parser_memory_limit",
+                                 "the mesh parser ran out of memory (its address-space "
+                                 "limit) on this file");
 }
 
 // The address-space limit starts once the helper is mapped and before the mesh is read: it
@@ -373,7 +374,7 @@ int ParseAndReply(std::string_view bytes, LoadOptions options, bool stream_verti
         };
       }
       core::Result<LoadedMesh> loaded = geometry::ReadMeshFromMemory(bytes, options);
-      if (!loaded.ok() && loaded.status().reason() == "out_of_memory") {
+      if (!loaded.ok() && loaded.status().reason() == geometry::kReasonOutOfMemory) {
         loaded = ChildMemoryLimit();
       }
       reply = loaded.ok() ? EncodeMeshReply(*loaded, vertices_sent)
@@ -679,7 +680,7 @@ core::Status FailureOf(const ChildOutcome& out, const SandboxOptions& sandbox,
     const int ms = sandbox.limits.wall_ms;
     const std::string limit =
         ms % 1000 == 0 ? std::to_string(ms / 1000) + " s" : std::to_string(ms) + " ms";
-    return core::DeadlineExceededError(
+    return core::ParserFailedError(
         "parser_timeout", "the mesh parser did not finish within " + limit + " on this file");
   }
   if (out.reaped && WIFSIGNALED(out.wait_status)) {
@@ -687,17 +688,17 @@ core::Status FailureOf(const ChildOutcome& out, const SandboxOptions& sandbox,
     const bool cpu_spent =
         sandbox.limits.cpu_seconds > 0 && out.cpu_seconds >= sandbox.limits.cpu_seconds - 0.5;
     if (sig == SIGXCPU || (sig == SIGKILL && cpu_spent)) {
-      return core::DeadlineExceededError("parser_timeout",
-                                         "the mesh parser used up its " +
-                                             std::to_string(sandbox.limits.cpu_seconds) +
-                                             " s of CPU time on this file");
+      return core::ParserFailedError("parser_timeout",
+                                     "the mesh parser used up its " +
+                                         std::to_string(sandbox.limits.cpu_seconds) +
+                                         " s of CPU time on this file");
     }
     if (sig == SIGKILL) {
-      return core::ResourceExhaustedError(
+      return core::ParserFailedError(
           "parser_memory_limit",
           "the mesh parser was killed (signal 9), most likely out of memory, on this file");
     }
-    return core::InvalidArgumentError(
+    return core::ParserFailedError(
         "parser_crashed", "the mesh parser crashed (" + SignalName(sig) + ") on this file");
   }
   if (out.reaped && WIFEXITED(out.wait_status) &&
@@ -789,7 +790,7 @@ core::Result<LoadedMesh> LoadMeshIsolated(std::string_view bytes, const LoadOpti
                max_reply, deadline, [&watcher](std::string_view reply) { watcher.Look(reply); });
   core::Result<LoadedMesh> reply =
       DecodeReply(std::string_view(outcome.reply).substr(watcher.frame_size()), watcher.vertices());
-  if (reply.ok() || reply.status().reason() != "sandbox_bad_reply") return reply;
+  if (reply.ok() || reply.status().reason() != kReasonSandboxBadReply) return reply;
   return FailureOf(outcome, sandbox, reply.status());
 }
 

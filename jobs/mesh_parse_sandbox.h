@@ -31,6 +31,9 @@ struct SandboxOptions {
   SandboxLimits limits;
 };
 
+// The reason of LoadMeshIsolated's kInternal error for a reply that is truncated or garbled.
+inline constexpr char kReasonSandboxBadReply[] = "sandbox_bad_reply";
+
 // The hidden subcommand that runs the child side: `posedb __parse-mesh`.
 inline constexpr std::string_view kParseMeshSubcommand = "__parse-mesh";
 
@@ -47,11 +50,12 @@ inline constexpr std::string_view kParseMeshSubcommand = "__parse-mesh";
 // poll loop with MSG_NOSIGNAL: a child that dies never raises SIGPIPE in the caller, and no
 // process signal disposition is changed (the calling thread's mask is blocked across fork
 // only).
-// Errors: those of ReadMeshFromMemory, unchanged; kInvalidArgument "parser_crashed" when the
-// parser died of a signal; kResourceExhausted "parser_memory_limit" when it ran out of memory
-// (a failed allocation, or killed by SIGKILL before its CPU limit); kDeadlineExceeded
-// "parser_timeout" past the CPU or wall-clock limit; kInternal "sandbox_failed" when the
-// child could not be started, "sandbox_bad_reply" when its reply is truncated or garbled.
+// Errors: those of ReadMeshFromMemory, unchanged, except that running out of memory is
+// "parser_memory_limit" here; kParserFailed "parser_crashed" when the parser died of a signal,
+// "parser_memory_limit" when it ran out of memory (a failed allocation, or killed by SIGKILL
+// before its CPU limit), "parser_timeout" past the CPU or wall-clock limit; kInternal
+// "sandbox_failed" when the child could not be started, kReasonSandboxBadReply when its reply
+// is truncated or garbled.
 // With `options.on_vertices` set, the child sends the final vertices ahead of the rest and
 // the callback runs here, in the caller's thread, as soon as they have arrived, while the
 // child still analyses the topology.

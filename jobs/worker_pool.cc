@@ -17,16 +17,24 @@ std::string ErrorJson(const core::Status& status) {
   std::string title;
   switch (status.code()) {
     case core::StatusCode::kInvalidArgument:
+    case core::StatusCode::kInvalidContent:
+    case core::StatusCode::kUnsupportedFormat:
       title = "Invalid input";
       break;
     case core::StatusCode::kFailedPrecondition:
       title = "Cannot compute";
       break;
     case core::StatusCode::kResourceExhausted:
-      title = status.reason() == "disk_full" ? "Disk full" : "Too large";
+      title = "Too large";
+      break;
+    case core::StatusCode::kDiskFull:
+      title = "Disk full";
       break;
     case core::StatusCode::kDeadlineExceeded:
       title = "Took too long";
+      break;
+    case core::StatusCode::kParserFailed:
+      title = "Parser failed";
       break;
     default:
       title = "Internal error";
@@ -53,21 +61,38 @@ std::string ErrorJson(const core::Status& status) {
 }  // namespace
 
 bool Retryable(const core::Status& status, int failures_before) {
-  const std::string& reason = status.reason();
-  if (reason == "parser_crashed" || reason == "parser_timeout" || reason == "parser_memory_limit") {
-    return failures_before == 0;
-  }
-  // A full disk is the server's state, not the job's: the next attempt may find room.
-  if (reason == "disk_full") return true;
+  // No default: a new code does not compile until it is decided here.
   switch (status.code()) {
+    // The parser failed on this input: most likely for good, but a loaded machine may have
+    // had a part, so once more.
+    case core::StatusCode::kParserFailed:
+      return failures_before == 0;
+    // The server's state, not the job's: the next attempt may find it better (a full disk
+    // with room again among them).
     case core::StatusCode::kUnavailable:
     case core::StatusCode::kInternal:
     case core::StatusCode::kDeadlineExceeded:
     case core::StatusCode::kDataLoss:
+    case core::StatusCode::kDiskFull:
+    case core::StatusCode::kRateLimited:
+    case core::StatusCode::kAborted:
       return true;
-    default:
+    // The job's own input or state: the same attempt fails the same way.
+    case core::StatusCode::kOk:
+    case core::StatusCode::kCancelled:
+    case core::StatusCode::kInvalidArgument:
+    case core::StatusCode::kInvalidContent:
+    case core::StatusCode::kUnsupportedFormat:
+    case core::StatusCode::kNotFound:
+    case core::StatusCode::kAlreadyExists:
+    case core::StatusCode::kFailedPrecondition:
+    case core::StatusCode::kResourceExhausted:
+    case core::StatusCode::kUnimplemented:
+    case core::StatusCode::kUnauthenticated:
+    case core::StatusCode::kPermissionDenied:
       return false;
   }
+  return false;
 }
 
 storage::TimestampMs RetryDelayMs(int attempt) {
@@ -175,11 +200,14 @@ void WorkerPool::RunJob(const storage::Lease& lease) {
   const storage::TimestampMs now = options_.clock();
   if (status.ok()) {
     Emit(lease.job, "succeeded", "", seconds);
-  } else if (status.reason() == "lease_lost") {
-    Emit(lease.job, "lost", status.message(), seconds);
-  } else if (status.reason() == "interrupted") {
-    // Its lease goes back to the queue when the drain completes.
-    Emit(lease.job, "interrupted", "", seconds);
+  } else if (status.code() == core::StatusCode::kAborted) {
+    // Nothing to record: another attempt owns the job now, or this pool is draining and hands
+    // the lease back to the queue when the drain completes.
+    if (context.Interrupted()) {
+      Emit(lease.job, "interrupted", "", seconds);
+    } else {
+      Emit(lease.job, "lost", status.message(), seconds);
+    }
   } else if (status.code() == core::StatusCode::kCancelled) {
     const core::Status written = store_.AcknowledgeCancel(lease, now);
     Emit(lease.job, "canceled", written.ok() ? "" : written.ToString(), seconds);

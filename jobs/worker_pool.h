@@ -47,9 +47,13 @@ struct JobEvent {
 };
 using JobObserver = std::function<void(const JobEvent& event)>;
 
-// Whether a failed attempt is worth another, given the failures before it: transient errors
-// (a busy or full database among them) are, invalid input is not, and a parser that crashed
-// or ran out of its limits gets one more try only.
+// Whether a failed attempt is worth another, given the failures before it, from the status
+// code alone: transient errors and the server's state (kUnavailable, kInternal,
+// kDeadlineExceeded, kDataLoss, kDiskFull, kRateLimited, kAborted) are; the job's own input
+// or state (kInvalidArgument, kInvalidContent, kUnsupportedFormat, kNotFound,
+// kAlreadyExists, kFailedPrecondition, kResourceExhausted, kUnimplemented, kCancelled, the
+// auth codes) is not; kParserFailed gets one more try only. (kAborted and kCancelled never
+// get here: the pool records no failure for them.)
 bool Retryable(const core::Status& status, int failures_before);
 // Back-off before attempt `attempt + 1`: 1 s, 2 s, 4 s, ... at most 60 s.
 storage::TimestampMs RetryDelayMs(int attempt);

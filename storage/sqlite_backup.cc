@@ -49,7 +49,7 @@ core::Status BackupDatabase(const std::string& db_path, const std::string& out_p
   if (rc != SQLITE_DONE) {
     std::filesystem::remove(out_path);
     return rc == SQLITE_FULL
-               ? core::ResourceExhaustedError("disk_full", "the disk is full: no backup written")
+               ? core::DiskFullError("disk_full", "the disk is full: no backup written")
                : core::InternalError("backup", std::string("backup failed: ") + sqlite3_errstr(rc));
   }
   target.reset();

@@ -12,10 +12,10 @@ core::Status StatusFor(int code, std::string message) {
     case SQLITE_LOCKED:
       return core::UnavailableError("busy", std::move(message));
     case SQLITE_FULL:
-      return core::ResourceExhaustedError("disk_full", std::move(message));
+      return core::DiskFullError("disk_full", std::move(message));
     case SQLITE_IOERR:
       if (code == SQLITE_IOERR_WRITE || code == SQLITE_IOERR_FSYNC) {
-        return core::ResourceExhaustedError("disk_full", std::move(message));
+        return core::DiskFullError("disk_full", std::move(message));
       }
       return core::UnavailableError("io_error", std::move(message));
     case SQLITE_CORRUPT:

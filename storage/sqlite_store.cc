@@ -132,9 +132,9 @@ core::Status NotFound(std::string_view what, const std::string& id) {
 }
 
 core::Status LeaseLost(const Lease& lease) {
-  return core::FailedPreconditionError("lease_lost", "job " + lease.job.id + " attempt " +
-                                                         std::to_string(lease.attempt) +
-                                                         " no longer holds its lease");
+  return core::AbortedError("lease_lost", "job " + lease.job.id + " attempt " +
+                                              std::to_string(lease.attempt) +
+                                              " no longer holds its lease");
 }
 
 // Connections for concurrent readers; each is used by one thread at a time.

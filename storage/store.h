@@ -11,7 +11,7 @@
 // The persistence interface of posedb (docs/DESIGN.md section 6). SQLite implements it today
 // (storage/sqlite_store.h); a PostgreSQL backend can follow without anything above storage
 // changing. Every method is thread-safe and atomic. Errors: kNotFound for unknown ids,
-// kResourceExhausted "disk_full", kUnavailable "busy", kDataLoss "corrupt", kInternal.
+// kDiskFull "disk_full", kUnavailable "busy", kDataLoss "corrupt", kInternal.
 namespace posedb::storage {
 
 struct NewModel {
@@ -103,7 +103,7 @@ class Store {
   // Extends the lease and records progress; only the holder of `lease` can.
   virtual core::Result<LeaseStatus> RenewLease(const Lease& lease, double progress,
                                                TimestampMs now_ms, TimestampMs lease_ms) = 0;
-  // Fenced completions: kFailedPrecondition "lease_lost" when the lease is no longer held
+  // Fenced completions: kAborted "lease_lost" when the lease is no longer held
   // (expired and requeued, canceled, deleted), and nothing is written.
   virtual core::Status CompletePosesJob(const Lease& lease, const PosesJobResults& results,
                                         TimestampMs now_ms) = 0;

@@ -240,7 +240,7 @@ core::Result<ChessboardFit> CalibrateChessboard(GrayView image, int cols, int ro
     return core::InvalidArgumentError(
         "pattern", "a chessboard needs at least 2 x 2 inner corners and a positive square size");
   }
-  if (image.empty()) return core::InvalidArgumentError("undecodable_frame", "the image is empty");
+  if (image.empty()) return core::InvalidContentError("undecodable_frame", "the image is empty");
   const cv::Mat mat(image.height, image.width, CV_8UC1, const_cast<std::uint8_t*>(image.data),
                     static_cast<size_t>(image.stride));
   std::vector<cv::Point2f> found;
@@ -249,9 +249,9 @@ core::Result<ChessboardFit> CalibrateChessboard(GrayView image, int cols, int ro
         cv::findChessboardCorners(mat, cv::Size(cols, rows), found,
                                   cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
     if (!ok || found.size() != static_cast<size_t>(cols * rows)) {
-      return core::NotFoundError("chessboard_not_found",
-                                 "no " + std::to_string(cols) + " x " + std::to_string(rows) +
-                                     " chessboard (inner corners) was found in the image");
+      return core::InvalidContentError("chessboard_not_found",
+                                       "no " + std::to_string(cols) + " x " + std::to_string(rows) +
+                                           " chessboard (inner corners) was found in the image");
     }
     // The refinement window: about a third of a square, at least 2 px.
     double side = 0;
@@ -265,8 +265,8 @@ core::Result<ChessboardFit> CalibrateChessboard(GrayView image, int cols, int ro
     cv::cornerSubPix(mat, found, cv::Size(half, half), cv::Size(-1, -1),
                      cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 100, 1e-4));
   } catch (const cv::Exception& e) {
-    return core::InvalidArgumentError("undecodable_frame",
-                                      std::string("chessboard detection failed: ") + e.what());
+    return core::InvalidContentError("undecodable_frame",
+                                     std::string("chessboard detection failed: ") + e.what());
   }
   std::optional<CameraModel> lens_model;
   if (lens != nullptr && lens->intrinsics) {

@@ -110,7 +110,7 @@ core::Result<HomographyFit> HomographyFromPoints(std::span<const Eigen::Vector2d
 // chosen so that the frame is right-handed seen from above (z up). Corners are refined to
 // sub-pixel precision; with `camera` given, they are undistorted by its lens model first.
 // kInvalidArgument "pattern" for fewer than 2 x 2 corners or a non-positive square,
-// kNotFound "chessboard_not_found" when the pattern is not in the image. Thread-safe.
+// kInvalidContent "chessboard_not_found" when the pattern is not in the image. Thread-safe.
 struct ChessboardFit {
   HomographyFit homography;
   std::vector<Eigen::Vector2d> corners_px;  // as found, row by row from the origin

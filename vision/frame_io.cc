@@ -58,24 +58,24 @@ struct Samples {
 };
 
 core::Status Undecodable(const std::string& message) {
-  return core::InvalidArgumentError("undecodable_frame", message);
+  return core::InvalidContentError("undecodable_frame", message);
 }
 
 // Checked on the header alone, before any pixel memory is allocated.
 core::Status CheckSides(std::uint64_t width, std::uint64_t height) {
   if (width > kMaxFrameSide || height > kMaxFrameSide) {
-    return core::InvalidArgumentError(
+    return core::InvalidContentError(
         "frame_dimensions", "the frame is " + std::to_string(width) + " x " +
                                 std::to_string(height) + " pixels; the largest side accepted is " +
                                 std::to_string(kMaxFrameSide));
   }
   if (width == 0 || height == 0) return Undecodable("the frame has no pixels");
   if (width * height > static_cast<std::uint64_t>(kMaxFramePixels)) {
-    return core::InvalidArgumentError("frame_dimensions",
-                                      "the frame is " + std::to_string(width) + " x " +
-                                          std::to_string(height) + " pixels; at most " +
-                                          std::to_string(kMaxFramePixels / (1 << 20)) +
-                                          " megapixels are accepted");
+    return core::InvalidContentError("frame_dimensions",
+                                     "the frame is " + std::to_string(width) + " x " +
+                                         std::to_string(height) + " pixels; at most " +
+                                         std::to_string(kMaxFramePixels / (1 << 20)) +
+                                         " megapixels are accepted");
   }
   return core::OkStatus();
 }
@@ -535,12 +535,12 @@ core::Result<Gray16Image> DecodeGray16(std::string_view bytes) {
 
 core::Result<GrayView> RawFrame(std::string_view bytes, int width, int height) {
   if (width < 1 || height < 1 || width > kMaxFrameSide || height > kMaxFrameSide) {
-    return core::InvalidArgumentError(
+    return core::InvalidContentError(
         "bad_frame_size",
         "a raw frame needs width and height from 1 to " + std::to_string(kMaxFrameSide));
   }
   if (bytes.size() != static_cast<size_t>(width) * static_cast<size_t>(height)) {
-    return core::InvalidArgumentError(
+    return core::InvalidContentError(
         "bad_frame_size", "a raw 8-bit frame of " + std::to_string(width) + " x " +
                               std::to_string(height) + " has " +
                               std::to_string(static_cast<size_t>(width) * height) + " bytes, not " +

@@ -22,13 +22,13 @@ inline constexpr std::int64_t kMaxFramePixels = std::int64_t{1} << 26;
 
 // Decodes a PNG, JPEG, PGM or PPM image to 8-bit gray: colour is converted (ITU-R BT.601
 // weights), alpha dropped, 16-bit samples scaled to 8 bits (v / 257, rounded), PGM/PPM samples
-// from [0, maxval] to [0, 255]. kInvalidArgument "undecodable_frame" when the bytes are empty, not
+// from [0, maxval] to [0, 255]. kInvalidContent "undecodable_frame" when the bytes are empty, not
 // one of those formats, damaged or truncated; "frame_dimensions" for a side above kMaxFrameSide
 // or more than kMaxFramePixels pixels (checked on the header, before pixels are allocated).
 // Thread-safe.
 core::Result<GrayImage> DecodeFrame(std::string_view bytes);
 
-// A view of raw 8-bit gray pixels, row-major without padding. kInvalidArgument "bad_frame_size"
+// A view of raw 8-bit gray pixels, row-major without padding. kInvalidContent "bad_frame_size"
 // when width or height is outside [1, kMaxFrameSide] or the byte count is not width * height.
 // The view borrows `bytes`. Thread-safe.
 core::Result<GrayView> RawFrame(std::string_view bytes, int width, int height);

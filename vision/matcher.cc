@@ -457,7 +457,8 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
       result.timing.measure_ms += lap.Lap();
       result.unmatched.push_back(
           {bbox, blob_mm2,
-           coverage.status().reason() == "low_contrast" ? "low_contrast" : "no_candidate", 0});
+           coverage.status().reason() == kReasonLowContrast ? kReasonLowContrast : "no_candidate",
+           0});
       continue;
     }
     TablePart part;

@@ -259,7 +259,7 @@ core::Result<Coverage> MeasureCoverage(const float* canonical, int width, int he
         cv::countNonZero(outer) > 0 ? cv::mean(J, outer)[0] : threshold - options.min_contrast;
     out.contrast = global_part - global_table;
     if (out.contrast < options.min_contrast) {
-      return core::FailedPreconditionError("low_contrast",
+      return core::FailedPreconditionError(kReasonLowContrast,
                                            "the part barely differs from the table");
     }
     cv::Mat part_sum, part_count, table_sum, table_count;

@@ -15,6 +15,9 @@
 // (light on dark), 255 minus it (dark on light), or the difference to a background frame.
 namespace posedb::vision {
 
+// The reason of MeasureCoverage's error for a part too faint against the table.
+inline constexpr char kReasonLowContrast[] = "low_contrast";
+
 struct SegmentOptions {
   Polarity polarity = Polarity::kAuto;
   GrayView background;       // optional: the empty table, same size as the frame
@@ -75,7 +78,8 @@ struct Coverage {
   bool touches_edge = false;         // the part reaches the region's border
 };
 // kNotFound "no_part" when nothing in the region exceeds the threshold, kFailedPrecondition
-// "low_contrast" when the part is less than min_contrast brighter than the table. Thread-safe.
+// kReasonLowContrast when the part is less than min_contrast brighter than the table.
+// Thread-safe.
 core::Result<Coverage> MeasureCoverage(const float* canonical, int width, int height,
                                        double threshold, const CoverageOptions& options,
                                        int max_order);

@@ -104,7 +104,7 @@ bad=$(bad_answers "$answers")
 # Nor any other failure: every answer is a 2xx, or 507/503 as problem+json.
 unexpected=$(awk '$1 !~ /^2/ && !(($1 == 503 || $1 == 507) && $2 ~ /problem\+json/)' "$answers" |
                wc -l)
-hit_full=$(grep -cE '\) (retry|failed): RESOURCE_EXHAUSTED \(disk_full\)' "$SERVER_LOG" || true)
+hit_full=$(grep -cE '\) (retry|failed): DISK_FULL \(disk_full\)' "$SERVER_LOG" || true)
 kill -0 "$pid" 2>/dev/null && alive=1 || alive=0
 kill -TERM "$pid"
 exit_code=0

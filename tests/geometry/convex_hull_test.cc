@@ -97,7 +97,7 @@ TEST(ConvexHullTest, DegenerateInputsAreClearErrors) {
   std::vector<Vector3d> plane;
   for (int i = 0; i < 10; ++i) plane.emplace_back(i, (i * i) % 7, 5);
   const auto flat = ConvexHullOf(plane);
-  EXPECT_EQ(flat.status().code(), core::StatusCode::kInvalidArgument);
+  EXPECT_EQ(flat.status().code(), core::StatusCode::kInvalidContent);
   EXPECT_EQ(flat.status().message(), "all points are coplanar: the part has no volume");
 
   std::vector<Vector3d> bad = testing::Box(1, 1, 1).vertices;

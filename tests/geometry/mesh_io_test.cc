@@ -324,7 +324,7 @@ struct ErrorCase {
 };
 
 TEST(MeshIoTest, EachBadFileGetsItsOwnReason) {
-  const StatusCode kInvalid = StatusCode::kInvalidArgument;
+  const StatusCode kInvalid = StatusCode::kInvalidContent;
   const std::vector<ErrorCase> cases = {
       {"debian-assimp-testmodels/invalid/empty.off", kInvalid, "empty_file"},
       {"debian-assimp-testmodels/invalid/empty.obj", kInvalid, "empty_file"},
@@ -390,7 +390,7 @@ TEST(MeshIoTest, TruncatedBinaryPointCloudHasNoTriangles) {
   ply.resize(ply.size() - 69);
   const auto loaded = LoadBytes(ply, "ply");
   ASSERT_FALSE(loaded.ok());
-  EXPECT_EQ(loaded.status().code(), StatusCode::kInvalidArgument) << loaded.status();
+  EXPECT_EQ(loaded.status().code(), StatusCode::kInvalidContent) << loaded.status();
   EXPECT_EQ(loaded.status().reason(), "no_triangles") << loaded.status();
 }
 
@@ -427,7 +427,7 @@ TEST(MeshIoTest, NanCoordinateIsNonFinite) {
   box.vertices[3].y() = std::numeric_limits<double>::quiet_NaN();
   const auto loaded = LoadBytes(EncodeBinaryStl(box));
   ASSERT_FALSE(loaded.ok());
-  EXPECT_EQ(loaded.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(loaded.status().code(), StatusCode::kInvalidContent);
   EXPECT_EQ(loaded.status().reason(), "non_finite");
 }
 
@@ -451,7 +451,7 @@ TEST(MeshIoTest, RandomBytesAreAnUnsupportedFormat) {
   for (const char* hint : {"", "xyz"}) {
     const auto loaded = LoadBytes(bytes, hint);
     ASSERT_FALSE(loaded.ok());
-    EXPECT_EQ(loaded.status().code(), StatusCode::kInvalidArgument);
+    EXPECT_EQ(loaded.status().code(), StatusCode::kUnsupportedFormat);
     EXPECT_EQ(loaded.status().reason(), "unsupported_format") << loaded.status();
   }
   // A known extension with content its reader cannot make sense of is unreadable.

@@ -107,7 +107,7 @@ TEST(CorpusMeshPropertiesTest, EveryLoadableMeshGivesConsistentPoses) {
     const auto loaded = ReadMeshFile(path, options);
     if (!loaded.ok()) {
       // Flat or otherwise unusable files have their own tests in mesh_io_test.cc.
-      EXPECT_EQ(loaded.status().code(), core::StatusCode::kInvalidArgument) << row.path;
+      EXPECT_EQ(loaded.status().code(), core::StatusCode::kInvalidContent) << row.path;
       continue;
     }
     const auto analysis = AnalyzePart(*loaded, PartOptions{});

@@ -197,7 +197,7 @@ TEST(StablePosesTest, CentreOfMassOutsideTheHullIsAnError) {
   MassProperties mass = *SolidMassProperties(box, kDefaultDensityKgPerM3);
   mass.center_of_mass_mm = Vector3d(5, 5, 25);
   const auto outside = StablePoses(*hull, mass, {});
-  EXPECT_EQ(outside.status().code(), core::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(outside.status().code(), core::StatusCode::kInvalidContent);
   EXPECT_EQ(outside.status().reason(), "com_outside_hull");
   mass.center_of_mass_mm = Vector3d(5, 5, 10);  // on the top face
   EXPECT_EQ(StablePoses(*hull, mass, {}).status().reason(), "com_outside_hull");

@@ -106,7 +106,7 @@ TEST(MeshParseSandboxTest, FilesThatCrashAssimpFailCleanly) {
       const std::string bytes = ReadFileBytes(testing::MeshCorpusDir() + "/" + path);
       const auto loaded = LoadMeshIsolated(bytes, Hinted(path), Launch(launch));
       ASSERT_FALSE(loaded.ok());
-      EXPECT_EQ(loaded.status().code(), StatusCode::kInvalidArgument);
+      EXPECT_EQ(loaded.status().code(), StatusCode::kParserFailed);
       EXPECT_EQ(loaded.status().reason(), "parser_crashed") << loaded.status();
       EXPECT_NE(loaded.status().message().find("the mesh parser crashed (signal "),
                 std::string::npos)
@@ -190,7 +190,7 @@ TEST(MeshParseSandboxTest, TinyWallClockLimitTimesOut) {
     sandbox.limits.wall_ms = 1;
     const auto loaded = LoadMeshIsolated(LargeStl(), LoadOptions(), sandbox);
     ASSERT_FALSE(loaded.ok());
-    EXPECT_EQ(loaded.status().code(), StatusCode::kDeadlineExceeded);
+    EXPECT_EQ(loaded.status().code(), StatusCode::kParserFailed);
     EXPECT_EQ(loaded.status().reason(), "parser_timeout") << loaded.status();
   }
   EXPECT_TRUE(NoChildrenLeft());
@@ -205,7 +205,7 @@ core::Result<LoadedMesh> LoadWithin16Megabytes(SandboxLaunch launch) {
 }
 
 bool IsMemoryLimit(const core::Result<LoadedMesh>& loaded) {
-  return !loaded.ok() && loaded.status().code() == StatusCode::kResourceExhausted &&
+  return !loaded.ok() && loaded.status().code() == StatusCode::kParserFailed &&
          loaded.status().reason() == "parser_memory_limit" &&
          loaded.status().message().find("memory") != std::string::npos;
 }
@@ -303,12 +303,12 @@ TEST(MeshParseSandboxTest, EachWayOfDyingHasItsOwnReason) {
   };
   const std::vector<Case> cases = {
       // RLIMIT_CPU: SIGXCPU after one second of CPU.
-      {"while :; do :; done", 1, StatusCode::kDeadlineExceeded, "parser_timeout", "CPU time"},
-      {"kill -SEGV $$", 60, StatusCode::kInvalidArgument, "parser_crashed",
+      {"while :; do :; done", 1, StatusCode::kParserFailed, "parser_timeout", "CPU time"},
+      {"kill -SEGV $$", 60, StatusCode::kParserFailed, "parser_crashed",
        "(signal 11: Segmentation fault)"},
-      {"kill -ABRT $$", 60, StatusCode::kInvalidArgument, "parser_crashed", "(signal 6: Aborted)"},
+      {"kill -ABRT $$", 60, StatusCode::kParserFailed, "parser_crashed", "(signal 6: Aborted)"},
       // SIGKILL before the CPU limit: what the kernel's out-of-memory killer does.
-      {"kill -KILL $$", 60, StatusCode::kResourceExhausted, "parser_memory_limit", "signal 9"},
+      {"kill -KILL $$", 60, StatusCode::kParserFailed, "parser_memory_limit", "signal 9"},
       {"exit 0", 60, StatusCode::kInternal, "sandbox_bad_reply", "reply"},
   };
   for (const Case& c : cases) {

@@ -29,15 +29,19 @@ TEST(RetryableTest, TransientErrorsRetryAndBadInputDoesNot) {
   };
   const Case cases[] = {
       {core::UnavailableError("busy", "database is locked"), 0, true},
-      {core::ResourceExhaustedError("disk_full", "database or disk is full"), 0, true},
-      {core::ResourceExhaustedError("disk_full", "database or disk is full"), 3, true},
+      {core::DiskFullError("disk_full", "database or disk is full"), 0, true},
+      {core::DiskFullError("disk_full", "database or disk is full"), 3, true},
       {core::InternalError("sqlite", "x"), 0, true},
       {core::DataLossError("corrupt", "x"), 0, true},
-      {core::InvalidArgumentError("no_triangles", "x"), 0, false},
+      {core::InvalidContentError("no_triangles", "x"), 0, false},
       {core::ResourceExhaustedError("too_many_triangles", "x"), 0, false},
-      {core::InvalidArgumentError("parser_crashed", "x"), 0, true},
-      {core::InvalidArgumentError("parser_crashed", "x"), 1, false},
-      {core::ResourceExhaustedError("parser_memory_limit", "x"), 1, false},
+      {core::ParserFailedError("parser_crashed", "x"), 0, true},
+      {core::ParserFailedError("parser_crashed", "x"), 1, false},
+      {core::ParserFailedError("parser_memory_limit", "x"), 1, false},
+      {core::ParserFailedError("parser_timeout", "x"), 0, true},
+      // The code decides, not the reason.
+      {core::InvalidArgumentError("parser_crashed", "x"), 0, false},
+      {core::ResourceExhaustedError("disk_full", "x"), 0, false},
   };
   for (const Case& c : cases) {
     EXPECT_EQ(Retryable(c.status, c.failures_before), c.retryable)
@@ -95,7 +99,7 @@ TEST(WorkerPoolTest, AnAttemptThatFoundTheDiskFullIsRetried) {
   std::map<JobType, JobHandler> handlers;
   handlers[JobType::kPoses] = [&attempts](JobContext& context) {
     if (attempts.fetch_add(1) == 0) {
-      return core::ResourceExhaustedError("disk_full", "database or disk is full");
+      return core::DiskFullError("disk_full", "database or disk is full");
     }
     storage::PosesJobResults results;
     results.summary_json = "{}";

@@ -219,7 +219,7 @@ TEST(ChessboardTest, RenderedChessboardRecoversTheKnownMapping) {
 TEST(ChessboardTest, AnImageWithoutTheBoardIsNotFound) {
   GrayImage blank(320, 240, 128);
   const auto fit = CalibrateChessboard(blank, 9, 6, 10.0);
-  EXPECT_EQ(fit.status().code(), core::StatusCode::kNotFound);
+  EXPECT_EQ(fit.status().code(), core::StatusCode::kInvalidContent);
   EXPECT_EQ(fit.status().reason(), "chessboard_not_found");
   EXPECT_EQ(CalibrateChessboard(blank, 1, 6, 10.0).status().reason(), "pattern");
 }
