@@ -2,6 +2,7 @@
 
 #include <sys/socket.h>
 
+#include <algorithm>
 #include <cctype>
 #include <chrono>
 #include <optional>
@@ -31,13 +32,14 @@ class ApiServer::Impl {
         metrics_(metrics),
         auth_(store, options_.auth),
         context_{store, metrics_, options_, hooks_, auth_} {
+    // Before Configure: the firewall's frame limit is the match service's.
+    match_ = std::make_shared<MatchService>(store, MatchServiceOptionsFromEnv());
     Configure();
     InstallSystemRoutes(http, context_);
     InstallModelRoutes(http, context_);
     InstallJobRoutes(http, context_);
     InstallDropRoutes(http, context_);
     InstallKeyRoutes(http, context_);
-    match_ = std::make_shared<MatchService>(store, MatchServiceOptionsFromEnv());
     InstallCameraRoutes(http, context_, match_);
     InstallMatchRoutes(http, context_, match_);
   }
@@ -55,8 +57,10 @@ class ApiServer::Impl {
     http.set_write_timeout(options_.write_timeout_s, 0);
     http.set_keep_alive_timeout(options_.keep_alive_timeout_s);
     http.set_keep_alive_max_count(static_cast<size_t>(options_.keep_alive_max_requests));
-    // Multipart framing rides on top of the file itself.
-    http.set_payload_max_length(options_.max_upload_bytes + (1 << 16));
+    // httplib's own cap, above every route's (BodyLimit): multipart framing rides on top of an
+    // upload.
+    http.set_payload_max_length(
+        std::max(options_.max_upload_bytes + (1 << 16), match_->options().max_frame_bytes));
 
     http.set_pre_routing_handler([this](const Request& req, Response& res) {
       CurrentRequest().start = std::chrono::steady_clock::now();
@@ -156,12 +160,13 @@ class ApiServer::Impl {
   }
 
   // The largest body a route takes, and whether it may come chunked (uploads and frames do;
-  // small JSON bodies must say their length).
+  // small JSON bodies must say their length). Camera frames take the match service's limit
+  // (POSEDB_MATCH_MAX_FRAME_MB), which POST /v1/match also applies to chunked bodies.
   std::pair<std::size_t, bool> BodyLimit(const Request& req) const {
     if (req.method == "POST" && req.path == "/v1/models") return {options_.max_upload_bytes, true};
     if (req.path == "/v1/match" || req.path.ends_with("/calibrate") ||
         req.path.ends_with("/background")) {
-      return {std::size_t{64} << 20, true};
+      return {match_->options().max_frame_bytes, true};
     }
     return {std::size_t{1} << 20, false};
   }

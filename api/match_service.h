@@ -30,6 +30,9 @@ struct MatchServiceOptions {
   int slots = 2;          // matches that run at once
   int queue = 64;         // requests that may wait for a slot; more are refused at once
   int max_wait_ms = 500;  // a waiting request gives up after this
+  // The largest camera frame, the one limit of POST /v1/match, calibrate and background
+  // bodies: the request firewall (api_server.cc) refuses a longer Content-Length, the match
+  // route a longer chunked body.
   std::size_t max_frame_bytes = std::size_t{64} << 20;
   std::chrono::milliseconds sync_interval{500};  // how often the store is polled for changes
   bool persist = true;  // write indexes built from renders back to the store

@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdlib>
 #include <set>
 #include <string>
 #include <thread>
@@ -431,6 +432,39 @@ TEST(ServerLimitsTest, UploadsOverTheLimitGet413AlsoWhenChunked) {
   auto health = httplib::Client("127.0.0.1", server.port()).Get("/healthz");
   ASSERT_TRUE(health);
   EXPECT_EQ(health->status, 200);
+}
+
+// Camera frames have one limit, POSEDB_MATCH_MAX_FRAME_MB: the request firewall judges a
+// declared length by it as the match route judges a chunked body. Raised here above the 64 MiB
+// default (once a fixed cap of the firewall).
+TEST(ServerLimitsTest, MatchFramesFollowPosedbMatchMaxFrameMb) {
+  testing::TempDir dir;
+  setenv("POSEDB_MATCH_MAX_FRAME_MB", "65", 1);
+  ServerProcess server(dir.File("db.sqlite"));
+  unsetenv("POSEDB_MATCH_MAX_FRAME_MB");
+  const std::size_t limit = std::size_t{65} << 20;
+  // Raw and asking first, so that only the headers are judged and no body is sent.
+  const auto ask = [&server](std::size_t length) {
+    return RawExchange(server.port(),
+                       "POST /v1/match?camera=cell-1 HTTP/1.1\r\nHost: x\r\n"
+                       "Content-Length: " +
+                           std::to_string(length) + "\r\nExpect: 100-continue\r\n\r\n");
+  };
+  const std::string at_limit = ask(limit);
+  EXPECT_EQ(at_limit.rfind("HTTP/1.1 100 Continue", 0), 0u) << at_limit;
+  const std::string over = ask(limit + 1);
+  EXPECT_EQ(over.rfind("HTTP/1.1 413", 0), 0u) << over;
+  EXPECT_NE(over.find("urn:posedb:problem:body_too_large"), std::string::npos) << over;
+  // A frame over the old cap with its Content-Length reaches the route, which reads it whole
+  // and then finds no camera named.
+  httplib::Client client("127.0.0.1", server.port());
+  client.set_write_timeout(60, 0);
+  client.set_read_timeout(60, 0);
+  const auto res =
+      client.Post("/v1/match", std::string((std::size_t{64} << 20) + 1, 'x'), "image/png");
+  ASSERT_TRUE(res) << httplib::to_string(res.error());
+  EXPECT_EQ(res->status, 400) << res->body;
+  EXPECT_NE(res->body.find("urn:posedb:problem:camera"), std::string::npos) << res->body;
 }
 
 // A connection to the server's port that sends half a request: it holds an HTTP thread (or a

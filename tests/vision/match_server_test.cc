@@ -311,8 +311,22 @@ TEST_F(MatchServerTest, BadFramesAndUnknownIdsGetTheirStatusCodes) {
                 "max_parts");
   ExpectProblem(client_->Post("/v1/match?camera=cell-1&polarity=sideways", png, "image/png"), 400,
                 "polarity");
-  ExpectProblem(client_->Post("/v1/match?camera=cell-1", std::string(std::size_t{3} << 20, '\0'),
-                              "application/octet-stream"),
+  // Over POSEDB_MATCH_MAX_FRAME_MB in chunks (a declared length over it is the request
+  // firewall's, tests/server/server_test.cc).
+  const std::string big(std::size_t{3} << 20, '\0');
+  std::size_t sent = 0;
+  ExpectProblem(client_->Post(
+                    "/v1/match?camera=cell-1",
+                    [&](size_t, httplib::DataSink& sink) {
+                      if (sent >= big.size()) {
+                        sink.done();
+                        return true;
+                      }
+                      sink.write(big.data() + sent, 64 << 10);
+                      sent += 64 << 10;
+                      return true;
+                    },
+                    "application/octet-stream"),
                 413, "frame_too_large");
   // And a good frame still matches on the same server.
   auto ok = client_->Post("/v1/match?camera=cell-1&model=" + model, png, "image/png");
