@@ -1,5 +1,6 @@
 // Camera models and calibrations: the scale mapping of docs/DESIGN.md section 5, homographies from
-// point pairs and from a chessboard drawn with OpenCV, lens distortion, parallax.
+// point pairs and from a chessboard drawn with OpenCV, lens distortion, parallax, and the
+// perspective camera against cv::projectPoints and the pinhole model worked by hand.
 #include "vision/camera.h"
 
 #include <cmath>
@@ -7,14 +8,19 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
 namespace posedb::vision {
 namespace {
 
+using Eigen::Isometry3d;
 using Eigen::Matrix3d;
 using Eigen::Vector2d;
+using Eigen::Vector3d;
+
+constexpr double kDeg = M_PI / 180;
 
 Vector2d Apply(const Matrix3d& H, const Vector2d& p) {
   const Eigen::Vector3d q = H * Eigen::Vector3d(p.x(), p.y(), 1);
@@ -234,6 +240,250 @@ TEST(ParallaxTest, ATwentyMillimetrePartTwoHundredOffCentreIsCorrected) {
   EXPECT_NEAR(corrected.x(), nadir.x() + 200, 1e-9);
   EXPECT_NEAR(corrected.y(), nadir.y(), 1e-9);
   EXPECT_EQ(ParallaxCorrected(seen, nadir, 0, 20), seen);  // height unknown: unchanged
+}
+
+// A camera whose centre is height_mm above the table, its optical axis tilt_deg from straight
+// down towards azimuth_deg, meeting the table at target_T; image right along table +x and image
+// down along table -y at tilt 0 (as the synthesiser's CameraOverTable, written again here).
+Isometry3d CameraPose(double height_mm, double tilt_deg, double azimuth_deg,
+                      const Vector2d& target_T = Vector2d::Zero()) {
+  const double t = tilt_deg * kDeg;
+  const double a = azimuth_deg * kDeg;
+  const Vector3d z_C(std::sin(t) * std::cos(a), std::sin(t) * std::sin(a), -std::cos(t));
+  const Vector3d x_C = (Vector3d::UnitX() - z_C.x() * z_C).normalized();
+  Isometry3d X_TC = Isometry3d::Identity();
+  X_TC.linear().col(0) = x_C;
+  X_TC.linear().col(1) = z_C.cross(x_C);
+  X_TC.linear().col(2) = z_C;
+  X_TC.translation() = Vector3d(target_T.x(), target_T.y(), 0) - z_C * (height_mm / std::cos(t));
+  return X_TC.inverse();
+}
+
+// The pinhole and OpenCV's lens model (k1, k2, p1, p2, k3), by hand: the continuous pixel (half
+// a pixel past OpenCV's) where p_T is seen.
+Vector2d HandProjection(const Intrinsics& k, const std::vector<double>& d, const Isometry3d& X_CT,
+                        const Vector3d& p_T) {
+  const Vector3d p_C = X_CT * p_T;
+  const double x = p_C.x() / p_C.z();
+  const double y = p_C.y() / p_C.z();
+  const double r2 = x * x + y * y;
+  const double radial = 1 + d[0] * r2 + d[1] * r2 * r2 + d[4] * r2 * r2 * r2;
+  const double xd = x * radial + 2 * d[2] * x * y + d[3] * (r2 + 2 * x * x);
+  const double yd = y * radial + d[2] * (r2 + 2 * y * y) + 2 * d[3] * x * y;
+  return {k.fx * xd + k.cx + 0.5, k.fy * yd + k.cy + 0.5};
+}
+
+// cv::projectPoints of p_T, moved to continuous pixels.
+Vector2d OpenCvProjection(const Intrinsics& k, const std::vector<double>& d, const Isometry3d& X_CT,
+                          const Vector3d& p_T) {
+  cv::Mat R(3, 3, CV_64F);
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) R.at<double>(r, c) = X_CT.linear()(r, c);
+  }
+  cv::Mat rvec;
+  cv::Rodrigues(R, rvec);
+  const cv::Vec3d tvec(X_CT.translation().x(), X_CT.translation().y(), X_CT.translation().z());
+  const cv::Mat K = (cv::Mat_<double>(3, 3) << k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1);
+  std::vector<cv::Point2d> out;
+  cv::projectPoints(std::vector<cv::Point3d>{{p_T.x(), p_T.y(), p_T.z()}}, rvec, tvec, K,
+                    cv::Mat(d, true), out);
+  return {out[0].x + 0.5, out[0].y + 0.5};
+}
+
+constexpr int kCellWidth = 1280;
+constexpr int kCellHeight = 960;
+const Intrinsics kCellLens{1150, 1152, 643.2, 478.9};
+
+// A cell camera: 1280 x 960, barrel or pincushion k1 with a little k2, tangential terms.
+CameraCalibration CellCalibration(double height_mm, double tilt_deg, double azimuth_deg,
+                                  double k1) {
+  CameraCalibration c;
+  c.mapping = TableMapping::kPerspective;
+  c.intrinsics = kCellLens;
+  c.distortion = {k1, 0.1 * k1 * k1, 8e-4, -5e-4, 0};
+  c.X_CT = CameraPose(height_mm, tilt_deg, azimuth_deg, {15, -10});
+  return c;
+}
+
+TEST(PerspectiveCameraTest, BoxCornersProjectAsOpenCvAndByHand) {
+  // A 60 x 40 x 30 mm box turned 25 degrees on the table near where the camera looks.
+  const Isometry3d X_TM =
+      Eigen::Translation3d(-10, 5, 0) * Eigen::AngleAxisd(25 * kDeg, Vector3d::UnitZ());
+  std::vector<Vector3d> corners_T;
+  for (int n = 0; n < 8; ++n) {
+    corners_T.push_back(X_TM * Vector3d((n & 1) ? 60 : 0, (n & 2) ? 40 : 0, (n & 4) ? 30 : 0));
+  }
+  int cameras = 0;
+  for (double height : {300.0, 800.0, 1500.0}) {
+    for (double tilt : {0.0, 7.5, 15.0}) {
+      for (double k1 : {-0.3, 0.0, 0.3}) {
+        const CameraCalibration c = CellCalibration(height, tilt, 40 * cameras, k1);
+        const auto camera = CameraModel::Create(c);
+        ASSERT_TRUE(camera.ok()) << camera.status();
+        ++cameras;
+        for (const Vector3d& p_T : corners_T) {
+          const Vector2d px = camera->PixelOfPoint(p_T);
+          const Vector2d cv_px = OpenCvProjection(*c.intrinsics, c.distortion, c.X_CT, p_T);
+          const Vector2d hand_px = HandProjection(*c.intrinsics, c.distortion, c.X_CT, p_T);
+          EXPECT_LT((px - cv_px).norm(), 1e-8) << height << " " << tilt << " " << k1;
+          EXPECT_LT((px - hand_px).norm(), 1e-9) << height << " " << tilt << " " << k1;
+          // In the frame, and back from the pixel at the corner's height.
+          EXPECT_GT(px.x(), 0);
+          EXPECT_LT(px.x(), kCellWidth);
+          EXPECT_GT(px.y(), 0);
+          EXPECT_LT(px.y(), kCellHeight);
+          EXPECT_LT((camera->TableOfPixelAtHeight(px, p_T.z()) - p_T).norm(), 1e-6);
+        }
+      }
+    }
+  }
+  // The rational model (8 coefficients) is OpenCV's too.
+  CameraCalibration rational = CellCalibration(700, 10, 30, -0.2);
+  rational.distortion = {-0.2, 0.03, 5e-4, -3e-4, 0.001, 0.02, -0.004, 0.001};
+  const auto camera = CameraModel::Create(rational);
+  ASSERT_TRUE(camera.ok());
+  for (const Vector3d& p_T : corners_T) {
+    EXPECT_LT((camera->PixelOfPoint(p_T) -
+               OpenCvProjection(kCellLens, rational.distortion, rational.X_CT, p_T))
+                  .norm(),
+              1e-8);
+  }
+}
+
+TEST(PerspectiveCameraTest, BackProjectionInvertsProjectionOverTheField) {
+  // Over a 17 x 13 grid of the whole frame, heights 0 to 60 mm above the table, tilts 0 to 15
+  // degrees, camera heights 300 to 1500 mm, k1 from -0.3 to 0.3: pixel -> point -> pixel and
+  // point -> pixel -> point agree to 1e-6 mm (1e-6 px).
+  double worst_mm = 0;
+  double worst_px = 0;
+  for (double height : {300.0, 700.0, 1500.0}) {
+    for (double tilt : {0.0, 5.0, 15.0}) {
+      for (double k1 : {-0.3, -0.1, 0.0, 0.15, 0.3}) {
+        const auto camera = CameraModel::Create(CellCalibration(height, tilt, 110, k1));
+        ASSERT_TRUE(camera.ok()) << camera.status();
+        for (double z : {0.0, 20.0, 40.0, 60.0}) {
+          for (int i = 0; i <= 16; ++i) {
+            for (int j = 0; j <= 12; ++j) {
+              const Vector2d px(0.5 + (kCellWidth - 1.0) * i / 16,
+                                0.5 + (kCellHeight - 1.0) * j / 12);
+              const Vector3d p_T = camera->TableOfPixelAtHeight(px, z);
+              ASSERT_TRUE(p_T.allFinite()) << px.transpose();
+              EXPECT_NEAR(p_T.z(), z, 1e-9);
+              const Vector2d back_px = camera->PixelOfPoint(p_T);
+              worst_px = std::max(worst_px, (back_px - px).norm());
+              const Vector3d again_T = camera->TableOfPixelAtHeight(back_px, z);
+              worst_mm = std::max(worst_mm, (again_T - p_T).norm());
+            }
+          }
+        }
+      }
+    }
+  }
+  EXPECT_LT(worst_px, 1e-6);
+  EXPECT_LT(worst_mm, 1e-6);
+}
+
+TEST(PerspectiveCameraTest, PlaneMappingsCentreAndNadirFollowThePose) {
+  const CameraCalibration c = CellCalibration(900, 12, 60, -0.15);
+  const auto camera = CameraModel::Create(c);
+  ASSERT_TRUE(camera.ok());
+  // The centre is where X_CT puts it; the nadir below it; the height is the centre's.
+  const Vector3d centre_T = -(c.X_CT.linear().transpose() * c.X_CT.translation());
+  ASSERT_TRUE(camera->CameraCentre_T().has_value());
+  EXPECT_LT((*camera->CameraCentre_T() - centre_T).norm(), 1e-9);
+  EXPECT_NEAR(centre_T.z(), 900, 1e-9);
+  EXPECT_LT((camera->NadirTable(kCellWidth, kCellHeight) - centre_T.head<2>()).norm(), 1e-9);
+  EXPECT_NEAR(camera->calibration().height_mm, 900, 1e-9);
+  // TableOfPixel and PixelOfTable are the z = 0 case.
+  for (const Vector2d& px : {Vector2d(10, 20), Vector2d(640, 480), Vector2d(1270, 950)}) {
+    EXPECT_LT((camera->TableOfPixel(px) - camera->TableOfPixelAtHeight(px, 0).head<2>()).norm(),
+              1e-12);
+    EXPECT_LT((camera->PixelOfTable(camera->TableOfPixel(px)) - px).norm(), 1e-7);
+  }
+  // The parallax of a point 30 mm up is the ray's: the matcher's correction about the nadir at
+  // the centre's height is exact for this camera.
+  const Vector2d px(1100, 200);
+  const Vector3d up_T = camera->TableOfPixelAtHeight(px, 30);
+  const Vector2d corrected =
+      ParallaxCorrected(camera->TableOfPixel(px), camera->NadirTable(0, 0), 900, 30);
+  EXPECT_LT((corrected - up_T.head<2>()).norm(), 1e-9);
+  // A straight-down camera without distortion: the principal point (cx + 0.5, cy + 0.5 in
+  // continuous pixels) sees the point below the centre, at height / f mm per px.
+  CameraCalibration nadir;
+  nadir.mapping = TableMapping::kPerspective;
+  nadir.intrinsics = Intrinsics{1000, 1000, 319.5, 239.5};
+  nadir.X_CT = CameraPose(500, 0, 0, {20, 30});
+  const auto straight = CameraModel::Create(nadir);
+  ASSERT_TRUE(straight.ok());
+  const Vector2d seen = straight->PixelOfPoint({20, 30, 0});
+  EXPECT_NEAR(seen.x(), 320, 1e-9);
+  EXPECT_NEAR(seen.y(), 240, 1e-9);
+  const Eigen::Matrix2d J = straight->Jacobian({320, 240});
+  EXPECT_NEAR(J(0, 0), 0.5, 1e-9);
+  EXPECT_NEAR(J(1, 1), -0.5, 1e-9);  // image down is table -y
+  // Points at or behind the camera's plane, and pixels whose ray misses a plane, are not finite.
+  EXPECT_FALSE(straight->PixelOfPoint({20, 30, 600}).allFinite());
+  EXPECT_FALSE(straight->TableOfPixelAtHeight({320, 240}, 500).allFinite());
+}
+
+TEST(PerspectiveCameraTest, PlaneMappingsSeeHeightsAlongTheRayToTheirCentre) {
+  // A scale camera 600 mm up with intrinsics: a point 20 mm up is seen where its ray from the
+  // centre meets the table, as ParallaxCorrected undoes.
+  CameraCalibration c;
+  c.mm_per_px = 0.5;
+  c.origin_px = {320, 240};
+  c.intrinsics = Intrinsics{1200, 1200, 299.5, 259.5};
+  c.height_mm = 600;
+  const auto camera = CameraModel::Create(c);
+  ASSERT_TRUE(camera.ok());
+  const Vector2d nadir = camera->NadirTable(640, 480);
+  EXPECT_LT((nadir - Vector2d(-10, -10)).norm(), 1e-9);  // (300 - 320, -(260 - 240)) * 0.5
+  ASSERT_TRUE(camera->CameraCentre_T().has_value());
+  EXPECT_LT((*camera->CameraCentre_T() - Vector3d(-10, -10, 600)).norm(), 1e-9);
+  const Vector3d p_T(100, 50, 20);
+  const Vector2d px = camera->PixelOfPoint(p_T);
+  EXPECT_LT((camera->TableOfPixelAtHeight(px, 20) - p_T).norm(), 1e-9);
+  EXPECT_LT((ParallaxCorrected(camera->TableOfPixel(px), nadir, 600, 20) - p_T.head<2>()).norm(),
+            1e-9);
+  // Without a height the view is orthographic: heights do not move points.
+  c.height_mm = 0;
+  const auto flat = CameraModel::Create(c);
+  EXPECT_FALSE(flat->CameraCentre_T().has_value());
+  EXPECT_LT((flat->PixelOfPoint(p_T) - flat->PixelOfTable(p_T.head<2>())).norm(), 1e-12);
+}
+
+TEST(PerspectiveCameraTest, BadPosesNameTheirField) {
+  CameraCalibration c = CellCalibration(800, 10, 0, 0);
+  EXPECT_TRUE(ValidateCalibration(c).ok());
+  CameraCalibration no_lens = c;
+  no_lens.intrinsics.reset();
+  no_lens.distortion.clear();
+  EXPECT_EQ(ValidateCalibration(no_lens).reason(), "intrinsics");
+  CameraCalibration scaled = c;
+  scaled.X_CT.matrix().topLeftCorner<3, 3>() *= 1.01;
+  EXPECT_EQ(ValidateCalibration(scaled).reason(), "X_CT");
+  CameraCalibration mirrored = c;
+  mirrored.X_CT.matrix().col(0) *= -1;
+  EXPECT_EQ(ValidateCalibration(mirrored).reason(), "X_CT");
+  // The camera below the table (looking up at it), and above it looking up.
+  CameraCalibration below = c;
+  below.X_CT = c.X_CT * Eigen::AngleAxisd(M_PI, Vector3d::UnitX());
+  EXPECT_EQ(ValidateCalibration(below).code(), core::StatusCode::kInvalidArgument);
+  EXPECT_EQ(ValidateCalibration(below).reason(), "X_CT");
+  EXPECT_NE(ValidateCalibration(below).message().find("below"), std::string::npos);
+  CameraCalibration up = c;
+  Isometry3d X_TC = Isometry3d::Identity();
+  X_TC.translation() = Vector3d(0, 0, 800);  // camera axes = table axes: z looks up
+  up.X_CT = X_TC.inverse();
+  EXPECT_EQ(ValidateCalibration(up).reason(), "X_CT");
+  EXPECT_NE(ValidateCalibration(up).message().find("optical axis"), std::string::npos);
+  // A height that disagrees with the pose's.
+  CameraCalibration height = c;
+  height.height_mm = 800.2;
+  EXPECT_TRUE(ValidateCalibration(height).ok());
+  height.height_mm = 750;
+  EXPECT_EQ(ValidateCalibration(height).reason(), "height_mm");
+  EXPECT_EQ(TableMappingName(TableMapping::kPerspective), "perspective");
 }
 
 }  // namespace
