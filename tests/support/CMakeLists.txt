@@ -7,3 +7,12 @@ target_link_libraries(posedb_test_support PUBLIC posedb::geometry posedb::core
 target_compile_definitions(posedb_test_support PRIVATE
   POSEDB_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
   POSEDB_BINARY="$<TARGET_FILE:posedb>")
+
+# Realistic cell-camera frames (cell_frames.h) for the vision tests and benchmarks; OpenCV only
+# for the lens (cv::undistortPoints, cv::remap), privately.
+add_library(posedb_cell_frames STATIC cell_frames.cc)
+add_library(posedb::cell_frames ALIAS posedb_cell_frames)
+target_include_directories(posedb_cell_frames PUBLIC ${PROJECT_SOURCE_DIR}
+                           PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(posedb_cell_frames PUBLIC posedb::vision posedb::geometry Eigen3::Eigen
+                      PRIVATE opencv_core opencv_imgproc opencv_calib3d)

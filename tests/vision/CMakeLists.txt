@@ -17,6 +17,15 @@ posedb_test(NAME vision_tests
        JPEG::JPEG)
 target_include_directories(vision_tests PRIVATE ${OpenCV_INCLUDE_DIRS})
 
+# Calibrations from realistic synthesised cell frames (tests/support/cell_frames.h): the
+# synthesiser against the closed-form camera, the camera's pose over a chessboard, the lens from
+# several views. Each frame is a 1280 x 960 render: slow.
+posedb_test(NAME vision_calibration_tests
+  SRCS cell_frames_test.cc camera_calibration_test.cc
+  DEPS posedb::cell_frames posedb::vision posedb::test_support ${OpenCV_LIBS}
+  LABELS slow)
+target_include_directories(vision_calibration_tests PRIVATE ${OpenCV_INCLUDE_DIRS})
+
 # Cameras and POST /v1/match through the real server and `posedb match`.
 posedb_test(NAME vision_server_tests
   SRCS match_server_test.cc
