@@ -1,5 +1,6 @@
 #include "api/camera_json.h"
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -69,14 +70,14 @@ core::Result<ParsedCalibration> CalibrationFromJson(const Json& body) {
     return core::InvalidArgumentError("body", "the body must be a JSON object");
   ParsedCalibration out;
   vision::CameraCalibration& c = out.calibration;
-  const int kinds = static_cast<int>(body.contains("mm_per_px")) +
-                    static_cast<int>(body.contains("homography")) +
-                    static_cast<int>(body.contains("points"));
+  const int kinds =
+      static_cast<int>(body.contains("mm_per_px")) + static_cast<int>(body.contains("homography")) +
+      static_cast<int>(body.contains("points")) + static_cast<int>(body.contains("X_CT"));
   if (kinds != 1) {
     return core::InvalidArgumentError(
         "calibration",
         "a camera needs exactly one of 'mm_per_px' (with 'origin_px'), "
-        "'homography' or 'points'");
+        "'homography', 'points' or 'X_CT' (with 'intrinsics')");
   }
   if (body.contains("mm_per_px")) {
     c.mapping = vision::TableMapping::kScale;
@@ -88,6 +89,10 @@ core::Result<ParsedCalibration> CalibrationFromJson(const Json& body) {
   } else if (body.contains("homography")) {
     c.mapping = vision::TableMapping::kHomography;
     POSEDB_ASSIGN_OR_RETURN(c.H_TP, (MatrixOf<3, 3>(body["homography"], "homography")));
+  } else if (body.contains("X_CT")) {
+    c.mapping = vision::TableMapping::kPerspective;
+    POSEDB_ASSIGN_OR_RETURN(const Eigen::Matrix4d X, (MatrixOf<4, 4>(body["X_CT"], "X_CT")));
+    c.X_CT.matrix() = X;
   } else {
     const Json& points = body["points"];
     if (!points.is_array()) return Bad("points", "must be an array of {\"px\", \"mm\"} pairs");
@@ -143,17 +148,97 @@ core::Result<ParsedCalibration> CalibrationFromJson(const Json& body) {
     if (!polarity) return Bad("polarity", "must be auto, dark_on_light or light_on_dark");
     c.polarity = *polarity;
   }
+  if (body.contains("mapping") && !body["mapping"].is_null()) {
+    const std::string kind(vision::TableMappingName(c.mapping));
+    if (!body["mapping"].is_string() || body["mapping"].get<std::string>() != kind) {
+      return Bad("mapping",
+                 "is read-only and must be '" + kind + "' for these fields (or left out)");
+    }
+  }
+  if (body.contains("calibration_report") && !body["calibration_report"].is_null()) {
+    if (!body["calibration_report"].is_object()) {
+      return Bad("calibration_report", "must be an object (it is read-only)");
+    }
+    out.report = body["calibration_report"];
+  }
   POSEDB_RETURN_IF_ERROR(vision::ValidateCalibration(c));
   return out;
 }
 
-Json CalibrationJson(const vision::CameraCalibration& c) {
+namespace {
+
+bool SameLens(const vision::CameraCalibration& a, const vision::CameraCalibration& b) {
+  if (a.intrinsics.has_value() != b.intrinsics.has_value()) return false;
+  if (a.intrinsics) {
+    const vision::Intrinsics& p = *a.intrinsics;
+    const vision::Intrinsics& q = *b.intrinsics;
+    if (p.fx != q.fx || p.fy != q.fy || p.cx != q.cx || p.cy != q.cy) return false;
+  }
+  return a.distortion == b.distortion;
+}
+
+bool SameMapping(const vision::CameraCalibration& a, const vision::CameraCalibration& b) {
+  if (a.mapping != b.mapping) return false;
+  switch (a.mapping) {
+    case vision::TableMapping::kScale:
+      return a.mm_per_px == b.mm_per_px && a.origin_px == b.origin_px;
+    case vision::TableMapping::kHomography:
+      return a.H_TP == b.H_TP;
+    case vision::TableMapping::kPerspective:
+      return a.X_CT.matrix() == b.X_CT.matrix();
+  }
+  return false;
+}
+
+// What a perspective camera's pose implies: its centre, tilt and resolution on the table.
+Json CameraModelJson(const vision::CameraCalibration& c) {
+  if (c.mapping != vision::TableMapping::kPerspective) return nullptr;
+  const auto model = vision::CameraModel::Create(c);
+  if (!model.ok()) return nullptr;
+  const Eigen::Vector3d centre = *model->CameraCentre_T();
+  const Eigen::Vector3d axis_T = c.X_CT.linear().transpose().col(2);
+  const Eigen::Vector2d principal_px(c.intrinsics->cx + 0.5, c.intrinsics->cy + 0.5);
+  const Eigen::Vector2d principal_T = model->TableOfPixel(principal_px);
+  const double mm_per_px = std::sqrt(std::abs(model->Jacobian(principal_px).determinant()));
+  return {{"centre_T", {centre.x(), centre.y(), centre.z()}},
+          {"height_mm", centre.z()},
+          {"tilt_deg", std::acos(std::clamp(-axis_T.z(), -1.0, 1.0)) * 180 / M_PI},
+          {"principal_point_T", {principal_T.x(), principal_T.y()}},
+          {"mm_per_px", mm_per_px}};
+}
+
+Json ReportPart(const Json& report, const char* key) {
+  if (!report.is_object() || !report.contains(key) || !report[key].is_object()) return nullptr;
+  return report[key];
+}
+
+}  // namespace
+
+Json KeptReport(const vision::CameraCalibration& before, const Json& report,
+                const vision::CameraCalibration& after) {
+  const bool same_lens = SameLens(before, after);
+  Json intrinsics = same_lens ? ReportPart(report, "intrinsics") : Json(nullptr);
+  Json table = SameMapping(before, after) ? ReportPart(report, "table") : Json(nullptr);
+  if (!table.is_null() && !same_lens) table["stale"] = true;
+  return {{"intrinsics", intrinsics}, {"table", table}};
+}
+
+Json CalibrationJson(const vision::CameraCalibration& c, const Json& report) {
   Json json = Json::object();
-  if (c.mapping == vision::TableMapping::kScale) {
-    json["mm_per_px"] = c.mm_per_px;
-    json["origin_px"] = {c.origin_px.x(), c.origin_px.y()};
-  } else {
-    json["homography"] = MatrixJson(c.H_TP);
+  json["mapping"] = std::string(vision::TableMappingName(c.mapping));
+  double height_mm = c.height_mm;
+  switch (c.mapping) {
+    case vision::TableMapping::kScale:
+      json["mm_per_px"] = c.mm_per_px;
+      json["origin_px"] = {c.origin_px.x(), c.origin_px.y()};
+      break;
+    case vision::TableMapping::kHomography:
+      json["homography"] = MatrixJson(c.H_TP);
+      break;
+    case vision::TableMapping::kPerspective:
+      json["X_CT"] = MatrixJson(c.X_CT.matrix());
+      height_mm = -(c.X_CT.linear().transpose() * c.X_CT.translation()).z();
+      break;
   }
   if (c.intrinsics) {
     json["intrinsics"] = {{"fx", c.intrinsics->fx},
@@ -164,19 +249,27 @@ Json CalibrationJson(const vision::CameraCalibration& c) {
     json["intrinsics"] = nullptr;
   }
   json["distortion"] = c.distortion.empty() ? Json(nullptr) : Json(c.distortion);
-  json["height_mm"] = c.height_mm > 0 ? Json(c.height_mm) : Json(nullptr);
+  json["height_mm"] = height_mm > 0 ? Json(height_mm) : Json(nullptr);
   json["T_cam_table"] = MatrixJson(c.X_WT.matrix());
   json["polarity"] = std::string(vision::PolarityName(c.polarity));
+  json["camera_model"] = CameraModelJson(c);
+  json["calibration_report"] = {{"intrinsics", ReportPart(report, "intrinsics")},
+                                {"table", ReportPart(report, "table")}};
   return json;
 }
 
 Json CameraJson(const storage::CameraRecord& camera, const Json& background) {
   Json json = {{"id", camera.id}, {"name", camera.name}};
+  // Shown as parsed, so that cameras stored before a field existed show it too.
   Json calibration;
-  try {
-    calibration = Json::parse(camera.calibration_json);
-  } catch (const nlohmann::json::exception&) {
-    calibration = Json::object();
+  if (auto parsed = ParsedCalibrationOf(camera); parsed.ok()) {
+    calibration = CalibrationJson(parsed->calibration, parsed->report);
+  } else {
+    try {
+      calibration = Json::parse(camera.calibration_json);
+    } catch (const nlohmann::json::exception&) {
+      calibration = Json::object();
+    }
   }
   for (const auto& [key, value] : calibration.items()) json[key] = value;
   json["background"] = background;
@@ -185,12 +278,18 @@ Json CameraJson(const storage::CameraRecord& camera, const Json& background) {
   const std::string self = "/v1/cameras/" + camera.id;
   json["links"] = {{"self", self},
                    {"calibrate", self + "/calibrate"},
+                   {"calibrate_intrinsics", self + "/intrinsics/calibrate"},
                    {"background", self + "/background"},
                    {"match", "/v1/match?camera=" + camera.id}};
   return json;
 }
 
 core::Result<vision::CameraCalibration> CalibrationOf(const storage::CameraRecord& camera) {
+  POSEDB_ASSIGN_OR_RETURN(ParsedCalibration parsed, ParsedCalibrationOf(camera));
+  return std::move(parsed.calibration);
+}
+
+core::Result<ParsedCalibration> ParsedCalibrationOf(const storage::CameraRecord& camera) {
   Json body;
   try {
     body = Json::parse(camera.calibration_json);
@@ -203,7 +302,7 @@ core::Result<vision::CameraCalibration> CalibrationOf(const storage::CameraRecor
     return core::DataLossError("bad_calibration",
                                "camera " + camera.id + ": " + parsed.status().message());
   }
-  return parsed->calibration;
+  return std::move(*parsed);
 }
 
 }  // namespace posedb::api

@@ -1,4 +1,4 @@
-# The API layer's own machinery, without HTTP: the match service's slots and queue.
+# The API layer's own machinery, without HTTP: the match service's slots and queue, camera JSON.
 posedb_test(NAME api_tests
-  SRCS match_service_test.cc
+  SRCS match_service_test.cc camera_json_test.cc
   DEPS posedb::api posedb::storage posedb::test_support)

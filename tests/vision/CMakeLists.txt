@@ -26,10 +26,11 @@ posedb_test(NAME vision_calibration_tests
   LABELS slow)
 target_include_directories(vision_calibration_tests PRIVATE ${OpenCV_INCLUDE_DIRS})
 
-# Cameras and POST /v1/match through the real server and `posedb match`.
+# Cameras and POST /v1/match through the real server and `posedb match`; camera calibrations
+# from synthesised chessboard frames.
 posedb_test(NAME vision_server_tests
-  SRCS match_server_test.cc
-  DEPS posedb_vision_synthetic posedb::test_support nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
-       ${OpenCV_LIBS}
+  SRCS match_server_test.cc camera_server_test.cc
+  DEPS posedb_vision_synthetic posedb::cell_frames posedb::test_support
+       nlohmann_json::nlohmann_json PkgConfig::HTTPLIB ${OpenCV_LIBS}
   LABELS integration)
 target_include_directories(vision_server_tests PRIVATE ${OpenCV_INCLUDE_DIRS})
