@@ -511,16 +511,26 @@ paths:
     post:
       tags: [cameras]
       operationId: calibrateCamera
-      summary: Fit the camera's homography to a chessboard image
+      summary: Calibrate the camera's table mapping from a chessboard image
       description: |
-        The body is an image of a chessboard lying on the table. The table origin becomes the
-        inner corner nearest the image's top-left, x runs along its row, and the frame is
-        right-handed seen from above. Lens intrinsics and distortion already stored with the
-        camera are applied to the corners first; they, the height and T_cam_table are kept.
+        The body is an image of a chessboard lying on the table. The table frame becomes the
+        board's: its origin the inner corner nearest the image's top-left, x along its row, z up
+        (right-handed seen from above). Corners are refined to sub-pixel precision.
+
+        With the camera's intrinsics known (the default `mapping=perspective` then), the
+        camera's pose over the board is estimated (cv::solvePnP) and stored as `X_CT`; the
+        camera's mapping becomes `perspective`, and its height the pose's. Without intrinsics
+        (or with `mapping=homography`) a homography from the (undistorted) corners to the board
+        is stored. Either way the lens, T_cam_table and polarity are kept, and the measurement
+        is stored as `calibration_report.table` and answered in `fit`: the reprojection error
+        of the corners in pixels (`rms_px`, `max_px`: found against projected) and on the table
+        (`rms_mm`, `max_mm`: found and back-projected onto the board against the board).
       parameters:
         - {name: cols, in: query, required: true, schema: {type: integer, minimum: 2, maximum: 100}, description: Inner corners per row.}
         - {name: rows, in: query, required: true, schema: {type: integer, minimum: 2, maximum: 100}, description: Inner corners per column.}
         - {name: square_mm, in: query, required: true, schema: {type: number, exclusiveMinimum: 0}}
+        - {name: thickness_mm, in: query, schema: {type: number, minimum: 0, default: 0}, description: 'The board''s face lies this far above the table (perspective only).'}
+        - {name: mapping, in: query, schema: {type: string, enum: [perspective, homography]}, description: 'Default: perspective when the camera has intrinsics, else homography.'}
       requestBody:
         required: true
         content:
@@ -530,13 +540,75 @@ paths:
             schema: {type: string, format: binary}
       responses:
         '200':
-          description: The camera with its new homography, and `fit` (corners, square_px, rms_mm).
+          description: The camera with its new mapping, and `fit` (as `calibration_report.table`).
           content:
             application/json:
               schema: {$ref: '#/components/schemas/Camera'}
         '400': {$ref: '#/components/responses/Problem'}
         '404': {$ref: '#/components/responses/Problem'}
-        '422': {$ref: '#/components/responses/Problem'}
+        '422':
+          description: |
+            The frame cannot be read (`undecodable_frame`), holds no such chessboard
+            (`chessboard_not_found`), has another size than the lens was calibrated on
+            (`frame_size`), or gives no pose (`pose`).
+          content:
+            application/problem+json:
+              schema: {$ref: '#/components/schemas/Problem'}
+  /v1/cameras/{camera_id}/intrinsics/calibrate:
+    parameters:
+      - $ref: '#/components/parameters/CameraId'
+    post:
+      tags: [cameras]
+      operationId: calibrateCameraIntrinsics
+      summary: Calibrate the camera's lens from several chessboard images
+      description: |
+        The body is multipart/form-data with one chessboard image per part (any field name;
+        the file name, else the field name, names the frame in errors and in the report), at
+        least 3 and at most 64 frames of one size; 8 or more views with the board tilted
+        differently (20 to 40 degrees) and reaching the frame's corners calibrate best. The
+        intrinsics and distortion (cv::calibrateCamera, Zhang's method) replace the camera's,
+        and the measurement is stored as `calibration_report.intrinsics` and answered in `fit`.
+        The table mapping is kept; its report, measured with the old lens, is marked `stale`:
+        calibrate the table again.
+      parameters:
+        - {name: cols, in: query, required: true, schema: {type: integer, minimum: 2, maximum: 100}, description: Inner corners per row.}
+        - {name: rows, in: query, required: true, schema: {type: integer, minimum: 2, maximum: 100}, description: Inner corners per column.}
+        - {name: square_mm, in: query, required: true, schema: {type: number, exclusiveMinimum: 0}}
+        - {name: coefficients, in: query, schema: {type: integer, enum: [4, 5, 8], default: 5}, description: 'Distortion terms: k1, k2, p1, p2 (4), + k3 (5), + k4, k5, k6 (8, rational).'}
+        - {name: fix_aspect_ratio, in: query, schema: {type: boolean, default: false}, description: fx = fy.}
+        - {name: zero_tangential, in: query, schema: {type: boolean, default: false}, description: p1 = p2 = 0.}
+        - {name: width, in: query, schema: {type: integer, minimum: 1}, description: 'With height: the parts are raw 8-bit gray frames of this size.'}
+        - {name: height, in: query, schema: {type: integer, minimum: 1}}
+      requestBody:
+        required: true
+        content:
+          multipart/form-data:
+            schema:
+              type: object
+              additionalProperties: {type: string, format: binary}
+      responses:
+        '200':
+          description: The camera with its new lens, and `fit` (as `calibration_report.intrinsics`).
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Camera'}
+        '400': {$ref: '#/components/responses/Problem'}
+        '404': {$ref: '#/components/responses/Problem'}
+        '413': {$ref: '#/components/responses/Problem'}
+        '415':
+          description: The body is not multipart/form-data (`multipart_required`).
+          content:
+            application/problem+json:
+              schema: {$ref: '#/components/schemas/Problem'}
+        '422':
+          description: |
+            A frame cannot be read (`undecodable_frame`), holds no such chessboard
+            (`chessboard_not_found`) or has another size than the first (`frame_size`): the
+            problem names it in `frame` (its position from 0) and `frame_name`. Or the views
+            give no lens (`calibration_failed`).
+          content:
+            application/problem+json:
+              schema: {$ref: '#/components/schemas/FrameProblem'}
   /v1/cameras/{camera_id}/background:
     parameters:
       - $ref: '#/components/parameters/CameraId'
@@ -1017,18 +1089,113 @@ components:
       maxItems: 2
     Intrinsics:
       type: [object, 'null']
+      description: |
+        OpenCV's camera matrix, in pixels, with OpenCV's convention: pixel centres at integer
+        coordinates (posedb's continuous pixel of a point is OpenCV's plus 0.5).
       required: [fx, fy, cx, cy]
       properties:
         fx: {type: number}
         fy: {type: number}
         cx: {type: number}
         cy: {type: number}
+    FrameProblem:
+      allOf:
+        - {$ref: '#/components/schemas/Problem'}
+        - type: object
+          properties:
+            frame: {type: integer, description: 'The frame''s position in the body, from 0.'}
+            frame_name: {type: string}
+    CameraModel:
+      type: [object, 'null']
+      description: What a perspective camera's pose implies (null for the other mappings).
+      properties:
+        centre_T: {$ref: '#/components/schemas/Vector3'}
+        height_mm: {type: number, description: The camera centre's height above the table.}
+        tilt_deg: {type: number, description: The optical axis's angle from straight down.}
+        principal_point_T: {$ref: '#/components/schemas/Vector2'}
+        mm_per_px: {type: number, description: Table mm per pixel at the principal point.}
+    Reprojection:
+      type: object
+      description: How well one chessboard frame fits the table mapping it gave.
+      properties:
+        method: {type: string, enum: [chessboard_pose, chessboard, points], description: 'cv::solvePnP (perspective), a chessboard''s homography, a homography fitted to point pairs.'}
+        measured_at: {type: string, format: date-time}
+        pattern:
+          type: object
+          properties:
+            cols: {type: integer}
+            rows: {type: integer}
+            square_mm: {type: number}
+            thickness_mm: {type: number}
+        frame:
+          type: object
+          properties:
+            width: {type: integer}
+            height: {type: integer}
+        corners: {type: integer}
+        points: {type: integer}
+        square_px: {type: number, description: Mean square side in the image.}
+        rms_px: {type: number, description: 'Corners found against the board''s corners projected (perspective).'}
+        max_px: {type: number}
+        rms_mm: {type: number, description: Corners found and back-projected onto the board against the board's corners.}
+        max_mm: {type: number}
+        origin_px:
+          allOf: [{$ref: '#/components/schemas/Vector2'}]
+          description: The origin corner's pixel (as found for chessboard_pose, undistorted for chessboard).
+        stale: {type: boolean, description: The lens changed after this measurement; calibrate the table again.}
+    LensReport:
+      type: object
+      description: How a lens calibration from several chessboard frames came out.
+      properties:
+        method: {type: string, enum: [chessboards]}
+        measured_at: {type: string, format: date-time}
+        pattern:
+          type: object
+          properties:
+            cols: {type: integer}
+            rows: {type: integer}
+            square_mm: {type: number}
+        frame:
+          type: object
+          properties:
+            width: {type: integer}
+            height: {type: integer}
+        coefficients: {type: integer}
+        rms_px: {type: number, description: Reprojection RMS over every corner of every frame.}
+        max_frame_rms_px: {type: number}
+        coverage: {type: number, description: Fraction of an 8 x 6 grid of frame cells that hold a corner.}
+        std_dev:
+          type: object
+          description: Standard deviations of the estimates.
+          properties:
+            fx: {type: number}
+            fy: {type: number}
+            cx: {type: number}
+            cy: {type: number}
+            distortion: {type: array, items: {type: number}}
+        frames:
+          type: array
+          items:
+            type: object
+            properties:
+              frame: {type: integer}
+              name: {type: string}
+              rms_px: {type: number}
+              tilt_deg: {type: number, description: The board's normal against the optical axis.}
+    CalibrationReport:
+      type: object
+      description: How the lens and the table mapping were measured; null parts were given by hand. Read-only.
+      properties:
+        intrinsics: {oneOf: [{$ref: '#/components/schemas/LensReport'}, {type: 'null'}]}
+        table: {oneOf: [{$ref: '#/components/schemas/Reprojection'}, {type: 'null'}]}
     CameraInput:
       type: object
       description: |
         Exactly one of `mm_per_px` (with `origin_px`: table point (x, y) is at pixel
-        (u0 + x / mm_per_px, v0 - y / mm_per_px)), `homography` (image pixel to table mm) or
-        `points` (a homography is fitted to 4 or more pairs).
+        (u0 + x / mm_per_px, v0 - y / mm_per_px)), `homography` (image pixel to table mm),
+        `points` (a homography is fitted to 4 or more pairs) or `X_CT` (a perspective camera,
+        with `intrinsics`). The camera's read-only fields (`mapping`, `camera_model`,
+        `calibration_report`) may be sent back as GET showed them; `mapping` must then agree.
       properties:
         id: {type: string, pattern: '^[A-Za-z0-9_-]{1,64}$', description: 'Default: generated.'}
         name: {type: string}
@@ -1049,23 +1216,34 @@ components:
           type: [array, 'null']
           description: OpenCV's k1, k2, p1, p2[, k3[, k4, k5, k6]]; pixels are undistorted before the mapping.
           items: {type: number}
-        height_mm: {type: [number, 'null'], description: 'Camera height above the table, for the parallax of tall parts.'}
+        X_CT:
+          allOf: [{$ref: '#/components/schemas/Matrix4'}]
+          description: |
+            The table frame in the camera frame (OpenCV's camera axes: x right, y down, z along
+            the optical axis; mm): p_camera = X_CT * p_table. The camera centre must be above
+            the table and its optical axis point down to it.
+        height_mm: {type: [number, 'null'], description: 'Camera height above the table, for the parallax of tall parts. With X_CT: the pose''s (leave it out, or give the same within 0.5 mm).'}
         T_cam_table: {$ref: '#/components/schemas/Matrix4'}
         polarity: {type: string, enum: [auto, dark_on_light, light_on_dark]}
+        mapping: {type: string, enum: [scale, homography, perspective], description: Read-only.}
     Camera:
       type: object
       required: [id, name, T_cam_table, polarity, background, created_at, updated_at, links]
       properties:
         id: {type: string}
         name: {type: string}
+        mapping: {type: string, enum: [scale, homography, perspective], description: 'Which of mm_per_px + origin_px, homography or X_CT maps pixels to the table.'}
         mm_per_px: {type: number}
         origin_px: {$ref: '#/components/schemas/Vector2'}
         homography: {$ref: '#/components/schemas/Matrix3'}
+        X_CT: {$ref: '#/components/schemas/Matrix4'}
         intrinsics: {$ref: '#/components/schemas/Intrinsics'}
         distortion: {type: [array, 'null'], items: {type: number}}
         height_mm: {type: [number, 'null']}
         T_cam_table: {$ref: '#/components/schemas/Matrix4'}
         polarity: {type: string, enum: [auto, dark_on_light, light_on_dark]}
+        camera_model: {$ref: '#/components/schemas/CameraModel'}
+        calibration_report: {$ref: '#/components/schemas/CalibrationReport'}
         background:
           type: [object, 'null']
           properties:
@@ -1073,14 +1251,12 @@ components:
             height: {type: integer}
             sha256: {type: string}
         fit:
-          type: object
-          description: How well a fitted homography (points or chessboard) fits, in mm.
-          properties:
-            rms_mm: {type: number}
-            max_mm: {type: number}
-            points: {type: integer}
-            corners: {type: integer}
-            square_px: {type: number}
+          description: |
+            In answers to a calibration only: how well it fits (PUT with points, POST
+            /calibrate: a Reprojection; POST /intrinsics/calibrate: a LensReport).
+          anyOf:
+            - {$ref: '#/components/schemas/Reprojection'}
+            - {$ref: '#/components/schemas/LensReport'}
         created_at: {type: string, format: date-time}
         updated_at: {type: string, format: date-time}
         links: {$ref: '#/components/schemas/Links'}
