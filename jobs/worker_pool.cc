@@ -86,32 +86,35 @@ WorkerPool::~WorkerPool() { Drain(std::chrono::milliseconds(0)); }
 core::Status WorkerPool::Start() {
   POSEDB_ASSIGN_OR_RETURN(const int requeued, store_.RequeueExpired(options_.clock()));
   if (requeued > 0) POSEDB_LOG(Info) << "requeued " << requeued << " jobs with expired leases";
-  started_ = true;
+  {
+    core::MutexLock lock(mu_);
+    started_ = true;
+  }
   for (int i = 0; i < options_.workers; ++i) threads_.emplace_back([this, i] { WorkerLoop(i); });
   heartbeat_ = std::thread([this] { HeartbeatLoop(); });
   return core::OkStatus();
 }
 
-void WorkerPool::Wake() { wake_.notify_one(); }
+void WorkerPool::Wake() { wake_.NotifyOne(); }
 
 void WorkerPool::StopClaiming() {
-  std::lock_guard<std::mutex> lock(mu_);
+  core::MutexLock lock(mu_);
   stopping_ = true;
-  wake_.notify_all();
+  wake_.NotifyAll();
 }
 
 void WorkerPool::Drain(std::chrono::milliseconds grace) {
-  if (!started_ || drained_) return;
-  drained_ = true;
   {
-    std::unique_lock<std::mutex> lock(mu_);
+    core::MutexLock lock(mu_);
+    if (!started_ || drained_) return;
+    drained_ = true;
     stopping_ = true;
-    wake_.notify_all();
+    wake_.NotifyAll();
     // Running jobs may finish within the grace period.
-    wake_.wait_for(lock, grace, [&] { return active_.empty(); });
+    wake_.WaitFor(mu_, grace, [&]() REQUIRES(mu_) { return active_.empty(); });
     for (auto& [id, context] : active_) context->MarkInterrupted();
   }
-  wake_.notify_all();
+  wake_.NotifyAll();
   for (std::thread& t : threads_) t.join();
   heartbeat_.join();
   // Whatever was interrupted goes back to the queue for the next start.
@@ -135,7 +138,7 @@ void WorkerPool::WorkerLoop(int index) {
   }
   for (;;) {
     {
-      std::lock_guard<std::mutex> lock(mu_);
+      core::MutexLock lock(mu_);
       if (stopping_) return;
     }
     auto lease = store_.ClaimJob(owner, options_.clock(), options_.lease_ms);
@@ -144,17 +147,21 @@ void WorkerPool::WorkerLoop(int index) {
       continue;
     }
     if (!lease.ok()) POSEDB_LOG(Warning) << "claiming a job failed: " << lease.status();
-    std::unique_lock<std::mutex> lock(mu_);
+    core::MutexLock lock(mu_);
     if (stopping_) return;
-    wake_.wait_for(lock, options_.idle_poll);
+    wake_.WaitFor(mu_, options_.idle_poll);
   }
 }
 
 void WorkerPool::RunJob(const storage::Lease& lease) {
-  JobContext context(store_, lease, options_.clock, options_.lease_ms);
+  // Shared with the heartbeat, which may still hold it for a renewal when the job has ended
+  // (a renewal then finds the lease gone and changes nothing).
+  const auto shared =
+      std::make_shared<JobContext>(store_, lease, options_.clock, options_.lease_ms);
+  JobContext& context = *shared;
   {
-    std::lock_guard<std::mutex> lock(mu_);
-    active_[lease.job.id] = &context;
+    core::MutexLock lock(mu_);
+    active_[lease.job.id] = shared;
   }
   ++running_;
   core::Stopwatch watch;
@@ -192,32 +199,37 @@ void WorkerPool::RunJob(const storage::Lease& lease) {
     if (!written.ok()) POSEDB_LOG(Warning) << "recording the failure: " << written;
   }
   --running_;
-  std::lock_guard<std::mutex> lock(mu_);
+  core::MutexLock lock(mu_);
   active_.erase(lease.job.id);
-  wake_.notify_all();
+  wake_.NotifyAll();
 }
 
 void WorkerPool::HeartbeatLoop() {
   for (;;) {
-    std::vector<JobContext*> contexts;
+    std::vector<std::shared_ptr<JobContext>> contexts;
     {
-      std::unique_lock<std::mutex> lock(mu_);
-      wake_.wait_for(lock, options_.heartbeat, [&] { return stopping_ && active_.empty(); });
+      core::MutexLock lock(mu_);
+      wake_.WaitFor(mu_, options_.heartbeat,
+                    [&]() REQUIRES(mu_) { return stopping_ && active_.empty(); });
       if (stopping_ && active_.empty()) return;
-      for (auto& [id, context] : active_) contexts.push_back(context);
-      // Renewals happen under the lock so a context cannot finish while it is renewed.
-      for (JobContext* context : contexts) {
-        const auto status = store_.RenewLease(context->lease(), context->last_progress(),
-                                              options_.clock(), options_.lease_ms);
-        if (!status.ok()) continue;
-        if (*status == storage::LeaseStatus::kCancelRequested) context->MarkCanceled();
-        if (*status == storage::LeaseStatus::kLost) context->MarkLost();
-      }
+      contexts.reserve(active_.size());
+      for (const auto& [id, context] : active_) contexts.push_back(context);
     }
+    // The renewals are database writes, which may wait for a busy database: outside mu_, so
+    // that workers and StopClaiming do not wait for them. A job that ends meanwhile keeps its
+    // context alive here; its renewal is fenced by the store and changes nothing.
+    for (const std::shared_ptr<JobContext>& context : contexts) {
+      const auto status = store_.RenewLease(context->lease(), context->last_progress(),
+                                            options_.clock(), options_.lease_ms);
+      if (!status.ok()) continue;
+      if (*status == storage::LeaseStatus::kCancelRequested) context->MarkCanceled();
+      if (*status == storage::LeaseStatus::kLost) context->MarkLost();
+    }
+    contexts.clear();
     const auto requeued = store_.RequeueExpired(options_.clock());
     if (requeued.ok() && *requeued > 0) {
       POSEDB_LOG(Info) << "requeued " << *requeued << " jobs with expired leases";
-      wake_.notify_all();
+      wake_.NotifyAll();
     }
   }
 }

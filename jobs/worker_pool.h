@@ -2,16 +2,16 @@
 
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <functional>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "core/mutex.h"
 #include "core/status.h"
+#include "core/thread_annotations.h"
 #include "jobs/job_context.h"
 #include "storage/store.h"
 
@@ -62,23 +62,26 @@ class WorkerPool {
   WorkerPool(const WorkerPool&) = delete;
   WorkerPool& operator=(const WorkerPool&) = delete;
 
-  // Requeues expired leases, then starts the workers and the heartbeat.
-  core::Status Start();
-  // A job was queued: wakes an idle worker instead of waiting for its next poll.
+  // Requeues expired leases, then starts the workers and the heartbeat. Called once, before
+  // Drain.
+  core::Status Start() EXCLUDES(mu_);
+  // A job was queued: wakes an idle worker instead of waiting for its next poll. Thread-safe.
   void Wake();
   // Stops claiming, waits up to `grace` for running jobs, then cancels the rest in process and
-  // hands their leases back to the queue. Idempotent.
-  void Drain(std::chrono::milliseconds grace);
+  // hands their leases back to the queue. Idempotent and thread-safe: the first call drains,
+  // later ones return at once.
+  void Drain(std::chrono::milliseconds grace) EXCLUDES(mu_);
   // Only stops claiming (Drain does the rest): called from a signal thread at once, so that no
   // worker that finishes while the listener winds down takes new work. Thread-safe.
-  void StopClaiming();
+  void StopClaiming() EXCLUDES(mu_);
 
+  // Thread-safe.
   int running_jobs() const { return running_.load(); }
 
  private:
-  void WorkerLoop(int index);
-  void HeartbeatLoop();
-  void RunJob(const storage::Lease& lease);
+  void WorkerLoop(int index) EXCLUDES(mu_);
+  void HeartbeatLoop() EXCLUDES(mu_);
+  void RunJob(const storage::Lease& lease) EXCLUDES(mu_);
   void Emit(const storage::JobRecord& job, const std::string& transition, const std::string& detail,
             double seconds);
 
@@ -87,15 +90,18 @@ class WorkerPool {
   const WorkerPoolOptions options_;
   const JobObserver observer_;
 
-  std::mutex mu_;
-  std::condition_variable wake_;
-  bool stopping_ = false;                      // GUARDED_BY(mu_)
-  std::map<std::string, JobContext*> active_;  // GUARDED_BY(mu_): job id -> its context
+  core::Mutex mu_;
+  core::CondVar wake_;
+  bool stopping_ GUARDED_BY(mu_) = false;
+  // Job id -> its context, shared with the job's worker, so that the heartbeat renews the
+  // leases outside mu_ while a job may end.
+  std::map<std::string, std::shared_ptr<JobContext>> active_ GUARDED_BY(mu_);
   std::atomic<int> running_{0};
+  bool started_ GUARDED_BY(mu_) = false;
+  bool drained_ GUARDED_BY(mu_) = false;
+  // Written by Start, joined by the one Drain that drains.
   std::vector<std::thread> threads_;
   std::thread heartbeat_;
-  bool started_ = false;
-  bool drained_ = false;
 };
 
 }  // namespace posedb::jobs

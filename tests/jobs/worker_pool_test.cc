@@ -12,6 +12,8 @@
 
 #include <gtest/gtest.h>
 
+#include "core/stopwatch.h"
+#include "storage/sqlite_db.h"
 #include "storage/sqlite_store.h"
 #include "tests/support/test_paths.h"
 
@@ -147,6 +149,121 @@ TEST(WorkerPoolTest, JobsAndTheThreadsTheyStartRunAtTheWorkersNiceness) {
   EXPECT_EQ(child_nice.load(), std::min(19, own_nice + 7));
   // The thread that started the pool (the server's request threads) keeps its priority.
   EXPECT_EQ(::getpriority(PRIO_PROCESS, static_cast<id_t>(::gettid())), own_nice);
+}
+
+// Options for a pool of one worker that polls and renews often.
+WorkerPoolOptions FastPoolOptions() {
+  WorkerPoolOptions options;
+  options.workers = 1;
+  options.instance_id = "test";
+  options.idle_poll = std::chrono::milliseconds(5);
+  options.heartbeat = std::chrono::milliseconds(20);
+  return options;
+}
+
+// Waits (at most 10 s) until `flag` is set.
+bool WaitFor(const std::atomic<bool>& flag) {
+  for (int i = 0; i < 1000 && !flag.load(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return flag.load();
+}
+
+// The heartbeat keeps the lease of a job that runs far longer than the lease and never reports
+// progress, so the job is neither requeued nor fenced out.
+TEST(WorkerPoolTest, TheHeartbeatKeepsTheLeaseOfALongJob) {
+  testing::TempDir dir;
+  auto store = storage::OpenSqliteStore(dir.File("posedb.sqlite"));
+  ASSERT_TRUE(store.ok()) << store.status();
+  const storage::NewModel in = QueuedModel();
+  ASSERT_TRUE((*store)->CreateModel(in).ok());
+  WorkerPoolOptions options = FastPoolOptions();
+  options.lease_ms = 200;
+  std::map<JobType, JobHandler> handlers;
+  handlers[JobType::kPoses] = [](JobContext& context) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+    storage::PosesJobResults results;
+    results.summary_json = "{}";
+    results.job_result_json = "{}";
+    return context.CompletePoses(results);
+  };
+  WorkerPool pool(**store, std::move(handlers), options);
+  ASSERT_TRUE(pool.Start().ok());
+  const storage::JobRecord job = WaitUntilFinal(**store, in.job.id);
+  pool.Drain(std::chrono::milliseconds(0));
+  EXPECT_EQ(job.state, JobState::kSucceeded) << job.error_json;
+  EXPECT_EQ(job.attempts, 1);
+}
+
+// A cancel request reaches a running job that never reports progress through the heartbeat's
+// renewal, and the job ends canceled.
+TEST(WorkerPoolTest, TheHeartbeatPassesACancelRequestToTheRunningJob) {
+  testing::TempDir dir;
+  auto store = storage::OpenSqliteStore(dir.File("posedb.sqlite"));
+  ASSERT_TRUE(store.ok()) << store.status();
+  const storage::NewModel in = QueuedModel();
+  ASSERT_TRUE((*store)->CreateModel(in).ok());
+  std::atomic<bool> started{false};
+  std::map<JobType, JobHandler> handlers;
+  handlers[JobType::kPoses] = [&started](JobContext& context) {
+    started = true;
+    for (int i = 0; i < 1000 && !context.Canceled(); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return context.Canceled() ? core::CancelledError("canceled", "the job was canceled")
+                              : core::InternalError("test", "the cancel never arrived");
+  };
+  WorkerPool pool(**store, std::move(handlers), FastPoolOptions());
+  ASSERT_TRUE(pool.Start().ok());
+  ASSERT_TRUE(WaitFor(started));
+  ASSERT_TRUE((*store)->CancelJob(in.job.id, WallClockMs()).ok());
+  const storage::JobRecord job = WaitUntilFinal(**store, in.job.id);
+  pool.Drain(std::chrono::milliseconds(0));
+  EXPECT_EQ(job.state, JobState::kCanceled) << job.error_json;
+}
+
+// The heartbeat renews leases outside the pool's mutex: while its renewal waits for a database
+// that another connection holds for writing, StopClaiming (the SIGTERM thread's call) returns
+// at once instead of after the busy timeout.
+TEST(WorkerPoolTest, ARenewalWaitingForTheDatabaseDoesNotBlockThePool) {
+  testing::TempDir dir;
+  const std::string path = dir.File("posedb.sqlite");
+  storage::SqliteOptions sqlite;
+  sqlite.busy_timeout_ms = 10'000;
+  auto store = storage::OpenSqliteStore(path, sqlite);
+  ASSERT_TRUE(store.ok()) << store.status();
+  const storage::NewModel in = QueuedModel();
+  ASSERT_TRUE((*store)->CreateModel(in).ok());
+  std::atomic<bool> started{false}, finish{false};
+  std::map<JobType, JobHandler> handlers;
+  handlers[JobType::kPoses] = [&](JobContext& context) {
+    started = true;
+    WaitFor(finish);
+    storage::PosesJobResults results;
+    results.summary_json = "{}";
+    results.job_result_json = "{}";
+    return context.CompletePoses(results);
+  };
+  WorkerPool pool(**store, std::move(handlers), FastPoolOptions());
+  ASSERT_TRUE(pool.Start().ok());
+  ASSERT_TRUE(WaitFor(started));
+
+  auto writer = storage::sqlite::Connection::Open(path, 4000);
+  ASSERT_TRUE(writer.ok()) << writer.status();
+  ASSERT_TRUE((*writer)->Execute("BEGIN IMMEDIATE").ok());
+  // Several heartbeats: the next renewal now waits for the write lock.
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  core::Stopwatch watch;
+  pool.StopClaiming();
+  const double stop_ms = watch.ElapsedMs();
+  ASSERT_TRUE((*writer)->Execute("ROLLBACK").ok());
+  finish = true;
+  const storage::JobRecord job = WaitUntilFinal(**store, in.job.id);
+  pool.Drain(std::chrono::milliseconds(5000));
+  // Generous for a loaded machine: holding the mutex across the renewal took the 10 s busy
+  // timeout.
+  EXPECT_LT(stop_ms, 5000);
+  EXPECT_EQ(job.state, JobState::kSucceeded) << job.error_json;
 }
 
 }  // namespace
