@@ -98,7 +98,7 @@ core::Result<Principal> Authenticator::AuthenticateKey(std::string_view key) {
   const std::string sha = core::Sha256Hex(key);
   const auto now = std::chrono::steady_clock::now();
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    core::MutexLock lock(mu_);
     if (now - known_loaded_ > kKeyCacheLifetime) {
       known_.clear();
       known_loaded_ = now;
@@ -117,7 +117,7 @@ core::Result<Principal> Authenticator::AuthenticateKey(std::string_view key) {
   if (record->revoked_ms != 0) return Unauthenticated("the API key was revoked");
   POSEDB_ASSIGN_OR_RETURN(const Role role, ParseRole(record->role));
   Principal principal{record->id, record->name, role};
-  std::lock_guard<std::mutex> lock(mu_);
+  core::MutexLock lock(mu_);
   known_[sha] = principal;
   return principal;
 }
@@ -139,7 +139,7 @@ core::Status Authenticator::Admit(const Principal& principal, int* retry_after_s
   const double rate = RateOf(principal.role);
   const double capacity = std::max(1.0, rate * options_.burst_seconds);
   const auto now = std::chrono::steady_clock::now();
-  std::lock_guard<std::mutex> lock(mu_);
+  core::MutexLock lock(mu_);
   auto [it, fresh] = buckets_.try_emplace(principal.key_id);
   Bucket& bucket = it->second;
   if (fresh) {

@@ -2,12 +2,13 @@
 
 #include <chrono>
 #include <map>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
 
+#include "core/mutex.h"
 #include "core/result.h"
+#include "core/thread_annotations.h"
 #include "storage/store.h"
 
 // Who may do what (docs/DESIGN.md section 1 users): API keys sent as "Authorization: Bearer" (or,
@@ -53,14 +54,14 @@ class Authenticator {
   // The principal of an "Authorization" header value. kUnauthenticated-style errors:
   // kFailedPrecondition is never used here; missing or bad keys are kInvalidArgument with
   // reason "unauthenticated" (answered 401).
-  core::Result<Principal> Authenticate(const std::string& authorization);
+  core::Result<Principal> Authenticate(const std::string& authorization) EXCLUDES(mu_);
 
   // The principal of a bare key (the value of the kKeyCookie cookie); errors as Authenticate.
-  core::Result<Principal> AuthenticateKey(std::string_view key);
+  core::Result<Principal> AuthenticateKey(std::string_view key) EXCLUDES(mu_);
 
   // Spends one token of the principal's bucket. kResourceExhausted "rate_limited" with the
   // seconds to wait in *retry_after_s when it is empty.
-  core::Status Admit(const Principal& principal, int* retry_after_s);
+  core::Status Admit(const Principal& principal, int* retry_after_s) EXCLUDES(mu_);
 
  private:
   struct Bucket {
@@ -71,10 +72,10 @@ class Authenticator {
 
   storage::Store& store_;
   const AuthOptions options_;
-  std::mutex mu_;
-  std::map<std::string, Principal> known_;              // GUARDED_BY(mu_): key sha256 -> principal
-  std::map<std::string, Bucket> buckets_;               // GUARDED_BY(mu_): key id -> bucket
-  std::chrono::steady_clock::time_point known_loaded_;  // GUARDED_BY(mu_)
+  core::Mutex mu_;
+  std::map<std::string, Principal> known_ GUARDED_BY(mu_);  // key sha256 -> principal
+  std::map<std::string, Bucket> buckets_ GUARDED_BY(mu_);   // key id -> bucket
+  std::chrono::steady_clock::time_point known_loaded_ GUARDED_BY(mu_);
 };
 
 }  // namespace posedb::api

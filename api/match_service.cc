@@ -56,10 +56,10 @@ MatchService::MatchService(storage::Store& store, MatchServiceOptions options)
 
 MatchService::~MatchService() {
   {
-    std::lock_guard<std::mutex> lock(sync_mu_);
+    core::MutexLock lock(sync_mu_);
     stopping_ = true;
   }
-  sync_wake_.notify_all();
+  sync_wake_.NotifyAll();
   if (sync_thread_.joinable()) sync_thread_.join();
 }
 
@@ -70,7 +70,7 @@ MatchService::Slot::~Slot() {
 std::optional<MatchService::Slot> MatchService::TryAcquire(double* waited_ms) {
   core::Stopwatch watch;
   if (waited_ms) *waited_ms = 0;
-  std::unique_lock<std::mutex> lock(slots_mu_);
+  core::MutexLock lock(slots_mu_);
   if (active_ < options_.slots && waiters_.empty()) {
     ++active_;
     return Slot(this);
@@ -82,23 +82,27 @@ std::optional<MatchService::Slot> MatchService::TryAcquire(double* waited_ms) {
   // wakes only it), so a wait is bounded by the queue ahead of it, not by luck.
   Waiter waiter;
   waiters_.push_back(&waiter);
-  const bool granted = waiter.ready.wait_for(lock, std::chrono::milliseconds(options_.max_wait_ms),
-                                             [&] { return waiter.granted; });
+  const auto queued = [&]() REQUIRES(slots_mu_) {
+    return std::find(waiters_.begin(), waiters_.end(), &waiter);
+  };
+  const bool granted =
+      waiter.ready.WaitFor(slots_mu_, std::chrono::milliseconds(options_.max_wait_ms),
+                           [&]() REQUIRES(slots_mu_) { return queued() == waiters_.end(); });
   if (waited_ms) *waited_ms = watch.ElapsedMs();
   if (!granted) {
-    waiters_.erase(std::find(waiters_.begin(), waiters_.end(), &waiter));
+    waiters_.erase(queued());
     return std::nullopt;
   }
   return Slot(this);
 }
 
 int MatchService::waiting() {
-  std::lock_guard<std::mutex> lock(slots_mu_);
+  core::MutexLock lock(slots_mu_);
   return static_cast<int>(waiters_.size());
 }
 
 void MatchService::Release() {
-  std::lock_guard<std::mutex> lock(slots_mu_);
+  core::MutexLock lock(slots_mu_);
   if (waiters_.empty()) {
     --active_;
     return;
@@ -106,8 +110,7 @@ void MatchService::Release() {
   // The slot passes to the first waiter: active_ stays as it is.
   Waiter* next = waiters_.front();
   waiters_.pop_front();
-  next->granted = true;
-  next->ready.notify_one();
+  next->ready.NotifyOne();
 }
 
 core::Result<std::shared_ptr<const CameraEntry>> MatchService::LoadCamera(
@@ -133,7 +136,7 @@ core::Result<std::shared_ptr<const CameraEntry>> MatchService::LoadCamera(
 
 core::Result<std::shared_ptr<const CameraEntry>> MatchService::Camera(
     const std::string& camera_id) const {
-  std::lock_guard<std::mutex> lock(cameras_mu_);
+  core::MutexLock lock(cameras_mu_);
   const auto it = cameras_.find(camera_id);
   if (it == cameras_.end()) {
     return core::NotFoundError("camera", "camera " + camera_id + " not found");
@@ -145,12 +148,12 @@ core::Status MatchService::RefreshCamera(const std::string& camera_id) {
   auto record = store_.GetCamera(camera_id);
   if (!record.ok()) {
     if (record.status().code() != core::StatusCode::kNotFound) return record.status();
-    std::lock_guard<std::mutex> lock(cameras_mu_);
+    core::MutexLock lock(cameras_mu_);
     cameras_.erase(camera_id);
     return core::OkStatus();
   }
   POSEDB_ASSIGN_OR_RETURN(auto entry, LoadCamera(*record));
-  std::lock_guard<std::mutex> lock(cameras_mu_);
+  core::MutexLock lock(cameras_mu_);
   cameras_[camera_id] = std::move(entry);
   return core::OkStatus();
 }
@@ -253,7 +256,7 @@ core::Result<std::shared_ptr<const vision::ModelIndex>> MatchService::ModelIndex
                                              std::string(storage::ModelStatusName(model.status)) +
                                              ": it can be matched once its poses are computed");
   }
-  std::lock_guard<std::mutex> lock(build_mu_);
+  core::MutexLock lock(build_mu_);
   {
     const auto snapshot = index_.Snapshot();  // built meanwhile by the sync thread?
     const auto it = snapshot->models.find(model_id);
@@ -281,7 +284,7 @@ core::Status MatchService::SyncNow() {
     const auto snapshot = index_.Snapshot();
     for (const std::string& id : ready) {
       if (snapshot->models.count(id)) continue;
-      std::lock_guard<std::mutex> lock(build_mu_);
+      core::MutexLock lock(build_mu_);
       const auto failed = failed_.find(id);
       if (failed != failed_.end() && std::chrono::steady_clock::now() < failed->second) continue;
       if (index_.Snapshot()->models.count(id)) continue;
@@ -302,7 +305,7 @@ core::Status MatchService::SyncNow() {
   if (cameras.ok()) {
     std::map<std::string, std::shared_ptr<const CameraEntry>> current;
     {
-      std::lock_guard<std::mutex> lock(cameras_mu_);
+      core::MutexLock lock(cameras_mu_);
       current = cameras_;
     }
     std::map<std::string, std::shared_ptr<const CameraEntry>> next;
@@ -321,7 +324,7 @@ core::Status MatchService::SyncNow() {
       }
       next[record.id] = *entry;
     }
-    std::lock_guard<std::mutex> lock(cameras_mu_);
+    core::MutexLock lock(cameras_mu_);
     // Keep entries refreshed by RefreshCamera meanwhile (newer than what was listed).
     for (const auto& [id, entry] : cameras_) {
       const auto it = next.find(id);
@@ -343,8 +346,11 @@ void MatchService::SyncLoop() {
   for (;;) {
     const core::Status synced = SyncNow();
     if (!synced.ok()) POSEDB_LOG(Debug) << "match sync: " << synced;
-    std::unique_lock<std::mutex> lock(sync_mu_);
-    if (sync_wake_.wait_for(lock, options_.sync_interval, [this] { return stopping_; })) return;
+    core::MutexLock lock(sync_mu_);
+    if (sync_wake_.WaitFor(sync_mu_, options_.sync_interval,
+                           [this]() REQUIRES(sync_mu_) { return stopping_; })) {
+      return;
+    }
   }
 }
 

@@ -1,19 +1,19 @@
 #pragma once
 
 #include <chrono>
-#include <condition_variable>
 #include <cstddef>
 #include <deque>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <set>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "core/mutex.h"
 #include "core/result.h"
+#include "core/thread_annotations.h"
 #include "storage/store.h"
 #include "vision/camera.h"
 #include "vision/image.h"
@@ -78,14 +78,15 @@ class MatchService {
   };
   // A slot at once, or after waiting up to max_wait_ms when `queue` others are not already
   // waiting (in arrival order); nullopt when saturated. `waited_ms` reports the wait.
-  std::optional<Slot> TryAcquire(double* waited_ms);
+  std::optional<Slot> TryAcquire(double* waited_ms) EXCLUDES(slots_mu_);
   // Requests waiting for a slot now.
-  int waiting();
+  int waiting() EXCLUDES(slots_mu_);
 
   // The cached camera. kNotFound "camera".
-  core::Result<std::shared_ptr<const CameraEntry>> Camera(const std::string& camera_id) const;
+  core::Result<std::shared_ptr<const CameraEntry>> Camera(const std::string& camera_id) const
+      EXCLUDES(cameras_mu_);
   // Refreshes one camera from the store (after a change), or forgets it when it is gone.
-  core::Status RefreshCamera(const std::string& camera_id);
+  core::Status RefreshCamera(const std::string& camera_id) EXCLUDES(cameras_mu_);
 
   // The model's index: from memory, else loaded or built now (a model that just became
   // ready). kNotFound "model" for an unknown model, kFailedPrecondition "model_not_ready"
@@ -103,33 +104,33 @@ class MatchService {
 
  private:
   friend class Slot;
-  void Release();
+  void Release() EXCLUDES(slots_mu_);
   core::Result<std::shared_ptr<const vision::ModelIndex>> Load(const std::string& model_id);
   core::Result<std::shared_ptr<const CameraEntry>> LoadCamera(const storage::CameraRecord& record);
-  void SyncLoop();
+  void SyncLoop() EXCLUDES(sync_mu_);
 
   storage::Store& store_;
   const MatchServiceOptions options_;
   vision::MatchIndex index_;
 
-  mutable std::mutex cameras_mu_;
-  std::map<std::string, std::shared_ptr<const CameraEntry>> cameras_;  // GUARDED_BY(cameras_mu_)
+  mutable core::Mutex cameras_mu_;
+  std::map<std::string, std::shared_ptr<const CameraEntry>> cameras_ GUARDED_BY(cameras_mu_);
 
-  std::mutex build_mu_;  // one index build at a time (sync thread and lazy loads)
-  std::map<std::string, std::chrono::steady_clock::time_point> failed_;  // GUARDED_BY(build_mu_)
+  core::Mutex build_mu_;  // one index build at a time (sync thread and lazy loads)
+  std::map<std::string, std::chrono::steady_clock::time_point> failed_ GUARDED_BY(build_mu_);
 
-  // A request waiting for a slot; Release sets `granted` and wakes it.
+  // A request waiting for a slot, while it is in waiters_; Release hands it the slot by taking
+  // it out of waiters_, and wakes it.
   struct Waiter {
-    std::condition_variable ready;
-    bool granted = false;  // GUARDED_BY(slots_mu_)
+    core::CondVar ready;
   };
-  std::mutex slots_mu_;
-  int active_ = 0;               // slots held, handed-over ones included; GUARDED_BY(slots_mu_)
-  std::deque<Waiter*> waiters_;  // in arrival order; GUARDED_BY(slots_mu_)
+  core::Mutex slots_mu_;
+  int active_ GUARDED_BY(slots_mu_) = 0;               // slots held, handed-over ones included
+  std::deque<Waiter*> waiters_ GUARDED_BY(slots_mu_);  // in arrival order
 
-  std::mutex sync_mu_;
-  std::condition_variable sync_wake_;
-  bool stopping_ = false;  // GUARDED_BY(sync_mu_)
+  core::Mutex sync_mu_;
+  core::CondVar sync_wake_;
+  bool stopping_ GUARDED_BY(sync_mu_) = false;
   std::thread sync_thread_;
 };
 

@@ -28,7 +28,7 @@ const std::vector<double>& Metrics::Buckets() {
 
 void Metrics::ObserveRequest(const std::string& route, const std::string& method, int status,
                              double seconds) {
-  std::lock_guard<std::mutex> lock(mu_);
+  core::MutexLock lock(mu_);
   ++requests_[{route, method, status}];
   Histogram& h = latency_[route];
   if (h.counts.empty()) h.counts.assign(Buckets().size(), 0);
@@ -43,13 +43,13 @@ void Metrics::ObserveRequest(const std::string& route, const std::string& method
 }
 
 void Metrics::CountJob(const std::string& type, const std::string& outcome) {
-  std::lock_guard<std::mutex> lock(mu_);
+  core::MutexLock lock(mu_);
   ++jobs_[{type, outcome}];
 }
 
 std::string Metrics::Render(const std::vector<Gauge>& gauges) const {
   std::ostringstream out;
-  std::lock_guard<std::mutex> lock(mu_);
+  core::MutexLock lock(mu_);
   out << "# HELP posedb_http_requests_total HTTP requests answered, by route, method and status.\n"
          "# TYPE posedb_http_requests_total counter\n";
   for (const auto& [key, count] : requests_) {

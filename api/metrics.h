@@ -1,10 +1,12 @@
 #pragma once
 
 #include <map>
-#include <mutex>
 #include <string>
 #include <tuple>
 #include <vector>
+
+#include "core/mutex.h"
+#include "core/thread_annotations.h"
 
 // Prometheus text metrics (exposition format 0.0.4): request counts and latency histograms
 // per route, job outcomes; gauges are sampled by the caller when rendering. Thread-safe.
@@ -32,10 +34,10 @@ class Metrics {
     long total = 0;
     double sum = 0;
   };
-  mutable std::mutex mu_;
-  std::map<std::tuple<std::string, std::string, int>, long> requests_;  // GUARDED_BY(mu_)
-  std::map<std::string, Histogram> latency_;                            // GUARDED_BY(mu_)
-  std::map<std::pair<std::string, std::string>, long> jobs_;            // GUARDED_BY(mu_)
+  mutable core::Mutex mu_;
+  std::map<std::tuple<std::string, std::string, int>, long> requests_ GUARDED_BY(mu_);
+  std::map<std::string, Histogram> latency_ GUARDED_BY(mu_);
+  std::map<std::pair<std::string, std::string>, long> jobs_ GUARDED_BY(mu_);
 };
 
 }  // namespace posedb::api

@@ -1,14 +1,14 @@
 #pragma once
 
-#include <condition_variable>
 #include <cstddef>
 #include <deque>
 #include <functional>
-#include <mutex>
 #include <thread>
 #include <vector>
 
 #include "api/httplib_include.h"
+#include "core/mutex.h"
+#include "core/thread_annotations.h"
 
 // cpp-httplib serves each connection on one thread of its task queue. Its ThreadPool queues
 // connections without bound: under overload every new connection waits behind all the others,
@@ -26,22 +26,22 @@ class SheddingTaskQueue : public httplib::TaskQueue {
   SheddingTaskQueue(std::size_t workers, std::size_t max_waiting, std::size_t shedders = 8);
   ~SheddingTaskQueue() override;
 
-  void enqueue(std::function<void()> fn) override;
-  void shutdown() override;
+  void enqueue(std::function<void()> fn) override EXCLUDES(mu_);
+  void shutdown() override EXCLUDES(mu_);
 
  private:
-  void Work(std::deque<std::function<void()>>* queue, std::condition_variable* ready,
-            bool shedding);
+  // A worker's loop (shedding: a shedder's, on shed_).
+  void Work(bool shedding) EXCLUDES(mu_);
 
   const std::size_t max_waiting_;
-  std::mutex mu_;
-  std::condition_variable work_ready_;
-  std::condition_variable shed_ready_;
-  std::deque<std::function<void()>> work_;
-  std::deque<std::function<void()>> shed_;
-  std::size_t idle_ = 0;
-  bool stopping_ = false;
-  std::vector<std::thread> threads_;
+  core::Mutex mu_;
+  core::CondVar work_ready_;
+  core::CondVar shed_ready_;
+  std::deque<std::function<void()>> work_ GUARDED_BY(mu_);
+  std::deque<std::function<void()>> shed_ GUARDED_BY(mu_);
+  std::size_t idle_ GUARDED_BY(mu_) = 0;
+  bool stopping_ GUARDED_BY(mu_) = false;
+  std::vector<std::thread> threads_;  // started by the constructor, joined by shutdown
 };
 
 // True on a thread that serves a connection the queue refused. Thread-safe.

@@ -1,11 +1,11 @@
 #include "storage/sqlite_store.h"
 
 #include <cctype>
-#include <condition_variable>
-#include <mutex>
 #include <string_view>
 #include <vector>
 
+#include "core/mutex.h"
+#include "core/thread_annotations.h"
 #include "storage/schema.h"
 #include "storage/sqlite_db.h"
 
@@ -159,39 +159,41 @@ class ConnectionPool {
     std::unique_ptr<Connection> db_;
   };
 
-  core::Result<Handle> Acquire() {
-    std::unique_lock<std::mutex> lock(mu_);
-    cv_.wait(lock, [&] { return !idle_.empty() || open_ < options_.max_connections; });
+  core::Result<Handle> Acquire() EXCLUDES(mu_) {
+    core::MutexLock lock(mu_);
+    cv_.Wait(mu_,
+             [&]() REQUIRES(mu_) { return !idle_.empty() || open_ < options_.max_connections; });
     if (!idle_.empty()) {
       std::unique_ptr<Connection> db = std::move(idle_.back());
       idle_.pop_back();
       return Handle(this, std::move(db));
     }
     ++open_;
-    lock.unlock();
+    // Opening a connection is file I/O: not under the lock.
+    lock.Unlock();
     auto db = Connection::Open(path_, options_.busy_timeout_ms);
     if (!db.ok()) {
-      std::lock_guard<std::mutex> relock(mu_);
+      lock.Lock();
       --open_;
-      cv_.notify_one();
+      cv_.NotifyOne();
       return db.status();
     }
     return Handle(this, std::move(*db));
   }
 
  private:
-  void Return(std::unique_ptr<Connection> db) {
-    std::lock_guard<std::mutex> lock(mu_);
+  void Return(std::unique_ptr<Connection> db) EXCLUDES(mu_) {
+    core::MutexLock lock(mu_);
     idle_.push_back(std::move(db));
-    cv_.notify_one();
+    cv_.NotifyOne();
   }
 
   const std::string path_;
   const SqliteOptions options_;
-  std::mutex mu_;
-  std::condition_variable cv_;
-  std::vector<std::unique_ptr<Connection>> idle_;  // GUARDED_BY(mu_)
-  int open_ = 0;                                   // GUARDED_BY(mu_)
+  core::Mutex mu_;
+  core::CondVar cv_;
+  std::vector<std::unique_ptr<Connection>> idle_ GUARDED_BY(mu_);
+  int open_ GUARDED_BY(mu_) = 0;
 };
 
 class SqliteStore final : public Store {

@@ -5,27 +5,27 @@ namespace posedb::vision {
 MatchIndex::MatchIndex() : current_(std::make_shared<IndexSnapshot>()) {}
 
 std::shared_ptr<const IndexSnapshot> MatchIndex::Snapshot() const {
-  std::lock_guard<std::mutex> lock(mu_);
+  core::MutexLock lock(mu_);
   return current_;
 }
 
 void MatchIndex::Publish(std::map<std::string, std::shared_ptr<const ModelIndex>> models) {
   auto next = std::make_shared<IndexSnapshot>();
   next->models = std::move(models);
-  std::lock_guard<std::mutex> lock(mu_);
+  core::MutexLock lock(mu_);
   next->version = current_->version + 1;
   current_ = std::move(next);
 }
 
 void MatchIndex::Put(std::shared_ptr<const ModelIndex> model) {
-  std::lock_guard<std::mutex> writer(writer_mu_);
+  core::MutexLock writer(writer_mu_);
   auto models = Snapshot()->models;
   models[model->model_id] = std::move(model);
   Publish(std::move(models));
 }
 
 bool MatchIndex::Remove(const std::string& model_id) {
-  std::lock_guard<std::mutex> writer(writer_mu_);
+  core::MutexLock writer(writer_mu_);
   auto models = Snapshot()->models;
   if (models.erase(model_id) == 0) return false;
   Publish(std::move(models));
@@ -33,7 +33,7 @@ bool MatchIndex::Remove(const std::string& model_id) {
 }
 
 int MatchIndex::RetainOnly(const std::set<std::string>& keep) {
-  std::lock_guard<std::mutex> writer(writer_mu_);
+  core::MutexLock writer(writer_mu_);
   auto models = Snapshot()->models;
   int removed = 0;
   for (auto it = models.begin(); it != models.end();) {
