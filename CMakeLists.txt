@@ -17,6 +17,12 @@ option(POSEDB_BUILD_BENCH "Build the benchmarks" ON)
 option(POSEDB_FUZZ "Build the libFuzzer targets in fuzz/ (clang)" OFF)
 
 add_compile_options(-Wall -Wextra)
+# Clang checks the locking annotations of core/thread_annotations.h (GUARDED_BY, REQUIRES, ...)
+# in every clang build, the fuzz build among them, and a violation fails it (docs/STYLE.md
+# rule 16). GCC ignores the annotations.
+if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  add_compile_options(-Wthread-safety -Werror=thread-safety)
+endif()
 if(POSEDB_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     message(FATAL_ERROR "POSEDB_FUZZ needs clang: CC=clang CXX=clang++")
