@@ -10,6 +10,7 @@
 #include "api/match_service.h"
 #include "api/routes.h"
 #include "core/sha256.h"
+#include "core/utf8.h"
 #include "jobs/job_context.h"
 #include "vision/frame_io.h"
 
@@ -58,7 +59,7 @@ bool ValidId(const std::string& id) {
 std::string NameOf(const Json& body, const std::string& fallback) {
   if (body.contains("name") && body["name"].is_string()) {
     std::string name = body["name"].get<std::string>();
-    if (name.size() > 200) name.resize(200);
+    name.resize(core::Utf8Prefix(name, 200).size());  // whole characters only
     if (!name.empty()) return name;
   }
   return fallback;

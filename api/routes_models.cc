@@ -7,6 +7,7 @@
 #include "api/routes.h"
 #include "api/shed_queue.h"
 #include "core/sha256.h"
+#include "core/utf8.h"
 #include "jobs/job_context.h"
 #include "jobs/mesh_parse_sandbox.h"
 
@@ -23,7 +24,7 @@ std::string SanitizedName(std::string name) {
   for (char c : name) {
     if (static_cast<unsigned char>(c) >= 0x20 && c != 0x7f) out += c;
   }
-  if (out.size() > 200) out.resize(200);
+  out.resize(core::Utf8Prefix(out, 200).size());  // whole characters only
   return out.empty() ? "part" : out;
 }
 

@@ -1,3 +1,3 @@
 posedb_library(NAME core
-  SRCS status.cc logging.cc sha256.cc
+  SRCS status.cc logging.cc sha256.cc utf8.cc
   DEPS Threads::Threads)

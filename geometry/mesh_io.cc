@@ -28,6 +28,7 @@
 #include <assimp/IOSystem.hpp>
 #include <assimp/Importer.hpp>
 
+#include "core/utf8.h"
 #include "geometry/mesh_topology.h"
 
 namespace posedb::geometry {
@@ -114,21 +115,25 @@ bool StartsWithNoCase(std::string_view text, std::string_view prefix) {
   return true;
 }
 
-// assimp's message on one line, without control characters, cut to a readable length.
+// assimp's message on one line, without control characters, cut to a readable length on a
+// UTF-8 character boundary (it goes into JSON, whose parsers reject a split character).
 std::string OneLine(std::string_view message) {
   std::string out;
-  out.reserve(std::min(message.size(), kMaxQuotedMessage + 3));
+  out.reserve(std::min(message.size(), kMaxQuotedMessage + 4));
+  bool cut = false;
   for (char c : message) {
     const unsigned char u = static_cast<unsigned char>(c);
     const char clean = (u < 0x20 || u == 0x7f) ? ' ' : c;
     if (clean == ' ' && (out.empty() || out.back() == ' ')) continue;
     out.push_back(clean);
-    if (out.size() >= kMaxQuotedMessage) {
-      out += "...";
+    if (out.size() > kMaxQuotedMessage) {
+      cut = true;
       break;
     }
   }
+  if (cut) out.resize(core::Utf8Prefix(out, kMaxQuotedMessage).size());
   while (!out.empty() && out.back() == ' ') out.pop_back();
+  if (cut) out += "...";
   return out.empty() ? std::string("no message") : out;
 }
 
