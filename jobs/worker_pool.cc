@@ -5,6 +5,8 @@
 
 #include <algorithm>
 
+#include <nlohmann/json.hpp>
+
 #include "core/logging.h"
 #include "core/stopwatch.h"
 
@@ -32,22 +34,11 @@ std::string ErrorJson(const core::Status& status) {
       title = "Internal error";
       break;
   }
-  auto escape = [](const std::string& text) {
-    std::string out;
-    for (char c : text) {
-      if (c == '"' || c == '\\') {
-        out += '\\';
-        out += c;
-      } else if (static_cast<unsigned char>(c) < 0x20) {
-        out += ' ';
-      } else {
-        out += c;
-      }
-    }
-    return out;
-  };
-  return "{\"title\":\"" + escape(title) + "\",\"detail\":\"" + escape(status.message()) +
-         "\",\"reason\":\"" + escape(status.reason()) + "\"}";
+  const nlohmann::ordered_json error = {
+      {"title", title}, {"detail", status.message()}, {"reason", status.reason()}};
+  // Bytes that are not UTF-8 (a parser may quote the file) become U+FFFD, so that the stored
+  // text always parses.
+  return error.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
 }
 
 }  // namespace

@@ -2,4 +2,4 @@
 posedb_library(NAME storage
   SRCS records.cc schema.cc sqlite_db.cc sqlite_store.cc sqlite_backup.cc
   DEPS posedb::core
-  PRIVATE_DEPS SQLite::SQLite3)
+  PRIVATE_DEPS SQLite::SQLite3 nlohmann_json::nlohmann_json)

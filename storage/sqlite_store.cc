@@ -4,6 +4,8 @@
 #include <string_view>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "core/mutex.h"
 #include "core/thread_annotations.h"
 #include "storage/schema.h"
@@ -32,6 +34,14 @@ constexpr std::string_view kPoseColumns =
 constexpr std::string_view kDropColumns =
     "id, model_id, job_id, drops, type_i, type_ii, tv_distance, seconds, params_json, "
     "result_json, created_ms";
+
+// The error of a job or model that storage itself ends ({"title", "detail"}, the fields the
+// API shows), built by nlohmann so that any text in it is escaped and the result parses; bytes
+// that are not UTF-8 become U+FFFD.
+std::string ErrorJson(const std::string& title, const std::string& detail) {
+  const nlohmann::ordered_json error = {{"title", title}, {"detail", detail}};
+  return error.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
+}
 
 std::string Sql(std::string_view a, std::string_view b = "", std::string_view c = "") {
   std::string sql(a);
@@ -294,11 +304,11 @@ class SqliteStore final : public Store {
     POSEDB_ASSIGN_OR_RETURN(
         Statement cancel,
         db->Prepare("UPDATE jobs SET state = 'canceled', lease_owner = '', finished_ms = "
-                    "(CAST(strftime('%s','now') AS INTEGER) * 1000), error_json = "
-                    "'{\"title\":\"Model deleted\",\"detail\":\"the model was deleted before "
-                    "the job finished\"}' WHERE model_id = ?1 AND state IN ('queued', "
-                    "'running')"));
-    POSEDB_RETURN_IF_ERROR(cancel.Bind(1, id).Run());
+                    "(CAST(strftime('%s','now') AS INTEGER) * 1000), error_json = ?2 WHERE "
+                    "model_id = ?1 AND state IN ('queued', 'running')"));
+    cancel.Bind(1, id).Bind(
+        2, ErrorJson("Model deleted", "the model was deleted before the job finished"));
+    POSEDB_RETURN_IF_ERROR(cancel.Run());
     POSEDB_ASSIGN_OR_RETURN(Statement remove, db->Prepare("DELETE FROM models WHERE id = ?1"));
     POSEDB_RETURN_IF_ERROR(remove.Bind(1, id).Run());
     if (db->Changes() == 0) return NotFound("model", id);
@@ -592,12 +602,11 @@ class SqliteStore final : public Store {
     POSEDB_ASSIGN_OR_RETURN(const bool held, StillHeld(*db, lease));
     if (!held) return LeaseLost(lease);
     POSEDB_RETURN_IF_ERROR(FinishJob(*db, lease, JobState::kCanceled, "",
-                                     R"({"title":"Canceled","detail":"canceled on request"})",
-                                     now_ms));
+                                     ErrorJson("Canceled", "canceled on request"), now_ms));
     if (lease.job.type == JobType::kPoses) {
-      POSEDB_RETURN_IF_ERROR(
-          SetModelStatus(*db, lease.job.model_id, ModelStatus::kFailed,
-                         R"({"title":"Canceled","detail":"the poses job was canceled"})", now_ms));
+      POSEDB_RETURN_IF_ERROR(SetModelStatus(*db, lease.job.model_id, ModelStatus::kFailed,
+                                            ErrorJson("Canceled", "the poses job was canceled"),
+                                            now_ms));
     }
     return tx.Commit();
   }
@@ -613,14 +622,14 @@ class SqliteStore final : public Store {
     if (job.state == JobState::kQueued) {
       POSEDB_ASSIGN_OR_RETURN(
           Statement s,
-          db->Prepare("UPDATE jobs SET state = 'canceled', finished_ms = ?1, error_json = "
-                      "'{\"title\":\"Canceled\",\"detail\":\"canceled before it ran\"}' "
+          db->Prepare("UPDATE jobs SET state = 'canceled', finished_ms = ?1, error_json = ?3 "
                       "WHERE id = ?2"));
-      POSEDB_RETURN_IF_ERROR(s.Bind(1, now_ms).Bind(2, id).Run());
+      s.Bind(1, now_ms).Bind(2, id).Bind(3, ErrorJson("Canceled", "canceled before it ran"));
+      POSEDB_RETURN_IF_ERROR(s.Run());
       if (job.type == JobType::kPoses) {
-        POSEDB_RETURN_IF_ERROR(SetModelStatus(
-            *db, job.model_id, ModelStatus::kFailed,
-            R"({"title":"Canceled","detail":"the poses job was canceled"})", now_ms));
+        POSEDB_RETURN_IF_ERROR(SetModelStatus(*db, job.model_id, ModelStatus::kFailed,
+                                              ErrorJson("Canceled", "the poses job was canceled"),
+                                              now_ms));
       }
     } else {
       POSEDB_ASSIGN_OR_RETURN(Statement s,
@@ -974,7 +983,7 @@ class SqliteStore final : public Store {
                                  TimestampMs now_ms, const std::string& why) {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
     POSEDB_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(*db));
-    const std::string error = R"({"title":"Worker lost","detail":")" + why + R"("})";
+    const std::string error = ErrorJson("Worker lost", why);
     // A lost lease is the server's misfortune, not the job's fault: it fails only when its
     // claims run far past its attempts (a job that kills its server every time).
     const std::string exhausted =

@@ -11,8 +11,11 @@
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "core/stopwatch.h"
+#include "core/utf8.h"
+#include "geometry/mesh_io.h"
 #include "storage/sqlite_db.h"
 #include "storage/sqlite_store.h"
 #include "tests/support/test_paths.h"
@@ -66,10 +69,11 @@ storage::NewModel QueuedModel() {
   return in;
 }
 
-// The job as it is once it has left the queue (or after 5 s).
-storage::JobRecord WaitUntilFinal(storage::Store& store, const std::string& job_id) {
+// The job as it is once it has left the queue (or after `seconds`).
+storage::JobRecord WaitUntilFinal(storage::Store& store, const std::string& job_id,
+                                  int seconds = 5) {
   storage::JobRecord job;
-  for (int i = 0; i < 500; ++i) {
+  for (int i = 0; i < 100 * seconds; ++i) {
     auto read = store.GetJob(job_id);
     if (read.ok()) job = *read;
     if (read.ok() && job.state != JobState::kQueued && job.state != JobState::kRunning) break;
@@ -264,6 +268,85 @@ TEST(WorkerPoolTest, ARenewalWaitingForTheDatabaseDoesNotBlockThePool) {
   // timeout.
   EXPECT_LT(stop_ms, 5000);
   EXPECT_EQ(job.state, JobState::kSucceeded) << job.error_json;
+}
+
+// A glTF whose buffer refers to a file that cannot be opened, with a name assimp quotes in its
+// error: quotes, a backslash and control characters (JSON escapes), then `padding` ASCII
+// bytes and a long run of 2-, 3- and 4-byte UTF-8 characters, so that the cut of a long
+// message falls inside a character for some padding.
+std::string GltfWithAWildBufferName(int padding) {
+  std::string name = R"(\"q\" back\\slash \u0001\t\u001f )" + std::string(padding, 'x');
+  for (int i = 0; i < 40; ++i) name += "\xF0\x9F\x94\xA9\xC3\xA9\xE2\x82\xAC";
+  return R"({"asset":{"version":"2.0"},"buffers":[{"uri":")" + name +
+         R"(.bin","byteLength":36}],"bufferViews":[{"buffer":0,"byteLength":36}],)"
+         R"("accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3",)"
+         R"("max":[1,1,0],"min":[0,0,0]}],"meshes":[{"primitives":[{"attributes":)"
+         R"({"POSITION":0}}]}],"nodes":[{"mesh":0}],"scenes":[{"nodes":[0]}],"scene":0})";
+}
+
+// The stored error, parsed: an object with a title and a detail that is valid UTF-8.
+nlohmann::json ParsedError(const std::string& error_json) {
+  EXPECT_TRUE(core::IsValidUtf8(error_json)) << error_json;
+  const nlohmann::json error = nlohmann::json::parse(error_json, nullptr, false);
+  EXPECT_TRUE(error.is_object()) << error_json;
+  if (!error.is_object()) return nlohmann::json::object();
+  EXPECT_TRUE(error.contains("title")) << error_json;
+  EXPECT_TRUE(error.contains("detail") && error["detail"].is_string()) << error_json;
+  return error;
+}
+
+// A job that fails with a message the mesh reader cut (REVIEW.md #5): the error stored for the
+// job and its model parses, and its detail is valid UTF-8, cut between characters (no
+// replacement character stands for half of one), whatever the alignment of the cut; a
+// message with quotes, backslashes and control characters comes back exactly.
+TEST(WorkerPoolTest, AFailedJobsErrorParsesWhateverCharactersItsMessageHas) {
+  testing::TempDir dir;
+  auto store = storage::OpenSqliteStore(dir.File("posedb.sqlite"));
+  ASSERT_TRUE(store.ok()) << store.status();
+  const std::string exact =
+      "\"quoted\" back\\slash \x01\x1f\n\ttab Gr\xC3\xB6\xC3\x9F"
+      "e \xE2\x82\xAC \xF0\x9F\x94\xA9 done";
+  std::map<std::string, std::string> meshes;  // model id -> glTF; "" for `exact`
+  std::vector<storage::NewModel> models;
+  for (int padding = 0; padding <= 4; ++padding) {
+    models.push_back(QueuedModel());
+    models.back().model.sha256 = "sha" + std::to_string(padding);  // not the same upload
+    meshes[models.back().model.id] = padding < 4 ? GltfWithAWildBufferName(padding) : "";
+    ASSERT_TRUE((*store)->CreateModel(models.back()).ok());
+  }
+  std::map<JobType, JobHandler> handlers;
+  handlers[JobType::kPoses] = [&](JobContext& context) -> core::Status {
+    const std::string& gltf = meshes.at(context.job().model_id);
+    if (gltf.empty()) return core::InvalidArgumentError("test", exact);
+    geometry::LoadOptions options;
+    options.format_hint = "gltf";
+    return geometry::ReadMeshFromMemory(gltf, options).status();
+  };
+  WorkerPoolOptions options = FastPoolOptions();
+  options.workers = 2;
+  WorkerPool pool(**store, std::move(handlers), options);
+  ASSERT_TRUE(pool.Start().ok());
+  for (const storage::NewModel& in : models) {
+    const storage::JobRecord job = WaitUntilFinal(**store, in.job.id, 60);
+    ASSERT_EQ(job.state, JobState::kFailed) << job.error_json;
+    auto model = (*store)->GetModel(in.model.id);
+    ASSERT_TRUE(model.ok()) << model.status();
+    EXPECT_EQ(model->status, storage::ModelStatus::kFailed);
+    for (const std::string& error_json : {job.error_json, model->error_json}) {
+      const nlohmann::json error = ParsedError(error_json);
+      const std::string detail = error.value("detail", "");
+      EXPECT_EQ(detail.find("\xEF\xBF\xBD"), std::string::npos) << "a split character: " << detail;
+      if (meshes.at(in.model.id).empty()) {
+        EXPECT_EQ(detail, exact);
+        EXPECT_EQ(error.value("reason", ""), "test");
+      } else {
+        EXPECT_EQ(error.value("reason", ""), "unreadable") << detail;
+        EXPECT_NE(detail.find("\"q\" back\\slash"), std::string::npos) << detail;
+        EXPECT_EQ(detail.substr(detail.size() - 3), "...") << "cut: " << detail;
+      }
+    }
+  }
+  pool.Drain(std::chrono::milliseconds(0));
 }
 
 }  // namespace
