@@ -2,16 +2,32 @@
 
 #include <ctime>
 
+#include "core/logging.h"
+
 namespace posedb::api {
 namespace {
 
-nlohmann::ordered_json ParsedOr(const std::string& text, nlohmann::ordered_json fallback) {
+// Stored JSON text, parsed; `fallback` when there is none. Text that does not parse (a record
+// from an older server, whose errors were written by hand) is not hidden behind the fallback:
+// it is logged and shown as it is, as a JSON string (bytes that are not UTF-8 become U+FFFD
+// when the response is written, api/json_text.h). `what` names the field for the log.
+nlohmann::ordered_json ParsedOr(const std::string& text, nlohmann::ordered_json fallback,
+                                const std::string& what) {
   if (text.empty()) return fallback;
   try {
     return nlohmann::ordered_json::parse(text);
-  } catch (const nlohmann::json::exception&) {
-    return fallback;
+  } catch (const nlohmann::json::exception& e) {
+    POSEDB_LOG(Warning) << what << ": the stored JSON does not parse, shown as text: " << e.what();
+    return text;
   }
+}
+
+// A stored error ({"title", "detail", "reason"}); one that does not parse keeps its text as
+// the detail, so that the error stays an error object (openapi.yaml ErrorSummary).
+nlohmann::ordered_json ErrorOf(const std::string& error_json, const std::string& what) {
+  nlohmann::ordered_json error = ParsedOr(error_json, nullptr, what);
+  if (!error.is_string()) return error;
+  return {{"title", "Error"}, {"detail", error}, {"reason", "unparsed_error"}};
 }
 
 }  // namespace
@@ -41,10 +57,10 @@ nlohmann::ordered_json ModelJson(const storage::ModelRecord& m) {
       {"pose_count", m.pose_count},
       {"created_at", TimeJson(m.created_ms)},
       {"updated_at", TimeJson(m.updated_ms)},
-      {"options", ParsedOr(m.options_json, nlohmann::ordered_json::object())},
-      {"error", ParsedOr(m.error_json, nullptr)},
+      {"options", ParsedOr(m.options_json, nlohmann::ordered_json::object(), self + " options")},
+      {"error", ErrorOf(m.error_json, self + " error")},
   };
-  const nlohmann::ordered_json summary = ParsedOr(m.summary_json, nullptr);
+  const nlohmann::ordered_json summary = ParsedOr(m.summary_json, nullptr, self + " summary");
   for (const char* key : {"mesh", "hull", "mass", "equilibria", "warnings"}) {
     json[key] = summary.is_object() && summary.contains(key) ? summary[key] : nullptr;
   }
@@ -58,7 +74,8 @@ nlohmann::ordered_json ModelJson(const storage::ModelRecord& m) {
 }
 
 nlohmann::ordered_json JobJson(const storage::JobRecord& j) {
-  nlohmann::ordered_json error = ParsedOr(j.error_json, nullptr);
+  const std::string self = "/v1/jobs/" + j.id;
+  nlohmann::ordered_json error = ErrorOf(j.error_json, self + " error");
   // A retry in flight still shows the last attempt's error, for people watching it.
   return {
       {"id", j.id},
@@ -72,21 +89,25 @@ nlohmann::ordered_json JobJson(const storage::JobRecord& j) {
       {"error", error},
       {"model_id",
        j.model_id.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(j.model_id)},
-      {"params", ParsedOr(j.params_json, nlohmann::ordered_json::object())},
-      {"result", ParsedOr(j.result_json, nullptr)},
+      {"params", ParsedOr(j.params_json, nlohmann::ordered_json::object(), self + " params")},
+      {"result", ParsedOr(j.result_json, nullptr, self + " result")},
       {"created_at", TimeJson(j.created_ms)},
       {"started_at", TimeJson(j.started_ms)},
       {"finished_at", TimeJson(j.finished_ms)},
-      {"links", {{"self", "/v1/jobs/" + j.id}}},
+      {"links", {{"self", self}}},
   };
 }
 
 nlohmann::ordered_json PoseApiJson(const storage::PoseRecord& pose,
                                    const std::vector<storage::RenderRecord>& renders) {
-  nlohmann::ordered_json json = ParsedOr(pose.json, nlohmann::ordered_json::object());
-  nlohmann::ordered_json out = {{"id", pose.model_id + "-p" + std::to_string(pose.index)},
-                                {"model_id", pose.model_id}};
-  for (const auto& [key, value] : json.items()) out[key] = value;
+  const std::string id = pose.model_id + "-p" + std::to_string(pose.index);
+  nlohmann::ordered_json json = ParsedOr(pose.json, nlohmann::ordered_json::object(), id);
+  nlohmann::ordered_json out = {{"id", id}, {"model_id", pose.model_id}};
+  if (json.is_object()) {
+    for (const auto& [key, value] : json.items()) out[key] = value;
+  } else {
+    out["json"] = json;  // text that did not parse
+  }
   const std::string base =
       "/v1/models/" + pose.model_id + "/poses/" + std::to_string(pose.index) + "/image.png?kind=";
   nlohmann::ordered_json images = nlohmann::ordered_json::object();
