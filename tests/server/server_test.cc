@@ -544,6 +544,7 @@ TEST(ServerRestartTest, SigkillDuringJobsLosesNoJob) {
   testing::TempDir dir;
   const std::string db = dir.File("posedb.sqlite");
   std::vector<std::string> jobs;
+  std::string running;  // a job seen running just before the kill
   {
     ServerProcess server(db, {"--workers", "1"});
     httplib::Client client("127.0.0.1", server.port());
@@ -555,19 +556,39 @@ TEST(ServerRestartTest, SigkillDuringJobsLosesNoJob) {
       ASSERT_EQ(res->status, 202);
       jobs.push_back(json::parse(res->body)["job"]["id"]);
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    // The kill must find a job running, not only queued ones (on a loaded machine 300 ms of
+    // sleep may end before the worker claimed anything): wait, at most 60 s, until one is.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (running.empty() && std::chrono::steady_clock::now() < deadline) {
+      for (const std::string& job_id : jobs) {
+        auto res = client.Get("/v1/jobs/" + job_id);
+        if (res && res->status == 200 && json::parse(res->body)["state"] == "running") {
+          running = job_id;
+          break;
+        }
+      }
+      if (running.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    ASSERT_FALSE(running.empty()) << "no job started running within 60 s";
     EXPECT_EQ(server.Stop(SIGKILL), 128 + SIGKILL);
   }
   // Short leases would not help here: the restarted server must wait out the old ones.
   ServerProcess server(db, {"--workers", "2"});
   httplib::Client client("127.0.0.1", server.port());
   std::set<std::string> models;
+  int claimed_again = 0;
   for (const std::string& job_id : jobs) {
     const json job = WaitForJob(client, job_id);
     EXPECT_EQ(job["state"], "succeeded") << job.dump();
     models.insert(job["model_id"].get<std::string>());
+    // A job that ran at the kill ran again after it: claimed a second time.
+    if (job["attempts"].get<int>() >= 2) ++claimed_again;
   }
   EXPECT_EQ(models.size(), jobs.size());
+  // The one worker was running a job when it was killed (the job seen running, or, had that
+  // one just finished, the next it claimed), and that job was not lost.
+  EXPECT_GE(claimed_again, 1) << "no job was running at the kill (" << running
+                              << " was seen running just before)";
   const json all = json::parse(client.Get("/v1/jobs?limit=100")->body);
   EXPECT_EQ(all["jobs"].size(), jobs.size()) << "no job duplicated";
 }
