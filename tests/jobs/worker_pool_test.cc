@@ -23,6 +23,11 @@
 namespace posedb::jobs {
 namespace {
 
+// A poses job's results with no poses. Every member is given: GCC 12 at -O3 takes the
+// assignment of a short literal to a default-constructed member string for a read of
+// uninitialised memory (-Wmaybe-uninitialized inside char_traits, a false positive).
+storage::PosesJobResults EmptyPosesResults() { return {"{}", {}, {}, "{}"}; }
+
 using storage::JobState;
 using storage::JobType;
 
@@ -107,10 +112,7 @@ TEST(WorkerPoolTest, AnAttemptThatFoundTheDiskFullIsRetried) {
     if (attempts.fetch_add(1) == 0) {
       return core::DiskFullError("disk_full", "database or disk is full");
     }
-    storage::PosesJobResults results;
-    results.summary_json = "{}";
-    results.job_result_json = "{}";
-    return context.CompletePoses(results);
+    return context.CompletePoses(EmptyPosesResults());
   };
   WorkerPool pool(**store, std::move(handlers), options);
   ASSERT_TRUE(pool.Start().ok());
@@ -142,10 +144,7 @@ TEST(WorkerPoolTest, JobsAndTheThreadsTheyStartRunAtTheWorkersNiceness) {
     std::thread([&] {
       child_nice = ::getpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()));
     }).join();
-    storage::PosesJobResults results;
-    results.summary_json = "{}";
-    results.job_result_json = "{}";
-    return context.CompletePoses(results);
+    return context.CompletePoses(EmptyPosesResults());
   };
   const int own_nice = ::getpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()));
   WorkerPool pool(**store, std::move(handlers), options);
@@ -190,10 +189,7 @@ TEST(WorkerPoolTest, TheHeartbeatKeepsTheLeaseOfALongJob) {
   std::map<JobType, JobHandler> handlers;
   handlers[JobType::kPoses] = [](JobContext& context) {
     std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-    storage::PosesJobResults results;
-    results.summary_json = "{}";
-    results.job_result_json = "{}";
-    return context.CompletePoses(results);
+    return context.CompletePoses(EmptyPosesResults());
   };
   WorkerPool pool(**store, std::move(handlers), options);
   ASSERT_TRUE(pool.Start().ok());
@@ -247,10 +243,7 @@ TEST(WorkerPoolTest, ARenewalWaitingForTheDatabaseDoesNotBlockThePool) {
   handlers[JobType::kPoses] = [&](JobContext& context) {
     started = true;
     WaitFor(finish);
-    storage::PosesJobResults results;
-    results.summary_json = "{}";
-    results.job_result_json = "{}";
-    return context.CompletePoses(results);
+    return context.CompletePoses(EmptyPosesResults());
   };
   WorkerPool pool(**store, std::move(handlers), FastPoolOptions());
   ASSERT_TRUE(pool.Start().ok());

@@ -7,6 +7,7 @@
 #include <vector>
 
 // Eigen (through the synthesiser) before httplib.
+#include "core/png.h"
 #include "tests/support/cell_frames.h"
 #include "tests/support/server_process.h"
 #include "tests/support/test_paths.h"
@@ -39,7 +40,7 @@ json Problem(const httplib::Result& res, int status, const std::string& reason) 
   return problem;
 }
 
-std::string Png(const vision::GrayImage& image) { return *vision::EncodePng(image); }
+std::string Png(const vision::GrayImage& image) { return *core::EncodePng(image); }
 
 Eigen::Isometry3d IsometryOf(const json& rows) {
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
