@@ -402,7 +402,7 @@ core::Status CalibrateIntrinsics(RouteContext& ctx, MatchService& match, const R
     } else if (frame.width != frame_width || frame.height != frame_height) {
       return ReplyFrameProblem(
           res,
-          core::InvalidArgumentError(
+          core::InvalidContentError(
               "frame_size", "it is " + std::to_string(frame.width) + " x " +
                                 std::to_string(frame.height) + ", frame 0 is " +
                                 std::to_string(frame_width) + " x " + std::to_string(frame_height)),
