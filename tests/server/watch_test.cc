@@ -317,7 +317,8 @@ TEST_F(WatchTest, RefusedAndUnreadableFramesGetErrorLinesAndTheClientGoesOn) {
   EXPECT_EQ(lines[2]["frame"], 2);
   EXPECT_EQ(lines[2]["file"], "2.png");
   EXPECT_EQ(lines[2]["error"]["status"], 413) << lines[2];
-  EXPECT_EQ(lines[2]["error"]["reason"], "frame_too_large");
+  // The request firewall refuses it from its Content-Length, before the route reads it.
+  EXPECT_EQ(lines[2]["error"]["reason"], "body_too_large");
   ExpectMatched(lines[3], 3, 0.05);
   EXPECT_NE(run.err.find("4 frames (2 matched, 2 failed"), std::string::npos) << run.err;
 
