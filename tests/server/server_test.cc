@@ -211,7 +211,12 @@ TEST_F(ServerTest, OriginalDownloadsByteForByteWithAStrongETag) {
   ASSERT_EQ(res->status, 200);
   EXPECT_EQ(res->body, stl);
   const std::string etag = res->get_header_value("ETag");
-  EXPECT_EQ(etag, "\"" + created["model"]["sha256"].get<std::string>() + "\"");
+  // Appended piece by piece: GCC 12 at -O3 warns (-Wrestrict, a false positive) on
+  // "literal" + std::string + "literal".
+  std::string quoted_sha = "\"";
+  quoted_sha += created["model"]["sha256"].get<std::string>();
+  quoted_sha += '"';
+  EXPECT_EQ(etag, quoted_sha);
   auto again = client_->Get("/v1/models/" + id + "/mesh", {{"If-None-Match", etag}});
   ASSERT_TRUE(again);
   EXPECT_EQ(again->status, 304);
@@ -334,7 +339,10 @@ TEST_F(ServerTest, SmugglingAndInjectionProbesAreEachRefused) {
     int status;
   };
   std::string ranges = "bytes=0-0";
-  for (int i = 1; i < 2000; ++i) ranges += "," + std::to_string(i) + "-" + std::to_string(i);
+  for (int i = 1; i < 2000; ++i) {
+    const std::string n = std::to_string(i);
+    ranges.append(",").append(n).append("-").append(n);  // no temporaries: see above
+  }
   const Probe probes[] = {
       {"Content-Length and Transfer-Encoding",
        "POST /v1/keys HTTP/1.1\r\nHost: x\r\nContent-Length: 4\r\nTransfer-Encoding: chunked"
