@@ -200,18 +200,32 @@ std::optional<std::pair<int, int>> LensFrameSize(const Json& report) {
   return std::make_pair(frame["width"].get<int>(), frame["height"].get<int>());
 }
 
+// The chessboard of a calibration request: inner corners (cols, rows) and the square's side.
+struct ChessboardPattern {
+  int cols = 0;
+  int rows = 0;
+  double square_mm = 0;
+};
+core::Result<ChessboardPattern> PatternOf(const Request& req) {
+  ChessboardPattern board;
+  POSEDB_ASSIGN_OR_RETURN(board.cols, IntParam(req, "cols", 0, 2, 100));
+  POSEDB_ASSIGN_OR_RETURN(board.rows, IntParam(req, "rows", 0, 2, 100));
+  if (board.cols == 0 || board.rows == 0) {
+    return core::InvalidArgumentError(
+        "pattern", "query parameters 'cols' and 'rows' (inner corners) are needed");
+  }
+  POSEDB_ASSIGN_OR_RETURN(board.square_mm, DoubleParam(req, "square_mm"));
+  return board;
+}
+
 // POST /calibrate: the table mapping from one chessboard frame. With intrinsics the camera's
 // pose over the board (mapping=perspective, the default then), else a homography.
 core::Status CalibrateTable(RouteContext& ctx, MatchService& match, const Request& req,
                             Response& res) {
   POSEDB_ASSIGN_OR_RETURN(const auto camera, ctx.store.GetCamera(req.matches[1]));
-  POSEDB_ASSIGN_OR_RETURN(const int cols, IntParam(req, "cols", 0, 2, 100));
-  POSEDB_ASSIGN_OR_RETURN(const int rows, IntParam(req, "rows", 0, 2, 100));
-  if (cols == 0 || rows == 0) {
-    return core::InvalidArgumentError(
-        "pattern", "query parameters 'cols' and 'rows' (inner corners) are needed");
-  }
-  POSEDB_ASSIGN_OR_RETURN(const double square_mm, DoubleParam(req, "square_mm"));
+  POSEDB_ASSIGN_OR_RETURN(const ChessboardPattern board, PatternOf(req));
+  const int cols = board.cols, rows = board.rows;
+  const double square_mm = board.square_mm;
   double thickness_mm = 0;
   if (Param(req, "thickness_mm")) {
     POSEDB_ASSIGN_OR_RETURN(thickness_mm, NonNegativeParam(req, "thickness_mm"));
@@ -350,13 +364,9 @@ core::Status CalibrateIntrinsics(RouteContext& ctx, MatchService& match, const R
         "a lens calibration takes at most " + std::to_string(kMaxIntrinsicsFrames) + " frames");
   }
   POSEDB_ASSIGN_OR_RETURN(const auto camera, ctx.store.GetCamera(req.matches[1]));
-  POSEDB_ASSIGN_OR_RETURN(const int cols, IntParam(req, "cols", 0, 2, 100));
-  POSEDB_ASSIGN_OR_RETURN(const int rows, IntParam(req, "rows", 0, 2, 100));
-  if (cols == 0 || rows == 0) {
-    return core::InvalidArgumentError(
-        "pattern", "query parameters 'cols' and 'rows' (inner corners) are needed");
-  }
-  POSEDB_ASSIGN_OR_RETURN(const double square_mm, DoubleParam(req, "square_mm"));
+  POSEDB_ASSIGN_OR_RETURN(const ChessboardPattern board, PatternOf(req));
+  const int cols = board.cols, rows = board.rows;
+  const double square_mm = board.square_mm;
   vision::IntrinsicsOptions options;
   POSEDB_ASSIGN_OR_RETURN(options.coefficients, IntParam(req, "coefficients", 5, 4, 8));
   if (options.coefficients != 4 && options.coefficients != 5 && options.coefficients != 8) {
