@@ -46,6 +46,14 @@ bool StrictlyInside(const ConvexHull& hull, const Eigen::Vector3d& point) {
   return true;
 }
 
+// kCancelled when the caller has asked the analysis to stop.
+core::Status CheckNotCancelled(const PartOptions& options) {
+  if (options.cancelled && options.cancelled()) {
+    return core::CancelledError("cancelled", "the part analysis was stopped");
+  }
+  return core::OkStatus();
+}
+
 std::pair<core::Result<ConvexHull>, double> TimedHull(std::span<const Eigen::Vector3d> vertices) {
   core::Stopwatch watch;
   core::Result<ConvexHull> hull = ConvexHullOf(vertices);
@@ -68,12 +76,14 @@ core::Result<PartAnalysis> Analyze(LoadedMesh& loaded, const PartOptions& option
   }
   PartAnalysis analysis;
   analysis.warnings = loaded.report.warnings;
+  POSEDB_RETURN_IF_ERROR(CheckNotCancelled(options));
   core::Stopwatch watch;
 
   std::vector<std::string> mass_warnings;
   core::Result<MassProperties> mesh_mass =
       MeshMass(loaded.mesh, loaded.report, options.density_kg_per_m3, mass_warnings);
   analysis.timings.mass_ms = watch.Lap();
+  POSEDB_RETURN_IF_ERROR(CheckNotCancelled(options));
   auto [hull, hull_ms] = hull_task.get();
   POSEDB_RETURN_IF_ERROR(hull.status());
   analysis.hull = std::move(*hull);
@@ -92,6 +102,7 @@ core::Result<PartAnalysis> Analyze(LoadedMesh& loaded, const PartOptions& option
     analysis.warnings.push_back("mass properties come from the convex hull, not the mesh: " + why);
   }
   analysis.timings.mass_ms += watch.Lap();
+  POSEDB_RETURN_IF_ERROR(CheckNotCancelled(options));
 
   POSEDB_ASSIGN_OR_RETURN(analysis.poses, StablePoses(analysis.hull, analysis.mass, options.poses));
   analysis.timings.poses_ms = watch.Lap();

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <functional>
 #include <future>
 #include <string>
 #include <utility>
@@ -18,6 +19,9 @@ namespace posedb::geometry {
 struct PartOptions {
   double density_kg_per_m3 = kDefaultDensityKgPerM3;
   PoseOptions poses;
+  // Polled between the steps; returning true stops the analysis with kCancelled "cancelled",
+  // so that a job told to stop does not run on for seconds (docs/DESIGN.md section 6).
+  std::function<bool()> cancelled;
 };
 
 struct PartTimings {
@@ -37,7 +41,8 @@ struct PartAnalysis {
 
 // Runs the pipeline on a loaded mesh. A mesh that does not bound a solid (open, non-manifold
 // beyond repair) takes its mass properties from the hull, with a warning. Errors come from the
-// steps: zero_volume, com_outside_hull, invalid options. Thread-safe.
+// steps: zero_volume, com_outside_hull, invalid options; kCancelled "cancelled" when
+// options.cancelled said so. Thread-safe.
 core::Result<PartAnalysis> AnalyzePart(LoadedMesh loaded, const PartOptions& options);
 
 // A convex hull under way on another thread, and the milliseconds it took.

@@ -61,4 +61,35 @@ class JobContext {
   storage::TimestampMs last_write_ms_ = 0;
 };
 
+// One long step of a job (a parse, an analysis, the pictures) whose library polls a
+// `cancelled` callback: the callback reports `fraction` through Progress, which renews the
+// lease and learns of a cancel, a drain or a lost lease, so that a stop takes effect within
+// one poll rather than at the end of the step. Finish then returns the job's own status
+// (interrupted, canceled, lease_lost) in place of the library's kCancelled.
+class StoppableStep {
+ public:
+  StoppableStep(JobContext& context, double fraction) : context_(context), fraction_(fraction) {}
+  StoppableStep(const StoppableStep&) = delete;
+  StoppableStep& operator=(const StoppableStep&) = delete;
+
+  // Valid while this object lives; call it on one thread at a time.
+  std::function<bool()> Cancelled() {
+    return [this] {
+      if (stop_.ok()) stop_ = context_.Progress(fraction_);
+      return !stop_.ok();
+    };
+  }
+
+  template <typename T>
+  core::Result<T> Finish(core::Result<T> result) const {
+    if (!stop_.ok()) return stop_;
+    return result;
+  }
+
+ private:
+  JobContext& context_;
+  const double fraction_;
+  core::Status stop_ = core::OkStatus();
+};
+
 }  // namespace posedb::jobs

@@ -470,6 +470,7 @@ struct ChildOutcome {
   std::string reply;
   bool reply_too_large = false;
   bool wall_timeout = false;
+  bool cancelled = false;
   int wait_status = 0;
   bool reaped = false;
   double cpu_seconds = 0;
@@ -477,10 +478,12 @@ struct ChildOutcome {
 
 // Sends the request and collects the reply with one poll loop (no thread), so that neither
 // side can block on a full socket buffer; then reaps the child. Kills it at the deadline.
-// `on_reply_data` sees the reply so far after each read.
+// `on_reply_data` sees the reply so far after each read; `cancelled`, when set, is polled
+// every kCancelPollMs and kills the child when it returns true.
 ChildOutcome Converse(pid_t pid, int fd, std::string_view header, std::string_view bytes,
                       std::size_t expected_reply, std::size_t max_reply, Clock::time_point deadline,
-                      const std::function<void(std::string_view)>& on_reply_data) {
+                      const std::function<void(std::string_view)>& on_reply_data,
+                      const std::function<bool()>& cancelled) {
   constexpr auto kExitGrace = std::chrono::seconds(2);
   ChildOutcome out;
   out.reply.reserve(std::min(expected_reply, max_reply));
@@ -495,9 +498,15 @@ ChildOutcome Converse(pid_t pid, int fd, std::string_view header, std::string_vi
       ::shutdown(fd, SHUT_WR);
       writing = false;
     }
+    if (cancelled && cancelled()) {
+      out.cancelled = true;
+      break;
+    }
     pollfd p = {fd, static_cast<short>(POLLIN | (writing ? POLLOUT : 0)), 0};
-    const int ready = ::poll(&p, 1, MillisecondsUntil(deadline));
+    const int wait_ms = MillisecondsUntil(deadline);
+    const int ready = ::poll(&p, 1, cancelled ? std::min(wait_ms, kCancelPollMs) : wait_ms);
     if (ready < 0 && errno == EINTR) continue;
+    if (ready == 0 && wait_ms > kCancelPollMs && cancelled) continue;
     if (ready == 0) {
       out.wall_timeout = true;
       break;
@@ -529,7 +538,7 @@ ChildOutcome Converse(pid_t pid, int fd, std::string_view header, std::string_vi
 
   // Reap the child; one that misbehaved, or lingers past the deadline, is killed. A child
   // that has closed its socket is exiting: it gets a short grace, not the whole deadline.
-  if (out.wall_timeout || out.reply_too_large) ::kill(pid, SIGKILL);
+  if (out.wall_timeout || out.reply_too_large || out.cancelled) ::kill(pid, SIGKILL);
   deadline = std::min(deadline, Clock::now() + kExitGrace);
   // The child's exit is waited for on its pidfd (Linux 5.3 and later), so the reply is ready
   // the moment the child is gone; without one, in naps of a millisecond.
@@ -728,10 +737,11 @@ core::Result<LoadedMesh> LoadMeshIsolated(std::string_view bytes, const LoadOpti
   // A forked child has the request already; an exec'ed one reads it from the socket.
   const bool send_request = sandbox.launch == SandboxLaunch::kForkExec;
   VerticesFrameWatcher watcher(options);
-  const ChildOutcome outcome =
-      Converse(pid, fds[0], send_request ? std::string_view(header) : std::string_view(),
-               send_request ? bytes : std::string_view(), ExpectedReplyBytes(bytes.size()),
-               max_reply, deadline, [&watcher](std::string_view reply) { watcher.Look(reply); });
+  const ChildOutcome outcome = Converse(
+      pid, fds[0], send_request ? std::string_view(header) : std::string_view(),
+      send_request ? bytes : std::string_view(), ExpectedReplyBytes(bytes.size()), max_reply,
+      deadline, [&watcher](std::string_view reply) { watcher.Look(reply); }, sandbox.cancelled);
+  if (outcome.cancelled) return core::CancelledError("cancelled", "the mesh parse was stopped");
   core::Result<LoadedMesh> reply =
       DecodeReply(std::string_view(outcome.reply).substr(watcher.frame_size()), watcher.vertices());
   if (reply.ok() || reply.status().reason() != kReasonSandboxBadReply) return reply;

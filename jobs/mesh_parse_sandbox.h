@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstddef>
+#include <functional>
 #include <string>
 #include <string_view>
 
@@ -29,7 +30,12 @@ struct SandboxOptions {
   SandboxLaunch launch = SandboxLaunch::kForkExec;
   std::string helper_binary = "/proc/self/exe";
   SandboxLimits limits;
+  // Polled about every kCancelPollMs while the child works; returning true kills the child
+  // and fails the load with kCancelled "cancelled".
+  std::function<bool()> cancelled;
 };
+
+inline constexpr int kCancelPollMs = 20;
 
 // The reason of LoadMeshIsolated's kInternal error for a reply that is truncated or garbled.
 inline constexpr char kReasonSandboxBadReply[] = "sandbox_bad_reply";
@@ -55,7 +61,7 @@ inline constexpr std::string_view kParseMeshSubcommand = "__parse-mesh";
 // "parser_memory_limit" when it ran out of memory (a failed allocation, or killed by SIGKILL
 // before its CPU limit), "parser_timeout" past the CPU or wall-clock limit; kInternal
 // "sandbox_failed" when the child could not be started, kReasonSandboxBadReply when its reply
-// is truncated or garbled.
+// is truncated or garbled; kCancelled "cancelled" when sandbox.cancelled said so.
 // With `options.on_vertices` set, the child sends the final vertices ahead of the rest and
 // the callback runs here, in the caller's thread, as soon as they have arrived, while the
 // child still analyses the topology.

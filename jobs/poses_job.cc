@@ -37,7 +37,8 @@ core::Result<std::vector<storage::RenderRecord>> RenderRecords(
   POSEDB_ASSIGN_OR_RETURN(render::Renderer * renderer, ThreadRenderer());
   POSEDB_ASSIGN_OR_RETURN(const render::PartRenders renders,
                           render::RenderPart(*renderer, analysis, options));
-  POSEDB_ASSIGN_OR_RETURN(render::PartPngs pngs, render::EncodePartRenders(renders));
+  POSEDB_ASSIGN_OR_RETURN(render::PartPngs pngs,
+                          render::EncodePartRenders(renders, options.cancelled));
   std::vector<storage::RenderRecord> records;
   for (size_t i = 0; i < pngs.poses.size(); ++i) {
     render::PosePngs& pose = pngs.poses[i];
@@ -70,11 +71,18 @@ core::Status RunPosesJob(JobContext& context, const ResultCodec& codec,
   POSEDB_ASSIGN_OR_RETURN(const std::string original, context.store().GetOriginal(model.id));
 
   POSEDB_RETURN_IF_ERROR(context.Progress(0.05));
-  POSEDB_ASSIGN_OR_RETURN(geometry::LoadedMesh loaded,
-                          LoadMeshIsolated(original, model_options.load, options.sandbox));
+  StoppableStep load_step(context, 0.05);
+  SandboxOptions sandbox = options.sandbox;
+  sandbox.cancelled = load_step.Cancelled();
+  POSEDB_ASSIGN_OR_RETURN(geometry::LoadedMesh loaded, load_step.Finish(LoadMeshIsolated(
+                                                           original, model_options.load, sandbox)));
   POSEDB_RETURN_IF_ERROR(context.Progress(0.3));
-  POSEDB_ASSIGN_OR_RETURN(const geometry::PartAnalysis analysis,
-                          geometry::AnalyzePart(std::move(loaded), model_options.part));
+  StoppableStep analysis_step(context, 0.3);
+  geometry::PartOptions part_options = model_options.part;
+  part_options.cancelled = analysis_step.Cancelled();
+  POSEDB_ASSIGN_OR_RETURN(
+      const geometry::PartAnalysis analysis,
+      analysis_step.Finish(geometry::AnalyzePart(std::move(loaded), part_options)));
   POSEDB_RETURN_IF_ERROR(context.Progress(0.5));
 
   storage::PosesJobResults results;
@@ -82,7 +90,11 @@ core::Status RunPosesJob(JobContext& context, const ResultCodec& codec,
   for (const geometry::Pose& pose : analysis.poses.poses) {
     results.poses.push_back(PoseRecordOf(model.id, pose, codec));
   }
-  POSEDB_ASSIGN_OR_RETURN(results.renders, RenderRecords(model.id, analysis, options.render));
+  StoppableStep render_step(context, 0.5);
+  render::PartRenderOptions render_options = options.render;
+  render_options.cancelled = render_step.Cancelled();
+  POSEDB_ASSIGN_OR_RETURN(results.renders,
+                          render_step.Finish(RenderRecords(model.id, analysis, render_options)));
   results.job_result_json = "{\"model_id\":\"" + model.id +
                             "\",\"poses\":" + std::to_string(results.poses.size()) +
                             ",\"images\":" + std::to_string(results.renders.size()) + "}";

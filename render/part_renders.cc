@@ -7,6 +7,13 @@
 namespace posedb::render {
 namespace {
 
+core::Status CheckNotCancelled(const std::function<bool()>& cancelled) {
+  if (cancelled && cancelled()) {
+    return core::CancelledError("cancelled", "drawing the part's pictures was stopped");
+  }
+  return core::OkStatus();
+}
+
 core::Result<PartRenders> DrawAll(Renderer& renderer, const MeshHandle& mesh,
                                   const geometry::PartAnalysis& analysis,
                                   const PartRenderOptions& options) {
@@ -15,11 +22,14 @@ core::Result<PartRenders> DrawAll(Renderer& renderer, const MeshHandle& mesh,
                           PlanTopViews(analysis.hull.vertices, poses, options.top_view));
   PartRenders renders;
   for (size_t i = 0; i < poses.size(); ++i) {
+    POSEDB_RETURN_IF_ERROR(CheckNotCancelled(options.cancelled));
     POSEDB_ASSIGN_OR_RETURN(TopView view, RenderTopView(renderer, mesh, poses[i].X_RM, infos[i]));
     renders.poses.push_back(std::move(view));
   }
+  POSEDB_RETURN_IF_ERROR(CheckNotCancelled(options.cancelled));
   POSEDB_ASSIGN_OR_RETURN(renders.overview,
                           Overview(renderer, mesh, analysis.hull, poses, options.overview));
+  POSEDB_RETURN_IF_ERROR(CheckNotCancelled(options.cancelled));
   POSEDB_ASSIGN_OR_RETURN(renders.contact_sheet,
                           ContactSheet(renders.poses, poses, options.contact_sheet));
   return renders;
@@ -40,9 +50,11 @@ core::Result<PartRenders> RenderPart(Renderer& renderer, const geometry::PartAna
   return renders;
 }
 
-core::Result<PartPngs> EncodePartRenders(const PartRenders& renders) {
+core::Result<PartPngs> EncodePartRenders(const PartRenders& renders,
+                                         const std::function<bool()>& cancelled) {
   PartPngs pngs;
   for (const TopView& view : renders.poses) {
+    POSEDB_RETURN_IF_ERROR(CheckNotCancelled(cancelled));
     PosePngs pose;
     pose.info = view.info;
     POSEDB_ASSIGN_OR_RETURN(pose.shaded, EncodePng(view.shaded));

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,8 @@ struct PartRenderOptions {
   OverviewOptions overview;
   ContactSheetOptions contact_sheet;
   MeshUploadOptions upload;
+  // Polled before each picture; returning true stops with kCancelled "cancelled".
+  std::function<bool()> cancelled;
 };
 
 struct PartRenders {
@@ -29,7 +32,8 @@ struct PartRenders {
 };
 
 // Uploads the part's mesh once, draws all its pictures and frees the mesh again. Errors of
-// PlanTopViews, the renderer, Overview and ContactSheet. Thread-safety: the renderer's.
+// PlanTopViews, the renderer, Overview and ContactSheet; kCancelled "cancelled" when
+// options.cancelled said so. Thread-safety: the renderer's.
 core::Result<PartRenders> RenderPart(Renderer& renderer, const geometry::PartAnalysis& analysis,
                                      const PartRenderOptions& options);
 
@@ -46,7 +50,9 @@ struct PartPngs {
   std::string contact_sheet;
 };
 
-// Errors of core::EncodePng. Thread-safe.
-core::Result<PartPngs> EncodePartRenders(const PartRenders& renders);
+// Errors of core::EncodePng; kCancelled "cancelled" when `cancelled` (polled before each
+// pose's pictures) said so. Thread-safe.
+core::Result<PartPngs> EncodePartRenders(const PartRenders& renders,
+                                         const std::function<bool()>& cancelled = {});
 
 }  // namespace posedb::render

@@ -18,8 +18,8 @@ trap 'touch "$dir/stop"; for p in "${client_pids[@]}"; do kill "$p" 2>/dev/null 
 db="$dir/posedb.sqlite"
 meshes="$root/tests/data/meshes"
 bracket="$root/tests/data/lbracket.stl"
-# Past the grace period a job stops at its next progress point, and index builds in flight
-# finish: seconds on this loaded 2-core machine (at most 3.1 s seen with --grace-s 0).
+# Past the grace period a job stops at its next progress point (every picture, analysis step
+# and 20 ms of parsing), and index builds in flight finish: 0.3-0.5 s idle with --grace-s 0.
 exit_slack_s=6
 
 running_jobs() {

@@ -123,5 +123,31 @@ TEST(CorpusMeshPropertiesTest, EveryLoadableMeshGivesConsistentPoses) {
   std::printf("analysed %d meshes, Poincare-Hopf held for %d\n", analysed, poincare_ok);
 }
 
+// A stop request is heard between the steps; the count shows it was polled, not ignored.
+TEST(PartAnalysisTest, StopsAtTheFirstPollThatSaysCancelled) {
+  for (int stop_at : {1, 2, 3}) {
+    SCOPED_TRACE(stop_at);
+    LoadedMesh loaded;
+    loaded.mesh = testing::Box(30, 20, 10);
+    PartOptions options;
+    int polls = 0;
+    options.cancelled = [&] { return ++polls >= stop_at; };
+    const auto analysis = AnalyzePart(std::move(loaded), options);
+    ASSERT_FALSE(analysis.ok());
+    EXPECT_EQ(analysis.status().code(), core::StatusCode::kCancelled);
+    EXPECT_EQ(analysis.status().reason(), "cancelled");
+    EXPECT_EQ(polls, stop_at);
+  }
+  LoadedMesh loaded;
+  loaded.mesh = testing::Box(30, 20, 10);
+  PartOptions options;
+  int polls = 0;
+  options.cancelled = [&] { return ++polls < 0; };
+  const auto analysis = AnalyzePart(std::move(loaded), options);
+  ASSERT_TRUE(analysis.ok()) << analysis.status();
+  EXPECT_EQ(analysis->poses.poses.size(), 6u);  // one per face
+  EXPECT_EQ(polls, 3);
+}
+
 }  // namespace
 }  // namespace posedb::geometry

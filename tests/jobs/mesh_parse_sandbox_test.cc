@@ -410,5 +410,31 @@ TEST(MeshParseSandboxTest, AChildThatDiesAfterItsVerticesIsABadReply) {
   EXPECT_TRUE(NoChildrenLeft());
 }
 
+// A parse told to stop kills its child at the next poll: the large STL (seconds of parsing
+// under load) ends with kCancelled, not with a mesh, and leaves no child behind.
+TEST(MeshParseSandboxTest, ACancelledParseKillsTheChild) {
+  for (SandboxLaunch launch : kLaunches) {
+    SCOPED_TRACE(Name(launch));
+    SandboxOptions sandbox = Launch(launch);
+    int polls = 0;
+    sandbox.cancelled = [&] { return ++polls >= 3; };
+    const auto loaded = LoadMeshIsolated(LargeStl(), LoadOptions(), sandbox);
+    ASSERT_FALSE(loaded.ok());
+    EXPECT_EQ(loaded.status().code(), StatusCode::kCancelled) << loaded.status();
+    EXPECT_EQ(loaded.status().reason(), "cancelled");
+    EXPECT_EQ(polls, 3);
+  }
+  EXPECT_TRUE(NoChildrenLeft());
+  // A callback that never says stop changes nothing.
+  SandboxOptions sandbox = Launch(SandboxLaunch::kForkExec);
+  int polls = 0;
+  sandbox.cancelled = [&] { return ++polls < 0; };
+  const auto loaded =
+      LoadMeshIsolated(testing::EncodeBinaryStl(testing::Box(30, 20, 10)), LoadOptions(), sandbox);
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  EXPECT_EQ(loaded->report.triangles, 12);
+  EXPECT_GE(polls, 1);
+}
+
 }  // namespace
 }  // namespace posedb::jobs

@@ -113,5 +113,32 @@ TEST(ContactSheetTest, HasOneThumbnailPerPoseAtOneScale) {
   EXPECT_EQ(ContactSheet({}, {}, {}).status().reason(), "no_poses");
 }
 
+// Drawing polls before each picture (six top views, the overview, the contact sheet) and
+// encoding before each pose's PNGs; the first true stops with kCancelled.
+TEST(PartRendersTest, StopWhenCancelledSaysSo) {
+  const geometry::PartAnalysis a = testing::AnalyzeShape(shapes::Box(30, 20, 10));
+  auto renderer = testing::NewRenderer();
+  ASSERT_NE(renderer, nullptr);
+  PartRenderOptions options;
+  int polls = 0;
+  options.cancelled = [&] { return ++polls >= 2; };
+  const auto stopped = RenderPart(*renderer, a, options);
+  ASSERT_FALSE(stopped.ok());
+  EXPECT_EQ(stopped.status().code(), core::StatusCode::kCancelled);
+  EXPECT_EQ(polls, 2);
+
+  polls = 0;
+  options.cancelled = [&] { return ++polls < 0; };
+  const auto drawn = RenderPart(*renderer, a, options);
+  ASSERT_TRUE(drawn.ok()) << drawn.status();
+  EXPECT_EQ(polls, 8);
+  EXPECT_EQ(drawn->poses.size(), 6u);
+  int encode_polls = 0;
+  const auto pngs = EncodePartRenders(*drawn, [&] { return ++encode_polls >= 3; });
+  ASSERT_FALSE(pngs.ok());
+  EXPECT_EQ(pngs.status().code(), core::StatusCode::kCancelled);
+  EXPECT_EQ(encode_polls, 3);
+}
+
 }  // namespace
 }  // namespace posedb::render
