@@ -31,3 +31,11 @@ if(TARGET posedb_vision AND TARGET posedb_vision_synthetic)
   target_link_libraries(match_benchmark PRIVATE posedb_vision_synthetic posedb::vision
                         posedb::render posedb::geometry posedb::test_support)
 endif()
+
+# Segmentation (vision::Segment) of a synthetic 1280 x 960 cell frame, with and without the
+# registered empty table: ms per frame, one thread.
+if(TARGET posedb_vision AND TARGET posedb_vision_synthetic)
+  add_executable(segment_benchmark segment_benchmark.cc)
+  target_link_libraries(segment_benchmark PRIVATE posedb_vision_synthetic posedb::vision
+                        benchmark::benchmark)
+endif()

@@ -1,5 +1,6 @@
-# Synthetic camera frames from real renders, shared with bench/match_benchmark.cc.
-add_library(posedb_vision_synthetic STATIC synthetic.cc)
+# Synthetic camera frames from real renders and synthetic cell frames for segmentation, shared
+# with bench/match_benchmark.cc and bench/segment_benchmark.cc.
+add_library(posedb_vision_synthetic STATIC synthetic.cc segment_scene.cc)
 target_link_libraries(posedb_vision_synthetic PUBLIC posedb::vision posedb::render posedb::geometry
                       posedb::test_support GTest::gtest PRIVATE ${OpenCV_LIBS})
 target_include_directories(posedb_vision_synthetic PRIVATE ${OpenCV_INCLUDE_DIRS})
