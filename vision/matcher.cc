@@ -259,7 +259,7 @@ Region MakeRegion(GrayView frame, GrayView background, const Segmentation& seg,
   for (int j = 0; j < roi.height; ++j) {
     for (int i = 0; i < roi.width; ++i) {
       direct[static_cast<size_t>(j) * roi.width + i] =
-          CanonicalAt(frame, background, seg.polarity, roi.x + i, roi.y + j);
+          CanonicalAt(frame, background, seg, roi.x + i, roi.y + j);
     }
   }
   if (LocallySimilar(camera, roi)) {
@@ -451,6 +451,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     const Region region = MakeRegion(frame, options.background, seg, camera, roi);
     CoverageOptions cov_options;
     cov_options.band_px = options.band_px;
+    cov_options.contrast = seg.contrast;
     auto coverage = MeasureCoverage(region.canonical.data(), region.width, region.height,
                                     region.threshold, cov_options, max_order);
     if (!coverage.ok()) {
