@@ -19,6 +19,9 @@ constexpr double kPi = std::numbers::pi;
 constexpr int kInvariantOrder = 8;  // rotation invariants compared up to this order
 constexpr int kCandidates = 8;      // poses kept after the invariants
 constexpr int kScored = 4;          // (pose, angle) hypotheses scored by placement
+// A blob that splits into plausible pieces (BlobReason::kTouching) is matched whole only when
+// its silhouette fits this well; otherwise it is reported touching.
+constexpr double kWholeTouchingScore = 0.9;
 
 // One measured part in table coordinates.
 struct TablePart {
@@ -435,10 +438,16 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
         blob.area_px *
         std::abs(
             camera.Jacobian({blob.x + blob.width / 2.0, blob.y + blob.height / 2.0}).determinant());
-    if (blob.touches_border) {
+    if (blob.reason == BlobReason::kPartlyOutsideFrame) {
       result.unmatched.push_back({bbox, blob_mm2, "touches_border", 0});
       continue;
     }
+    // When no model explains the blob, its silhouette's reason (touching, unknown_shape) says
+    // why better than the matcher's own.
+    auto unexplained = [&blob](const char* matcher_reason) {
+      return blob.reason == BlobReason::kNone ? std::string(matcher_reason)
+                                              : std::string(BlobReasonName(blob.reason));
+    };
     if (models.empty()) {
       result.unmatched.push_back({bbox, blob_mm2, "no_candidate", 0});
       continue;
@@ -456,9 +465,11 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
                                     region.threshold, cov_options, max_order);
     if (!coverage.ok()) {
       result.timing.measure_ms += lap.Lap();
-      result.unmatched.push_back(
-          {bbox, blob_mm2,
-           coverage.status().reason() == "low_contrast" ? "low_contrast" : "no_candidate", 0});
+      result.unmatched.push_back({bbox, blob_mm2,
+                                  coverage.status().reason() == "low_contrast"
+                                      ? std::string("low_contrast")
+                                      : unexplained("no_candidate"),
+                                  0});
       continue;
     }
     TablePart part;
@@ -494,7 +505,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     }
     if (poses.empty()) {
       result.timing.classify_ms += lap.Lap();
-      result.unmatched.push_back({bbox, part.area_mm2, "no_candidate", 0});
+      result.unmatched.push_back({bbox, part.area_mm2, unexplained("no_candidate"), 0});
       continue;
     }
     std::sort(poses.begin(), poses.end(), [](const Hypothesis& a, const Hypothesis& b) {
@@ -525,9 +536,12 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     });
     Hypothesis best = hypotheses.front();
     if (stride != 1) ScorePlacement(part, &best, 1);
-    if (best.iou < options.min_score) {
+    const double needed = blob.reason == BlobReason::kTouching
+                              ? std::max(options.min_score, kWholeTouchingScore)
+                              : options.min_score;
+    if (best.iou < needed) {
       result.timing.classify_ms += lap.Lap();
-      result.unmatched.push_back({bbox, part.area_mm2, "low_score", best.iou});
+      result.unmatched.push_back({bbox, part.area_mm2, unexplained("low_score"), best.iou});
       continue;
     }
 

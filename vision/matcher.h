@@ -80,7 +80,10 @@ struct PartMatch {
 struct UnmatchedBlob {
   std::array<int, 4> bbox_px{};
   double area_mm2 = 0;
-  std::string reason;  // "touches_border", "no_candidate", "low_score", "low_contrast"
+  // "touches_border" (partly outside the frame), "touching" (splits into pieces that each look
+  // like a part, and is not matched whole), "unknown_shape" (concave, not split, no model fits),
+  // "no_candidate", "low_score", "low_contrast" (segment.h BlobReason).
+  std::string reason;
   double best_score = 0;
 };
 

@@ -13,6 +13,7 @@ posedb_test(NAME vision_tests
     moments_test.cc
     pose_index_test.cc
     matcher_test.cc
+    matcher_touching_test.cc
     segment_test.cc
     frame_io_test.cc
   DEPS posedb_vision_synthetic posedb::vision posedb::test_support ${OpenCV_LIBS} PNG::PNG
