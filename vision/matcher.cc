@@ -310,6 +310,26 @@ Region MakeRegion(GrayView frame, GrayView background, const Segmentation& seg,
   return r;
 }
 
+// The segmentation's own measurement of a blob (segment.h BlobRegion) as the matcher's region
+// and coverage, with the moments up to max_order (moved out of `measured`).
+Region MeasuredRegion(BlobRegion& measured, const Segmentation& seg) {
+  Region r;
+  r.canonical = std::move(measured.canonical);
+  r.width = measured.coverage.width;
+  r.height = measured.coverage.height;
+  r.x0 = measured.x;
+  r.y0 = measured.y;
+  r.threshold = seg.ThresholdAt(r.x0 + r.width / 2.0, r.y0 + r.height / 2.0);
+  return r;
+}
+
+core::Result<Coverage> MeasuredCoverage(BlobRegion& measured, int max_order) {
+  Coverage c = std::move(measured.coverage);
+  c.moments = MomentsOf(c.c.data(), c.width, c.height, c.width, {0, 0}, max_order);
+  if (c.moments.area <= 0) return core::NotFoundError("no_part", "the part has no area");
+  return c;
+}
+
 // The highest moment order any candidate template needs.
 int NeededOrder(const std::vector<const ModelIndex*>& models) {
   int order = kInvariantOrder;
@@ -421,7 +441,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
       options.polarity != Polarity::kAuto ? options.polarity : camera.calibration().polarity;
   seg_options.background = options.background;
   seg_options.min_area_px = options.min_area_px;
-  POSEDB_ASSIGN_OR_RETURN(const Segmentation seg, Segment(frame, seg_options));
+  POSEDB_ASSIGN_OR_RETURN(Segmentation seg, Segment(frame, seg_options));
   result.polarity = seg.polarity;
   result.timing.segment_ms = lap.Lap();
 
@@ -430,7 +450,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
   const double camera_height = camera.calibration().height_mm;
   const int blob_limit = std::max(4 * options.max_parts, options.max_parts + 8);
   int examined = 0;
-  for (const Blob& blob : seg.blobs) {
+  for (Blob& blob : seg.blobs) {
     if (static_cast<int>(result.parts.size()) >= options.max_parts || examined >= blob_limit) break;
     ++examined;
     const std::array<int, 4> bbox = {blob.x, blob.y, blob.width, blob.height};
@@ -457,12 +477,20 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     const cv::Rect roi = cv::Rect(blob.x - margin, blob.y - margin, blob.width + 2 * margin,
                                   blob.height + 2 * margin) &
                          cv::Rect(0, 0, frame.width, frame.height);
-    const Region region = MakeRegion(frame, options.background, seg, camera, roi);
+    // The segmentation's measurement where it fits (frame pixels, the same band), else anew.
+    BlobRegion& measured = blob.measured;
+    const bool reuse =
+        measured.band_px == options.band_px &&
+        LocallySimilar(camera, cv::Rect(measured.x, measured.y, measured.coverage.width,
+                                        measured.coverage.height));
+    const Region region = reuse ? MeasuredRegion(measured, seg)
+                                : MakeRegion(frame, options.background, seg, camera, roi);
     CoverageOptions cov_options;
     cov_options.band_px = options.band_px;
     cov_options.contrast = seg.contrast;
-    auto coverage = MeasureCoverage(region.canonical.data(), region.width, region.height,
-                                    region.threshold, cov_options, max_order);
+    auto coverage = reuse ? MeasuredCoverage(measured, max_order)
+                          : MeasureCoverage(region.canonical.data(), region.width, region.height,
+                                            region.threshold, cov_options, max_order);
     if (!coverage.ok()) {
       result.timing.measure_ms += lap.Lap();
       result.unmatched.push_back({bbox, blob_mm2,
