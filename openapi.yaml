@@ -1317,7 +1317,7 @@ components:
             properties:
               bbox_px: {type: array, items: {type: integer}}
               area_mm2: {type: number}
-              reason: {type: string, enum: [touches_border, no_candidate, low_score, low_contrast]}
+              reason: {type: string, enum: [touches_border, touching, unknown_shape, no_candidate, low_score, low_contrast]}
               best_score: {type: number}
         timing_ms:
           type: object

@@ -40,14 +40,23 @@ std::vector<std::string> Values(const Request& req, const std::string& name) {
 core::Status HandleMatch(MatchService& match, const Request& req, Response& res,
                          const httplib::ContentReader& reader) {
   core::Stopwatch total;
-  // Read the body first (with its limit), so an answer never leaves bytes unread.
+  // Read the body first (with its limit), so an answer never leaves bytes unread. Past the
+  // limit the rest is read and dropped, up to kMaxDiscardBytes more: a client still sending
+  // when the server answers and closes would get a reset in place of its 413.
+  constexpr std::size_t kMaxDiscardBytes = std::size_t{16} << 20;
   std::string body;
   bool too_large = false;
+  std::size_t dropped = 0;
   const std::size_t limit = match.options().max_frame_bytes;
   reader([&](const char* data, size_t size) {
-    if (body.size() + size > limit) {
+    if (!too_large && body.size() + size > limit) {
       too_large = true;
-      return false;
+      body.clear();
+      body.shrink_to_fit();
+    }
+    if (too_large) {
+      dropped += size;
+      return dropped <= kMaxDiscardBytes;
     }
     body.append(data, size);
     return true;

@@ -19,6 +19,9 @@ constexpr double kPi = std::numbers::pi;
 constexpr int kInvariantOrder = 8;  // rotation invariants compared up to this order
 constexpr int kCandidates = 8;      // poses kept after the invariants
 constexpr int kScored = 4;          // (pose, angle) hypotheses scored by placement
+// A blob that splits into plausible pieces (BlobReason::kTouching) is matched whole only when
+// its silhouette fits this well; otherwise it is reported touching.
+constexpr double kWholeTouchingScore = 0.9;
 
 // One measured part in table coordinates.
 struct TablePart {
@@ -259,7 +262,7 @@ Region MakeRegion(GrayView frame, GrayView background, const Segmentation& seg,
   for (int j = 0; j < roi.height; ++j) {
     for (int i = 0; i < roi.width; ++i) {
       direct[static_cast<size_t>(j) * roi.width + i] =
-          CanonicalAt(frame, background, seg.polarity, roi.x + i, roi.y + j);
+          CanonicalAt(frame, background, seg, roi.x + i, roi.y + j);
     }
   }
   if (LocallySimilar(camera, roi)) {
@@ -305,6 +308,26 @@ Region MakeRegion(GrayView frame, GrayView background, const Segmentation& seg,
             cv::Scalar(seg.table_level));
   r.canonical.assign(out.begin<float>(), out.end<float>());
   return r;
+}
+
+// The segmentation's own measurement of a blob (segment.h BlobRegion) as the matcher's region
+// and coverage, with the moments up to max_order (moved out of `measured`).
+Region MeasuredRegion(BlobRegion& measured, const Segmentation& seg) {
+  Region r;
+  r.canonical = std::move(measured.canonical);
+  r.width = measured.coverage.width;
+  r.height = measured.coverage.height;
+  r.x0 = measured.x;
+  r.y0 = measured.y;
+  r.threshold = seg.ThresholdAt(r.x0 + r.width / 2.0, r.y0 + r.height / 2.0);
+  return r;
+}
+
+core::Result<Coverage> MeasuredCoverage(BlobRegion& measured, int max_order) {
+  Coverage c = std::move(measured.coverage);
+  c.moments = MomentsOf(c.c.data(), c.width, c.height, c.width, {0, 0}, max_order);
+  if (c.moments.area <= 0) return core::NotFoundError("no_part", "the part has no area");
+  return c;
 }
 
 // The highest moment order any candidate template needs.
@@ -418,7 +441,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
       options.polarity != Polarity::kAuto ? options.polarity : camera.calibration().polarity;
   seg_options.background = options.background;
   seg_options.min_area_px = options.min_area_px;
-  POSEDB_ASSIGN_OR_RETURN(const Segmentation seg, Segment(frame, seg_options));
+  POSEDB_ASSIGN_OR_RETURN(Segmentation seg, Segment(frame, seg_options));
   result.polarity = seg.polarity;
   result.timing.segment_ms = lap.Lap();
 
@@ -427,7 +450,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
   const double camera_height = camera.calibration().height_mm;
   const int blob_limit = std::max(4 * options.max_parts, options.max_parts + 8);
   int examined = 0;
-  for (const Blob& blob : seg.blobs) {
+  for (Blob& blob : seg.blobs) {
     if (static_cast<int>(result.parts.size()) >= options.max_parts || examined >= blob_limit) break;
     ++examined;
     const std::array<int, 4> bbox = {blob.x, blob.y, blob.width, blob.height};
@@ -435,10 +458,16 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
         blob.area_px *
         std::abs(
             camera.Jacobian({blob.x + blob.width / 2.0, blob.y + blob.height / 2.0}).determinant());
-    if (blob.touches_border) {
+    if (blob.reason == BlobReason::kPartlyOutsideFrame) {
       result.unmatched.push_back({bbox, blob_mm2, "touches_border", 0});
       continue;
     }
+    // When no model explains the blob, its silhouette's reason (touching, unknown_shape) says
+    // why better than the matcher's own.
+    auto unexplained = [&blob](const char* matcher_reason) {
+      return blob.reason == BlobReason::kNone ? std::string(matcher_reason)
+                                              : std::string(BlobReasonName(blob.reason));
+    };
     if (models.empty()) {
       result.unmatched.push_back({bbox, blob_mm2, "no_candidate", 0});
       continue;
@@ -448,17 +477,27 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     const cv::Rect roi = cv::Rect(blob.x - margin, blob.y - margin, blob.width + 2 * margin,
                                   blob.height + 2 * margin) &
                          cv::Rect(0, 0, frame.width, frame.height);
-    const Region region = MakeRegion(frame, options.background, seg, camera, roi);
+    // The segmentation's measurement where it fits (frame pixels, the same band), else anew.
+    BlobRegion& measured = blob.measured;
+    const bool reuse =
+        measured.band_px == options.band_px &&
+        LocallySimilar(camera, cv::Rect(measured.x, measured.y, measured.coverage.width,
+                                        measured.coverage.height));
+    const Region region = reuse ? MeasuredRegion(measured, seg)
+                                : MakeRegion(frame, options.background, seg, camera, roi);
     CoverageOptions cov_options;
     cov_options.band_px = options.band_px;
-    auto coverage = MeasureCoverage(region.canonical.data(), region.width, region.height,
-                                    region.threshold, cov_options, max_order);
+    cov_options.contrast = seg.contrast;
+    auto coverage = reuse ? MeasuredCoverage(measured, max_order)
+                          : MeasureCoverage(region.canonical.data(), region.width, region.height,
+                                            region.threshold, cov_options, max_order);
     if (!coverage.ok()) {
       result.timing.measure_ms += lap.Lap();
-      result.unmatched.push_back(
-          {bbox, blob_mm2,
-           coverage.status().reason() == kReasonLowContrast ? kReasonLowContrast : "no_candidate",
-           0});
+      result.unmatched.push_back({bbox, blob_mm2,
+                                  coverage.status().reason() == kReasonLowContrast
+                                      ? std::string(kReasonLowContrast)
+                                      : unexplained("no_candidate"),
+                                  0});
       continue;
     }
     TablePart part;
@@ -494,7 +533,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     }
     if (poses.empty()) {
       result.timing.classify_ms += lap.Lap();
-      result.unmatched.push_back({bbox, part.area_mm2, "no_candidate", 0});
+      result.unmatched.push_back({bbox, part.area_mm2, unexplained("no_candidate"), 0});
       continue;
     }
     std::sort(poses.begin(), poses.end(), [](const Hypothesis& a, const Hypothesis& b) {
@@ -525,9 +564,12 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     });
     Hypothesis best = hypotheses.front();
     if (stride != 1) ScorePlacement(part, &best, 1);
-    if (best.iou < options.min_score) {
+    const double needed = blob.reason == BlobReason::kTouching
+                              ? std::max(options.min_score, kWholeTouchingScore)
+                              : options.min_score;
+    if (best.iou < needed) {
       result.timing.classify_ms += lap.Lap();
-      result.unmatched.push_back({bbox, part.area_mm2, "low_score", best.iou});
+      result.unmatched.push_back({bbox, part.area_mm2, unexplained("low_score"), best.iou});
       continue;
     }
 
