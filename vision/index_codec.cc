@@ -77,6 +77,8 @@ std::string SerializeModelIndex(const ModelIndex& index) {
       if (t.mask[i]) bits[i / 8] = static_cast<char>(bits[i / 8] | (1 << (i % 8)));
     }
     w.PutBytes(bits.data(), bits.size());
+    w.Put<std::uint8_t>(t.height_cmm.empty() ? 0 : 1);
+    for (std::uint16_t h : t.height_cmm) w.Put<std::uint16_t>(h);
     w.Put<std::uint32_t>(static_cast<std::uint32_t>(t.inner_edges_R.size()));
     for (const Eigen::Vector2f& p : t.inner_edges_R) {
       w.Put<float>(p.x());
@@ -132,6 +134,15 @@ core::Result<ModelIndex> DeserializeModelIndex(std::string_view bytes) {
     if (!r.GetBytes(bits.data(), bits.size())) return Bad("mask");
     t.mask.resize(pixels);
     for (size_t i = 0; i < pixels; ++i) t.mask[i] = (bits[i / 8] >> (i % 8)) & 1;
+    std::uint8_t has_height = 0;
+    if (!r.Get(&has_height) || has_height > 1) return Bad("heights");
+    if (has_height) {
+      t.height_cmm.resize(pixels);
+      for (std::uint16_t& h : t.height_cmm) {
+        if (!r.Get(&h)) return Bad("heights");
+      }
+      t.mean_height_mm = MeanHeightMm(t);
+    }
     std::uint32_t edges = 0;
     if (!r.Get(&edges) || edges > 10'000'000) return Bad("inner edges");
     t.inner_edges_R.resize(edges);

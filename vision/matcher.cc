@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/stopwatch.h"
+#include "vision/projection.h"
 #include "vision/segment.h"
 
 namespace posedb::vision {
@@ -22,6 +23,7 @@ constexpr int kScored = 4;          // (pose, angle) hypotheses scored by placem
 // A blob that splits into plausible pieces (BlobReason::kTouching) is matched whole only when
 // its silhouette fits this well; otherwise it is reported touching.
 constexpr double kWholeTouchingScore = 0.9;
+constexpr int kRefinements = 3;  // projected placements per hypothesis (position, angle)
 
 // One measured part in table coordinates.
 struct TablePart {
@@ -45,6 +47,10 @@ struct Hypothesis {
   Eigen::Vector2d origin_T = Eigen::Vector2d::Zero();
   double difference_px2 = std::numeric_limits<double>::infinity();  // soft XOR
   double iou = 0;
+  bool projected = false;  // origin_T and theta refined through the camera (Scorer)
+  // Projected: the silhouette's centroid from straight above (the footprint's), about which
+  // its symmetric rotations turn it.
+  Eigen::Vector2d footprint_T = Eigen::Vector2d::Zero();
 };
 
 double NormalizedPower(double area, int k) { return std::pow(area, 0.5 * (k + 2)); }
@@ -123,7 +129,8 @@ void ScorePlacement(const TablePart& part, Hypothesis* h, int stride) {
   h->iou = union_px2 > 0 ? std::clamp(1.0 - h->difference_px2 / union_px2, 0.0, 1.0) : 0.0;
 }
 
-double InvariantDistance(const TablePart& part, const PoseTemplate& t) {
+// `area_scale`: the template's area as the camera sees it over its area from straight above.
+double InvariantDistance(const TablePart& part, const PoseTemplate& t, double area_scale) {
   const int K = std::min(kInvariantOrder, part.max_order);
   double d = 0;
   for (int k = 2; k <= K; ++k) {
@@ -132,7 +139,7 @@ double InvariantDistance(const TablePart& part, const PoseTemplate& t) {
     const double e = vf - vt;
     d += e * e / (0.003 * 0.003 + 0.0025 * (vf * vf + vt * vt));
   }
-  const double log_area = std::log(part.area_mm2 / t.area_mm2);
+  const double log_area = std::log(part.area_mm2 / (t.area_mm2 * area_scale));
   return d + log_area * log_area / 0.01;
 }
 
@@ -218,6 +225,217 @@ Eigen::Matrix4d WorldOf(const CameraModel& camera, const Eigen::Vector2d& p_T, d
   X_TR.translate(Eigen::Vector3d(p_T.x(), p_T.y(), 0));
   X_TR.rotate(Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitZ()));
   return (camera.calibration().X_WT * X_TR * t.X_RM).matrix();
+}
+
+// Places and scores hypotheses for one part. With the camera's centre known, through the
+// real projection (vision/projection.h): the scale is the camera's, not free; the position
+// and angle are refined until the predicted silhouette's centroid and orientation moment
+// match the frame's; the score compares the prediction with the frame's coverage. Without a
+// centre (an orthographic view), the template is scaled to the blob and placed by moments.
+class Scorer {
+ public:
+  // factor > 1: at 1/factor resolution, the coverage averaged over factor x factor blocks (a
+  // coarse pass that ranks every candidate cheaply).
+  Scorer(const TablePart& part, const std::optional<Eigen::Vector3d>& centre_T, int factor = 1)
+      : part_(part), centre_T_(centre_T) {
+    if (factor > 1) Coarsen(factor);
+    region_.A = part_.A;
+    region_.b = part_.b;
+    region_.width = part_.coverage->width;
+    region_.height = part_.coverage->height;
+  }
+  Scorer(const Scorer&) = delete;
+  Scorer& operator=(const Scorer&) = delete;
+
+  bool projects() const { return centre_T_.has_value(); }
+
+  // The range of areas (mm^2) the camera can see t's silhouette with here: from its top
+  // surface magnified to, at most, its top magnified and swept by the parallax of its full
+  // height (the side walls).
+  std::pair<double, double> AreaRange(const PoseTemplate& t) const {
+    if (!projects()) return {t.area_mm2, t.area_mm2};
+    const double f = Magnification(t.mean_height_mm);
+    const double sweep =
+        (part_.centroid_T - centre_T_->head<2>()).norm() * (Magnification(t.top_height_mm) - 1);
+    const double side = std::sqrt(t.area_mm2) * Magnification(t.top_height_mm) + sweep;
+    return {t.area_mm2 * f * f, side * side};
+  }
+
+  // Places h (from its pose and theta) and scores it; `stride` applies to the orthographic
+  // score only.
+  void Evaluate(Hypothesis* h, int stride) {
+    if (!projects()) {
+      Place(part_, h);
+      ScorePlacement(part_, h, stride);
+      return;
+    }
+    InitialPlacement(h);
+    Polish(h);
+  }
+
+  // Projected: places h by its centroid without refining it, and scores it (a quick look).
+  void Glance(Hypothesis* h) {
+    InitialPlacement(h);
+    ScoreProjected(h);
+  }
+
+  // Whether the camera sees t's side walls here enough that its silhouette's orientation
+  // differs from its top view's (the parallax of its top over its size): then its angle
+  // cannot be taken from the top view's moments alone.
+  bool ShowsWalls(const PoseTemplate& t) const {
+    if (!projects()) return false;
+    const double sweep =
+        (part_.centroid_T - centre_T_->head<2>()).norm() * (Magnification(t.top_height_mm) - 1);
+    return sweep > 0.05 * std::sqrt(t.area_mm2);
+  }
+
+  // Projected: refines h from its current placement, then scores it.
+  void Polish(Hypothesis* h) {
+    for (int k = 0; k < kRefinements; ++k) Refine(h);
+    ScoreProjected(h);
+    h->footprint_T = h->origin_T + Eigen::Rotation2Dd(h->theta) * h->pose->centroid_R;
+  }
+
+ private:
+  void Coarsen(int factor) {
+    const Coverage& fine = *part_.coverage;
+    const cv::Mat c(fine.height, fine.width, CV_32F, const_cast<float*>(fine.c.data()));
+    cv::Mat clamped;
+    cv::min(cv::max(c, 0.0), 1.0, clamped);
+    cv::Mat small;
+    cv::resize(clamped, small,
+               cv::Size((fine.width + factor - 1) / factor, (fine.height + factor - 1) / factor), 0,
+               0, cv::INTER_AREA);
+    coarse_.width = small.cols;
+    coarse_.height = small.rows;
+    coarse_.c.assign(small.begin<float>(), small.end<float>());
+    part_.coverage = &coarse_;
+    // Region pixel p of the coarse grid is fine pixel p * (fine size / coarse size).
+    part_.A.col(0) *= static_cast<double>(fine.width) / coarse_.width;
+    part_.A.col(1) *= static_cast<double>(fine.height) / coarse_.height;
+  }
+
+  double Magnification(double z_mm) const {
+    const double cz = centre_T_->z();
+    return cz > z_mm + 1 ? cz / (cz - z_mm) : 1.0;
+  }
+
+  // The footprint's centroid where the measured one lies once the parallax of the part's mean
+  // height is taken out.
+  void InitialPlacement(Hypothesis* h) const {
+    const PoseTemplate& t = *h->pose;
+    const Eigen::Vector2d nadir = centre_T_->head<2>();
+    const Eigen::Vector2d footprint =
+        nadir + (part_.centroid_T - nadir) / Magnification(t.mean_height_mm);
+    h->scale = 1;
+    h->origin_T = footprint - Eigen::Rotation2Dd(h->theta) * t.centroid_R;
+    h->projected = true;
+  }
+
+  // One Gauss-Newton-like step: moves the placement by the difference of the centroids (over
+  // the mean magnification) and turns it by the phase difference of the orientation moment.
+  void Refine(Hypothesis* h) {
+    const PoseTemplate& t = *h->pose;
+    ProjectSilhouette(t, {h->origin_T, h->theta}, &*centre_T_, region_, &projection_);
+    const int order = std::min(t.orientation_order, part_.max_order);
+    const Silhouette predicted = MomentsOfMask(projection_.mask.data(), region_.width,
+                                               region_.height, region_.width, {0, 0}, order);
+    if (predicted.area <= 0) return;
+    TablePart mapped;
+    mapped.A = part_.A;
+    ToTable(predicted, part_.A, &mapped);
+    const Eigen::Vector2d centroid_T = part_.A * predicted.centroid + part_.b;
+    h->origin_T += (part_.centroid_T - centroid_T) / Magnification(t.mean_height_mm);
+    if (t.silhouette_order != 0 && order >= 1 && std::abs(mapped.c[order]) > 0 &&
+        std::abs(part_.c[order]) > 0) {
+      const double turn = std::arg(part_.c[order] * std::conj(mapped.c[order])) / order;
+      // Turn about the measured centroid, where the predicted one now lies.
+      const Eigen::Vector2d pivot = part_.centroid_T;
+      const Eigen::Rotation2Dd R(turn);
+      h->origin_T = pivot + R * (h->origin_T - pivot);
+      h->theta += turn;
+    }
+  }
+
+  void ScoreProjected(Hypothesis* h) {
+    const PoseTemplate& t = *h->pose;
+    ProjectSilhouette(t, {h->origin_T, h->theta}, &*centre_T_, region_, &projection_);
+    const Coverage& cov = *part_.coverage;
+    double diff = 0;
+    double uni = 0;
+    double inside = 0;
+    for (size_t i = 0; i < cov.c.size(); ++i) {
+      const double c = std::clamp(static_cast<double>(cov.c[i]), 0.0, 1.0);
+      const double m = projection_.mask[i];
+      diff += std::abs(c - m);
+      uni += std::max(c, m);
+      inside += m;
+    }
+    h->difference_px2 = diff + projection_.outside_px;
+    const double union_px2 = uni + projection_.outside_px;
+    h->iou = union_px2 > 0 ? std::clamp(1.0 - h->difference_px2 / union_px2, 0.0, 1.0) : 0.0;
+    const double predicted = inside + projection_.outside_px;
+    const double measured = part_.area_mm2 / std::abs(part_.A.determinant());
+    h->scale = predicted > 0 ? std::sqrt(measured / predicted) : 1.0;
+  }
+
+  TablePart part_;
+  Coverage coarse_;
+  std::optional<Eigen::Vector3d> centre_T_;
+  RegionGeometry region_;
+  ProjectedSilhouette projection_;
+};
+
+// The coarse pass's factor: about 40 cells across the part.
+int CoarseFactor(const Coverage& coverage) {
+  const double across = std::sqrt(std::max(1.0, coverage.moments.area));
+  return std::clamp(static_cast<int>(across / 40), 1, 8);
+}
+
+// Through the camera: every candidate pose at its moment angles and, where it shows its walls,
+// at angles 22.5 degrees apart over its symmetry period, glanced at on a coarse grid; the best
+// kAnglesKept angles of each pose refined there. Best first.
+std::vector<Hypothesis> CoarseCandidates(const TablePart& part,
+                                         const std::optional<Eigen::Vector3d>& centre_T,
+                                         const std::vector<Hypothesis>& poses,
+                                         const Coverage& coverage) {
+  constexpr int kScanAnglesPerTurn = 16;
+  constexpr size_t kAnglesKept = 2;
+  Scorer coarse(part, centre_T, CoarseFactor(coverage));
+  std::vector<Hypothesis> out;
+  for (const Hypothesis& pose : poses) {
+    const PoseTemplate& t = *pose.pose;
+    std::vector<Hypothesis> trials;
+    for (const auto& [residual, theta] : AngleHypotheses(part, t, 2)) {
+      Hypothesis h = pose;
+      h.theta = theta;
+      h.residual = residual;
+      trials.push_back(h);
+    }
+    // The walls break the top view's symmetry down to the part's own (a standing L bracket's
+    // rectangle from above is two placements): scan over the part's period.
+    if (coarse.ShowsWalls(t) && t.symmetry_order != 0) {
+      const double period = 2 * kPi / std::max(1, t.symmetry_order);
+      const int angles = kScanAnglesPerTurn / std::max(1, t.symmetry_order);
+      for (int j = 0; j < std::max(angles, 4); ++j) {
+        Hypothesis h = pose;
+        h.theta = trials.front().theta + period * j / std::max(angles, 4);
+        trials.push_back(h);
+      }
+    }
+    for (Hypothesis& h : trials) coarse.Glance(&h);
+    std::sort(trials.begin(), trials.end(), [](const Hypothesis& a, const Hypothesis& b) {
+      return a.difference_px2 < b.difference_px2;
+    });
+    for (size_t k = 0; k < std::min(trials.size(), kAnglesKept); ++k) {
+      coarse.Polish(&trials[k]);
+      out.push_back(trials[k]);
+    }
+  }
+  std::sort(out.begin(), out.end(), [](const Hypothesis& a, const Hypothesis& b) {
+    return a.difference_px2 < b.difference_px2;
+  });
+  return out;
 }
 
 // The region around a blob as canonical floats, in frame pixels or rectified onto a
@@ -447,6 +665,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
 
   const int margin = 3 * options.band_px + 4 + 2 * seg.factor;
   const Eigen::Vector2d nadir_T = camera.NadirTable(frame.width, frame.height);
+  const std::optional<Eigen::Vector3d> centre_T = camera.CameraCentre_T();
   const double camera_height = camera.calibration().height_mm;
   const int blob_limit = std::max(4 * options.max_parts, options.max_parts + 8);
   int examined = 0;
@@ -517,17 +736,18 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     }
     ToTable(coverage->moments, part.A, &part);
     result.timing.measure_ms += lap.Lap();
+    Scorer scorer(part, centre_T);
 
     // Classify: invariants, then angles, then placement scores.
     std::vector<Hypothesis> poses;
     for (const ModelIndex* model : models) {
       for (const PoseTemplate& t : model->poses) {
-        const double ratio = part.area_mm2 / t.area_mm2;
-        if (ratio < 0.7 || ratio > 1.45) continue;
+        const auto [low, high] = scorer.AreaRange(t);
+        if (part.area_mm2 < 0.7 * low || part.area_mm2 > 1.45 * high) continue;
         Hypothesis h;
         h.model = model;
         h.pose = &t;
-        h.invariant_distance = InvariantDistance(part, t);
+        h.invariant_distance = InvariantDistance(part, t, std::sqrt(low * high) / t.area_mm2);
         poses.push_back(h);
       }
     }
@@ -539,7 +759,11 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     std::sort(poses.begin(), poses.end(), [](const Hypothesis& a, const Hypothesis& b) {
       return a.invariant_distance < b.invariant_distance;
     });
-    if (poses.size() > static_cast<size_t>(kCandidates)) poses.resize(kCandidates);
+    // Through the camera the silhouette of a tall part is not its top view, so its invariants
+    // rank it poorly: there every candidate is ranked by a coarse projected score instead.
+    if (!scorer.projects() && poses.size() > static_cast<size_t>(kCandidates)) {
+      poses.resize(kCandidates);
+    }
     std::vector<Hypothesis> hypotheses;
     for (const Hypothesis& pose : poses) {
       for (const auto& [residual, theta] : AngleHypotheses(part, *pose.pose, 2)) {
@@ -552,11 +776,15 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     std::sort(hypotheses.begin(), hypotheses.end(), [](const Hypothesis& a, const Hypothesis& b) {
       return a.residual + a.invariant_distance < b.residual + b.invariant_distance;
     });
-    const int stride = coverage->width * coverage->height > 40'000 ? 2 : 1;
+    const int stride = !scorer.projects() && coverage->width * coverage->height > 40'000 ? 2 : 1;
     const size_t scored = std::min(hypotheses.size(), static_cast<size_t>(kScored));
-    for (size_t k = 0; k < scored; ++k) {
-      Place(part, &hypotheses[k]);
-      ScorePlacement(part, &hypotheses[k], stride);
+    if (scorer.projects()) {
+      hypotheses = CoarseCandidates(part, centre_T, poses, *coverage);
+      for (size_t k = 0; k < std::min(hypotheses.size(), scored); ++k) {
+        scorer.Polish(&hypotheses[k]);
+      }
+    } else {
+      for (size_t k = 0; k < scored; ++k) scorer.Evaluate(&hypotheses[k], stride);
     }
     hypotheses.resize(scored);
     std::sort(hypotheses.begin(), hypotheses.end(), [](const Hypothesis& a, const Hypothesis& b) {
@@ -591,8 +819,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
         Hypothesis trial = h;
         trial.theta = theta;
         trial.residual = residual;
-        Place(part, &trial);
-        ScorePlacement(part, &trial, stride);
+        scorer.Evaluate(&trial, stride);
         if (trial.difference_px2 < chosen.difference_px2) chosen = trial;
       }
       if (chosen.pose != nullptr) tied.push_back(chosen);
@@ -653,6 +880,11 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     auto placed = [&](const Option& o, double* theta_out) {
       Hypothesis moved = o.h;
       moved.theta = o.h.theta + o.extra;
+      if (o.h.projected) {
+        *theta_out = ReducedAngle(moved.theta, o.h.pose->symmetry_order);
+        return Eigen::Vector2d(o.h.footprint_T -
+                               Eigen::Rotation2Dd(*theta_out) * o.h.pose->centroid_R);
+      }
       Place(part, &moved);
       Eigen::Vector2d origin = moved.origin_T;
       if (camera_height > 0) {

@@ -286,6 +286,14 @@ core::Result<Work> BuildPose(const PoseRenders& r, const IndexOptions& options) 
     const cv::Mat height(r.mask.height, r.mask.width, CV_16UC1,
                          const_cast<std::uint16_t*>(r.height.data()));
     height(crop).convertTo(w.height, CV_32F, 0.01);
+    t.height_cmm.assign(static_cast<size_t>(crop.area()), 0);
+    for (int j = 0; j < crop.height; ++j) {
+      for (int i = 0; i < crop.width; ++i) {
+        const size_t k = static_cast<size_t>(j) * crop.width + i;
+        if (t.mask[k]) t.height_cmm[k] = height.at<std::uint16_t>(crop.y + j, crop.x + i);
+      }
+    }
+    t.mean_height_mm = MeanHeightMm(t);
   }
   t.silhouette_order = SymmetryOrder(w, options.max_symmetry_order);
   t.symmetry_order = VisibleOrder(w);
@@ -353,6 +361,17 @@ bool InnerDistinguishable(const Work& a, const Work& b, double theta, double min
 }
 
 }  // namespace
+
+double MeanHeightMm(const PoseTemplate& t) {
+  double sum = 0;
+  std::size_t count = 0;
+  for (std::size_t k = 0; k < t.height_cmm.size() && k < t.mask.size(); ++k) {
+    if (!t.mask[k]) continue;
+    sum += t.height_cmm[k];
+    ++count;
+  }
+  return count > 0 ? 0.01 * sum / static_cast<double>(count) : 0.0;
+}
 
 const PoseTemplate* ModelIndex::Pose(int pose_index) const {
   for (const PoseTemplate& t : poses) {

@@ -67,6 +67,12 @@ struct PoseTemplate {
   int mask_width = 0;
   int mask_height = 0;
   std::vector<std::uint8_t> mask;
+  // The top surface's height over each mask pixel, 0.01 mm units, mask-sized (0 outside the
+  // silhouette); empty when the index was built without height maps. With it the part's
+  // projection through a real camera can be predicted (vision/projection.h): each pixel is a
+  // column from the table up to this height.
+  std::vector<std::uint16_t> height_cmm;
+  double mean_height_mm = 0;  // of the top surface over the silhouette (0 without heights)
 
   // Inner edges of the shaded render (crease lines, holes' rims inside the outline), rest
   // frame mm; empty without a shaded render.
@@ -79,6 +85,9 @@ struct PoseTemplate {
     return i < mask_width && j < mask_height && mask[static_cast<size_t>(j) * mask_width + i];
   }
 };
+
+// The mean of t.height_cmm over the silhouette, mm; 0 without heights.
+double MeanHeightMm(const PoseTemplate& t);
 
 // How two poses of a model compare by silhouette, after the best rotation and translation.
 struct PosePair {
@@ -130,7 +139,7 @@ core::Result<ModelIndex> BuildModelIndex(std::string model_id, std::string sourc
 
 // The index as bytes and back (the match_index table). Deserialize answers kDataLoss
 // "bad_index" for bytes that are not an index of this version (rebuild it then).
-inline constexpr int kIndexFormatVersion = 1;
+inline constexpr int kIndexFormatVersion = 2;  // 2: height_cmm
 std::string SerializeModelIndex(const ModelIndex& index);
 core::Result<ModelIndex> DeserializeModelIndex(std::string_view bytes);
 

@@ -29,6 +29,15 @@ posedb_test(NAME vision_calibration_tests
   LABELS slow)
 target_include_directories(vision_calibration_tests PRIVATE ${OpenCV_INCLUDE_DIRS})
 
+# Matching through a perspective cell camera (frames from tests/support/cell_frames.h) and the
+# projection it verifies with, against a box's closed-form silhouette.
+posedb_test(NAME vision_perspective_tests
+  SRCS matcher_perspective_test.cc
+  DEPS posedb_vision_synthetic posedb::cell_frames posedb::vision posedb::test_support
+       ${OpenCV_LIBS}
+  LABELS slow)
+target_include_directories(vision_perspective_tests PRIVATE ${OpenCV_INCLUDE_DIRS})
+
 # Cameras and POST /v1/match through the real server and `posedb match`; camera calibrations
 # from synthesised chessboard frames.
 posedb_test(NAME vision_server_tests

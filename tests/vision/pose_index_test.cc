@@ -128,7 +128,11 @@ TEST(PoseIndexTest, SerializedIndexRoundTrips) {
     EXPECT_EQ(a.symmetry_order, b.symmetry_order);
     EXPECT_TRUE(a.X_RM.isApprox(b.X_RM, 0));
     EXPECT_EQ(a.inner_edges_R.size(), b.inner_edges_R.size());
+    EXPECT_EQ(a.height_cmm, b.height_cmm);
+    EXPECT_EQ(a.mean_height_mm, b.mean_height_mm);
   }
+  // The bracket's poses stand 5 to 30 mm tall: the heights came along.
+  EXPECT_GT(index.poses.front().mean_height_mm, 2.0);
   EXPECT_EQ(back->pairs.size(), index.pairs.size());
   EXPECT_EQ(DeserializeModelIndex(bytes.substr(0, bytes.size() / 2)).status().code(),
             core::StatusCode::kDataLoss);
@@ -141,7 +145,7 @@ TEST(PoseIndexTest, SerializedIndexIsLittleEndian) {
   index.model_id = "m_x";
   index.source_sha256 = "ab";
   index.pairs.push_back({1, 258, 0.5, 0.25, true});
-  const std::string expected = "PDBX"s + "\x01\0\0\0"s +             // format version 1
+  const std::string expected = "PDBX"s + "\x02\0\0\0"s +             // format version 2
                                "\x03\0\0\0m_x"s + "\x02\0\0\0ab"s +  // the model id and the digest
                                "\0\0\0\0"s +                         // no poses
                                "\x01\0\0\0"s +  // one pair: 1, 258, 0.5, 0.25, distinguishable

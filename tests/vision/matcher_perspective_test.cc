@@ -1,0 +1,313 @@
+// Matching through a real cell camera: a 1280 x 960 pinhole 500 mm above the table, tilted and
+// with barrel distortion, frames drawn by the independent rasteriser of
+// tests/support/cell_frames.h (Lambert shading, blur, noise, an exposure change against the
+// registered empty table), templates from posedb's own renders. And the projection the matcher
+// verifies with (vision/projection.h) against a box's closed-form silhouette.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/png.h"
+#include "tests/support/cell_frames.h"
+#include "tests/support/shapes.h"
+#include "tests/vision/synthetic.h"
+#include "vision/camera.h"
+#include "vision/matcher.h"
+#include "vision/projection.h"
+
+namespace posedb::vision {
+namespace {
+
+using Eigen::Vector2d;
+using Eigen::Vector3d;
+
+constexpr double kDeg = M_PI / 180;
+
+// A box template by hand: sx x sy mm at s px/mm, every pixel `height_mm` tall, the rest origin
+// at its centre.
+PoseTemplate BoxTemplate(double sx, double sy, double height_mm, double s) {
+  PoseTemplate t;
+  t.px_per_mm = s;
+  t.mask_width = static_cast<int>(std::lround(sx * s)) + 4;
+  t.mask_height = static_cast<int>(std::lround(sy * s)) + 4;
+  t.origin_px = {t.mask_width / 2.0, t.mask_height / 2.0};
+  t.mask.assign(static_cast<size_t>(t.mask_width) * t.mask_height, 0);
+  t.height_cmm.assign(t.mask.size(), 0);
+  for (int j = 2; j < t.mask_height - 2; ++j) {
+    for (int i = 2; i < t.mask_width - 2; ++i) {
+      t.mask[static_cast<size_t>(j) * t.mask_width + i] = 1;
+      t.height_cmm[static_cast<size_t>(j) * t.mask_width + i] =
+          static_cast<std::uint16_t>(std::lround(height_mm * 100));
+    }
+  }
+  t.top_height_mm = height_mm;
+  t.mean_height_mm = MeanHeightMm(t);
+  return t;
+}
+
+// The box's silhouette from centre C in closed form: the convex hull of its eight corners,
+// each carried along its ray to the table, rasterised by pixel centres.
+std::vector<std::uint8_t> ClosedFormBox(double sx, double sy, double height_mm,
+                                        const TablePose& pose, const Vector3d& C,
+                                        const RegionGeometry& region) {
+  std::vector<cv::Point2f> corners;
+  const Eigen::Rotation2Dd R(pose.theta);
+  for (double z : {0.0, height_mm}) {
+    for (const Vector2d& c : {Vector2d(-sx / 2, -sy / 2), Vector2d(sx / 2, -sy / 2),
+                              Vector2d(sx / 2, sy / 2), Vector2d(-sx / 2, sy / 2)}) {
+      const Vector2d X = pose.origin_T + R * c;
+      const Vector2d q = C.head<2>() + (X - C.head<2>()) * C.z() / (C.z() - z);
+      const Vector2d p = region.A.inverse() * (q - region.b);
+      corners.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
+    }
+  }
+  std::vector<cv::Point2f> hull;
+  cv::convexHull(corners, hull);
+  std::vector<std::uint8_t> mask(static_cast<size_t>(region.width) * region.height, 0);
+  for (int j = 0; j < region.height; ++j) {
+    for (int i = 0; i < region.width; ++i) {
+      if (cv::pointPolygonTest(hull, cv::Point2f(i + 0.5f, j + 0.5f), false) >= 0) {
+        mask[static_cast<size_t>(j) * region.width + i] = 1;
+      }
+    }
+  }
+  return mask;
+}
+
+TEST(ProjectionTest, ATallBoxCastsItsClosedFormSilhouette) {
+  const PoseTemplate t = BoxTemplate(30, 20, 40, 8);
+  RegionGeometry region;
+  region.A << 0.2, 0, 0, -0.2;  // 0.2 mm cells, y up
+  region.b = {100, 80};
+  region.width = 450;
+  region.height = 450;
+  const TablePose pose{{145, 35}, 25 * kDeg};
+  const Vector3d C(-60, 10, 500);  // far to one side: the walls show
+  ProjectedSilhouette projected;
+  ProjectSilhouette(t, pose, &C, region, &projected);
+  const std::vector<std::uint8_t> exact = ClosedFormBox(30, 20, 40, pose, C, region);
+  int both = 0, either = 0, exact_px = 0, predicted_px = 0;
+  for (size_t i = 0; i < exact.size(); ++i) {
+    both += exact[i] && projected.mask[i];
+    either += exact[i] || projected.mask[i];
+    exact_px += exact[i];
+    predicted_px += projected.mask[i];
+  }
+  ASSERT_GT(exact_px, 20'000);  // the box with its walls, over 30 x 20 mm
+  EXPECT_EQ(projected.outside_px, 0);
+  // The prediction marks a pixel when a point of the part falls anywhere in it, the closed
+  // form when its centre is covered: they differ in a band of under one pixel along the
+  // outline (its perimeter is about 700 px here).
+  const double perimeter_px = 2 * std::sqrt(M_PI * exact_px);
+  EXPECT_LT(either - both, 1.0 * perimeter_px);
+  EXPECT_GT(predicted_px, exact_px);
+  EXPECT_LT(predicted_px - exact_px, 0.75 * perimeter_px);
+  // No holes: every pixel of the exact silhouette eroded by one pixel is predicted.
+  int holes = 0;
+  for (int j = 1; j + 1 < region.height; ++j) {
+    for (int i = 1; i + 1 < region.width; ++i) {
+      bool interior = true;
+      for (int dj = -1; dj <= 1; ++dj) {
+        for (int di = -1; di <= 1; ++di) {
+          interior = interior && exact[static_cast<size_t>(j + dj) * region.width + i + di];
+        }
+      }
+      holes += interior && !projected.mask[static_cast<size_t>(j) * region.width + i];
+    }
+  }
+  EXPECT_EQ(holes, 0);
+  // Straight above the box only its top shows, magnified by 500 / 460 about the nadir.
+  const Vector3d above(145, 35, 500);
+  ProjectSilhouette(t, pose, &above, region, &projected);
+  int top_px = 0;
+  for (std::uint8_t m : projected.mask) top_px += m;
+  const double expected = 30 * 20 * std::pow(500.0 / 460, 2) / (0.2 * 0.2);
+  EXPECT_NEAR(top_px, expected, 0.75 * 2 * (30 + 20) * 500.0 / 460 / 0.2);
+}
+
+// The identity the projection relies on: the camera sees a point at height z at the pixel of
+// the table point on the same ray from its centre, lens distortion included.
+TEST(ProjectionTest, ACameraSeesAPointWhereItsRayMeetsTheTable) {
+  testing::CellCamera cell;
+  cell.intrinsics = {2500, 2500, 639.5, 479.5};
+  cell.distortion = {-0.2, 0.05, 0, 0};
+  cell.X_CT = testing::CameraOverTable(500, 10, 30);
+  const auto camera = CameraModel::Create(testing::PerspectiveCalibration(cell));
+  ASSERT_TRUE(camera.ok()) << camera.status();
+  const Vector3d C = *camera->CameraCentre_T();
+  for (const Vector3d& X : {Vector3d(40, -30, 0), Vector3d(-70, 50, 25), Vector3d(90, 60, 60)}) {
+    const Vector2d q = C.head<2>() + (X.head<2>() - C.head<2>()) * C.z() / (C.z() - X.z());
+    EXPECT_LT((camera->PixelOfPoint(X) - camera->PixelOfTable(q)).norm(), 1e-6) << X.transpose();
+  }
+}
+
+class PerspectiveMatchTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    bracket_ = new testing::RenderedPart(testing::RenderMesh(testing::LBracket(50, 30, 5, 20)));
+    tall_ = new testing::RenderedPart(testing::RenderMesh(testing::Box(18, 14, 45)));
+    roller_ = new testing::RenderedPart(testing::RenderMesh(testing::Cylinder(8, 40, 96)));
+  }
+  static void TearDownTestSuite() {
+    delete bracket_;
+    delete tall_;
+    delete roller_;
+  }
+
+  struct Truth {
+    const testing::RenderedPart* part;
+    int pose;
+    double x, y, theta;
+  };
+
+  static Eigen::Isometry3d X_TM(const Truth& truth) {
+    const auto& pose = truth.part->analysis.poses.poses[static_cast<size_t>(truth.pose)];
+    return Eigen::Translation3d(truth.x, truth.y, 0) *
+           Eigen::AngleAxisd(truth.theta, Vector3d::UnitZ()) * pose.X_RM;
+  }
+
+  // The frame and empty table of a camera 500 mm up (0.2 mm per pixel), tilted `tilt_deg`,
+  // with barrel distortion k1, and the match of the frame.
+  MatchResult Match(const std::vector<Truth>& truths, double tilt_deg, double k1) {
+    testing::CellCamera cell;
+    cell.intrinsics = {2500, 2500, 639.5, 479.5};
+    cell.distortion = {k1, 0, 0, 0};
+    cell.X_CT = testing::CameraOverTable(500, tilt_deg, 30);
+    auto camera = CameraModel::Create(testing::PerspectiveCalibration(cell));
+    EXPECT_TRUE(camera.ok()) << camera.status();
+    testing::CellScene scene;
+    scene.gradient_per_mm = {0.0008, -0.0005};
+    testing::CellImaging imaging;
+    imaging.noise_sigma = 1.5;
+    const testing::CellFrame empty = testing::RenderCellFrame(cell, scene, imaging);
+    for (const Truth& truth : truths) {
+      scene.parts.push_back({&truth.part->analysis.loaded.mesh, X_TM(truth), 0.3});
+    }
+    imaging.gain = 1.04;
+    imaging.seed = 2;
+    const testing::CellFrame frame = testing::RenderCellFrame(cell, scene, imaging);
+    IndexSnapshot snapshot;
+    snapshot.models["m_bracket"] =
+        std::make_shared<ModelIndex>(testing::IndexOf(*bracket_, "m_bracket"));
+    snapshot.models["m_tall"] = std::make_shared<ModelIndex>(testing::IndexOf(*tall_, "m_tall"));
+    snapshot.models["m_roller"] =
+        std::make_shared<ModelIndex>(testing::IndexOf(*roller_, "m_roller"));
+    MatchOptions options;
+    options.background = GrayView(empty.image);
+    auto result = MatchFrame(snapshot, *camera, GrayView(frame.image), options);
+    if (!result.ok()) return MatchResult{};
+    for (const UnmatchedBlob& u : result->unmatched) {
+      std::printf("unmatched at (%d, %d) %d x %d px: %s, best score %.3f\n", u.bbox_px[0],
+                  u.bbox_px[1], u.bbox_px[2], u.bbox_px[3], u.reason.c_str(), u.best_score);
+    }
+    std::printf("matched %zu parts in %.1f ms (segment %.1f, measure %.1f, classify %.1f)\n",
+                result->parts.size(), result->timing.total_ms, result->timing.segment_ms,
+                result->timing.measure_ms, result->timing.classify_ms);
+    if (const char* dump = std::getenv("POSEDB_DUMP_FRAME")) {
+      std::ofstream(dump) << *core::EncodePng(frame.image);
+    }
+    return *result;
+  }
+
+  // The COM error (mm, in the table plane) of the reported part nearest the truth, and
+  // whether it is the right model and pose (or declared ambiguous with it).
+  static void Expect(const MatchResult& result, const Truth& truth, const char* model,
+                     double max_com_mm) {
+    const auto& pose = truth.part->analysis.poses.poses[static_cast<size_t>(truth.pose)];
+    const Vector3d com = X_TM(truth) * truth.part->analysis.mass.center_of_mass_mm;
+    const PartMatch* nearest = nullptr;
+    double error = 1e9;
+    for (const PartMatch& p : result.parts) {
+      const Eigen::Affine3d T(p.T_world);
+      const double e = (T * truth.part->analysis.mass.center_of_mass_mm - com).head<2>().norm();
+      if (e < error) {
+        error = e;
+        nearest = &p;
+      }
+    }
+    ASSERT_NE(nearest, nullptr) << "nothing found near " << com.transpose();
+    SCOPED_TRACE(std::string(model) + " pose " + std::to_string(pose.index));
+    EXPECT_EQ(nearest->model_id, model);
+    const bool right =
+        nearest->pose_index == pose.index ||
+        std::count(nearest->ambiguous_with.begin(), nearest->ambiguous_with.end(), pose.index) > 0;
+    EXPECT_TRUE(right) << "answered pose " << nearest->pose_index;
+    EXPECT_LT(error, max_com_mm) << "score " << nearest->score << " scale " << nearest->scale;
+    std::printf("%s pose %d at (%.0f, %.0f): COM error %.3f mm, score %.3f, scale %.3f\n", model,
+                pose.index, truth.x, truth.y, error, nearest->score, nearest->scale);
+  }
+
+  static int PoseTallerThan(const testing::RenderedPart& part, double mm) {
+    for (size_t i = 0; i < part.pose_renders.size(); ++i) {
+      if (part.pose_renders[i].top_height_mm > mm) return static_cast<int>(i);
+    }
+    return 0;
+  }
+
+  static int LowestPose(const testing::RenderedPart& part) {
+    int lowest = 0;
+    for (size_t i = 0; i < part.pose_renders.size(); ++i) {
+      if (part.pose_renders[i].top_height_mm <
+          part.pose_renders[static_cast<size_t>(lowest)].top_height_mm) {
+        lowest = static_cast<int>(i);
+      }
+    }
+    return lowest;
+  }
+
+  static int HighestPose(const testing::RenderedPart& part) {
+    int highest = 0;
+    for (size_t i = 0; i < part.pose_renders.size(); ++i) {
+      if (part.pose_renders[i].top_height_mm >
+          part.pose_renders[static_cast<size_t>(highest)].top_height_mm) {
+        highest = static_cast<int>(i);
+      }
+    }
+    return highest;
+  }
+
+  static testing::RenderedPart* bracket_;
+  static testing::RenderedPart* tall_;
+  static testing::RenderedPart* roller_;
+};
+
+testing::RenderedPart* PerspectiveMatchTest::bracket_ = nullptr;
+testing::RenderedPart* PerspectiveMatchTest::tall_ = nullptr;
+testing::RenderedPart* PerspectiveMatchTest::roller_ = nullptr;
+
+// A flat bracket and a 45 mm tall block standing upright, both far off the optical axis where
+// the block's side walls show: each found with its model and pose, its COM within 0.3 mm.
+TEST_F(PerspectiveMatchTest, TallAndFlatPartsOffAxisAreLocated) {
+  const int flat = LowestPose(*bracket_);
+  const int upright = PoseTallerThan(*tall_, 40);
+  const std::vector<Truth> truths = {{bracket_, flat, -60, 40, 20 * kDeg},
+                                     {tall_, upright, 70, -45, 35 * kDeg}};
+  const MatchResult result = Match(truths, 2.5, -0.15);
+  EXPECT_EQ(result.parts.size(), 2u);
+  Expect(result, truths[0], "m_bracket", 0.3);
+  Expect(result, truths[1], "m_tall", 0.3);
+}
+
+// A camera tilted 10 degrees with strong barrel distortion (k1 -0.25): the bracket standing on
+// its long edge (its tallest pose), the block on its side, and a 16 mm roller on its side whose
+// shading darkens towards its outline, near the frame's corners.
+TEST_F(PerspectiveMatchTest, StrongTiltAndDistortionNearTheCorners) {
+  const std::vector<Truth> truths = {{bracket_, HighestPose(*bracket_), 75, 55, -50 * kDeg},
+                                     {tall_, LowestPose(*tall_), -85, -50, 10 * kDeg},
+                                     {roller_, LowestPose(*roller_), -80, 55, 70 * kDeg}};
+  const MatchResult result = Match(truths, 10, -0.25);
+  EXPECT_EQ(result.parts.size(), 3u);
+  Expect(result, truths[0], "m_bracket", 0.3);
+  Expect(result, truths[1], "m_tall", 0.3);
+  Expect(result, truths[2], "m_roller", 0.3);
+}
+
+}  // namespace
+}  // namespace posedb::vision

@@ -1,0 +1,52 @@
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "vision/pose_index.h"
+
+// The silhouette a part casts in a real camera (docs/ALGORITHMS.md section 7, "Verification
+// through the projection"): a pose template placed on the table, each of its pixels a column
+// from the table up to the top surface's height there, seen from the camera's centre of
+// projection C. Everything happens on the table plane: a point X at height z is seen at the
+// same pixel as the table point where the ray from C through X meets the table,
+// C + (X - C) Cz / (Cz - z), whatever the lens and its distortion do to that ray afterwards; so
+// the prediction holds for every camera mapping whose centre is known.
+namespace posedb::vision {
+
+// A region of the frame as the matcher measures it: its continuous pixel p (top-left corner
+// (0, 0)) shows table point A p + b (mm); width x height pixels.
+struct RegionGeometry {
+  Eigen::Matrix2d A = Eigen::Matrix2d::Identity();
+  Eigen::Vector2d b = Eigen::Vector2d::Zero();
+  int width = 0;
+  int height = 0;
+};
+
+// A pose placed on the table: its rest frame's origin at origin_T, turned by theta (rad) about
+// the table normal.
+struct TablePose {
+  Eigen::Vector2d origin_T = Eigen::Vector2d::Zero();
+  double theta = 0;
+};
+
+struct ProjectedSilhouette {
+  std::vector<std::uint8_t> mask;  // region-sized, row-major: 1 where the part is seen
+  double outside_px = 0;           // area (region pixels) the part covers beyond the region
+  int samples = 0;                 // template columns drawn (for the benchmarks)
+};
+
+// Predicts which region pixels see the part: the tops of its columns and, where a column
+// stands above its neighbour (or the silhouette's edge), the wall between them, drawn as
+// points no more than 0.7 region pixels apart, so the prediction has no holes. A pixel counts
+// when any point falls in it: the outline is biased outwards by under half a pixel, evenly.
+// The template is sampled every few pixels when it is finer than the region. Without heights
+// in `t` the columns have no height (the footprint). `centre_T` must lie above the part's top;
+// none gives the orthographic view. `out` is reused. Thread-safe.
+void ProjectSilhouette(const PoseTemplate& t, const TablePose& pose,
+                       const Eigen::Vector3d* centre_T, const RegionGeometry& region,
+                       ProjectedSilhouette* out);
+
+}  // namespace posedb::vision
