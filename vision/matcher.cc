@@ -237,7 +237,7 @@ class Scorer {
   // factor > 1: at 1/factor resolution, the coverage averaged over factor x factor blocks (a
   // coarse pass that ranks every candidate cheaply).
   Scorer(const TablePart& part, const std::optional<Eigen::Vector3d>& centre_T, int factor = 1)
-      : part_(part), centre_T_(centre_T) {
+      : part_(part), full_det_(part.A.determinant()), centre_T_(centre_T) {
     if (factor > 1) Coarsen(factor);
     region_.A = part_.A;
     region_.b = part_.b;
@@ -371,37 +371,44 @@ class Scorer {
       uni += std::max(c, m);
       inside += m;
     }
-    h->difference_px2 = diff + projection_.outside_px;
-    const double union_px2 = uni + projection_.outside_px;
+    // In the part's own pixels whatever this scorer's resolution, so passes compare.
+    const double cell_px2 = std::abs(part_.A.determinant() / full_det_);
+    h->difference_px2 = (diff + projection_.outside_px) * cell_px2;
+    const double union_px2 = (uni + projection_.outside_px) * cell_px2;
     h->iou = union_px2 > 0 ? std::clamp(1.0 - h->difference_px2 / union_px2, 0.0, 1.0) : 0.0;
-    const double predicted = inside + projection_.outside_px;
-    const double measured = part_.area_mm2 / std::abs(part_.A.determinant());
+    const double predicted = (inside + projection_.outside_px) * cell_px2;
+    const double measured = part_.area_mm2 / std::abs(full_det_);
     h->scale = predicted > 0 ? std::sqrt(measured / predicted) : 1.0;
   }
 
   TablePart part_;
+  double full_det_;  // of the part's own region pixels (mm^2 each)
   Coverage coarse_;
   std::optional<Eigen::Vector3d> centre_T_;
   RegionGeometry region_;
   ProjectedSilhouette projection_;
 };
 
-// The coarse pass's factor: about 40 cells across the part.
-int CoarseFactor(const Coverage& coverage) {
+// Resolutions of the passes through the camera: the part about `cells` cells across.
+int FactorFor(const Coverage& coverage, double cells) {
   const double across = std::sqrt(std::max(1.0, coverage.moments.area));
-  return std::clamp(static_cast<int>(across / 40), 1, 8);
+  return std::clamp(static_cast<int>(across / cells), 1, 16);
 }
+constexpr double kGlanceCells = 20;  // every pose and angle, placed by its centroid
+constexpr double kCoarseCells = 40;  // the best kPolished of those, refined
+constexpr double kFineCells = 60;    // the best kScoredProjected of those, refined and scored
+constexpr int kScoredProjected = 3;
+constexpr size_t kPolished = 6;
 
 // Through the camera: every candidate pose at its moment angles and, where it shows its walls,
-// at angles 22.5 degrees apart over its symmetry period, glanced at on a coarse grid; the best
-// kAnglesKept angles of each pose refined there. Best first.
+// at angles 22.5 degrees apart over its symmetry period, glanced at on a coarse grid; the
+// best kPolished of all those refined on a finer one. Best first.
 std::vector<Hypothesis> CoarseCandidates(const TablePart& part,
                                          const std::optional<Eigen::Vector3d>& centre_T,
                                          const std::vector<Hypothesis>& poses,
                                          const Coverage& coverage) {
   constexpr int kScanAnglesPerTurn = 16;
-  constexpr size_t kAnglesKept = 2;
-  Scorer coarse(part, centre_T, CoarseFactor(coverage));
+  Scorer glance(part, centre_T, FactorFor(coverage, kGlanceCells));
   std::vector<Hypothesis> out;
   for (const Hypothesis& pose : poses) {
     const PoseTemplate& t = *pose.pose;
@@ -414,7 +421,7 @@ std::vector<Hypothesis> CoarseCandidates(const TablePart& part,
     }
     // The walls break the top view's symmetry down to the part's own (a standing L bracket's
     // rectangle from above is two placements): scan over the part's period.
-    if (coarse.ShowsWalls(t) && t.symmetry_order != 0) {
+    if (glance.ShowsWalls(t) && t.symmetry_order != 0) {
       const double period = 2 * kPi / std::max(1, t.symmetry_order);
       const int angles = kScanAnglesPerTurn / std::max(1, t.symmetry_order);
       for (int j = 0; j < std::max(angles, 4); ++j) {
@@ -423,18 +430,19 @@ std::vector<Hypothesis> CoarseCandidates(const TablePart& part,
         trials.push_back(h);
       }
     }
-    for (Hypothesis& h : trials) coarse.Glance(&h);
-    std::sort(trials.begin(), trials.end(), [](const Hypothesis& a, const Hypothesis& b) {
-      return a.difference_px2 < b.difference_px2;
-    });
-    for (size_t k = 0; k < std::min(trials.size(), kAnglesKept); ++k) {
-      coarse.Polish(&trials[k]);
-      out.push_back(trials[k]);
+    for (Hypothesis& h : trials) {
+      glance.Glance(&h);
+      out.push_back(h);
     }
   }
-  std::sort(out.begin(), out.end(), [](const Hypothesis& a, const Hypothesis& b) {
+  const auto by_difference = [](const Hypothesis& a, const Hypothesis& b) {
     return a.difference_px2 < b.difference_px2;
-  });
+  };
+  std::sort(out.begin(), out.end(), by_difference);
+  if (out.size() > kPolished) out.resize(kPolished);
+  Scorer coarse(part, centre_T, FactorFor(coverage, kCoarseCells));
+  for (Hypothesis& h : out) coarse.Polish(&h);
+  std::sort(out.begin(), out.end(), by_difference);
   return out;
 }
 
@@ -736,7 +744,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     }
     ToTable(coverage->moments, part.A, &part);
     result.timing.measure_ms += lap.Lap();
-    Scorer scorer(part, centre_T);
+    Scorer scorer(part, centre_T, centre_T ? FactorFor(*coverage, kFineCells) : 1);
 
     // Classify: invariants, then angles, then placement scores.
     std::vector<Hypothesis> poses;
@@ -777,7 +785,8 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
       return a.residual + a.invariant_distance < b.residual + b.invariant_distance;
     });
     const int stride = !scorer.projects() && coverage->width * coverage->height > 40'000 ? 2 : 1;
-    const size_t scored = std::min(hypotheses.size(), static_cast<size_t>(kScored));
+    const size_t scored = std::min(
+        hypotheses.size(), static_cast<size_t>(scorer.projects() ? kScoredProjected : kScored));
     if (scorer.projects()) {
       hypotheses = CoarseCandidates(part, centre_T, poses, *coverage);
       for (size_t k = 0; k < std::min(hypotheses.size(), scored); ++k) {
@@ -813,8 +822,16 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
       Hypothesis h;
       h.model = best.model;
       h.pose = t;
-      const auto angles = AngleHypotheses(part, *t, 3);
       Hypothesis chosen;
+      if (scorer.projects()) {
+        std::vector<Hypothesis> trials = CoarseCandidates(part, centre_T, {h}, *coverage);
+        if (!trials.empty()) {
+          scorer.Polish(&trials.front());
+          tied.push_back(trials.front());
+        }
+        continue;
+      }
+      const auto angles = AngleHypotheses(part, *t, 3);
       for (const auto& [residual, theta] : angles) {
         Hypothesis trial = h;
         trial.theta = theta;
