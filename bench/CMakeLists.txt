@@ -39,3 +39,13 @@ if(TARGET posedb_vision AND TARGET posedb_vision_synthetic)
   target_link_libraries(segment_benchmark PRIVATE posedb_vision_synthetic posedb::vision
                         benchmark::benchmark)
 endif()
+
+# Frame decoding (vision::DecodeFrame, RawFrame) of a synthetic 1280 x 960 and 640 x 480 cell
+# frame as OpenCV writes PNG (defaults, level 6, level 1) and JPEG q90, gray and colour: ms per
+# frame, one thread. Also writes the frames for bench/match_frames.sh.
+if(TARGET posedb_vision AND TARGET posedb_vision_synthetic)
+  add_executable(frame_decode_benchmark frame_decode_benchmark.cc)
+  target_link_libraries(frame_decode_benchmark PRIVATE posedb_vision_synthetic posedb::vision
+                        benchmark::benchmark opencv_imgcodecs opencv_imgproc opencv_core)
+  target_include_directories(frame_decode_benchmark PRIVATE ${OpenCV_INCLUDE_DIRS})
+endif()
