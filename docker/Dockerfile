@@ -7,7 +7,7 @@ RUN apt-get update \
       build-essential cmake ninja-build pkg-config ca-certificates \
       libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev libassimp-dev libcgal-dev \
       libgmp-dev libmpfr-dev libeigen3-dev libosmesa6-dev libopencv-dev libbullet-dev \
-      libpng-dev libjpeg-dev \
+      libpng-dev libjpeg-dev libdeflate-dev \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .
@@ -23,7 +23,7 @@ RUN apt-get update \
  && apt-get install -y --no-install-recommends \
       libcpp-httplib0.11 libsqlite3-0 libassimp5 libgmp10 libmpfr6 libosmesa6 \
       libopencv-core406 libopencv-imgproc406 libopencv-calib3d406 \
-      libbullet3.24 libpng16-16 libjpeg62-turbo curl \
+      libbullet3.24 libpng16-16 libdeflate0 libjpeg62-turbo curl \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --uid 10001 --home-dir /var/lib/posedb --shell /usr/sbin/nologin posedb \
  && mkdir -p /var/lib/posedb && chown posedb:posedb /var/lib/posedb
