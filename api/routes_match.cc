@@ -1,3 +1,8 @@
+#include <charconv>
+#include <cstddef>
+#include <string>
+#include <system_error>
+
 #include <nlohmann/json.hpp>
 #include "api/httplib_include.h"
 
@@ -37,6 +42,17 @@ std::vector<std::string> Values(const Request& req, const std::string& name) {
   return out;
 }
 
+// The body's Content-Length when it has one within `limit`, else 0: httplib hands the body over
+// in 4 KB pieces, and growing the string by doubling copies a 1280 x 960 frame about twice
+// over and faults in twice its pages.
+std::size_t DeclaredLength(const Request& req, std::size_t limit) {
+  const std::string value = req.get_header_value("Content-Length");
+  std::size_t length = 0;
+  const auto [end, error] = std::from_chars(value.data(), value.data() + value.size(), length);
+  if (error != std::errc() || end != value.data() + value.size() || length > limit) return 0;
+  return length;
+}
+
 core::Status HandleMatch(MatchService& match, const Request& req, Response& res,
                          const httplib::ContentReader& reader) {
   core::Stopwatch total;
@@ -48,6 +64,7 @@ core::Status HandleMatch(MatchService& match, const Request& req, Response& res,
   bool too_large = false;
   std::size_t dropped = 0;
   const std::size_t limit = match.options().max_frame_bytes;
+  body.reserve(DeclaredLength(req, limit));
   reader([&](const char* data, size_t size) {
     if (!too_large && body.size() + size > limit) {
       too_large = true;
