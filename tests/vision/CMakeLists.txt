@@ -5,6 +5,12 @@ target_link_libraries(posedb_vision_synthetic PUBLIC posedb::vision posedb::rend
                       posedb::test_support GTest::gtest PRIVATE ${OpenCV_LIBS})
 target_include_directories(posedb_vision_synthetic PRIVATE ${OpenCV_INCLUDE_DIRS})
 
+# Perspective cell scenes with ground truth for the matcher (cell_scenes.h): posedb's models,
+# frames from the independent cell-frame renderer; shared with bench/match_scene_benchmark.cc.
+add_library(posedb_vision_cell_scenes STATIC cell_scenes.cc)
+target_link_libraries(posedb_vision_cell_scenes PUBLIC posedb_vision_synthetic posedb::cell_frames
+                      posedb::vision GTest::gtest)
+
 # Matching on real OSMesa renders: calibration, segmentation, index, poses and positions; frame
 # decoding (its test encodes PNG and JPEG with libpng and libjpeg, and compares with imgcodecs).
 posedb_test(NAME vision_tests
@@ -45,3 +51,11 @@ posedb_test(NAME vision_capture_tests
   DEPS posedb::vision_capture posedb::vision posedb::test_support opencv_videoio opencv_imgcodecs
        opencv_imgproc opencv_core)
 target_include_directories(vision_capture_tests PRIVATE ${OpenCV_INCLUDE_DIRS})
+
+# Matching on perspective cell frames (1280 x 960, tilted, barrel distortion, shading and noise):
+# every isolated part found, the COM within the floor that holds today. Slow: each frame is a
+# supersampled render.
+posedb_test(NAME vision_scene_tests
+  SRCS match_scene_test.cc
+  DEPS posedb_vision_cell_scenes posedb::vision posedb::test_support
+  LABELS slow)
