@@ -39,3 +39,11 @@ if(TARGET posedb_vision AND TARGET posedb_vision_synthetic)
   target_link_libraries(segment_benchmark PRIVATE posedb_vision_synthetic posedb::vision
                         benchmark::benchmark)
 endif()
+
+# Matching on perspective cell frames (issue 15): 1280 x 960, 500 mm up, tilted 2.5 and 10
+# degrees, barrel distortion; found, pose, ADD-S, COM and angle errors, touching pairs, latency.
+if(TARGET posedb_vision_cell_scenes)
+  add_executable(match_scene_benchmark match_scene_benchmark.cc)
+  target_link_libraries(match_scene_benchmark PRIVATE posedb_vision_cell_scenes posedb::vision
+                        posedb::test_support)
+endif()

@@ -1,0 +1,350 @@
+// match_scene_benchmark: vision::MatchFrame on realistic perspective cell frames (issue 15,
+// "What must show"; bench/RESULTS.md, "Matching on perspective cell frames").
+//
+// Models are analysed, rendered and indexed by posedb as the server does (tests/vision/
+// synthetic.h); frames come from the independent renderer of tests/support/cell_frames.h: a
+// 1280 x 960 camera 500 mm above the table, fx = fy = 2500 px (0.2 mm/px on the table), tilted
+// 2.5 degrees with k1 = -0.15 and 10 degrees with k1 = -0.25; Lambert shading, an illumination
+// gradient, exposure, blur and noise; the empty table registered as the background. Each
+// isolated frame holds 1 to 8 parts in random stable poses, angles and positions whose apparent
+// footprints are at least 5 mm apart; each touching frame two parts whose footprints touch.
+//
+// usage: match_scene_benchmark [--frames N] [--touching N] [--seed S] [--write-failures DIR]
+//   --frames: isolated frames per camera (default 36, about 160 parts);
+//   --touching: touching frames per camera (default 20);
+//   --write-failures: the frames with a missed, wrong or imprecise part as PNG, with a note.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <fstream>
+#include <map>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "core/png.h"
+#include "tests/support/shapes.h"
+#include "tests/support/test_paths.h"
+#include "tests/vision/cell_scenes.h"
+#include "vision/matcher.h"
+
+namespace {
+
+using namespace posedb;  // NOLINT: a benchmark's main file
+using testing::CellSetup;
+using testing::PartOutcome;
+using testing::SceneModel;
+using testing::TruePart;
+
+// Tall: a pose whose hull rises above this (mm).
+constexpr double kTallMm = 20;
+// Issue 15's criteria.
+constexpr double kAddSMm = 1;
+constexpr double kConfidentComMm = 2;
+
+struct Options {
+  int frames = 36;
+  int touching = 20;
+  std::uint64_t seed = 1;
+  std::string failures_dir;
+};
+
+struct Group {
+  int parts = 0;
+  int found = 0;        // a reported part there
+  int right_model = 0;  // ... of the true model
+  int pose_right = 0;   // ... the true pose reported or offered
+  int distinct = 0;     // parts whose pose has no silhouette twin at the camera's resolution
+  int distinct_right = 0;
+  int ambiguous = 0;  // answers (of found parts) offering other poses or placements
+  int add_s_ok = 0;
+  std::vector<double> com_mm;  // of found parts in the right pose
+  std::vector<double> angle_deg;
+};
+
+struct Stats {
+  int frames = 0;
+  Group all;
+  std::map<std::string, Group> by_model;
+  Group flat, tall;
+  std::map<std::string, int> missed_reasons;  // per missed true part
+  std::map<std::string, int> unmatched;       // every unmatched blob's reason
+  std::vector<double> total_ms;
+  int touching_frames = 0;
+  int touching_parts = 0;
+  int touching_reported = 0;
+  int touching_ambiguous = 0;
+  int touching_wrong = 0;
+  std::map<std::string, int> touching_unmatched;
+};
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(std::ceil(q * v.size())) - 1);
+  return v[k];
+}
+
+double Max(const std::vector<double>& v) {
+  return v.empty() ? 0 : *std::max_element(v.begin(), v.end());
+}
+
+double Percent(int n, int d) { return d == 0 ? 0 : 100.0 * n / d; }
+
+void Add(Group& g, const PartOutcome& o, bool twin) {
+  ++g.parts;
+  g.distinct += !twin;
+  if (o.match == nullptr) return;
+  ++g.found;
+  g.right_model += o.right_model;
+  g.pose_right += o.pose_right;
+  g.distinct_right += !twin && o.pose_right && !o.ambiguous;
+  g.ambiguous += o.ambiguous;
+  g.add_s_ok += o.add_s_mm < kAddSMm;
+  if (!o.pose_right) return;
+  g.com_mm.push_back(o.com_error_mm);
+  g.angle_deg.push_back(o.angle_error_deg);
+}
+
+std::vector<SceneModel> Models() {
+  std::vector<SceneModel> models;
+  const auto add = [&](const char* name, testing::RenderedPart part) {
+    std::fprintf(stderr, "model %s\n", name);
+    models.push_back(testing::SceneModelOf(name, std::move(part)));
+  };
+  add("lbracket_50x30", testing::RenderMesh(testing::LBracket(50, 30, 5, 20)));
+  add("hexnut_24", testing::RenderMesh(testing::HexNut(24, 10, 12)));
+  add("box_30x20x10", testing::RenderMesh(testing::Box(30, 20, 10)));
+  add("openbeam_brace", testing::RenderMeshFile(testing::TestDataFile("lbracket.stl")));
+  add("corner_bracket",
+      testing::RenderMeshFile(testing::CorpusMesh("openbuilds-generated/corner_bracket.stl")));
+  add("raspberry_cover",
+      testing::RenderMeshFile(testing::CorpusMesh("prusa-i3-mk3s/raspberry_cover.stl")));
+  add("lbracket_40x25_flat", testing::RenderMesh(testing::LBracket(40, 25, 4, 6)));
+  add("x_end_idler", testing::RenderMeshFile(testing::CorpusMesh("prusa-i3-mk3s/x-end-idler.stl")));
+  add("m3x10_screw",
+      testing::RenderMeshFile(testing::CorpusMesh("debian-prusaslicer-shapes/M3x10_screw.stl")));
+  return models;
+}
+
+void PrintModels(const std::vector<SceneModel>& models) {
+  std::printf("| model | poses | twins at 0.3 mm | footprint radius (mm) | height (mm) |\n");
+  std::printf("| --- | ---: | ---: | ---: | ---: |\n");
+  for (const SceneModel& m : models) {
+    int twins = 0;
+    for (const auto& t : m.index.poses) twins += !m.index.TwinsOf(t.pose_index, 0.3).empty();
+    const auto [rlo, rhi] = std::minmax_element(m.radius_mm.begin(), m.radius_mm.end());
+    const auto [hlo, hhi] = std::minmax_element(m.height_mm.begin(), m.height_mm.end());
+    std::printf("| %s | %zu | %d | %.1f to %.1f | %.1f to %.1f |\n", m.name.c_str(),
+                m.index.poses.size(), twins, *rlo, *rhi, *hlo, *hhi);
+  }
+}
+
+void WritePng(const std::string& path, const vision::GrayImage& image) {
+  const auto png = core::EncodePng(image);
+  std::ofstream(path, std::ios::binary) << (png.ok() ? *png : std::string());
+}
+
+// One part's line for the failure notes.
+std::string Note(const std::vector<SceneModel>& models, const CellSetup& setup, const TruePart& t,
+                 const PartOutcome& o) {
+  const Eigen::Vector2d px = setup.model.PixelOfPoint(testing::ComOf(models[t.model], t.X_TM));
+  char line[512];
+  std::snprintf(line, sizeof line,
+                "%s pose %d at (%.1f, %.1f) mm, px (%.0f, %.0f), theta %.1f deg, height %.1f: %s "
+                "pose %d%s, com %.3f mm, angle %.3f deg, add-s %.3f mm%s\n",
+                models[t.model].name.c_str(), t.pose, t.x_mm, t.y_mm, px.x(), px.y(),
+                t.theta_rad * 180 / M_PI, models[t.model].height_mm[static_cast<size_t>(t.pose)],
+                o.match ? o.match->model_id.c_str() : "missed", o.match ? o.match->pose_index : -1,
+                o.ambiguous ? " (ambiguous)" : "", o.com_error_mm, o.angle_error_deg, o.add_s_mm,
+                o.match ? "" : (" [" + o.unmatched_reason + "]").c_str());
+  return line;
+}
+
+bool Failed(const PartOutcome& o) {
+  return !o.match || !o.pose_right || o.com_error_mm > 0.3 || o.angle_error_deg > 0.5;
+}
+
+void IsolatedFrames(const std::vector<SceneModel>& models, const vision::IndexSnapshot& snapshot,
+                    const CellSetup& setup, const std::string& name, const Options& options,
+                    Stats& stats) {
+  testing::SceneRandom random(options.seed * 1000 + static_cast<std::uint64_t>(setup.tilt_deg));
+  for (int f = 0; f < options.frames; ++f) {
+    const int count = 1 + static_cast<int>(random.Index(8));
+    const auto parts = testing::IsolatedParts(models, setup, {}, count, 5, random);
+    const testing::SceneLook look = testing::RandomLook(random);
+    const auto seed = static_cast<std::uint32_t>(random.Next());
+    const testing::CellFrame frame = testing::SceneFrame(models, setup, parts, look, seed);
+    const vision::GrayImage table = testing::EmptyTable(setup, look, seed + 1);
+    vision::MatchOptions match;
+    match.background = table;
+    if (f == 0) (void)vision::MatchFrame(snapshot, setup.model, frame.image, match);  // warm
+    const auto result = vision::MatchFrame(snapshot, setup.model, frame.image, match);
+    if (!result.ok()) {
+      std::fprintf(stderr, "frame %d: %s\n", f, result.status().ToString().c_str());
+      std::exit(1);
+    }
+    ++stats.frames;
+    stats.total_ms.push_back(result->timing.total_ms);
+    for (const auto& u : result->unmatched) ++stats.unmatched[u.reason];
+    const auto outcomes = testing::Evaluate(models, setup, parts, *result);
+    std::string notes;
+    for (size_t k = 0; k < parts.size(); ++k) {
+      const TruePart& t = parts[k];
+      const PartOutcome& o = outcomes[k];
+      const SceneModel& m = models[t.model];
+      const bool twin = !m.index.TwinsOf(t.pose, 0.3).empty();
+      Add(stats.all, o, twin);
+      Add(stats.by_model[m.name], o, twin);
+      Add(m.height_mm[static_cast<size_t>(t.pose)] > kTallMm ? stats.tall : stats.flat, o, twin);
+      if (!o.match) ++stats.missed_reasons[o.unmatched_reason];
+      if (Failed(o)) notes += Note(models, setup, t, o);
+    }
+    if (!notes.empty() && !options.failures_dir.empty()) {
+      const std::string base = options.failures_dir + "/" + name + "_" + std::to_string(f);
+      WritePng(base + ".png", frame.image);
+      std::ofstream(base + ".txt") << notes;
+    }
+    std::fprintf(stderr, "%s isolated frame %d/%d: %zu parts, %.1f ms\n%s", name.c_str(), f + 1,
+                 options.frames, parts.size(), result->timing.total_ms, notes.c_str());
+  }
+}
+
+void TouchingFrames(const std::vector<SceneModel>& models, const vision::IndexSnapshot& snapshot,
+                    const CellSetup& setup, const std::string& name, const Options& options,
+                    Stats& stats) {
+  testing::SceneRandom random(options.seed * 2000 + static_cast<std::uint64_t>(setup.tilt_deg));
+  for (int f = 0; f < options.touching; ++f) {
+    const auto parts = testing::TouchingPair(models, setup, {}, random);
+    const testing::SceneLook look = testing::RandomLook(random);
+    const auto seed = static_cast<std::uint32_t>(random.Next());
+    const testing::CellFrame frame = testing::SceneFrame(models, setup, parts, look, seed);
+    const vision::GrayImage table = testing::EmptyTable(setup, look, seed + 1);
+    vision::MatchOptions match;
+    match.background = table;
+    const auto result = vision::MatchFrame(snapshot, setup.model, frame.image, match);
+    if (!result.ok()) {
+      std::fprintf(stderr, "touching frame %d: %s\n", f, result.status().ToString().c_str());
+      std::exit(1);
+    }
+    ++stats.touching_frames;
+    stats.touching_parts += static_cast<int>(parts.size());
+    stats.touching_reported += static_cast<int>(result->parts.size());
+    for (const auto& p : result->parts) stats.touching_ambiguous += p.ambiguous;
+    for (const auto& u : result->unmatched) ++stats.touching_unmatched[u.reason];
+    const int wrong = testing::ConfidentWrong(models, parts, *result, kConfidentComMm);
+    stats.touching_wrong += wrong;
+    if (wrong > 0 && !options.failures_dir.empty()) {
+      WritePng(options.failures_dir + "/" + name + "_touching_" + std::to_string(f) + ".png",
+               frame.image);
+    }
+    std::fprintf(stderr, "%s touching frame %d/%d: %zu reported, %d confidently wrong\n",
+                 name.c_str(), f + 1, options.touching, result->parts.size(), wrong);
+  }
+}
+
+std::string Histogram(const std::map<std::string, int>& h) {
+  std::string s;
+  for (const auto& [reason, n] : h) s += (s.empty() ? "" : ", ") + reason + " " + std::to_string(n);
+  return s.empty() ? "none" : s;
+}
+
+void PrintGroupRow(const std::string& name, const Group& g) {
+  std::printf(
+      "| %s | %d | %d | %d | %.1f %% | %.1f %% (%d) | %d | %.1f %% | %.3f / %.3f / %.3f | %.3f / "
+      "%.3f |\n",
+      name.c_str(), g.parts, g.found, g.right_model, Percent(g.pose_right, g.found),
+      Percent(g.distinct_right, g.distinct), g.distinct, g.ambiguous, Percent(g.add_s_ok, g.found),
+      Percentile(g.com_mm, 0.5), Percentile(g.com_mm, 0.95), Max(g.com_mm),
+      Percentile(g.angle_deg, 0.5), Percentile(g.angle_deg, 0.95));
+}
+
+void Report(const std::string& name, const Stats& s) {
+  std::printf("\n### %s\n\n", name.c_str());
+  std::printf(
+      "Isolated: %d frames, %d parts. Match time (MatchResult::timing.total_ms) p50 %.1f ms, p99 "
+      "%.1f ms.\n\n",
+      s.frames, s.all.parts, Percentile(s.total_ms, 0.5), Percentile(s.total_ms, 0.99));
+  std::printf(
+      "| parts | n | found | right model reported | pose right, reported or offered (of found) | "
+      "pose right and decided, "
+      "distinct silhouettes (n) | ambiguous answers | ADD-S < 1 mm (of found) | COM error "
+      "p50 / p95 / max (mm) | angle error p50 / p95 (deg) |\n");
+  std::printf("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n");
+  PrintGroupRow("all", s.all);
+  PrintGroupRow("flat (<= 20 mm)", s.flat);
+  PrintGroupRow("tall (> 20 mm)", s.tall);
+  for (const auto& [model, g] : s.by_model) PrintGroupRow(model, g);
+  std::printf("\nMissed parts by reason: %s. Unmatched blobs by reason: %s.\n",
+              Histogram(s.missed_reasons).c_str(), Histogram(s.unmatched).c_str());
+  std::printf(
+      "Touching: %d frames of 2 parts, %d reported parts (%d ambiguous), %d confidently wrong; "
+      "unmatched blobs: %s.\n",
+      s.touching_frames, s.touching_reported, s.touching_ambiguous, s.touching_wrong,
+      Histogram(s.touching_unmatched).c_str());
+  std::fflush(stdout);
+}
+
+std::string CpuModel() {
+  std::ifstream cpuinfo("/proc/cpuinfo");
+  for (std::string line; std::getline(cpuinfo, line);) {
+    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
+  }
+  return "unknown";
+}
+
+std::string Today() {
+  const std::time_t now = std::time(nullptr);
+  char date[32];
+  std::strftime(date, sizeof date, "%Y-%m-%d %H:%M", std::localtime(&now));
+  return date;
+}
+
+Options Parse(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string flag = argv[i];
+    if (flag == "--frames") o.frames = std::atoi(argv[i + 1]);
+    if (flag == "--touching") o.touching = std::atoi(argv[i + 1]);
+    if (flag == "--seed") o.seed = std::strtoull(argv[i + 1], nullptr, 10);
+    if (flag == "--write-failures") o.failures_dir = argv[i + 1];
+  }
+  return o;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Options options = Parse(argc, argv);
+  const auto start = std::chrono::steady_clock::now();
+  const std::vector<SceneModel> models = Models();
+  const vision::IndexSnapshot snapshot = testing::SnapshotOf(models);
+  std::printf("match_scene_benchmark --frames %d --touching %d --seed %llu\n", options.frames,
+              options.touching, static_cast<unsigned long long>(options.seed));
+  std::printf("machine: %s, nproc %u, %s\n\n", CpuModel().c_str(),
+              std::thread::hardware_concurrency(), Today().c_str());
+  PrintModels(models);
+  const struct {
+    const char* name;
+    double tilt_deg;
+    double k1;
+  } cameras[] = {{"tilt 2.5 deg, k1 -0.15", 2.5, -0.15}, {"tilt 10 deg, k1 -0.25", 10, -0.25}};
+  for (const auto& c : cameras) {
+    const CellSetup setup = testing::CellSetupOf(500, c.tilt_deg, c.k1);
+    const std::string tag = "tilt" + std::to_string(static_cast<int>(c.tilt_deg * 10));
+    Stats stats;
+    IsolatedFrames(models, snapshot, setup, tag, options, stats);
+    TouchingFrames(models, snapshot, setup, tag, options, stats);
+    const double mm_per_px = std::sqrt(std::abs(setup.model.Jacobian({640, 480}).determinant()));
+    char title[160];
+    std::snprintf(title, sizeof title, "1280 x 960, 500 mm up, %s (%.3f mm/px at the centre)",
+                  c.name, mm_per_px);
+    Report(title, stats);
+  }
+  std::printf("\nwall time %.0f s\n",
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  return 0;
+}
