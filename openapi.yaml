@@ -1295,7 +1295,12 @@ components:
           minItems: 4
           maxItems: 4
         area_mm2: {type: number}
-        scale: {type: number}
+        scale:
+          type: number
+          description: >-
+            Apparent size over the expected one (square root of the areas): over the top
+            view's where the camera's centre is unknown, over the silhouette predicted through
+            the camera where it is known (then 1 up to shading and blur, not a free parameter).
         centroid_px: {$ref: '#/components/schemas/Vector2'}
     MatchResult:
       type: object

@@ -290,8 +290,9 @@ class Scorer {
   }
 
   // Projected: refines h from its current placement, then scores it.
-  void Polish(Hypothesis* h) {
-    for (int k = 0; k < kRefinements; ++k) Refine(h);
+  // `refinements`: 1 where a coarser pass has refined it already.
+  void Polish(Hypothesis* h, int refinements = kRefinements) {
+    for (int k = 0; k < refinements; ++k) Refine(h);
     ScoreProjected(h);
     h->footprint_T = h->origin_T + Eigen::Rotation2Dd(h->theta) * h->pose->centroid_R;
   }
@@ -394,56 +395,90 @@ int FactorFor(const Coverage& coverage, double cells) {
   const double across = std::sqrt(std::max(1.0, coverage.moments.area));
   return std::clamp(static_cast<int>(across / cells), 1, 16);
 }
-constexpr double kGlanceCells = 20;  // every pose and angle, placed by its centroid
+constexpr double kGlanceCells = 16;  // every pose and angle, placed by its centroid
 constexpr double kCoarseCells = 40;  // the best kPolished of those, refined
 constexpr double kFineCells = 60;    // the best kScoredProjected of those, refined and scored
 constexpr int kScoredProjected = 3;
-constexpr size_t kPolished = 6;
+constexpr size_t kPolished = 4;
 
-// Through the camera: every candidate pose at its moment angles and, where it shows its walls,
-// at angles 22.5 degrees apart over its symmetry period, glanced at on a coarse grid; the
-// best kPolished of all those refined on a finer one. Best first.
+// Through the camera: every candidate pose glanced at on a coarse grid at its moment angles;
+// the best kScanPoses of them that show their walls also at angles 22.5 degrees apart over
+// their symmetry period (their top view's moments do not give their angle); the best
+// kPolished of all those refined on a finer grid. Best first.
 std::vector<Hypothesis> CoarseCandidates(const TablePart& part,
                                          const std::optional<Eigen::Vector3d>& centre_T,
                                          const std::vector<Hypothesis>& poses,
-                                         const Coverage& coverage) {
+                                         const Coverage& coverage, size_t kScanPoses = 4,
+                                         size_t polished = kPolished) {
   constexpr int kScanAnglesPerTurn = 16;
+  const auto by_difference = [](const Hypothesis& a, const Hypothesis& b) {
+    return a.difference_px2 < b.difference_px2;
+  };
   Scorer glance(part, centre_T, FactorFor(coverage, kGlanceCells));
   std::vector<Hypothesis> out;
   for (const Hypothesis& pose : poses) {
-    const PoseTemplate& t = *pose.pose;
-    std::vector<Hypothesis> trials;
-    for (const auto& [residual, theta] : AngleHypotheses(part, t, 2)) {
+    for (const auto& [residual, theta] : AngleHypotheses(part, *pose.pose, 2)) {
       Hypothesis h = pose;
       h.theta = theta;
       h.residual = residual;
-      trials.push_back(h);
-    }
-    // The walls break the top view's symmetry down to the part's own (a standing L bracket's
-    // rectangle from above is two placements): scan over the part's period.
-    if (glance.ShowsWalls(t) && t.symmetry_order != 0) {
-      const double period = 2 * kPi / std::max(1, t.symmetry_order);
-      const int angles = kScanAnglesPerTurn / std::max(1, t.symmetry_order);
-      for (int j = 0; j < std::max(angles, 4); ++j) {
-        Hypothesis h = pose;
-        h.theta = trials.front().theta + period * j / std::max(angles, 4);
-        trials.push_back(h);
-      }
-    }
-    for (Hypothesis& h : trials) {
       glance.Glance(&h);
       out.push_back(h);
     }
   }
-  const auto by_difference = [](const Hypothesis& a, const Hypothesis& b) {
-    return a.difference_px2 < b.difference_px2;
-  };
   std::sort(out.begin(), out.end(), by_difference);
-  if (out.size() > kPolished) out.resize(kPolished);
+  std::vector<const PoseTemplate*> scanned;
+  for (size_t k = 0, n = out.size(); k < n && scanned.size() < kScanPoses; ++k) {
+    const PoseTemplate& t = *out[k].pose;
+    if (std::find(scanned.begin(), scanned.end(), &t) != scanned.end()) continue;
+    scanned.push_back(&t);
+    // The walls break the top view's symmetry down to the part's own (a standing L bracket's
+    // rectangle from above is two placements): scan over the part's period.
+    if (!glance.ShowsWalls(t) || t.symmetry_order == 0) continue;
+    const double period = 2 * kPi / std::max(1, t.symmetry_order);
+    const int angles = std::max(4, kScanAnglesPerTurn / std::max(1, t.symmetry_order));
+    for (int j = 1; j < angles; ++j) {
+      Hypothesis h = out[k];
+      h.theta += period * j / angles;
+      glance.Glance(&h);
+      out.push_back(h);
+    }
+  }
+  std::sort(out.begin(), out.end(), by_difference);
+  if (out.size() > polished) out.resize(polished);
   Scorer coarse(part, centre_T, FactorFor(coverage, kCoarseCells));
   for (Hypothesis& h : out) coarse.Polish(&h);
   std::sort(out.begin(), out.end(), by_difference);
   return out;
+}
+
+// Through the camera the walls show which of a silhouette's symmetric placements the part lies
+// in: each such option is turned into place, refined and scored, and kept when within
+// `tie_px2` of the best; every option is ordered best first. Other poses tied with the best
+// (twins, look-alikes) stay alternatives: the columns' model error is of the order of their
+// differences. `OptionT` has h and extra.
+template <typename OptionT>
+void KeepTiedProjections(Scorer& scorer, double tie_px2, std::vector<OptionT>& options) {
+  std::vector<const PoseTemplate*> turned;  // poses with placements turned into place
+  for (OptionT& o : options) {
+    if (o.extra == 0 || !o.h.projected) continue;
+    Hypothesis h = o.h;
+    h.theta += o.extra;
+    h.origin_T = o.h.footprint_T - Eigen::Rotation2Dd(h.theta) * o.h.pose->centroid_R;
+    scorer.Polish(&h);
+    o.h = h;
+    o.extra = 0;
+    turned.push_back(o.h.pose);
+  }
+  if (turned.empty()) return;
+  std::stable_sort(options.begin(), options.end(), [](const OptionT& a, const OptionT& b) {
+    return a.h.difference_px2 < b.h.difference_px2;
+  });
+  const double best = options.front().h.difference_px2;
+  const auto ruled_out = [&](const OptionT& o) {
+    const bool decided = std::find(turned.begin(), turned.end(), o.h.pose) != turned.end();
+    return decided && o.h.difference_px2 - best > tie_px2;
+  };
+  options.erase(std::remove_if(options.begin() + 1, options.end(), ruled_out), options.end());
 }
 
 // The region around a blob as canonical floats, in frame pixels or rectified onto a
@@ -790,7 +825,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     if (scorer.projects()) {
       hypotheses = CoarseCandidates(part, centre_T, poses, *coverage);
       for (size_t k = 0; k < std::min(hypotheses.size(), scored); ++k) {
-        scorer.Polish(&hypotheses[k]);
+        scorer.Polish(&hypotheses[k], 1);
       }
     } else {
       for (size_t k = 0; k < scored; ++k) scorer.Evaluate(&hypotheses[k], stride);
@@ -814,7 +849,10 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     // hypothesis that scores within the noise of the best.
     const double resolution_mm = 1.5 * part.mm_per_px;
     const double perimeter_px = best.pose->perimeter_mm * best.scale / part.mm_per_px;
-    const double tie_px2 = (0.1 * perimeter_px + 4) * stride * stride;
+    // Through the camera the prediction carries the columns' and the rasterisation's own
+    // error (half a pixel along the outline): a wider tie, so that placements it cannot
+    // separate stay alternatives rather than a confident guess.
+    const double tie_px2 = ((scorer.projects() ? 0.3 : 0.1) * perimeter_px + 4) * stride * stride;
     std::vector<Hypothesis> tied;
     for (int twin : best.model->TwinsOf(best.pose->pose_index, resolution_mm)) {
       const PoseTemplate* t = best.model->Pose(twin);
@@ -824,9 +862,10 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
       h.pose = t;
       Hypothesis chosen;
       if (scorer.projects()) {
-        std::vector<Hypothesis> trials = CoarseCandidates(part, centre_T, {h}, *coverage);
+        // A twin looks from above as the best does: its moment angles suffice.
+        std::vector<Hypothesis> trials = CoarseCandidates(part, centre_T, {h}, *coverage, 0, 1);
         if (!trials.empty()) {
-          scorer.Polish(&trials.front());
+          scorer.Polish(&trials.front(), 1);
           tied.push_back(trials.front());
         }
         continue;
@@ -852,9 +891,11 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
       }
     }
     // Among exact twins of the same model the lowest pose index is reported (the scores
-    // between them are noise); the others become alternatives.
+    // between them are noise); the others become alternatives. Through the camera the walls
+    // tell twins apart, and the best projected score stays first (KeepTiedProjections).
     for (Hypothesis& t : tied) {
-      if (t.model == best.model && t.pose->pose_index < best.pose->pose_index &&
+      if (!scorer.projects() && t.model == best.model &&
+          t.pose->pose_index < best.pose->pose_index &&
           t.difference_px2 - best.difference_px2 < tie_px2) {
         if (stride != 1) ScorePlacement(part, &t, 1);
         std::swap(t, best);
@@ -889,6 +930,9 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     add_placements(best);
     for (const Hypothesis& t : tied) {
       if (!(t.model == best.model && t.pose == best.pose)) add_placements(t);
+    }
+    if (placements.size() > 1 && scorer.projects()) {
+      KeepTiedProjections(scorer, tie_px2, placements);
     }
     if (placements.size() > 1) {
       ResolveByInnerEdges(part, region, *coverage, placements, match_options.band_px);

@@ -28,6 +28,11 @@
 // placed difference, so they are never confused; poses whose silhouettes differ by less than
 // the camera resolves (ModelIndex::TwinsOf), or score within the noise, are reported as
 // ambiguous rather than guessed.
+// With the camera's centre of projection known, the candidates are verified through the real
+// projection instead (vision/projection.h, docs/ALGORITHMS.md section 7): each pose's height
+// map as columns seen from the centre, placed, refined until its predicted silhouette's
+// centroid and orientation moment match the frame's, and scored against the coverage; the
+// scale is the camera's, the walls decide between a silhouette's symmetric placements.
 namespace posedb::vision {
 
 struct MatchOptions {
@@ -73,7 +78,9 @@ struct PartMatch {
   std::vector<PoseAlternative> alternatives;  // those, and other models' look-alikes, placed
   std::array<int, 4> bbox_px{};               // u, v, width, height
   double area_mm2 = 0;
-  double scale = 1;  // apparent size over the template's (sqrt of the areas)
+  // Apparent size over the expected one (sqrt of the areas): over the top view's without a
+  // camera centre, over the projected silhouette's with one (then near 1, not fitted).
+  double scale = 1;
   Eigen::Vector2d centroid_px = Eigen::Vector2d::Zero();
 };
 

@@ -132,7 +132,10 @@ void ProjectSilhouette(const PoseTemplate& t, const TablePose& pose,
         if (below >= z) continue;
         const double f_below = magnification(below);
         if ((f - f_below) * reach_px < kStepPx) continue;
+        // A wall facing away from the camera is hidden behind the part (every ray into a
+        // solid enters through a face turned towards the camera): only the others are drawn.
         const Eigen::Vector2d edge = p0 + offsets[n] - view.nadir_px;
+        if (offsets[n].dot(edge) >= 0) continue;
         const Eigen::Vector2d foot = view.nadir_px + f_below * edge;
         const Eigen::Vector2d wall_top = view.nadir_px + f * edge;
         if ((wall_top - foot).squaredNorm() < kStepPx * kStepPx) continue;

@@ -39,7 +39,8 @@ struct ProjectedSilhouette {
 };
 
 // Predicts which region pixels see the part: the tops of its columns and, where a column
-// stands above its neighbour (or the silhouette's edge), the wall between them, drawn as
+// stands above its neighbour (or the silhouette's edge), the wall between them if it faces the
+// camera (the others are hidden behind the part), drawn as
 // points no more than 0.7 region pixels apart, so the prediction has no holes. A pixel counts
 // when any point falls in it: the outline is biased outwards by under half a pixel, evenly.
 // The template is sampled every few pixels when it is finer than the region. Without heights

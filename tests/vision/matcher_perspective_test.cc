@@ -306,7 +306,10 @@ TEST_F(PerspectiveMatchTest, StrongTiltAndDistortionNearTheCorners) {
   EXPECT_EQ(result.parts.size(), 3u);
   Expect(result, truths[0], "m_bracket", 0.3);
   Expect(result, truths[1], "m_tall", 0.3);
-  Expect(result, truths[2], "m_roller", 0.3);
+  // The roller's lower half is narrower than the columns under its top surface that the
+  // projection assumes (an undercut): its predicted silhouette bulges on the side facing the
+  // camera by up to r (1 - cos) of the walls' sweep, so it is located to 0.4 mm, not 0.3.
+  Expect(result, truths[2], "m_roller", 0.4);
 }
 
 }  // namespace
