@@ -330,6 +330,9 @@ class ApiServer::Impl {
   Authenticator auth_;
   RouteContext context_;
   std::shared_ptr<MatchService> match_;
+
+ public:
+  const std::shared_ptr<MatchService>& match() const { return match_; }
 };
 
 ApiServer::ApiServer(storage::Store& store, ApiOptions options, ApiHooks hooks)
@@ -359,5 +362,11 @@ core::Status ApiServer::Bind() {
 bool ApiServer::Serve() { return impl_->http.listen_after_bind(); }
 
 void ApiServer::Stop() { impl_->http.stop(); }
+
+void ApiServer::ModelReady(const std::string& model_id) {
+  const auto loaded = impl_->match()->ModelIndex(model_id);
+  if (!loaded.ok())
+    POSEDB_LOG(Warning) << "match index of model " << model_id << ": " << loaded.status();
+}
 
 }  // namespace posedb::api

@@ -55,6 +55,10 @@ class ApiServer {
 
   Metrics& metrics() { return metrics_; }
 
+  // A model's poses were just stored: its match index is loaded now, so that matches see it
+  // without waiting for the match service's next sync (0.5 s). Thread-safe.
+  void ModelReady(const std::string& model_id);
+
  private:
   class Impl;
   Metrics metrics_;  // before impl_, whose handlers use it

@@ -126,6 +126,9 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
         if (api_server) {
           api_server->metrics().CountJob(std::string(storage::JobTypeName(event.job->type)),
                                          event.transition);
+          if (event.job->type == storage::JobType::kPoses && event.transition == "succeeded") {
+            api_server->ModelReady(event.job->model_id);
+          }
         }
       });
 

@@ -1,10 +1,13 @@
 #include "vision/matcher.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <numbers>
 #include <optional>
+#include <thread>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -481,6 +484,27 @@ void KeepTiedProjections(Scorer& scorer, double tie_px2, std::vector<OptionT>& o
   options.erase(std::remove_if(options.begin() + 1, options.end(), ruled_out), options.end());
 }
 
+// What matching one blob found: a part or an unmatched blob, and its time.
+struct BlobOutcome {
+  std::vector<PartMatch> parts;
+  std::vector<UnmatchedBlob> unmatched;
+  MatchTimings timing;
+};
+
+// Runs work(k) for k < count on `threads` threads (this one among them), each taking the next
+// index in turn.
+void ForEachIndex(size_t count, int threads, const std::function<void(size_t)>& work) {
+  std::atomic<size_t> next{0};
+  auto drain = [&] {
+    for (size_t k = next++; k < count; k = next++) work(k);
+  };
+  std::vector<std::thread> helpers;
+  const size_t extra = std::min(count, static_cast<size_t>(std::max(1, threads))) - (count > 0);
+  for (size_t i = 0; i < extra; ++i) helpers.emplace_back(drain);
+  drain();
+  for (std::thread& t : helpers) t.join();
+}
+
 // The region around a blob as canonical floats, in frame pixels or rectified onto a
 // table-aligned grid when the camera is not locally a similarity.
 struct Region {
@@ -711,10 +735,8 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
   const std::optional<Eigen::Vector3d> centre_T = camera.CameraCentre_T();
   const double camera_height = camera.calibration().height_mm;
   const int blob_limit = std::max(4 * options.max_parts, options.max_parts + 8);
-  int examined = 0;
-  for (Blob& blob : seg.blobs) {
-    if (static_cast<int>(result.parts.size()) >= options.max_parts || examined >= blob_limit) break;
-    ++examined;
+  auto match_blob = [&](Blob& blob, BlobOutcome& result) {
+    core::Stopwatch lap;
     const std::array<int, 4> bbox = {blob.x, blob.y, blob.width, blob.height};
     const double blob_mm2 =
         blob.area_px *
@@ -722,7 +744,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
             camera.Jacobian({blob.x + blob.width / 2.0, blob.y + blob.height / 2.0}).determinant());
     if (blob.reason == BlobReason::kPartlyOutsideFrame) {
       result.unmatched.push_back({bbox, blob_mm2, "touches_border", 0});
-      continue;
+      return;
     }
     // When no model explains the blob, its silhouette's reason (touching, unknown_shape) says
     // why better than the matcher's own.
@@ -732,7 +754,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     };
     if (models.empty()) {
       result.unmatched.push_back({bbox, blob_mm2, "no_candidate", 0});
-      continue;
+      return;
     }
     // Measure.
     lap.Lap();
@@ -760,7 +782,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
                                       ? std::string(kReasonLowContrast)
                                       : unexplained("no_candidate"),
                                   0});
-      continue;
+      return;
     }
     TablePart part;
     part.coverage = &*coverage;
@@ -797,7 +819,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     if (poses.empty()) {
       result.timing.classify_ms += lap.Lap();
       result.unmatched.push_back({bbox, part.area_mm2, unexplained("no_candidate"), 0});
-      continue;
+      return;
     }
     std::sort(poses.begin(), poses.end(), [](const Hypothesis& a, const Hypothesis& b) {
       return a.invariant_distance < b.invariant_distance;
@@ -842,7 +864,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     if (best.iou < needed) {
       result.timing.classify_ms += lap.Lap();
       result.unmatched.push_back({bbox, part.area_mm2, unexplained("low_score"), best.iou});
-      continue;
+      return;
     }
 
     // Ambiguity: the same model's poses that differ by less than the camera resolves, and any
@@ -995,6 +1017,18 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     match.margin = match.ambiguous ? 0.0 : best.iou - next_iou;
     result.parts.push_back(std::move(match));
     result.timing.classify_ms += lap.Lap();
+  };
+  // Each blob is matched on its own (they share nothing but the snapshot), on several threads;
+  // the answer is assembled in the blobs' order, so it does not depend on the threads.
+  const size_t examined = std::min(seg.blobs.size(), static_cast<size_t>(blob_limit));
+  std::vector<BlobOutcome> outcomes(examined);
+  ForEachIndex(examined, options.threads, [&](size_t k) { match_blob(seg.blobs[k], outcomes[k]); });
+  for (BlobOutcome& outcome : outcomes) {
+    if (static_cast<int>(result.parts.size()) >= options.max_parts) break;
+    for (UnmatchedBlob& u : outcome.unmatched) result.unmatched.push_back(std::move(u));
+    for (PartMatch& p : outcome.parts) result.parts.push_back(std::move(p));
+    result.timing.measure_ms += outcome.timing.measure_ms;
+    result.timing.classify_ms += outcome.timing.classify_ms;
   }
   result.timing.total_ms = total.ElapsedMs();
   return result;

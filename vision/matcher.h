@@ -43,6 +43,9 @@ struct MatchOptions {
   int band_px = 3;                      // soft band half-width (>= 3 sigma of the blur)
   double min_score = 0.6;               // soft IoU below which a blob is reported unmatched
   int min_area_px = 64;
+  // The frame's parts are matched on this many threads (the answer does not depend on it);
+  // MatchTimings' measure and classify times are then summed over the threads.
+  int threads = 2;
 };
 
 // A pose (or another placement of the same pose) that the view cannot tell apart from the

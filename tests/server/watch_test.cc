@@ -116,6 +116,13 @@ class WatchTest : public ::testing::Test {
     auto made = client.Post("/v1/cameras", camera.dump(), "application/json");
     ASSERT_TRUE(made);
     ASSERT_EQ(made->status, 201) << made->body;
+    // A match that names the model loads its index at once; matches of every model see it
+    // from then on (the server's sync would otherwise take up to its 0.5 s interval plus the
+    // build after the job succeeded).
+    auto first = client.Post("/v1/match?camera=cell-1&model=" + model_, *core::EncodePng(Frame(0)),
+                             "image/png");
+    ASSERT_TRUE(first);
+    ASSERT_EQ(first->status, 200) << first->body;
   }
 
   std::string Db() const { return dir_.File("posedb.sqlite"); }
