@@ -401,8 +401,8 @@ int FactorFor(const Coverage& coverage, double cells) {
 constexpr double kGlanceCells = 16;  // every pose and angle, placed by its centroid
 constexpr double kCoarseCells = 40;  // the best kPolished of those, refined
 constexpr double kFineCells = 60;    // the best kScoredProjected of those, refined and scored
-constexpr int kScoredProjected = 3;
-constexpr size_t kPolished = 4;
+constexpr int kScoredProjected = 2;
+constexpr size_t kPolished = 3;
 
 // Through the camera: every candidate pose glanced at on a coarse grid at its moment angles;
 // the best kScanPoses of them that show their walls also at angles 22.5 degrees apart over
@@ -449,7 +449,7 @@ std::vector<Hypothesis> CoarseCandidates(const TablePart& part,
   std::sort(out.begin(), out.end(), by_difference);
   if (out.size() > polished) out.resize(polished);
   Scorer coarse(part, centre_T, FactorFor(coverage, kCoarseCells));
-  for (Hypothesis& h : out) coarse.Polish(&h);
+  for (Hypothesis& h : out) coarse.Polish(&h, 2);
   std::sort(out.begin(), out.end(), by_difference);
   return out;
 }
