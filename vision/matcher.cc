@@ -54,6 +54,12 @@ struct Hypothesis {
   // Projected: the silhouette's centroid from straight above (the footprint's), about which
   // its symmetric rotations turn it.
   Eigen::Vector2d footprint_T = Eigen::Vector2d::Zero();
+  // Projected: the angle and orientation-phase error of the last refinement (secant steps).
+  double previous_theta = 0;
+  double previous_error = std::numeric_limits<double>::quiet_NaN();
+  // The silhouette's orientation barely follows the angle (a tall part's walls dominate it):
+  // the angle is then searched on the score itself (Scorer::SearchAngle).
+  bool weak_angle = false;
 };
 
 double NormalizedPower(double area, int k) { return std::pow(area, 0.5 * (k + 2)); }
@@ -292,6 +298,34 @@ class Scorer {
     return sweep > 0.05 * std::sqrt(t.area_mm2);
   }
 
+  // Projected: where h's angle is weakly tied to its silhouette's orientation, turns it about
+  // the measured centroid by 8 degrees while the score improves, then by 4, 2 and 1 (at most
+  // 16 trials).
+  void SearchAngle(Hypothesis* h) {
+    if (!h->weak_angle || h->pose->silhouette_order == 0) return;
+    constexpr int kMaxTrials = 16;
+    double step_deg = 8;
+    for (int trials = 0; step_deg >= 1 && trials < kMaxTrials;) {
+      bool better = false;
+      for (const double sign : {1.0, -1.0}) {
+        Hypothesis trial = *h;
+        const Eigen::Rotation2Dd R(sign * step_deg * kPi / 180);
+        trial.origin_T = part_.centroid_T + R * (h->origin_T - part_.centroid_T);
+        trial.theta += sign * step_deg * kPi / 180;
+        Refine(&trial, /*turn_too=*/false);  // the position follows the turn
+        ScoreProjected(&trial);
+        ++trials;
+        if (trial.difference_px2 < h->difference_px2) {
+          *h = trial;
+          better = true;
+          break;
+        }
+      }
+      if (!better) step_deg /= 2;  // climb at this step while the score improves
+    }
+    h->footprint_T = h->origin_T + Eigen::Rotation2Dd(h->theta) * h->pose->centroid_R;
+  }
+
   // Projected: refines h from its current placement, then scores it.
   // `refinements`: 1 where a coarser pass has refined it already.
   void Polish(Hypothesis* h, int refinements = kRefinements) {
@@ -338,7 +372,7 @@ class Scorer {
 
   // One Gauss-Newton-like step: moves the placement by the difference of the centroids (over
   // the mean magnification) and turns it by the phase difference of the orientation moment.
-  void Refine(Hypothesis* h) {
+  void Refine(Hypothesis* h, bool turn_too = true) {
     const PoseTemplate& t = *h->pose;
     ProjectSilhouette(t, {h->origin_T, h->theta}, &*centre_T_, region_, &projection_);
     const int order = std::min(t.orientation_order, part_.max_order);
@@ -350,9 +384,21 @@ class Scorer {
     ToTable(predicted, part_.A, &mapped);
     const Eigen::Vector2d centroid_T = part_.A * predicted.centroid + part_.b;
     h->origin_T += (part_.centroid_T - centroid_T) / Magnification(t.mean_height_mm);
-    if (t.silhouette_order != 0 && order >= 1 && std::abs(mapped.c[order]) > 0 &&
+    if (turn_too && t.silhouette_order != 0 && order >= 1 && std::abs(mapped.c[order]) > 0 &&
         std::abs(part_.c[order]) > 0) {
-      const double turn = std::arg(part_.c[order] * std::conj(mapped.c[order])) / order;
+      // The phase error, and a secant step on it once there is a previous one: where the
+      // walls dominate the silhouette its orientation follows the part's angle only partly,
+      // and the plain step (the error itself) would creep.
+      const double error = std::arg(part_.c[order] * std::conj(mapped.c[order])) / order;
+      double turn = error;
+      if (std::isfinite(h->previous_error) && std::abs(h->previous_error - error) > 1e-9) {
+        const double slope = (h->previous_error - error) / (h->previous_theta - h->theta);
+        if (slope > 0.1 && slope < 1.5) turn = error / slope;
+        h->weak_angle = !(slope > 0.5);
+      }
+      turn = std::clamp(turn, -kPi / (2 * order), kPi / (2 * order));
+      h->previous_error = error;
+      h->previous_theta = h->theta;
       // Turn about the measured centroid, where the predicted one now lies.
       const Eigen::Vector2d pivot = part_.centroid_T;
       const Eigen::Rotation2Dd R(turn);
@@ -449,7 +495,10 @@ std::vector<Hypothesis> CoarseCandidates(const TablePart& part,
   std::sort(out.begin(), out.end(), by_difference);
   if (out.size() > polished) out.resize(polished);
   Scorer coarse(part, centre_T, FactorFor(coverage, kCoarseCells));
-  for (Hypothesis& h : out) coarse.Polish(&h, 2);
+  for (Hypothesis& h : out) {
+    coarse.Polish(&h, 2);
+    coarse.SearchAngle(&h);
+  }
   std::sort(out.begin(), out.end(), by_difference);
   return out;
 }
@@ -472,10 +521,10 @@ void KeepTiedProjections(Scorer& scorer, double tie_px2, std::vector<OptionT>& o
     o.extra = 0;
     turned.push_back(o.h.pose);
   }
-  if (turned.empty()) return;
   std::stable_sort(options.begin(), options.end(), [](const OptionT& a, const OptionT& b) {
     return a.h.difference_px2 < b.h.difference_px2;
   });
+  if (turned.empty()) return;
   const double best = options.front().h.difference_px2;
   const auto ruled_out = [&](const OptionT& o) {
     const bool decided = std::find(turned.begin(), turned.end(), o.h.pose) != turned.end();
@@ -948,7 +997,10 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
       if (ns <= 1 || ns == nh) return;
       for (int k = 1; k < ns / nh; ++k) placements.push_back({h, 2 * kPi * k / ns, 0});
     };
-    best.theta = ReducedAngle(best.theta, best.pose->silhouette_order);
+    // A projected placement keeps its angle: turning it by the silhouette's symmetry would
+    // move its walls (a standing bracket's leg to the other end); `placed` reduces the angle
+    // by the part's own symmetry only.
+    if (!best.projected) best.theta = ReducedAngle(best.theta, best.pose->silhouette_order);
     add_placements(best);
     for (const Hypothesis& t : tied) {
       if (!(t.model == best.model && t.pose == best.pose)) add_placements(t);

@@ -240,6 +240,12 @@ class PerspectiveMatchTest : public ::testing::Test {
         std::count(nearest->ambiguous_with.begin(), nearest->ambiguous_with.end(), pose.index) > 0;
     EXPECT_TRUE(right) << "answered pose " << nearest->pose_index;
     EXPECT_LT(error, max_com_mm) << "score " << nearest->score << " scale " << nearest->scale;
+    if (nearest->pose_index == pose.index && nearest->symmetry_order != 0) {
+      // The angle, modulo the part's own symmetry in this pose.
+      const double period = 360.0 / nearest->symmetry_order;
+      const double d = std::remainder(nearest->theta_deg - truth.theta / kDeg, period);
+      EXPECT_LT(std::abs(d), 1.0) << "theta " << nearest->theta_deg;
+    }
     std::printf("%s pose %d at (%.0f, %.0f): COM error %.3f mm, score %.3f, scale %.3f\n", model,
                 pose.index, truth.x, truth.y, error, nearest->score, nearest->scale);
   }
