@@ -302,7 +302,7 @@ class Scorer {
   // the measured centroid by 8 degrees while the score improves, then by 4, 2 and 1 (at most
   // 16 trials).
   void SearchAngle(Hypothesis* h) {
-    if (!h->weak_angle || h->pose->silhouette_order == 0) return;
+    if (!h->weak_angle || h->pose->silhouette_order == 0 || !ShowsWalls(*h->pose)) return;
     constexpr int kMaxTrials = 16;
     double step_deg = 8;
     for (int trials = 0; step_deg >= 1 && trials < kMaxTrials;) {
@@ -391,7 +391,9 @@ class Scorer {
       // and the plain step (the error itself) would creep.
       const double error = std::arg(part_.c[order] * std::conj(mapped.c[order])) / order;
       double turn = error;
-      if (std::isfinite(h->previous_error) && std::abs(h->previous_error - error) > 1e-9) {
+      // A slope from steps too small to measure it (a converged angle) would be noise.
+      if (std::isfinite(h->previous_error) &&
+          std::abs(h->previous_theta - h->theta) > 0.2 * kPi / 180) {
         const double slope = (h->previous_error - error) / (h->previous_theta - h->theta);
         if (slope > 0.1 && slope < 1.5) turn = error / slope;
         h->weak_angle = !(slope > 0.5);
@@ -495,11 +497,10 @@ std::vector<Hypothesis> CoarseCandidates(const TablePart& part,
   std::sort(out.begin(), out.end(), by_difference);
   if (out.size() > polished) out.resize(polished);
   Scorer coarse(part, centre_T, FactorFor(coverage, kCoarseCells));
-  for (Hypothesis& h : out) {
-    coarse.Polish(&h, 2);
-    coarse.SearchAngle(&h);
-  }
+  for (Hypothesis& h : out) coarse.Polish(&h, 2);
   std::sort(out.begin(), out.end(), by_difference);
+  // The best only: a search of its angle on the score costs up to 16 projections.
+  if (!out.empty()) coarse.SearchAngle(&out.front());
   return out;
 }
 
