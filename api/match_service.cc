@@ -135,13 +135,16 @@ core::Result<std::shared_ptr<const CameraEntry>> MatchService::LoadCamera(
 }
 
 core::Result<std::shared_ptr<const CameraEntry>> MatchService::Camera(
-    const std::string& camera_id) const {
-  core::MutexLock lock(cameras_mu_);
-  const auto it = cameras_.find(camera_id);
-  if (it == cameras_.end()) {
-    return core::NotFoundError("camera", "camera " + camera_id + " not found");
+    const std::string& camera_id) {
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    {
+      core::MutexLock lock(cameras_mu_);
+      const auto it = cameras_.find(camera_id);
+      if (it != cameras_.end()) return it->second;
+    }
+    if (attempt == 0) POSEDB_RETURN_IF_ERROR(RefreshCamera(camera_id));
   }
-  return it->second;
+  return core::NotFoundError("camera", "camera " + camera_id + " not found");
 }
 
 core::Status MatchService::RefreshCamera(const std::string& camera_id) {

@@ -85,8 +85,9 @@ class MatchService {
   // Requests waiting for a slot now.
   int waiting() EXCLUDES(slots_mu_);
 
-  // The cached camera. kNotFound "camera".
-  core::Result<std::shared_ptr<const CameraEntry>> Camera(const std::string& camera_id) const
+  // The cached camera; one not cached yet (a server that has just started, before its first
+  // sync) is read from the store. kNotFound "camera".
+  core::Result<std::shared_ptr<const CameraEntry>> Camera(const std::string& camera_id)
       EXCLUDES(cameras_mu_);
   // Refreshes one camera from the store (after a change), or forgets it when it is gone.
   core::Status RefreshCamera(const std::string& camera_id) EXCLUDES(cameras_mu_);

@@ -210,6 +210,7 @@ class PerspectiveMatchTest : public ::testing::Test {
     std::printf("matched %zu parts in %.1f ms (segment %.1f, measure %.1f, classify %.1f)\n",
                 result->parts.size(), result->timing.total_ms, result->timing.segment_ms,
                 result->timing.measure_ms, result->timing.classify_ms);
+    // To look at a frame that fails: POSEDB_DUMP_FRAME=/tmp/frame.png.
     if (const char* dump = std::getenv("POSEDB_DUMP_FRAME")) {
       std::ofstream(dump) << *core::EncodePng(frame.image);
     }
