@@ -8,6 +8,7 @@
 #include "core/png.h"
 #include "geometry/part_analysis.h"
 #include "jobs/job_renders.h"
+#include "jobs/part_steps.h"
 #include "physics/drop_statistics.h"
 #include "storage/store.h"
 
@@ -126,17 +127,8 @@ core::Status RunDropsJob(JobContext& context, const ResultCodec& codec,
   POSEDB_ASSIGN_OR_RETURN(const ModelOptions model_options,
                           codec.DecodeModelOptions(model.options_json));
   POSEDB_ASSIGN_OR_RETURN(const std::string original, context.store().GetOriginal(model.id));
-  StoppableStep load_step(context, 0.0);
-  SandboxOptions sandbox = options.sandbox;
-  sandbox.cancelled = load_step.Cancelled();
-  POSEDB_ASSIGN_OR_RETURN(geometry::LoadedMesh loaded, load_step.Finish(LoadMeshIsolated(
-                                                           original, model_options.load, sandbox)));
-  StoppableStep analysis_step(context, 0.0);
-  geometry::PartOptions part_options = model_options.part;
-  part_options.cancelled = analysis_step.Cancelled();
-  POSEDB_ASSIGN_OR_RETURN(
-      const geometry::PartAnalysis analysis,
-      analysis_step.Finish(geometry::AnalyzePart(std::move(loaded), part_options)));
+  POSEDB_ASSIGN_OR_RETURN(const geometry::PartAnalysis analysis,
+                          LoadAndAnalyze(context, original, model_options, options.sandbox, 0, 0));
   // The analysis is deterministic, so it gives the stored poses again; a changed list (a newer
   // posedb with other results) would put counts on the wrong pose indices.
   if (static_cast<int>(analysis.poses.poses.size()) != model.pose_count) {

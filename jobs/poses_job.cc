@@ -6,6 +6,7 @@
 
 #include "geometry/part_analysis.h"
 #include "jobs/job_renders.h"
+#include "jobs/part_steps.h"
 
 namespace posedb::jobs {
 namespace {
@@ -71,18 +72,9 @@ core::Status RunPosesJob(JobContext& context, const ResultCodec& codec,
   POSEDB_ASSIGN_OR_RETURN(const std::string original, context.store().GetOriginal(model.id));
 
   POSEDB_RETURN_IF_ERROR(context.Progress(0.05));
-  StoppableStep load_step(context, 0.05);
-  SandboxOptions sandbox = options.sandbox;
-  sandbox.cancelled = load_step.Cancelled();
-  POSEDB_ASSIGN_OR_RETURN(geometry::LoadedMesh loaded, load_step.Finish(LoadMeshIsolated(
-                                                           original, model_options.load, sandbox)));
-  POSEDB_RETURN_IF_ERROR(context.Progress(0.3));
-  StoppableStep analysis_step(context, 0.3);
-  geometry::PartOptions part_options = model_options.part;
-  part_options.cancelled = analysis_step.Cancelled();
   POSEDB_ASSIGN_OR_RETURN(
       const geometry::PartAnalysis analysis,
-      analysis_step.Finish(geometry::AnalyzePart(std::move(loaded), part_options)));
+      LoadAndAnalyze(context, original, model_options, options.sandbox, 0.05, 0.3));
   POSEDB_RETURN_IF_ERROR(context.Progress(0.5));
 
   storage::PosesJobResults results;

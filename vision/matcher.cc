@@ -264,9 +264,7 @@ class Scorer {
   std::pair<double, double> AreaRange(const PoseTemplate& t) const {
     if (!projects()) return {t.area_mm2, t.area_mm2};
     const double f = Magnification(t.mean_height_mm);
-    const double sweep =
-        (part_.centroid_T - centre_T_->head<2>()).norm() * (Magnification(t.top_height_mm) - 1);
-    const double side = std::sqrt(t.area_mm2) * Magnification(t.top_height_mm) + sweep;
+    const double side = std::sqrt(t.area_mm2) * Magnification(t.top_height_mm) + WallSweep(t);
     return {t.area_mm2 * f * f, side * side};
   }
 
@@ -293,9 +291,7 @@ class Scorer {
   // cannot be taken from the top view's moments alone.
   bool ShowsWalls(const PoseTemplate& t) const {
     if (!projects()) return false;
-    const double sweep =
-        (part_.centroid_T - centre_T_->head<2>()).norm() * (Magnification(t.top_height_mm) - 1);
-    return sweep > 0.05 * std::sqrt(t.area_mm2);
+    return WallSweep(t) > 0.05 * std::sqrt(t.area_mm2);
   }
 
   // Projected: where h's angle is weakly tied to its silhouette's orientation, turns it about
@@ -358,6 +354,12 @@ class Scorer {
     return cz > z_mm + 1 ? cz / (cz - z_mm) : 1.0;
   }
 
+  // How far (mm) the camera sees t's top displaced from its foot, here: the parallax sweep of
+  // its walls.
+  double WallSweep(const PoseTemplate& t) const {
+    return (part_.centroid_T - centre_T_->head<2>()).norm() * (Magnification(t.top_height_mm) - 1);
+  }
+
   // The footprint's centroid where the measured one lies once the parallax of the part's mean
   // height is taken out.
   void InitialPlacement(Hypothesis* h) const {
@@ -380,7 +382,6 @@ class Scorer {
                                                region_.height, region_.width, {0, 0}, order);
     if (predicted.area <= 0) return;
     TablePart mapped;
-    mapped.A = part_.A;
     ToTable(predicted, part_.A, &mapped);
     const Eigen::Vector2d centroid_T = part_.A * predicted.centroid + part_.b;
     h->origin_T += (part_.centroid_T - centroid_T) / Magnification(t.mean_height_mm);

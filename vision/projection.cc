@@ -17,9 +17,6 @@ struct Perspective {
   double Magnification(double z_mm) const {
     return centre_z > 0 ? centre_z / (centre_z - z_mm) : 1.0;
   }
-  Eigen::Vector2d At(const Eigen::Vector2d& p0, double z_mm) const {
-    return nadir_px + Magnification(z_mm) * (p0 - nadir_px);
-  }
 };
 
 class Canvas {
@@ -66,7 +63,7 @@ void ProjectSilhouette(const PoseTemplate& t, const TablePose& pose,
   // Rest point r (mm) -> region pixel at z = 0: L r + l.
   const Eigen::Matrix2d L = A_inv * Eigen::Rotation2Dd(pose.theta).toRotationMatrix();
   const Eigen::Vector2d l = A_inv * (pose.origin_T - region.b);
-  thread_local std::vector<int> samples_;
+  thread_local std::vector<int> block_heights;  // reused: no allocation per projection
   const double s = t.px_per_mm;
   const double spacing_px = view.Magnification(t.top_height_mm) / s / cell_mm;
   const int k = std::max(1, static_cast<int>(std::floor(kMaxSpacingPx / spacing_px)));
@@ -77,9 +74,9 @@ void ProjectSilhouette(const PoseTemplate& t, const TablePose& pose,
   const int blocks_x = (w + k - 1) / k;
   const int blocks_y = (h + k - 1) / k;
   // Each block's sample (its centre pixel) as a height in 0.01 mm, -1 outside the silhouette.
-  samples_.assign(static_cast<size_t>(blocks_x + 2) * (blocks_y + 2), -1);
+  block_heights.assign(static_cast<size_t>(blocks_x + 2) * (blocks_y + 2), -1);
   auto sample = [&](int bi, int bj) -> int& {
-    return samples_[static_cast<size_t>(bj + 1) * (blocks_x + 2) + (bi + 1)];
+    return block_heights[static_cast<size_t>(bj + 1) * (blocks_x + 2) + (bi + 1)];
   };
   for (int bj = 0; bj < blocks_y; ++bj) {
     const int j = std::min(h - 1, bj * k + k / 2);
@@ -91,10 +88,7 @@ void ProjectSilhouette(const PoseTemplate& t, const TablePose& pose,
   }
   // Magnification of a height in 0.01 mm, and a bound on how far (px) a wall of a given
   // magnification difference can reach: the region's farthest corner from the nadir.
-  const double centre_cmm = 100 * view.centre_z;
-  auto magnification = [&](int z_cmm) {
-    return view.centre_z > 0 ? centre_cmm / (centre_cmm - z_cmm) : 1.0;
-  };
+  auto magnification = [&](int z_cmm) { return view.Magnification(0.01 * z_cmm); };
   double reach_px = 0;
   for (const Eigen::Vector2d& corner :
        {Eigen::Vector2d(0, 0), Eigen::Vector2d(region.width, 0), Eigen::Vector2d(0, region.height),

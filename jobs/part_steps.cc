@@ -1,0 +1,24 @@
+#include "jobs/part_steps.h"
+
+#include <utility>
+
+namespace posedb::jobs {
+
+core::Result<geometry::PartAnalysis> LoadAndAnalyze(JobContext& context, std::string_view original,
+                                                    const ModelOptions& model_options,
+                                                    const SandboxOptions& sandbox_options,
+                                                    double load_fraction,
+                                                    double analysis_fraction) {
+  StoppableStep load_step(context, load_fraction);
+  SandboxOptions sandbox = sandbox_options;
+  sandbox.cancelled = load_step.Cancelled();
+  POSEDB_ASSIGN_OR_RETURN(geometry::LoadedMesh loaded, load_step.Finish(LoadMeshIsolated(
+                                                           original, model_options.load, sandbox)));
+  POSEDB_RETURN_IF_ERROR(context.Progress(analysis_fraction));
+  StoppableStep analysis_step(context, analysis_fraction);
+  geometry::PartOptions part_options = model_options.part;
+  part_options.cancelled = analysis_step.Cancelled();
+  return analysis_step.Finish(geometry::AnalyzePart(std::move(loaded), part_options));
+}
+
+}  // namespace posedb::jobs
