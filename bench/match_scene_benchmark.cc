@@ -9,8 +9,11 @@
 // isolated frame holds 1 to 8 parts in random stable poses, angles and positions whose apparent
 // footprints are at least 5 mm apart; each touching frame two parts whose footprints touch.
 //
-// usage: match_scene_benchmark [--frames N] [--touching N] [--seed S] [--write-failures DIR]
+// usage: match_scene_benchmark [--frames N] [--touching N] [--seed S] [--repeat N]
+//                              [--write-failures DIR]
 //   --frames: isolated frames per camera (default 36, about 160 parts);
+//   --repeat: matches of each isolated frame (default 1); its time is their median (for a
+//     profiler: with --repeat 10 the matcher, not the frame renderer, dominates the run);
 //   --touching: touching frames per camera (default 20);
 //   --write-failures: the frames with a missed, wrong or imprecise part as PNG, with a note.
 #include <algorithm>
@@ -49,6 +52,7 @@ struct Options {
   int frames = 36;
   int touching = 20;
   std::uint64_t seed = 1;
+  int repeat = 1;
   std::string failures_dir;
 };
 
@@ -73,6 +77,7 @@ struct Stats {
   std::map<std::string, int> missed_reasons;  // per missed true part
   std::map<std::string, int> unmatched;       // every unmatched blob's reason
   std::vector<double> total_ms;
+  std::vector<double> segment_ms, measure_ms, classify_ms;
   int touching_frames = 0;
   int touching_parts = 0;
   int touching_reported = 0;
@@ -182,13 +187,21 @@ void IsolatedFrames(const std::vector<SceneModel>& models, const vision::IndexSn
     vision::MatchOptions match;
     match.background = table;
     if (f == 0) (void)vision::MatchFrame(snapshot, setup.model, frame.image, match);  // warm
-    const auto result = vision::MatchFrame(snapshot, setup.model, frame.image, match);
-    if (!result.ok()) {
-      std::fprintf(stderr, "frame %d: %s\n", f, result.status().ToString().c_str());
-      std::exit(1);
+    std::vector<double> repeats;
+    core::Result<vision::MatchResult> result = core::InternalError("not_matched", "not matched");
+    for (int r = 0; r < std::max(1, options.repeat); ++r) {
+      result = vision::MatchFrame(snapshot, setup.model, frame.image, match);
+      if (!result.ok()) {
+        std::fprintf(stderr, "frame %d: %s\n", f, result.status().ToString().c_str());
+        std::exit(1);
+      }
+      repeats.push_back(result->timing.total_ms);
     }
     ++stats.frames;
-    stats.total_ms.push_back(result->timing.total_ms);
+    stats.total_ms.push_back(Percentile(repeats, 0.5));
+    stats.segment_ms.push_back(result->timing.segment_ms);
+    stats.measure_ms.push_back(result->timing.measure_ms);
+    stats.classify_ms.push_back(result->timing.classify_ms);
     for (const auto& u : result->unmatched) ++stats.unmatched[u.reason];
     const auto outcomes = testing::Evaluate(models, setup, parts, *result);
     std::string notes;
@@ -209,7 +222,7 @@ void IsolatedFrames(const std::vector<SceneModel>& models, const vision::IndexSn
       std::ofstream(base + ".txt") << notes;
     }
     std::fprintf(stderr, "%s isolated frame %d/%d: %zu parts, %.1f ms\n%s", name.c_str(), f + 1,
-                 options.frames, parts.size(), result->timing.total_ms, notes.c_str());
+                 options.frames, parts.size(), stats.total_ms.back(), notes.c_str());
   }
 }
 
@@ -269,6 +282,10 @@ void Report(const std::string& name, const Stats& s) {
       "%.1f ms.\n\n",
       s.frames, s.all.parts, Percentile(s.total_ms, 0.5), Percentile(s.total_ms, 0.99));
   std::printf(
+      "Per frame p50: segment %.1f ms; measure %.1f ms and classify %.1f ms, summed over the "
+      "blobs (which run on MatchOptions::threads threads).\n\n",
+      Percentile(s.segment_ms, 0.5), Percentile(s.measure_ms, 0.5), Percentile(s.classify_ms, 0.5));
+  std::printf(
       "| parts | n | found | right model reported | pose right, reported or offered (of found) | "
       "pose right and decided, "
       "distinct silhouettes (n) | ambiguous answers | ADD-S < 1 mm (of found) | COM error "
@@ -310,6 +327,7 @@ Options Parse(int argc, char** argv) {
     if (flag == "--frames") o.frames = std::atoi(argv[i + 1]);
     if (flag == "--touching") o.touching = std::atoi(argv[i + 1]);
     if (flag == "--seed") o.seed = std::strtoull(argv[i + 1], nullptr, 10);
+    if (flag == "--repeat") o.repeat = std::atoi(argv[i + 1]);
     if (flag == "--write-failures") o.failures_dir = argv[i + 1];
   }
   return o;
@@ -322,8 +340,9 @@ int main(int argc, char** argv) {
   const auto start = std::chrono::steady_clock::now();
   const std::vector<SceneModel> models = Models();
   const vision::IndexSnapshot snapshot = testing::SnapshotOf(models);
-  std::printf("match_scene_benchmark --frames %d --touching %d --seed %llu\n", options.frames,
-              options.touching, static_cast<unsigned long long>(options.seed));
+  std::printf("match_scene_benchmark --frames %d --touching %d --seed %llu --repeat %d\n",
+              options.frames, options.touching, static_cast<unsigned long long>(options.seed),
+              options.repeat);
   std::printf("machine: %s, nproc %u, %s\n\n", CpuModel().c_str(),
               std::thread::hardware_concurrency(), Today().c_str());
   PrintModels(models);

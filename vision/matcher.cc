@@ -280,9 +280,14 @@ class Scorer {
     Polish(h);
   }
 
-  // Projected: places h by its centroid without refining it, and scores it (a quick look).
+  // Projected: places h by its centroid, moves it (and, where its walls show, turns it) once
+  // so that its predicted silhouette's centroid and orientation meet the frame's, and scores
+  // it: a quick look. Unmoved, a tall part's walls put its prediction cells away from the
+  // frame's (half their sweep) and it would rank below a flatter look-alike.
   void Glance(Hypothesis* h) {
     InitialPlacement(h);
+    h->previous_error = std::numeric_limits<double>::quiet_NaN();  // a fresh look: no secant
+    Refine(h, /*turn_too=*/ShowsWalls(*h->pose));
     ScoreProjected(h);
   }
 
@@ -453,6 +458,39 @@ constexpr double kFineCells = 60;    // the best kScoredProjected of those, refi
 constexpr int kScoredProjected = 2;
 constexpr size_t kPolished = 3;
 
+// The finest difference between two poses' silhouettes that the camera resolves here: poses
+// closer than that are twins (ModelIndex::TwinsOf).
+double TwinResolutionMm(const TablePart& part) { return 1.5 * part.mm_per_px; }
+
+bool SamePoseOrTwin(const Hypothesis& a, const Hypothesis& b, double resolution_mm) {
+  if (a.model != b.model) return false;
+  if (a.pose == b.pose) return true;
+  const std::vector<int> twins = a.model->TwinsOf(a.pose->pose_index, resolution_mm);
+  return std::binary_search(twins.begin(), twins.end(), b.pose->pose_index);
+}
+
+// The best `count` of `sorted` (best first) that each add something: not the same pose as a
+// better one at about its angle (within 10 degrees, over the pose's symmetry), nor a twin of a
+// better pose (twins look alike and tie: the best's twins are each tried after it, in
+// MatchFrame). Without this a nut's six sides, or a box's two ends, fill every slot and crowd
+// out the other models.
+std::vector<Hypothesis> Distinct(std::vector<Hypothesis> sorted, size_t count,
+                                 double resolution_mm) {
+  constexpr double kSameAngle = 10 * kPi / 180;
+  std::vector<Hypothesis> kept;
+  for (Hypothesis& h : sorted) {
+    if (kept.size() >= count) break;
+    const bool redundant = std::any_of(kept.begin(), kept.end(), [&](const Hypothesis& k) {
+      if (!SamePoseOrTwin(k, h, resolution_mm)) return false;
+      if (k.pose != h.pose || h.pose->symmetry_order == 0) return true;
+      const double period = 2 * kPi / h.pose->symmetry_order;
+      return std::abs(std::remainder(h.theta - k.theta, period)) < kSameAngle;
+    });
+    if (!redundant) kept.push_back(std::move(h));
+  }
+  return kept;
+}
+
 // Through the camera: every candidate pose glanced at on a coarse grid at its moment angles;
 // the best kScanPoses of them that show their walls also at angles 22.5 degrees apart over
 // their symmetry period (their top view's moments do not give their angle); the best
@@ -478,11 +516,16 @@ std::vector<Hypothesis> CoarseCandidates(const TablePart& part,
     }
   }
   std::sort(out.begin(), out.end(), by_difference);
-  std::vector<const PoseTemplate*> scanned;
+  const double resolution_mm = TwinResolutionMm(part);
+  std::vector<Hypothesis> scanned;
   for (size_t k = 0, n = out.size(); k < n && scanned.size() < kScanPoses; ++k) {
     const PoseTemplate& t = *out[k].pose;
-    if (std::find(scanned.begin(), scanned.end(), &t) != scanned.end()) continue;
-    scanned.push_back(&t);
+    if (std::any_of(scanned.begin(), scanned.end(), [&](const Hypothesis& s) {
+          return SamePoseOrTwin(s, out[k], resolution_mm);
+        })) {
+      continue;
+    }
+    scanned.push_back(out[k]);
     // The walls break the top view's symmetry down to the part's own (a standing L bracket's
     // rectangle from above is two placements): scan over the part's period.
     if (!glance.ShowsWalls(t) || t.symmetry_order == 0) continue;
@@ -496,7 +539,7 @@ std::vector<Hypothesis> CoarseCandidates(const TablePart& part,
     }
   }
   std::sort(out.begin(), out.end(), by_difference);
-  if (out.size() > polished) out.resize(polished);
+  out = Distinct(std::move(out), polished, resolution_mm);
   Scorer coarse(part, centre_T, FactorFor(coverage, kCoarseCells));
   for (Hypothesis& h : out) coarse.Polish(&h, 2);
   std::sort(out.begin(), out.end(), by_difference);
@@ -920,7 +963,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
 
     // Ambiguity: the same model's poses that differ by less than the camera resolves, and any
     // hypothesis that scores within the noise of the best.
-    const double resolution_mm = 1.5 * part.mm_per_px;
+    const double resolution_mm = TwinResolutionMm(part);
     const double perimeter_px = best.pose->perimeter_mm * best.scale / part.mm_per_px;
     // Through the camera the prediction carries the columns' and the rasterisation's own
     // error (half a pixel along the outline): a wider tie, so that placements it cannot
