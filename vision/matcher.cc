@@ -24,8 +24,13 @@ constexpr int kInvariantOrder = 8;  // rotation invariants compared up to this o
 constexpr int kCandidates = 8;      // poses kept after the invariants
 constexpr int kScored = 4;          // (pose, angle) hypotheses scored by placement
 // A blob that splits into plausible pieces (BlobReason::kTouching) is matched whole only when
-// its silhouette fits this well; otherwise it is reported touching.
+// its silhouette fits this well, or its misfit is no more than kWholeTouchingMisfitPx along
+// the model's outline; otherwise it is reported touching. The second lets through a part
+// with much outline for its area (a cover's grille of thin bars fits at IoU 0.85 to 0.89,
+// 1.2 to 1.7 px per outline px), which a neighbour's whole area would not (two touching
+// parts measured 6.5 to 58 px per outline px).
 constexpr double kWholeTouchingScore = 0.9;
+constexpr double kWholeTouchingMisfitPx = 2.5;
 constexpr int kRefinements = 3;  // projected placements per hypothesis (position, angle)
 
 // One measured part in table coordinates.
@@ -952,10 +957,10 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     });
     Hypothesis best = hypotheses.front();
     if (stride != 1) ScorePlacement(part, &best, 1);
-    const double needed = blob.reason == BlobReason::kTouching
-                              ? std::max(options.min_score, kWholeTouchingScore)
-                              : options.min_score;
-    if (best.iou < needed) {
+    const double outline_px = best.pose->perimeter_mm * best.scale / part.mm_per_px;
+    const bool whole = blob.reason != BlobReason::kTouching || best.iou >= kWholeTouchingScore ||
+                       best.difference_px2 <= kWholeTouchingMisfitPx * outline_px;
+    if (best.iou < options.min_score || !whole) {
       result.timing.classify_ms += lap.Lap();
       result.unmatched.push_back({bbox, part.area_mm2, unexplained("low_score"), best.iou});
       return;
@@ -964,11 +969,10 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     // Ambiguity: the same model's poses that differ by less than the camera resolves, and any
     // hypothesis that scores within the noise of the best.
     const double resolution_mm = TwinResolutionMm(part);
-    const double perimeter_px = best.pose->perimeter_mm * best.scale / part.mm_per_px;
     // Through the camera the prediction carries the columns' and the rasterisation's own
     // error (half a pixel along the outline): a wider tie, so that placements it cannot
     // separate stay alternatives rather than a confident guess.
-    const double tie_px2 = ((scorer.projects() ? 0.3 : 0.1) * perimeter_px + 4) * stride * stride;
+    const double tie_px2 = ((scorer.projects() ? 0.3 : 0.1) * outline_px + 4) * stride * stride;
     std::vector<Hypothesis> tied;
     for (int twin : best.model->TwinsOf(best.pose->pose_index, resolution_mm)) {
       const PoseTemplate* t = best.model->Pose(twin);
