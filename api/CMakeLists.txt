@@ -19,11 +19,10 @@ posedb_library(NAME api
     routes_match.cc
     camera_json.cc
     match_json.cc
-    match_service.cc
     routes_keys.cc
     auth.cc
     shed_queue.cc
     request_framing.cc
     ${embedded_sources}
-  DEPS posedb::jobs posedb::storage posedb::physics posedb::vision posedb::geometry posedb::core nlohmann_json::nlohmann_json
+  DEPS posedb::matching posedb::jobs posedb::storage posedb::physics posedb::vision posedb::geometry posedb::core nlohmann_json::nlohmann_json
   PRIVATE_DEPS PkgConfig::HTTPLIB)

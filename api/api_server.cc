@@ -12,13 +12,13 @@
 #include "api/httplib_include.h"
 
 #include "api/http_util.h"
-#include "api/match_service.h"
 #include "api/problem.h"
 #include "api/request_framing.h"
 #include "api/routes.h"
 #include "api/shed_queue.h"
 #include "core/logging.h"
 #include "core/random.h"
+#include "matching/match_service.h"
 
 namespace posedb::api {
 
@@ -34,7 +34,8 @@ class ApiServer::Impl {
         auth_(store, options_.auth),
         context_{store, metrics_, options_, hooks_, auth_} {
     // Before Configure: the firewall's frame limit is the match service's.
-    match_ = std::make_shared<MatchService>(store, MatchServiceOptionsFromEnv());
+    match_ =
+        std::make_shared<matching::MatchService>(store, matching::MatchServiceOptionsFromEnv());
     Configure();
     InstallSystemRoutes(http, context_);
     InstallModelRoutes(http, context_);
@@ -329,10 +330,10 @@ class ApiServer::Impl {
   Metrics& metrics_;
   Authenticator auth_;
   RouteContext context_;
-  std::shared_ptr<MatchService> match_;
+  std::shared_ptr<matching::MatchService> match_;
 
  public:
-  const std::shared_ptr<MatchService>& match() const { return match_; }
+  const std::shared_ptr<matching::MatchService>& match() const { return match_; }
 };
 
 ApiServer::ApiServer(storage::Store& store, ApiOptions options, ApiHooks hooks)

@@ -1,56 +1,17 @@
 #pragma once
 
-#include <string>
-
 #include <nlohmann/json.hpp>
 
-#include "core/result.h"
 #include "storage/records.h"
-#include "vision/camera.h"
 
-// Camera calibrations as JSON (docs/DESIGN.md section 5): {"mm_per_px", "origin_px": [u, v]} or
-// {"homography": [[3x3]]} (image pixel to table mm) or {"points": [{"px": [u, v], "mm": [x, y]},
-// ...]} (a homography is fitted) or {"X_CT": [[4x4]]} (a perspective camera: the table frame in
-// OpenCV's camera frame, mm; needs intrinsics), plus optional "intrinsics" {"fx", "fy", "cx",
-// "cy"} (OpenCV's camera matrix), "distortion" [k1, k2, p1, p2(, k3(, k4, k5, k6))],
-// "height_mm", "T_cam_table" [[4x4]] and "polarity" ("auto", "dark_on_light",
-// "light_on_dark"). A camera shows besides: "mapping" ("scale", "homography", "perspective"),
-// "camera_model" (what a perspective camera's pose implies, else null) and
-// "calibration_report" {"intrinsics", "table"} (how the lens and the table mapping were
-// measured, each null when given by hand). Shared by the API and `posedb match`.
+// A camera as the API shows it (docs/DESIGN.md section 5): its calibration as
+// matching/calibration_json.h writes it, with the resource's id, name, background, times and
+// links around it.
 namespace posedb::api {
 
-struct ParsedCalibration {
-  vision::CameraCalibration calibration;
-  nlohmann::ordered_json fit;  // {"rms_mm", "max_mm", "points"} when fitted from points; else null
-  nlohmann::ordered_json report;  // the body's "calibration_report" (an object), else null
-};
-
-// kInvalidArgument naming the field for a body that is not a calibration (and every error of
-// vision::ValidateCalibration); "mapping" when the body's (read-only) mapping names another
-// kind than its fields give.
-core::Result<ParsedCalibration> CalibrationFromJson(const nlohmann::ordered_json& body);
-
-// The calibration's fields (what calibration_json stores, and what a camera shows), with
-// `report` as "calibration_report" (null: {"intrinsics": null, "table": null}).
-nlohmann::ordered_json CalibrationJson(const vision::CameraCalibration& calibration,
-                                       const nlohmann::ordered_json& report = nullptr);
-
-// The parts of `report` (measured for `before`) that still describe `after`: "intrinsics" while
-// the intrinsics and distortion are the same; "table" while the table mapping is the same,
-// marked "stale": true when the lens changed under it. Always {"intrinsics", "table"}.
-nlohmann::ordered_json KeptReport(const vision::CameraCalibration& before,
-                                  const nlohmann::ordered_json& report,
-                                  const vision::CameraCalibration& after);
-
 // A stored camera: {"id", "name", calibration fields..., "background", "created_at",
-// "updated_at", "links"}. `background` is null or {"width", "height"}.
+// "updated_at", "links"}. `background` is null or {"width", "height"}. Thread-safe.
 nlohmann::ordered_json CameraJson(const storage::CameraRecord& camera,
                                   const nlohmann::ordered_json& background);
-
-// The calibration stored in a camera record. kDataLoss "bad_calibration" when unreadable.
-core::Result<vision::CameraCalibration> CalibrationOf(const storage::CameraRecord& camera);
-// The same with its stored calibration report.
-core::Result<ParsedCalibration> ParsedCalibrationOf(const storage::CameraRecord& camera);
 
 }  // namespace posedb::api

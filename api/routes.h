@@ -8,6 +8,10 @@
 #include "api/metrics.h"
 #include "storage/store.h"
 
+namespace posedb::matching {
+class MatchService;
+}  // namespace posedb::matching
+
 // The API's routes, one Install function per resource (docs/DESIGN.md section 5). Internal to api/.
 namespace posedb::api {
 
@@ -25,13 +29,12 @@ void InstallModelRoutes(httplib::Server& http, RouteContext& ctx);
 void InstallJobRoutes(httplib::Server& http, RouteContext& ctx);
 void InstallDropRoutes(httplib::Server& http, RouteContext& ctx);
 
-// Cameras and matching share one MatchService (api/match_service.h); InstallMatchRoutes starts
-// its sync thread.
-class MatchService;
+// Cameras and matching share one MatchService (matching/match_service.h); InstallMatchRoutes
+// starts its sync thread.
 void InstallCameraRoutes(httplib::Server& http, RouteContext& ctx,
-                         std::shared_ptr<MatchService> match);
+                         std::shared_ptr<matching::MatchService> match);
 void InstallMatchRoutes(httplib::Server& http, RouteContext& ctx,
-                        std::shared_ptr<MatchService> match);
+                        std::shared_ptr<matching::MatchService> match);
 void InstallKeyRoutes(httplib::Server& http, RouteContext& ctx);
 
 }  // namespace posedb::api

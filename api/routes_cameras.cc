@@ -12,13 +12,14 @@
 
 #include "api/camera_json.h"
 #include "api/http_util.h"
-#include "api/match_service.h"
 #include "api/resource_json.h"
 #include "api/routes.h"
 #include "api/shed_queue.h"
 #include "core/sha256.h"
 #include "core/utf8.h"
 #include "jobs/job_context.h"
+#include "matching/calibration_json.h"
+#include "matching/match_service.h"
 #include "vision/frame_io.h"
 
 // Cell cameras: calibrations (scale, homography, points, a chessboard's homography or the
@@ -26,6 +27,13 @@
 // transform, and an optional background frame.
 namespace posedb::api {
 namespace {
+
+using matching::CalibrationFromJson;
+using matching::CalibrationJson;
+using matching::KeptReport;
+using matching::MatchService;
+using matching::ParsedCalibration;
+using matching::ParsedCalibrationOf;
 
 using httplib::Request;
 using httplib::Response;

@@ -8,16 +8,18 @@
 
 #include "api/http_util.h"
 #include "api/match_json.h"
-#include "api/match_service.h"
 #include "api/routes.h"
 #include "api/shed_queue.h"
 #include "core/stopwatch.h"
+#include "matching/match_service.h"
 #include "vision/frame_io.h"
 
 // POST /v1/match: a camera frame in, the parts on the table out (docs/DESIGN.md section 5), and
 // each model's pose index for inspection.
 namespace posedb::api {
 namespace {
+
+using matching::MatchService;
 
 using httplib::Request;
 using httplib::Response;

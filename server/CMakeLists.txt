@@ -10,7 +10,7 @@ add_executable(posedb-full main.cc cli_render.cc cli_drop.cc cli_serve.cc cli_ba
                cli_keys.cc cli_match.cc)
 target_link_libraries(posedb-full PRIVATE posedb_cli posedb::api posedb::jobs posedb::storage
                       posedb::geometry posedb::core)
-foreach(layer render physics vision storage)
+foreach(layer render physics vision storage matching)
   if(TARGET posedb_${layer})
     target_link_libraries(posedb-full PRIVATE posedb::${layer})
   endif()

@@ -7,8 +7,8 @@
 #include <nlohmann/json.hpp>
 
 #include "api/match_json.h"
-#include "api/match_service.h"
 #include "core/stopwatch.h"
+#include "matching/match_service.h"
 #include "server/cli_common.h"
 #include "storage/sqlite_store.h"
 #include "vision/frame_io.h"
@@ -91,9 +91,9 @@ int RunMatchCommand(const std::vector<std::string>& raw_args) {
   }
   auto store = storage::OpenSqliteStore(db_path);
   if (!store.ok()) return Failure(store.status().WithContext(db_path));
-  api::MatchServiceOptions service_options;
+  matching::MatchServiceOptions service_options;
   service_options.persist = false;
-  api::MatchService service(**store, service_options);
+  matching::MatchService service(**store, service_options);
   if (const core::Status camera = service.RefreshCamera(*camera_id); !camera.ok()) {
     return Failure(camera);
   }

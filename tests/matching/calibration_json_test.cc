@@ -1,12 +1,13 @@
-// Camera calibrations as JSON (api/camera_json.h): the perspective mapping's X_CT, the read-only
-// mapping, camera model and calibration report, and which measurements a new calibration keeps.
-#include "api/camera_json.h"
+// Camera calibrations as JSON (matching/calibration_json.h): the perspective mapping's X_CT, the
+// read-only mapping, camera model and calibration report, and which measurements a new calibration
+// keeps.
+#include "matching/calibration_json.h"
 
 #include <cmath>
 
 #include <gtest/gtest.h>
 
-namespace posedb::api {
+namespace posedb::matching {
 namespace {
 
 using Json = nlohmann::ordered_json;
@@ -21,7 +22,7 @@ Json PerspectiveBody() {
     "T_cam_table": [[1, 0, 0, 100], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]})");
 }
 
-TEST(CameraJsonTest, PerspectiveCamerasRoundTripWithTheirModel) {
+TEST(CalibrationJsonTest, PerspectiveCamerasRoundTripWithTheirModel) {
   const auto parsed = CalibrationFromJson(PerspectiveBody());
   ASSERT_TRUE(parsed.ok()) << parsed.status();
   EXPECT_EQ(parsed->calibration.mapping, vision::TableMapping::kPerspective);
@@ -44,7 +45,7 @@ TEST(CameraJsonTest, PerspectiveCamerasRoundTripWithTheirModel) {
   EXPECT_EQ(CalibrationJson(again->calibration), json);
 }
 
-TEST(CameraJsonTest, BadPerspectiveBodiesNameTheirField) {
+TEST(CalibrationJsonTest, BadPerspectiveBodiesNameTheirField) {
   Json body = PerspectiveBody();
   body.erase("intrinsics");
   body.erase("distortion");
@@ -73,7 +74,7 @@ TEST(CameraJsonTest, BadPerspectiveBodiesNameTheirField) {
   EXPECT_EQ(CalibrationFromJson(body).status().reason(), "calibration_report");
 }
 
-TEST(CameraJsonTest, ScaleCamerasShowTheirMappingAndNoModel) {
+TEST(CalibrationJsonTest, ScaleCamerasShowTheirMappingAndNoModel) {
   const auto parsed =
       CalibrationFromJson(Json::parse(R"({"mm_per_px": 0.25, "origin_px": [320, 240]})"));
   ASSERT_TRUE(parsed.ok());
@@ -84,7 +85,7 @@ TEST(CameraJsonTest, ScaleCamerasShowTheirMappingAndNoModel) {
   EXPECT_TRUE(json["height_mm"].is_null());
 }
 
-TEST(CameraJsonTest, ReportsLastWhileWhatTheyMeasuredStays) {
+TEST(CalibrationJsonTest, ReportsLastWhileWhatTheyMeasuredStays) {
   const vision::CameraCalibration before = CalibrationFromJson(PerspectiveBody())->calibration;
   const Json report = {{"intrinsics", {{"method", "chessboards"}, {"rms_px", 0.1}}},
                        {"table", {{"method", "chessboard_pose"}, {"stale", false}}}};
@@ -113,4 +114,4 @@ TEST(CameraJsonTest, ReportsLastWhileWhatTheyMeasuredStays) {
 }
 
 }  // namespace
-}  // namespace posedb::api
+}  // namespace posedb::matching

@@ -20,11 +20,12 @@
 #include "vision/match_index.h"
 #include "vision/matcher.h"
 
-// The matching side of the server (docs/DESIGN.md section 2 step 12): the in-memory pose index of
-// every ready model and a cache of the cameras, kept in step with the store by a background
-// thread, and a bounded number of concurrent matches. The match path reads only memory: it
-// never waits for the job queue or the database writer.
-namespace posedb::api {
+// The matching layer's service (docs/DESIGN.md section 2 step 12, section 4): the in-memory pose
+// index of every ready model and a cache of the cameras, kept in step with the store by a
+// background thread, and a bounded number of concurrent matches. The match path reads only
+// memory: it never waits for the job queue or the database writer. It knows no HTTP: the API's
+// routes (api/routes_match.cc, api/routes_cameras.cc) and `posedb match` adapt it.
+namespace posedb::matching {
 
 struct MatchServiceOptions {
   int slots = 2;          // matches that run at once
@@ -138,4 +139,4 @@ class MatchService {
   std::thread sync_thread_;
 };
 
-}  // namespace posedb::api
+}  // namespace posedb::matching

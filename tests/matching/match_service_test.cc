@@ -1,4 +1,4 @@
-#include "api/match_service.h"
+#include "matching/match_service.h"
 
 #include <chrono>
 #include <mutex>
@@ -11,7 +11,7 @@
 #include "storage/sqlite_store.h"
 #include "tests/support/test_paths.h"
 
-namespace posedb::api {
+namespace posedb::matching {
 namespace {
 
 class MatchSlotsTest : public ::testing::Test {
@@ -88,4 +88,4 @@ TEST_F(MatchSlotsTest, AFullQueueRefusesAtOnceAndAWaitEndsAtItsLimit) {
 }
 
 }  // namespace
-}  // namespace posedb::api
+}  // namespace posedb::matching

@@ -1,17 +1,17 @@
-#include "api/match_service.h"
+#include "matching/match_service.h"
 
 #include <algorithm>
 #include <cstdlib>
 #include <thread>
 
-#include "api/camera_json.h"
 #include "core/logging.h"
 #include "core/sha256.h"
 #include "core/stopwatch.h"
+#include "matching/calibration_json.h"
 #include "vision/frame_io.h"
 #include "vision/pose_index.h"
 
-namespace posedb::api {
+namespace posedb::matching {
 namespace {
 
 int EnvInt(const char* name, int fallback, int lo, int hi) {
@@ -372,4 +372,4 @@ core::Result<vision::MatchResult> MatchService::Match(const std::string& camera_
   return vision::MatchFrame(*snapshot, camera->camera, frame, options);
 }
 
-}  // namespace posedb::api
+}  // namespace posedb::matching
