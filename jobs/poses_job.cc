@@ -1,12 +1,20 @@
 #include "jobs/poses_job.h"
 
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
 #include <memory>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Geometry>
 
+#include "core/logging.h"
+#include "core/stopwatch.h"
 #include "geometry/part_analysis.h"
 #include "jobs/job_renders.h"
 #include "jobs/part_steps.h"
+#include "vision/pose_index.h"
 
 namespace posedb::jobs {
 namespace {
@@ -31,12 +39,18 @@ storage::PoseRecord PoseRecordOf(const std::string& model_id, const geometry::Po
   return record;
 }
 
-// Every picture of the part as records: three per pose, the overview and the contact sheet.
-core::Result<std::vector<storage::RenderRecord>> RenderRecords(
-    const std::string& model_id, const geometry::PartAnalysis& analysis,
-    const render::PartRenderOptions& options) {
+// The part's pictures: as drawn, and as records (three per pose, the overview and the contact
+// sheet).
+struct Pictures {
+  render::PartRenders renders;
+  std::vector<storage::RenderRecord> records;
+};
+
+core::Result<Pictures> RenderPictures(const std::string& model_id,
+                                      const geometry::PartAnalysis& analysis,
+                                      const render::PartRenderOptions& options) {
   POSEDB_ASSIGN_OR_RETURN(render::Renderer * renderer, ThreadRenderer());
-  POSEDB_ASSIGN_OR_RETURN(const render::PartRenders renders,
+  POSEDB_ASSIGN_OR_RETURN(render::PartRenders renders,
                           render::RenderPart(*renderer, analysis, options));
   POSEDB_ASSIGN_OR_RETURN(render::PartPngs pngs,
                           render::EncodePartRenders(renders, options.cancelled));
@@ -57,7 +71,55 @@ core::Result<std::vector<storage::RenderRecord>> RenderRecords(
   sheet.height_px = renders.contact_sheet.height;
   records.push_back(
       RenderRecordOf(model_id, -1, "contact-sheet", std::move(pngs.contact_sheet), sheet));
-  return records;
+  return Pictures{std::move(renders), std::move(records)};
+}
+
+// The model's match index (docs/DESIGN.md section 2 step 12), built here from the pose renders
+// in memory so that no server has to decode the PNGs and build it. The inputs are those the
+// match service reads back from the stored records (matching/index_from_renders.cc): the
+// transform and symmetry class of the pose records, the scale and origin of the render info,
+// and the very pixels of the PNGs (which are lossless), so the two builds give the same index;
+// tests/matching/job_index_test.cc checks it.
+core::Result<storage::MatchIndexRecord> MatchIndexOf(
+    const std::string& model_id, const std::vector<storage::PoseRecord>& poses,
+    render::PartRenders renders, const std::vector<storage::RenderRecord>& records) {
+  std::vector<vision::PoseRenders> inputs;
+  for (size_t i = 0; i < poses.size() && i < renders.poses.size(); ++i) {
+    render::TopView& view = renders.poses[i];
+    vision::PoseRenders in;
+    in.pose_index = poses[i].index;
+    Eigen::Matrix4d T;
+    for (int r = 0; r < 4; ++r) {
+      // + 0.0 makes -0.0 the 0.0 that SQLite gives back (it stores integral reals as
+      // integers), so that the index is the stored renders' to the bit.
+      for (int c = 0; c < 4; ++c) T(r, c) = poses[i].transform[4 * r + c] + 0.0;
+    }
+    in.X_RM.matrix() = T;
+    in.symmetry_class = poses[i].symmetry_class;
+    in.px_per_mm = view.info.px_per_mm;
+    in.origin_px = view.info.origin_px;
+    if (view.height.width == view.mask.width && view.height.height == view.mask.height) {
+      const std::uint16_t top =
+          view.height.pixels.empty()
+              ? 0
+              : *std::max_element(view.height.pixels.begin(), view.height.pixels.end());
+      in.top_height_mm = top * 0.01;
+      in.height = std::move(view.height.pixels);
+    }
+    in.mask = std::move(view.mask);
+    in.shaded = std::move(view.shaded);
+    inputs.push_back(std::move(in));
+  }
+  const std::string source = storage::MatchIndexSourceSha256(records);
+  POSEDB_ASSIGN_OR_RETURN(const vision::ModelIndex index,
+                          vision::BuildModelIndex(model_id, source, inputs));
+  storage::MatchIndexRecord record;
+  record.model_id = model_id;
+  record.format_version = vision::kIndexFormatVersion;
+  record.source_sha256 = source;
+  record.features = vision::SerializeModelIndex(index);
+  record.created_ms = WallClockMs();
+  return record;
 }
 
 }  // namespace
@@ -85,8 +147,23 @@ core::Status RunPosesJob(JobContext& context, const ResultCodec& codec,
   StoppableStep render_step(context, 0.5);
   render::PartRenderOptions render_options = options.render;
   render_options.cancelled = render_step.Cancelled();
-  POSEDB_ASSIGN_OR_RETURN(results.renders,
-                          render_step.Finish(RenderRecords(model.id, analysis, render_options)));
+  POSEDB_ASSIGN_OR_RETURN(Pictures pictures,
+                          render_step.Finish(RenderPictures(model.id, analysis, render_options)));
+  results.renders = std::move(pictures.records);
+  POSEDB_RETURN_IF_ERROR(context.Progress(0.9));
+  // A part whose index cannot be built (a pose without a silhouette) is still ready; the server
+  // then tries the build itself and says why matching it fails.
+  core::Stopwatch index_watch;
+  auto index = MatchIndexOf(model.id, results.poses, std::move(pictures.renders), results.renders);
+  if (index.ok()) {
+    results.match_index = std::move(*index);
+    POSEDB_LOG(Info) << "poses job " << job.id << ": match index of model " << model.id << " ("
+                     << results.poses.size() << " poses) built in "
+                     << static_cast<int>(index_watch.ElapsedMs()) << " ms";
+  } else {
+    POSEDB_LOG(Warning) << "poses job " << job.id << ": match index of model " << model.id << ": "
+                        << index.status();
+  }
   results.job_result_json = "{\"model_id\":\"" + model.id +
                             "\",\"poses\":" + std::to_string(results.poses.size()) +
                             ",\"images\":" + std::to_string(results.renders.size()) + "}";

@@ -5,9 +5,9 @@
 #include <thread>
 
 #include "core/logging.h"
-#include "core/sha256.h"
 #include "core/stopwatch.h"
 #include "matching/calibration_json.h"
+#include "matching/index_from_renders.h"
 #include "vision/frame_io.h"
 #include "vision/pose_index.h"
 
@@ -161,22 +161,13 @@ core::Status MatchService::RefreshCamera(const std::string& camera_id) {
   return core::OkStatus();
 }
 
-// Builds (or loads) one model's index from the store: the persisted features when they were
-// built by this format from the renders stored now, else from the renders themselves.
+// Loads one model's index from the store: the persisted features when they were built by this
+// format from the renders stored now (the poses job stores them), else built from the renders
+// themselves (a database written before the jobs built indexes) and persisted.
 core::Result<std::shared_ptr<const vision::ModelIndex>> MatchService::Load(
     const std::string& model_id) {
-  POSEDB_ASSIGN_OR_RETURN(const auto poses, store_.ListPoses(model_id));
   POSEDB_ASSIGN_OR_RETURN(const auto renders, store_.ListRenders(model_id));
-  std::map<std::pair<int, std::string>, const storage::RenderRecord*> by_key;
-  std::string hashes;
-  for (const storage::RenderRecord& r : renders) {
-    if (r.pose_index < 0) continue;
-    by_key[{r.pose_index, r.kind}] = &r;
-    if (r.kind == "mask" || r.kind == "shaded" || r.kind == "height") {
-      hashes += std::to_string(r.pose_index) + r.kind + r.sha256;
-    }
-  }
-  const std::string source = core::Sha256Hex(hashes);
+  const std::string source = storage::MatchIndexSourceSha256(renders);
   if (auto stored = store_.GetMatchIndex(model_id); stored.ok()) {
     if (stored->format_version == vision::kIndexFormatVersion && stored->source_sha256 == source) {
       auto index = vision::DeserializeModelIndex(stored->features);
@@ -187,46 +178,14 @@ core::Result<std::shared_ptr<const vision::ModelIndex>> MatchService::Load(
     }
   }
   core::Stopwatch watch;
-  std::vector<vision::PoseRenders> inputs;
-  for (const storage::PoseRecord& pose : poses) {
-    const auto mask_it = by_key.find({pose.index, "mask"});
-    if (mask_it == by_key.end()) {
-      return core::FailedPreconditionError(
-          "no_renders", "model " + model_id + " pose " + std::to_string(pose.index) +
-                            " has no mask render to match against");
-    }
-    vision::PoseRenders in;
-    in.pose_index = pose.index;
-    Eigen::Matrix4d T;
-    for (int r = 0; r < 4; ++r) {
-      for (int c = 0; c < 4; ++c) T(r, c) = pose.transform[4 * r + c];
-    }
-    in.X_RM.matrix() = T;
-    in.symmetry_class = pose.symmetry_class;
-    in.px_per_mm = mask_it->second->px_per_mm;
-    in.origin_px = {mask_it->second->origin_u, mask_it->second->origin_v};
-    POSEDB_ASSIGN_OR_RETURN(const auto mask, store_.GetRender(model_id, pose.index, "mask"));
-    POSEDB_ASSIGN_OR_RETURN(in.mask, vision::DecodeFrame(mask.png));
-    if (by_key.count({pose.index, "shaded"})) {
-      POSEDB_ASSIGN_OR_RETURN(const auto shaded, store_.GetRender(model_id, pose.index, "shaded"));
-      POSEDB_ASSIGN_OR_RETURN(in.shaded, vision::DecodeFrame(shaded.png));
-    }
-    if (by_key.count({pose.index, "height"})) {
-      POSEDB_ASSIGN_OR_RETURN(const auto height, store_.GetRender(model_id, pose.index, "height"));
-      POSEDB_ASSIGN_OR_RETURN(const core::Gray16Image h, vision::DecodeGray16(height.png));
-      if (h.width == in.mask.width && h.height == in.mask.height) {
-        in.height = h.pixels;
-        std::uint16_t top = 0;
-        for (std::uint16_t v : h.pixels) top = std::max(top, v);
-        in.top_height_mm = top * 0.01;
-      }
-    }
-    inputs.push_back(std::move(in));
+  POSEDB_ASSIGN_OR_RETURN(vision::ModelIndex index, ModelIndexFromStoredRenders(store_, model_id));
+  // Once per model and process: with persist, the next load finds the stored index.
+  if (fallback_logged_.insert(model_id).second) {
+    POSEDB_LOG(Info) << "match index of model " << model_id << ": " << index.poses.size()
+                     << " poses built in " << static_cast<int>(watch.ElapsedMs())
+                     << " ms from the stored renders (no current index stored: a database "
+                        "from before the poses job built them, or an older index format)";
   }
-  POSEDB_ASSIGN_OR_RETURN(vision::ModelIndex index,
-                          vision::BuildModelIndex(model_id, source, inputs));
-  POSEDB_LOG(Info) << "match index of model " << model_id << ": " << index.poses.size()
-                   << " poses built in " << static_cast<int>(watch.ElapsedMs()) << " ms";
   if (options_.persist) {
     storage::MatchIndexRecord record;
     record.model_id = model_id;

@@ -110,7 +110,8 @@ class MatchService {
  private:
   friend class Slot;
   void Release() EXCLUDES(slots_mu_);
-  core::Result<std::shared_ptr<const vision::ModelIndex>> Load(const std::string& model_id);
+  core::Result<std::shared_ptr<const vision::ModelIndex>> Load(const std::string& model_id)
+      REQUIRES(build_mu_);
   core::Result<std::shared_ptr<const CameraEntry>> LoadCamera(const storage::CameraRecord& record);
   void SyncLoop() EXCLUDES(sync_mu_);
 
@@ -123,6 +124,7 @@ class MatchService {
 
   core::Mutex build_mu_;  // one index build at a time (sync thread and lazy loads)
   std::map<std::string, std::chrono::steady_clock::time_point> failed_ GUARDED_BY(build_mu_);
+  std::set<std::string> fallback_logged_ GUARDED_BY(build_mu_);  // built from renders here
 
   // A request waiting for a slot, while it is in waiters_; Release hands it the slot by taking
   // it out of waiters_, and wakes it.

@@ -1,10 +1,13 @@
 #include "storage/records.h"
 
+#include <algorithm>
 #include <array>
 #include <string>
 #include <string_view>
+#include <tuple>
 
 #include "core/random.h"
+#include "core/sha256.h"
 #include "storage/store.h"
 
 namespace posedb::storage {
@@ -25,6 +28,25 @@ constexpr std::array<std::string_view, 5> kJobStateNames = {"queued", "running",
                                                             "failed", "canceled"};
 
 }  // namespace
+
+std::string MatchIndexSourceSha256(const std::vector<RenderRecord>& renders) {
+  // The order and the bytes are those the server hashed before the jobs stored indexes (the
+  // rows of ListRenders, ORDER BY pose_index, kind), so that indexes persisted then stay
+  // current.
+  std::vector<const RenderRecord*> sources;
+  for (const RenderRecord& r : renders) {
+    if (r.pose_index >= 0 && (r.kind == "mask" || r.kind == "shaded" || r.kind == "height")) {
+      sources.push_back(&r);
+    }
+  }
+  std::sort(sources.begin(), sources.end(), [](const RenderRecord* a, const RenderRecord* b) {
+    return std::tie(a->pose_index, a->kind) < std::tie(b->pose_index, b->kind);
+  });
+  std::string hashes;
+  for (const RenderRecord* r : sources)
+    hashes += std::to_string(r->pose_index) + r->kind + r->sha256;
+  return core::Sha256Hex(hashes);
+}
 
 std::string_view ModelStatusName(ModelStatus status) {
   return kModelStatusNames[static_cast<size_t>(status)];

@@ -63,6 +63,22 @@ struct RenderRecord {
   double origin_v = 0;
 };
 
+// A model's serialized match index (vision/pose_index.h) and what it was built from.
+struct MatchIndexRecord {
+  std::string model_id;
+  int format_version = 0;
+  std::string source_sha256;  // MatchIndexSourceSha256 of the renders it was built from
+  std::string features;       // the serialized index
+  TimestampMs created_ms = 0;
+};
+
+// What a match index is built from, as a hash: the SHA-256 (hex) of every pose render of kind
+// "mask", "shaded" or "height" (pose_index >= 0), each as its pose index, kind and sha256, in
+// the order of (pose_index, kind). An index whose source_sha256 differs was built from other
+// renders and is rebuilt. The poses job and the match service both use it, so that an index
+// the job stores is current for the server. Takes the records in any order. Thread-safe.
+std::string MatchIndexSourceSha256(const std::vector<RenderRecord>& renders);
+
 enum class JobType { kPoses, kDrops };
 std::string_view JobTypeName(JobType type);
 std::optional<JobType> JobTypeFromName(std::string_view name);
@@ -148,6 +164,9 @@ struct PosesJobResults {
   std::vector<PoseRecord> poses;
   std::vector<RenderRecord> renders;
   std::string job_result_json;
+  // The match index built from `renders` (replacing the model's stored one); without it the
+  // stored one is removed, and the match service builds it from the renders when first needed.
+  std::optional<MatchIndexRecord> match_index;
 };
 
 // Everything a finished drop job writes, in one transaction.

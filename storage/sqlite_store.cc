@@ -514,13 +514,18 @@ class SqliteStore final : public Store {
     POSEDB_ASSIGN_OR_RETURN(const bool held, StillHeld(*db, lease));
     if (!held) return LeaseLost(lease);
     const std::string& model_id = lease.job.model_id;
-    for (const char* table : {"poses", "renders"}) {
+    for (const char* table : {"poses", "renders", "match_index"}) {
       POSEDB_ASSIGN_OR_RETURN(Statement clear,
                               db->Prepare(Sql("DELETE FROM ", table, " WHERE model_id = ?1")));
       POSEDB_RETURN_IF_ERROR(clear.Bind(1, model_id).Run());
     }
     for (const PoseRecord& pose : results.poses) POSEDB_RETURN_IF_ERROR(InsertPose(*db, pose));
     for (const RenderRecord& r : results.renders) POSEDB_RETURN_IF_ERROR(InsertRender(*db, r));
+    if (results.match_index) {
+      MatchIndexRecord index = *results.match_index;
+      index.model_id = model_id;
+      POSEDB_RETURN_IF_ERROR(InsertMatchIndex(*db, index));
+    }
     POSEDB_ASSIGN_OR_RETURN(
         Statement model,
         db->Prepare("UPDATE models SET status = 'ready', summary_json = ?1, pose_count = ?2, "
@@ -744,13 +749,7 @@ class SqliteStore final : public Store {
 
   core::Status PutMatchIndex(const MatchIndexRecord& r) override {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
-    POSEDB_ASSIGN_OR_RETURN(
-        Statement s,
-        db->Prepare("INSERT OR REPLACE INTO match_index (model_id, format_version, source_sha256, "
-                    "features, created_ms) SELECT ?1, ?2, ?3, ?4, ?5 WHERE EXISTS (SELECT 1 FROM "
-                    "models WHERE id = ?1)"));
-    s.Bind(1, r.model_id).Bind(2, r.format_version).Bind(3, r.source_sha256);
-    POSEDB_RETURN_IF_ERROR(s.BindBlob(4, r.features).Bind(5, r.created_ms).Run());
+    POSEDB_RETURN_IF_ERROR(InsertMatchIndex(*db, r));
     if (db->Changes() == 0) return NotFound("model", r.model_id);
     return core::OkStatus();
   }
@@ -935,6 +934,17 @@ class SqliteStore final : public Store {
     for (int k = 0; k < 16; ++k) s.Bind(7 + k, p.transform[k]);
     s.Bind(23, p.com_height_mm).Bind(24, p.tilt_deg).Bind(25, p.support_area_mm2);
     return s.Bind(26, p.symmetry_class).Bind(27, p.family_size).Bind(28, p.json).Run();
+  }
+
+  // Replaces the model's match index; no row changes when the model is gone.
+  core::Status InsertMatchIndex(Connection& db, const MatchIndexRecord& r) {
+    POSEDB_ASSIGN_OR_RETURN(
+        Statement s,
+        db.Prepare("INSERT OR REPLACE INTO match_index (model_id, format_version, source_sha256, "
+                   "features, created_ms) SELECT ?1, ?2, ?3, ?4, ?5 WHERE EXISTS (SELECT 1 FROM "
+                   "models WHERE id = ?1)"));
+    s.Bind(1, r.model_id).Bind(2, r.format_version).Bind(3, r.source_sha256);
+    return s.BindBlob(4, r.features).Bind(5, r.created_ms).Run();
   }
 
   core::Status InsertRender(Connection& db, const RenderRecord& r) {

@@ -49,15 +49,6 @@ struct QueueCounts {
   int canceled = 0;
 };
 
-// A model's serialized match index (vision/pose_index.h) and what it was built from.
-struct MatchIndexRecord {
-  std::string model_id;
-  int format_version = 0;
-  std::string source_sha256;  // of the renders it was built from
-  std::string features;       // the serialized index
-  TimestampMs created_ms = 0;
-};
-
 // A camera's background frame (the empty table), as the encoded image it was uploaded as.
 struct CameraBackgroundRecord {
   std::string camera_id;

@@ -26,7 +26,7 @@ namespace {
 // A poses job's results with no poses. Every member is given: GCC 12 at -O3 takes the
 // assignment of a short literal to a default-constructed member string for a read of
 // uninitialised memory (-Wmaybe-uninitialized inside char_traits, a false positive).
-storage::PosesJobResults EmptyPosesResults() { return {"{}", {}, {}, "{}"}; }
+storage::PosesJobResults EmptyPosesResults() { return {"{}", {}, {}, "{}", std::nullopt}; }
 
 using storage::JobState;
 using storage::JobType;

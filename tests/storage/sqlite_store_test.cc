@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "core/sha256.h"
 #include "tests/support/test_paths.h"
 
 namespace posedb::storage {
@@ -171,6 +172,60 @@ TEST_F(SqliteStoreTest, CompletedJobWritesPosesRendersAndModelInOneGo) {
   EXPECT_EQ(job->state, JobState::kSucceeded);
   EXPECT_DOUBLE_EQ(job->progress, 1.0);
   EXPECT_EQ(job->result_json, R"({"poses":2})");
+}
+
+TEST_F(SqliteStoreTest, APosesJobReplacesTheMatchIndexWithItsOwnOrNone) {
+  MatchIndexRecord old;
+  old.format_version = 1;
+  old.source_sha256 = "old-renders";
+  old.features = std::string("old\0index", 9);
+  old.created_ms = kNow;
+  // With an index: the job's replaces the one stored before, in the same transaction.
+  auto with = store_->CreateModel(Upload("with"));
+  old.model_id = with->model.id;
+  ASSERT_TRUE(store_->PutMatchIndex(old).ok());
+  PosesJobResults results = Results(with->model.id, 2);
+  MatchIndexRecord built;
+  built.format_version = 2;
+  built.source_sha256 = MatchIndexSourceSha256(results.renders);
+  built.features = std::string("new\0index\xff", 10);
+  built.created_ms = kNow + 4;
+  results.match_index = built;
+  ASSERT_TRUE(store_->CompletePosesJob(Claim("worker-1"), results, kNow + 5).ok());
+  auto stored = store_->GetMatchIndex(with->model.id);
+  ASSERT_TRUE(stored.ok()) << stored.status();
+  EXPECT_EQ(stored->format_version, 2);
+  EXPECT_EQ(stored->source_sha256, built.source_sha256);
+  EXPECT_EQ(stored->features, built.features);
+  EXPECT_EQ(stored->created_ms, kNow + 4);
+  // Without one: the stale index goes, so no reader takes it for the new renders.
+  auto without = store_->CreateModel(Upload("without"));
+  old.model_id = without->model.id;
+  ASSERT_TRUE(store_->PutMatchIndex(old).ok());
+  ASSERT_TRUE(
+      store_->CompletePosesJob(Claim("worker-1"), Results(without->model.id, 1), kNow + 6).ok());
+  EXPECT_EQ(store_->GetMatchIndex(without->model.id).status().code(), core::StatusCode::kNotFound);
+}
+
+TEST_F(SqliteStoreTest, AMatchIndexSourceIsTheHashOfThePoseRendersInTheirOrder) {
+  auto render = [](int pose_index, const char* kind, const char* sha256) {
+    RenderRecord r;
+    r.pose_index = pose_index;
+    r.kind = kind;
+    r.sha256 = sha256;
+    return r;
+  };
+  const std::vector<RenderRecord> listed = {
+      render(-1, "contact-sheet", "c"), render(-1, "overview", "o"), render(0, "height", "h0"),
+      render(0, "mask", "m0"),          render(0, "shaded", "s0"),   render(1, "mask", "m1")};
+  // The hash the server has always computed over the rows of ListRenders.
+  EXPECT_EQ(MatchIndexSourceSha256(listed), core::Sha256Hex("0heighth00maskm00shadeds01maskm1"));
+  // Any order and other kinds give the same.
+  std::vector<RenderRecord> shuffled = {listed[5], listed[4], listed[0],
+                                        listed[3], listed[2], render(1, "landing", "l")};
+  EXPECT_EQ(MatchIndexSourceSha256(shuffled), MatchIndexSourceSha256(listed));
+  shuffled[0].sha256 = "m1-redrawn";
+  EXPECT_NE(MatchIndexSourceSha256(shuffled), MatchIndexSourceSha256(listed));
 }
 
 TEST_F(SqliteStoreTest, AStaleWorkerCannotOverwriteARerun) {
