@@ -27,22 +27,24 @@ using httplib::Response;
 
 class ApiServer::Impl {
  public:
-  Impl(storage::Store& store, ApiOptions options, ApiHooks hooks, Metrics& metrics)
+  Impl(storage::Store& store, ApiOptions options, ApiHooks hooks, Metrics& metrics,
+       storage::ChangeEvents& changes)
       : options_(std::move(options)),
         hooks_(std::move(hooks)),
         metrics_(metrics),
         auth_(store, options_.auth),
-        context_{store, metrics_, options_, hooks_, auth_} {
-    // Before Configure: the firewall's frame limit is the match service's.
-    match_ =
-        std::make_shared<matching::MatchService>(store, matching::MatchServiceOptionsFromEnv());
+        context_{store, metrics_, options_, hooks_, auth_, changes} {
+    // Before Configure: the firewall's frame limit is the match service's. It listens to the
+    // changes the routes and the server's jobs publish.
+    match_ = std::make_shared<matching::MatchService>(store, matching::MatchServiceOptionsFromEnv(),
+                                                      &changes);
     Configure();
     InstallSystemRoutes(http, context_);
     InstallModelRoutes(http, context_);
     InstallJobRoutes(http, context_);
     InstallDropRoutes(http, context_);
     InstallKeyRoutes(http, context_);
-    InstallCameraRoutes(http, context_, match_);
+    InstallCameraRoutes(http, context_);
     InstallMatchRoutes(http, context_, match_);
   }
 
@@ -331,14 +333,12 @@ class ApiServer::Impl {
   Authenticator auth_;
   RouteContext context_;
   std::shared_ptr<matching::MatchService> match_;
-
- public:
-  const std::shared_ptr<matching::MatchService>& match() const { return match_; }
 };
 
 ApiServer::ApiServer(storage::Store& store, ApiOptions options, ApiHooks hooks)
     : options_(options),
-      impl_(std::make_unique<Impl>(store, std::move(options), std::move(hooks), metrics_)) {}
+      impl_(std::make_unique<Impl>(store, std::move(options), std::move(hooks), metrics_,
+                                   changes_)) {}
 
 ApiServer::~ApiServer() = default;
 
@@ -363,11 +363,5 @@ core::Status ApiServer::Bind() {
 bool ApiServer::Serve() { return impl_->http.listen_after_bind(); }
 
 void ApiServer::Stop() { impl_->http.stop(); }
-
-void ApiServer::ModelReady(const std::string& model_id) {
-  const auto loaded = impl_->match()->ModelIndex(model_id);
-  if (!loaded.ok())
-    POSEDB_LOG(Warning) << "match index of model " << model_id << ": " << loaded.status();
-}
 
 }  // namespace posedb::api

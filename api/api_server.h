@@ -10,6 +10,7 @@
 #include "api/metrics.h"
 #include "core/result.h"
 #include "jobs/mesh_parse_sandbox.h"
+#include "storage/change_events.h"
 #include "storage/store.h"
 
 // The HTTP API of docs/DESIGN.md section 5 on cpp-httplib: routes, problem+json errors, limits,
@@ -55,13 +56,15 @@ class ApiServer {
 
   Metrics& metrics() { return metrics_; }
 
-  // A model's poses were just stored: its match index is loaded now, so that matches see it
-  // without waiting for the match service's next sync (0.5 s). Thread-safe.
-  void ModelReady(const std::string& model_id);
+  // Where this process's changes of cameras and models are published (the routes publish
+  // theirs; the server publishes its jobs' models): the match service listens, so a change
+  // reaches its caches before the next match. Thread-safe.
+  storage::ChangeEvents& changes() { return changes_; }
 
  private:
   class Impl;
-  Metrics metrics_;  // before impl_, whose handlers use it
+  Metrics metrics_;                // before impl_, whose handlers use it
+  storage::ChangeEvents changes_;  // before impl_, whose match service listens
   const ApiOptions options_;
   std::unique_ptr<Impl> impl_;
   int port_ = 0;

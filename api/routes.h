@@ -6,6 +6,7 @@
 
 #include "api/api_server.h"
 #include "api/metrics.h"
+#include "storage/change_events.h"
 #include "storage/store.h"
 
 namespace posedb::matching {
@@ -22,6 +23,7 @@ struct RouteContext {
   const ApiOptions& options;
   const ApiHooks& hooks;
   Authenticator& auth;
+  storage::ChangeEvents& changes;  // published to after a camera or model changes
 };
 
 void InstallSystemRoutes(httplib::Server& http, RouteContext& ctx);
@@ -29,10 +31,10 @@ void InstallModelRoutes(httplib::Server& http, RouteContext& ctx);
 void InstallJobRoutes(httplib::Server& http, RouteContext& ctx);
 void InstallDropRoutes(httplib::Server& http, RouteContext& ctx);
 
-// Cameras and matching share one MatchService (matching/match_service.h); InstallMatchRoutes
-// starts its sync thread.
-void InstallCameraRoutes(httplib::Server& http, RouteContext& ctx,
-                         std::shared_ptr<matching::MatchService> match);
+// Camera routes publish their changes to ctx.changes, which the match service
+// (matching/match_service.h) of InstallMatchRoutes listens to; InstallMatchRoutes starts its
+// sync thread.
+void InstallCameraRoutes(httplib::Server& http, RouteContext& ctx);
 void InstallMatchRoutes(httplib::Server& http, RouteContext& ctx,
                         std::shared_ptr<matching::MatchService> match);
 void InstallKeyRoutes(httplib::Server& http, RouteContext& ctx);

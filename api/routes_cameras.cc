@@ -19,7 +19,6 @@
 #include "core/utf8.h"
 #include "jobs/job_context.h"
 #include "matching/calibration_json.h"
-#include "matching/match_service.h"
 #include "vision/frame_io.h"
 
 // Cell cameras: calibrations (scale, homography, points, a chessboard's homography or the
@@ -31,7 +30,6 @@ namespace {
 using matching::CalibrationFromJson;
 using matching::CalibrationJson;
 using matching::KeptReport;
-using matching::MatchService;
 using matching::ParsedCalibration;
 using matching::ParsedCalibrationOf;
 
@@ -82,8 +80,8 @@ std::string NameOf(const Json& body, const std::string& fallback) {
 }
 
 // Creates (POST, or PUT of an unknown id) or replaces (PUT) a camera from a JSON body.
-core::Status PutCamera(RouteContext& ctx, MatchService& match, const Request& req, Response& res,
-                       std::string id, bool replace) {
+core::Status PutCamera(RouteContext& ctx, const Request& req, Response& res, std::string id,
+                       bool replace) {
   POSEDB_ASSIGN_OR_RETURN(const Json body, JsonBody(req));
   POSEDB_ASSIGN_OR_RETURN(const ParsedCalibration parsed, CalibrationFromJson(body));
   if (id.empty()) {
@@ -129,14 +127,13 @@ core::Status PutCamera(RouteContext& ctx, MatchService& match, const Request& re
   } else {
     POSEDB_ASSIGN_OR_RETURN(stored, ctx.store.CreateCamera(record));
   }
-  POSEDB_RETURN_IF_ERROR(match.RefreshCamera(id));
+  ctx.changes.CameraChanged(id);
   res.set_header("Location", "/v1/cameras/" + id);
   return ReplyCamera(ctx, res, existing.ok() ? 200 : 201, stored, parsed.fit);
 }
 
 // Stores a measured calibration of a camera with its report, and answers the camera with `fit`.
-core::Status StoreCalibration(RouteContext& ctx, MatchService& match,
-                              const storage::CameraRecord& camera,
+core::Status StoreCalibration(RouteContext& ctx, const storage::CameraRecord& camera,
                               const vision::CameraCalibration& calibration, const Json& report,
                               Response& res, const Json& fit) {
   POSEDB_RETURN_IF_ERROR(vision::ValidateCalibration(calibration));
@@ -144,7 +141,7 @@ core::Status StoreCalibration(RouteContext& ctx, MatchService& match,
   record.calibration_json = CalibrationJson(calibration, report).dump();
   record.updated_ms = std::max(jobs::WallClockMs(), camera.updated_ms + 1);
   POSEDB_ASSIGN_OR_RETURN(const storage::CameraRecord stored, ctx.store.UpdateCamera(record));
-  POSEDB_RETURN_IF_ERROR(match.RefreshCamera(camera.id));
+  ctx.changes.CameraChanged(camera.id);
   return ReplyCamera(ctx, res, 200, stored, fit);
 }
 
@@ -228,8 +225,7 @@ core::Result<ChessboardPattern> PatternOf(const Request& req) {
 
 // POST /calibrate: the table mapping from one chessboard frame. With intrinsics the camera's
 // pose over the board (mapping=perspective, the default then), else a homography.
-core::Status CalibrateTable(RouteContext& ctx, MatchService& match, const Request& req,
-                            Response& res) {
+core::Status CalibrateTable(RouteContext& ctx, const Request& req, Response& res) {
   POSEDB_ASSIGN_OR_RETURN(const auto camera, ctx.store.GetCamera(req.matches[1]));
   POSEDB_ASSIGN_OR_RETURN(const ChessboardPattern board, PatternOf(req));
   const int cols = board.cols, rows = board.rows;
@@ -310,7 +306,7 @@ core::Status CalibrateTable(RouteContext& ctx, MatchService& match, const Reques
   }
   Json report = KeptReport(stored.calibration, stored.report, calibration);
   report["table"] = fit;
-  return StoreCalibration(ctx, match, camera, calibration, report, res, fit);
+  return StoreCalibration(ctx, camera, calibration, report, res, fit);
 }
 
 // The frames of a multipart body, in the order sent, each with a name for errors: the part's
@@ -339,8 +335,8 @@ core::Status ReplyFrameProblem(Response& res, const core::Status& status, size_t
 // POST /intrinsics/calibrate: the lens (intrinsics and distortion) from several frames of a
 // chessboard, as multipart/form-data with one frame per part (PNG, JPEG, PGM; raw 8-bit gray
 // with ?width=&height=).
-core::Status CalibrateIntrinsics(RouteContext& ctx, MatchService& match, const Request& req,
-                                 Response& res, const httplib::ContentReader& reader) {
+core::Status CalibrateIntrinsics(RouteContext& ctx, const Request& req, Response& res,
+                                 const httplib::ContentReader& reader) {
   // The body is read before anything is judged, so an answer never leaves bytes unread.
   std::vector<FramePart> parts;
   size_t fields = 0;
@@ -463,15 +459,14 @@ core::Status CalibrateIntrinsics(RouteContext& ctx, MatchService& match, const R
                     {"frames", frames}};
   Json report = KeptReport(stored.calibration, stored.report, calibration);
   report["intrinsics"] = fit;
-  return StoreCalibration(ctx, match, camera, calibration, report, res, fit);
+  return StoreCalibration(ctx, camera, calibration, report, res, fit);
 }
 
 }  // namespace
 
-void InstallCameraRoutes(httplib::Server& http, RouteContext& ctx,
-                         std::shared_ptr<MatchService> match) {
-  http.Post("/v1/cameras", Wrap("/v1/cameras", [&ctx, match](const Request& req, Response& res) {
-              return PutCamera(ctx, *match, req, res, "", false);
+void InstallCameraRoutes(httplib::Server& http, RouteContext& ctx) {
+  http.Post("/v1/cameras", Wrap("/v1/cameras", [&ctx](const Request& req, Response& res) {
+              return PutCamera(ctx, req, res, "", false);
             }));
   http.Get("/v1/cameras", Wrap("/v1/cameras", [&ctx](const Request&, Response& res) {
              POSEDB_ASSIGN_OR_RETURN(const auto cameras, ctx.store.ListCameras());
@@ -485,59 +480,57 @@ void InstallCameraRoutes(httplib::Server& http, RouteContext& ctx,
              POSEDB_ASSIGN_OR_RETURN(const auto camera, ctx.store.GetCamera(req.matches[1]));
              return ReplyCamera(ctx, res, 200, camera);
            }));
-  http.Put(kCameraPath, Wrap("/v1/cameras/{id}", [&ctx, match](const Request& req, Response& res) {
-             return PutCamera(ctx, *match, req, res, req.matches[1], true);
+  http.Put(kCameraPath, Wrap("/v1/cameras/{id}", [&ctx](const Request& req, Response& res) {
+             return PutCamera(ctx, req, res, req.matches[1], true);
            }));
-  http.Delete(kCameraPath,
-              Wrap("/v1/cameras/{id}", [&ctx, match](const Request& req, Response& res) {
+  http.Delete(kCameraPath, Wrap("/v1/cameras/{id}", [&ctx](const Request& req, Response& res) {
                 const std::string id = req.matches[1];
                 POSEDB_RETURN_IF_ERROR(ctx.store.DeleteCamera(id));
-                POSEDB_RETURN_IF_ERROR(match->RefreshCamera(id));
+                ctx.changes.CameraChanged(id);
                 res.status = 204;
                 return core::OkStatus();
               }));
-  http.Post(
-      std::string(kCameraPath) + "/calibrate",
-      WrapVision("/v1/cameras/{id}/calibrate", [&ctx, match](const Request& req, Response& res) {
-        return CalibrateTable(ctx, *match, req, res);
-      }));
+  http.Post(std::string(kCameraPath) + "/calibrate",
+            WrapVision("/v1/cameras/{id}/calibrate", [&ctx](const Request& req, Response& res) {
+              return CalibrateTable(ctx, req, res);
+            }));
   http.Post(std::string(kCameraPath) + "/intrinsics/calibrate",
-            [&ctx, match](const Request& req, Response& res, const httplib::ContentReader& reader) {
+            [&ctx](const Request& req, Response& res, const httplib::ContentReader& reader) {
               if (ShedThisConnection()) {
                 DrainBody(reader);
                 return ReplyOverloaded(res);
               }
               CurrentRequest().route = "/v1/cameras/{id}/intrinsics/calibrate";
-              const core::Status status = CalibrateIntrinsics(ctx, *match, req, res, reader);
+              const core::Status status = CalibrateIntrinsics(ctx, req, res, reader);
               if (!status.ok()) ReplyStatus(res, status);
             });
-  http.Put(
-      std::string(kCameraPath) + "/background",
-      WrapVision("/v1/cameras/{id}/background", [&ctx, match](const Request& req, Response& res) {
-        POSEDB_ASSIGN_OR_RETURN(storage::CameraRecord camera, ctx.store.GetCamera(req.matches[1]));
-        POSEDB_ASSIGN_OR_RETURN(const core::GrayImage image, vision::DecodeFrame(req.body));
-        storage::CameraBackgroundRecord record;
-        record.camera_id = camera.id;
-        record.image = req.body;
-        record.width = image.width;
-        record.height = image.height;
-        record.sha256 = core::Sha256Hex(req.body);
-        record.updated_ms = jobs::WallClockMs();
-        POSEDB_RETURN_IF_ERROR(ctx.store.PutCameraBackground(record));
-        // Touch the camera so that other servers' caches reload it.
-        camera.updated_ms = std::max(record.updated_ms, camera.updated_ms + 1);
-        POSEDB_ASSIGN_OR_RETURN(camera, ctx.store.UpdateCamera(camera));
-        POSEDB_RETURN_IF_ERROR(match->RefreshCamera(camera.id));
-        return ReplyCamera(ctx, res, 200, camera);
-      }));
+  http.Put(std::string(kCameraPath) + "/background",
+           WrapVision("/v1/cameras/{id}/background", [&ctx](const Request& req, Response& res) {
+             POSEDB_ASSIGN_OR_RETURN(storage::CameraRecord camera,
+                                     ctx.store.GetCamera(req.matches[1]));
+             POSEDB_ASSIGN_OR_RETURN(const core::GrayImage image, vision::DecodeFrame(req.body));
+             storage::CameraBackgroundRecord record;
+             record.camera_id = camera.id;
+             record.image = req.body;
+             record.width = image.width;
+             record.height = image.height;
+             record.sha256 = core::Sha256Hex(req.body);
+             record.updated_ms = jobs::WallClockMs();
+             POSEDB_RETURN_IF_ERROR(ctx.store.PutCameraBackground(record));
+             // Touch the camera so that other servers' caches reload it.
+             camera.updated_ms = std::max(record.updated_ms, camera.updated_ms + 1);
+             POSEDB_ASSIGN_OR_RETURN(camera, ctx.store.UpdateCamera(camera));
+             ctx.changes.CameraChanged(camera.id);
+             return ReplyCamera(ctx, res, 200, camera);
+           }));
   http.Delete(std::string(kCameraPath) + "/background",
-              Wrap("/v1/cameras/{id}/background", [&ctx, match](const Request& req, Response& res) {
+              Wrap("/v1/cameras/{id}/background", [&ctx](const Request& req, Response& res) {
                 POSEDB_ASSIGN_OR_RETURN(storage::CameraRecord camera,
                                         ctx.store.GetCamera(req.matches[1]));
                 POSEDB_RETURN_IF_ERROR(ctx.store.DeleteCameraBackground(camera.id));
                 camera.updated_ms = std::max(jobs::WallClockMs(), camera.updated_ms + 1);
                 POSEDB_RETURN_IF_ERROR(ctx.store.UpdateCamera(camera).status());
-                POSEDB_RETURN_IF_ERROR(match->RefreshCamera(camera.id));
+                ctx.changes.CameraChanged(camera.id);
                 res.status = 204;
                 return core::OkStatus();
               }));

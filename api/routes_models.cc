@@ -218,6 +218,7 @@ void InstallModelRoutes(httplib::Server& http, RouteContext& ctx) {
                   }
                 }
                 POSEDB_RETURN_IF_ERROR(ctx.store.DeleteModel(req.matches[1]));
+                ctx.changes.ModelChanged(req.matches[1]);
                 res.status = 204;
                 return core::OkStatus();
               }));

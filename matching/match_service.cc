@@ -27,12 +27,13 @@ int EnvInt(const char* name, int fallback, int lo, int hi) {
   return static_cast<int>(value);
 }
 
-// Ids of every ready model.
-core::Status ReadyModels(storage::Store& store, std::set<std::string>* ready) {
+// Every ready model's id and updated_ms.
+core::Status ReadyModels(storage::Store& store,
+                         std::map<std::string, storage::TimestampMs>* ready) {
   for (int offset = 0;; offset += 500) {
     POSEDB_ASSIGN_OR_RETURN(const auto page, store.ListModels({500, offset}));
     for (const storage::ModelRecord& m : page) {
-      if (m.status == storage::ModelStatus::kReady) ready->insert(m.id);
+      if (m.status == storage::ModelStatus::kReady) (*ready)[m.id] = m.updated_ms;
     }
     if (page.size() < 500) return core::OkStatus();
   }
@@ -51,8 +52,13 @@ MatchServiceOptions MatchServiceOptionsFromEnv() {
   return o;
 }
 
-MatchService::MatchService(storage::Store& store, MatchServiceOptions options)
-    : store_(store), options_(options) {}
+MatchService::MatchService(storage::Store& store, MatchServiceOptions options,
+                           storage::ChangeEvents* changes)
+    : store_(store),
+      options_(options),
+      subscription_(changes == nullptr
+                        ? storage::ChangeEvents::Subscription()
+                        : changes->Subscribe([this](const storage::Change& c) { OnChange(c); })) {}
 
 MatchService::~MatchService() {
   {
@@ -148,6 +154,9 @@ core::Result<std::shared_ptr<const CameraEntry>> MatchService::Camera(
 }
 
 core::Status MatchService::RefreshCamera(const std::string& camera_id) {
+  // One refresh at a time, reading and writing under refresh_mu_: of two refreshes (an event
+  // and the poll) the later always reads the later state, and an older read never overwrites it.
+  core::MutexLock refreshing(refresh_mu_);
   auto record = store_.GetCamera(camera_id);
   if (!record.ok()) {
     if (record.status().code() != core::StatusCode::kNotFound) return record.status();
@@ -155,9 +164,13 @@ core::Status MatchService::RefreshCamera(const std::string& camera_id) {
     cameras_.erase(camera_id);
     return core::OkStatus();
   }
-  POSEDB_ASSIGN_OR_RETURN(auto entry, LoadCamera(*record));
+  auto entry = LoadCamera(*record);
   core::MutexLock lock(cameras_mu_);
-  cameras_[camera_id] = std::move(entry);
+  if (!entry.ok()) {
+    cameras_.erase(camera_id);  // never match with the calibration it had before
+    return entry.status();
+  }
+  cameras_[camera_id] = std::move(*entry);
   return core::OkStatus();
 }
 
@@ -211,90 +224,134 @@ core::Result<std::shared_ptr<const vision::ModelIndex>> MatchService::ModelIndex
     const auto it = snapshot->models.find(model_id);
     if (it != snapshot->models.end()) return it->second;
   }
-  POSEDB_ASSIGN_OR_RETURN(const storage::ModelRecord model, store_.GetModel(model_id));
-  if (model.status != storage::ModelStatus::kReady) {
+  const auto check_ready = [this, &model_id]() -> core::Status {
+    POSEDB_ASSIGN_OR_RETURN(const storage::ModelRecord model, store_.GetModel(model_id));
+    if (model.status == storage::ModelStatus::kReady) return core::OkStatus();
     return core::FailedPreconditionError("model_not_ready",
                                          "model " + model_id + " is " +
                                              std::string(storage::ModelStatusName(model.status)) +
                                              ": it can be matched once its poses are computed");
-  }
+  };
+  POSEDB_RETURN_IF_ERROR(check_ready());
   core::MutexLock lock(build_mu_);
   {
-    const auto snapshot = index_.Snapshot();  // built meanwhile by the sync thread?
+    const auto snapshot = index_.Snapshot();  // loaded meanwhile by an event or the poll?
     const auto it = snapshot->models.find(model_id);
     if (it != snapshot->models.end()) return it->second;
   }
-  POSEDB_ASSIGN_OR_RETURN(auto index, Load(model_id));
-  index_.Put(index);
-  return index;
+  POSEDB_RETURN_IF_ERROR(RefreshModelLocked(model_id));
+  const auto snapshot = index_.Snapshot();
+  const auto it = snapshot->models.find(model_id);
+  if (it != snapshot->models.end()) return it->second;
+  POSEDB_RETURN_IF_ERROR(check_ready());  // deleted or computing again meanwhile
+  return core::NotFoundError("model", "model " + model_id + " not found");
 }
 
-void MatchService::ForgetModel(const std::string& model_id) { index_.Remove(model_id); }
+core::Status MatchService::RefreshModel(const std::string& model_id) {
+  core::MutexLock lock(build_mu_);
+  return RefreshModelLocked(model_id);
+}
+
+// The model is read under build_mu_ with its index, so that of two refreshes the later one
+// always acts on the later state.
+core::Status MatchService::RefreshModelLocked(const std::string& model_id) {
+  auto model = store_.GetModel(model_id);
+  if (!model.ok() && model.status().code() != core::StatusCode::kNotFound) return model.status();
+  if (!model.ok() || model->status != storage::ModelStatus::kReady) {
+    if (index_.Remove(model_id)) {
+      POSEDB_LOG(Info) << "match index: model " << model_id << " dropped ("
+                       << (model.ok() ? storage::ModelStatusName(model->status) : "deleted") << ")";
+    }
+    loaded_ms_.erase(model_id);
+    failed_.erase(model_id);
+    return core::OkStatus();
+  }
+  auto index = Load(model_id);
+  if (!index.ok()) {
+    index_.Remove(model_id);
+    loaded_ms_.erase(model_id);
+    failed_[model_id] = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    return index.status();
+  }
+  failed_.erase(model_id);
+  index_.Put(*index);
+  loaded_ms_[model_id] = model->updated_ms;
+  return core::OkStatus();
+}
+
+void MatchService::OnChange(const storage::Change& change) {
+  switch (change.kind) {
+    case storage::ChangeKind::kCamera:
+      if (const core::Status s = RefreshCamera(change.id); !s.ok()) {
+        POSEDB_LOG(Warning) << "camera " << change.id << ": " << s;
+      }
+      return;
+    case storage::ChangeKind::kModel:
+      if (const core::Status s = RefreshModel(change.id); !s.ok()) {
+        POSEDB_LOG(Warning) << "match index of model " << change.id << ": " << s;
+      }
+      return;
+  }
+}
 
 core::Status MatchService::SyncNow() {
   core::Status first;
   auto note = [&first](const core::Status& s) {
     if (!s.ok() && first.ok()) first = s;
   };
-  // Models: drop the ones gone or no longer ready, add the ready ones not indexed yet.
-  std::set<std::string> ready;
+  // Models: drop the ones gone or no longer ready, add the ready ones not indexed yet, reload
+  // the ones changed since they were loaded (computed again by another process).
+  std::map<std::string, storage::TimestampMs> ready;
   const core::Status listed = ReadyModels(store_, &ready);
   note(listed);
   if (listed.ok()) {
-    const int dropped = index_.RetainOnly(ready);
-    if (dropped > 0) POSEDB_LOG(Info) << "match index: " << dropped << " models dropped";
+    // Read again before dropping: a model that became ready after this listing (and whose
+    // change event was handled meanwhile) stays.
     const auto snapshot = index_.Snapshot();
-    for (const std::string& id : ready) {
-      if (snapshot->models.count(id)) continue;
+    for (const auto& [id, index] : snapshot->models) {
+      if (!ready.count(id)) note(RefreshModel(id));
+    }
+    for (const auto& [id, updated_ms] : ready) {
       core::MutexLock lock(build_mu_);
-      const auto failed = failed_.find(id);
-      if (failed != failed_.end() && std::chrono::steady_clock::now() < failed->second) continue;
-      if (index_.Snapshot()->models.count(id)) continue;
-      auto index = Load(id);
-      if (!index.ok()) {
-        POSEDB_LOG(Warning) << "match index of model " << id << ": " << index.status();
-        failed_[id] = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-        note(index.status());
+      const auto loaded = loaded_ms_.find(id);
+      if (index_.Snapshot()->models.count(id) && loaded != loaded_ms_.end() &&
+          loaded->second >= updated_ms) {
         continue;
       }
-      failed_.erase(id);
-      index_.Put(*index);
+      const auto failed = failed_.find(id);
+      if (failed != failed_.end() && std::chrono::steady_clock::now() < failed->second) continue;
+      if (const core::Status refreshed = RefreshModelLocked(id); !refreshed.ok()) {
+        POSEDB_LOG(Warning) << "match index of model " << id << ": " << refreshed;
+        note(refreshed);
+      }
     }
   }
-  // Cameras: reload the changed ones, forget the deleted ones.
+  // Cameras: reload the changed ones, forget the deleted ones. RefreshCamera reads each from
+  // the store again, so a change published meanwhile is never undone by this older listing.
   auto cameras = store_.ListCameras();
   note(cameras.status());
   if (cameras.ok()) {
-    std::map<std::string, std::shared_ptr<const CameraEntry>> current;
+    std::map<std::string, std::shared_ptr<const CameraEntry>> cached;
     {
       core::MutexLock lock(cameras_mu_);
-      current = cameras_;
+      cached = cameras_;
     }
-    std::map<std::string, std::shared_ptr<const CameraEntry>> next;
+    std::set<std::string> listed_ids;
     for (const storage::CameraRecord& record : *cameras) {
-      const auto it = current.find(record.id);
-      if (it != current.end() && it->second->record.updated_ms == record.updated_ms &&
+      listed_ids.insert(record.id);
+      const auto it = cached.find(record.id);
+      if (it != cached.end() && it->second->record.updated_ms == record.updated_ms &&
           it->second->record.calibration_json == record.calibration_json) {
-        next[record.id] = it->second;
         continue;
       }
-      auto entry = LoadCamera(record);
-      if (!entry.ok()) {
-        POSEDB_LOG(Warning) << "camera " << record.id << ": " << entry.status();
-        note(entry.status());
-        continue;
-      }
-      next[record.id] = *entry;
-    }
-    core::MutexLock lock(cameras_mu_);
-    // Keep entries refreshed by RefreshCamera meanwhile (newer than what was listed).
-    for (const auto& [id, entry] : cameras_) {
-      const auto it = next.find(id);
-      if (it != next.end() && entry->record.updated_ms > it->second->record.updated_ms) {
-        it->second = entry;
+      if (const core::Status refreshed = RefreshCamera(record.id); !refreshed.ok()) {
+        POSEDB_LOG(Warning) << "camera " << record.id << ": " << refreshed;
+        note(refreshed);
       }
     }
-    cameras_ = std::move(next);
+    for (const auto& [id, entry] : cached) {
+      if (!listed_ids.count(id)) note(RefreshCamera(id));
+    }
   }
   return first;
 }

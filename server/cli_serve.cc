@@ -126,8 +126,12 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
         if (api_server) {
           api_server->metrics().CountJob(std::string(storage::JobTypeName(event.job->type)),
                                          event.transition);
-          if (event.job->type == storage::JobType::kPoses && event.transition == "succeeded") {
-            api_server->ModelReady(event.job->model_id);
+          // A poses job that ended changed its model (ready, or failed): the match service
+          // loads or drops its index now, not at its next poll.
+          if (event.job->type == storage::JobType::kPoses &&
+              (event.transition == "succeeded" || event.transition == "failed" ||
+               event.transition == "canceled")) {
+            api_server->changes().ModelChanged(event.job->model_id);
           }
         }
       });

@@ -117,8 +117,8 @@ class WatchTest : public ::testing::Test {
     ASSERT_TRUE(made);
     ASSERT_EQ(made->status, 201) << made->body;
     // A match that names the model loads its index at once; matches of every model see it
-    // from then on (the server's sync would otherwise take up to its 0.5 s interval plus the
-    // build after the job succeeded).
+    // from then on (the job's change event loads it too, but a client may read the job as
+    // succeeded a moment before the event is handled).
     auto first = client.Post("/v1/match?camera=cell-1&model=" + model_, *core::EncodePng(Frame(0)),
                              "image/png");
     ASSERT_TRUE(first);

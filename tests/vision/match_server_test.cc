@@ -279,19 +279,52 @@ TEST_F(MatchServerTest, FramesAreMatchedOverHttpAndOffline) {
   EXPECT_EQ(server_->Log().find("poses built in", log_before), std::string::npos)
       << server_->Log().substr(log_before);
 
-  // A deleted model stops matching.
+  // A deleted model stops matching at once (its change event drops its index).
   ASSERT_EQ(client_->Delete("/v1/models/" + model)->status, 204);
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-  int status = 200;
-  while (status == 200 && std::chrono::steady_clock::now() < deadline) {
-    status =
-        client_->Post("/v1/match?camera=cell-1&model=" + model, Png(frame), "image/png")->status;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  EXPECT_EQ(status, 404);
+  EXPECT_EQ(
+      client_->Post("/v1/match?camera=cell-1&model=" + model, Png(frame), "image/png")->status,
+      404);
   auto all = client_->Post("/v1/match?camera=cell-1", Png(frame), "image/png");
   ASSERT_EQ(all->status, 200);
   EXPECT_TRUE(json::parse(all->body)["parts"].empty());
+}
+
+// Changes made through the API reach the match service by its change events, not its poll
+// (every 5 s): the first match after a poses job finished, a camera was recalibrated, a
+// background set, or a camera deleted sees the change, with no wait in between.
+TEST_F(MatchServerTest, ChangesReachTheVeryNextMatch) {
+  Start();
+  const std::string model = UploadBracket();
+  CreateCamera();
+  // The index the poses job stored is used as it is: the server builds none from the PNGs.
+  const vision::GrayImage frame = Frame(FlatPose(0), 12.5, -7.25, 33);
+  auto first = client_->Post("/v1/match?camera=cell-1&model=" + model, Png(frame), "image/png");
+  ASSERT_EQ(first->status, 200) << first->body;
+  ASSERT_EQ(json::parse(first->body)["parts"].size(), 1u) << first->body;
+  EXPECT_NEAR(json::parse(first->body)["parts"][0]["x_mm"].get<double>(), 12.5, 0.025);
+  EXPECT_EQ(server_->Log().find("poses built in"), std::string::npos) << server_->Log();
+
+  // Recalibrated: the origin 40 px to the right moves the part 10 mm to the left.
+  const json moved = {{"mm_per_px", kMmPerPx}, {"origin_px", {kWidth / 2.0 + 40, kHeight / 2.0}}};
+  ASSERT_EQ(client_->Put("/v1/cameras/cell-1", moved.dump(), "application/json")->status, 200);
+  auto next = client_->Post("/v1/match?camera=cell-1", Png(frame), "image/png");
+  ASSERT_EQ(next->status, 200) << next->body;
+  ASSERT_EQ(json::parse(next->body)["parts"].size(), 1u) << next->body;
+  EXPECT_NEAR(json::parse(next->body)["parts"][0]["x_mm"].get<double>(), 2.5, 0.025);
+
+  // A background equal to the frame leaves nothing to find; removed, the part is back.
+  ASSERT_EQ(client_->Put("/v1/cameras/cell-1/background", Png(frame), "image/png")->status, 200);
+  auto empty = client_->Post("/v1/match?camera=cell-1", Png(frame), "image/png");
+  ASSERT_EQ(empty->status, 200) << empty->body;
+  EXPECT_TRUE(json::parse(empty->body)["parts"].empty()) << empty->body;
+  ASSERT_EQ(client_->Delete("/v1/cameras/cell-1/background")->status, 204);
+  auto back = client_->Post("/v1/match?camera=cell-1", Png(frame), "image/png");
+  ASSERT_EQ(back->status, 200) << back->body;
+  EXPECT_EQ(json::parse(back->body)["parts"].size(), 1u) << back->body;
+
+  // Deleted, the camera is gone for the next match.
+  ASSERT_EQ(client_->Delete("/v1/cameras/cell-1")->status, 204);
+  ExpectProblem(client_->Post("/v1/match?camera=cell-1", Png(frame), "image/png"), 404, "camera");
 }
 
 TEST_F(MatchServerTest, BadFramesAndUnknownIdsGetTheirStatusCodes) {
