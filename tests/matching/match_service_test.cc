@@ -10,6 +10,8 @@
 
 #include <gtest/gtest.h>
 
+#include "core/png.h"
+#include "core/sha256.h"
 #include "storage/change_events.h"
 #include "storage/sqlite_store.h"
 #include "tests/support/test_paths.h"
@@ -160,8 +162,8 @@ class MatchChangesTest : public MatchSlotsTest {
     mask.model_id = model_id;
     mask.pose_index = 0;
     mask.kind = "mask";
-    mask.png = "not read: the stored index is current";
-    mask.sha256 = "square-mask";
+    mask.png = *core::EncodePng(in.mask);
+    mask.sha256 = core::Sha256Hex(mask.png);
     mask.width = mask.height = 60;
     mask.px_per_mm = 4;
     mask.origin_u = mask.origin_v = 30;
@@ -225,6 +227,29 @@ TEST_F(MatchChangesTest, AModelWhosePosesJobFinishedIsIndexedAtOnceAndDroppedWhe
   changes.ModelChanged(model_id);
   EXPECT_EQ(match.Snapshot()->models.count(model_id), 0u);
   EXPECT_EQ(match.ModelIndex(model_id).status().code(), core::StatusCode::kNotFound);
+}
+
+TEST_F(MatchChangesTest, AModelStoredWithoutAnIndexHasItBuiltFromItsRendersAndStored) {
+  // A database from before the poses jobs built indexes: renders, no index.
+  const auto [model_id, lease] = QueuedModel();
+  storage::PosesJobResults results = SquareResults(model_id);
+  const storage::MatchIndexRecord from_job = *results.match_index;
+  results.match_index.reset();
+  ASSERT_TRUE(store_->CompletePosesJob(lease, results, kNow + 1).ok());
+  ASSERT_EQ(store_->GetMatchIndex(model_id).status().code(), core::StatusCode::kNotFound);
+
+  MatchServiceOptions options = Options();
+  options.persist = true;
+  MatchService match(*store_, options);
+  auto index = match.ModelIndex(model_id);
+  ASSERT_TRUE(index.ok()) << index.status();
+  ASSERT_EQ((*index)->poses.size(), 1u);
+  EXPECT_NEAR((*index)->poses[0].area_mm2, 100, 1e-9);
+  // Stored as the job would have stored it, so the next process loads it.
+  auto stored = store_->GetMatchIndex(model_id);
+  ASSERT_TRUE(stored.ok()) << stored.status();
+  EXPECT_EQ(stored->source_sha256, from_job.source_sha256);
+  EXPECT_TRUE(stored->features == from_job.features);
 }
 
 TEST(ChangeEventsTest, ListenersHearEveryChangeUntilTheirSubscriptionEnds) {
