@@ -12,13 +12,13 @@
 #include "api/httplib_include.h"
 
 #include "api/http_util.h"
-#include "api/match_service.h"
 #include "api/problem.h"
 #include "api/request_framing.h"
 #include "api/routes.h"
 #include "api/shed_queue.h"
 #include "core/logging.h"
 #include "core/random.h"
+#include "matching/match_service.h"
 
 namespace posedb::api {
 
@@ -27,21 +27,24 @@ using httplib::Response;
 
 class ApiServer::Impl {
  public:
-  Impl(storage::Store& store, ApiOptions options, ApiHooks hooks, Metrics& metrics)
+  Impl(storage::Store& store, ApiOptions options, ApiHooks hooks, Metrics& metrics,
+       storage::ChangeEvents& changes)
       : options_(std::move(options)),
         hooks_(std::move(hooks)),
         metrics_(metrics),
         auth_(store, options_.auth),
-        context_{store, metrics_, options_, hooks_, auth_} {
-    // Before Configure: the firewall's frame limit is the match service's.
-    match_ = std::make_shared<MatchService>(store, MatchServiceOptionsFromEnv());
+        context_{store, metrics_, options_, hooks_, auth_, changes} {
+    // Before Configure: the firewall's frame limit is the match service's. It listens to the
+    // changes the routes and the server's jobs publish.
+    match_ = std::make_shared<matching::MatchService>(store, matching::MatchServiceOptionsFromEnv(),
+                                                      &changes);
     Configure();
     InstallSystemRoutes(http, context_);
     InstallModelRoutes(http, context_);
     InstallJobRoutes(http, context_);
     InstallDropRoutes(http, context_);
     InstallKeyRoutes(http, context_);
-    InstallCameraRoutes(http, context_, match_);
+    InstallCameraRoutes(http, context_);
     InstallMatchRoutes(http, context_, match_);
   }
 
@@ -329,15 +332,13 @@ class ApiServer::Impl {
   Metrics& metrics_;
   Authenticator auth_;
   RouteContext context_;
-  std::shared_ptr<MatchService> match_;
-
- public:
-  const std::shared_ptr<MatchService>& match() const { return match_; }
+  std::shared_ptr<matching::MatchService> match_;
 };
 
 ApiServer::ApiServer(storage::Store& store, ApiOptions options, ApiHooks hooks)
     : options_(options),
-      impl_(std::make_unique<Impl>(store, std::move(options), std::move(hooks), metrics_)) {}
+      impl_(std::make_unique<Impl>(store, std::move(options), std::move(hooks), metrics_,
+                                   changes_)) {}
 
 ApiServer::~ApiServer() = default;
 
@@ -362,11 +363,5 @@ core::Status ApiServer::Bind() {
 bool ApiServer::Serve() { return impl_->http.listen_after_bind(); }
 
 void ApiServer::Stop() { impl_->http.stop(); }
-
-void ApiServer::ModelReady(const std::string& model_id) {
-  const auto loaded = impl_->match()->ModelIndex(model_id);
-  if (!loaded.ok())
-    POSEDB_LOG(Warning) << "match index of model " << model_id << ": " << loaded.status();
-}
 
 }  // namespace posedb::api
