@@ -74,6 +74,13 @@ std::uint16_t HeightCode(double z_mm) {
   return static_cast<std::uint16_t>(hundredths + 0.5);
 }
 
+// The same code for an underside: 0 (on the table) allowed.
+std::uint16_t BottomCode(double z_mm) {
+  const double hundredths = z_mm * 100;
+  if (!(hundredths >= 0.5)) return 0;
+  return hundredths >= 65535 ? 65535 : static_cast<std::uint16_t>(hundredths + 0.5);
+}
+
 }  // namespace
 
 Eigen::Vector2d PixelOf(const RenderInfo& info, const Eigen::Vector3d& p_R) {
@@ -152,6 +159,18 @@ Camera TopViewCamera(const RenderInfo& info, double z_min_mm, double z_max_mm) {
   return camera;
 }
 
+Camera BottomViewCamera(const RenderInfo& info, double z_min_mm, double z_max_mm) {
+  Camera camera = TopViewCamera(info, z_min_mm, z_max_mm);
+  // Image y and depth both reversed: a rotation, not a mirror, so the culled faces stay the
+  // back faces.
+  Eigen::Matrix4d& p = camera.clip_from_world;
+  p.row(1) *= -1;
+  p(2, 2) = -p(2, 2);
+  p(2, 3) = -(z_max_mm + z_min_mm) / (z_max_mm - z_min_mm);
+  camera.toward_viewer_W = -Eigen::Vector3d::UnitZ();
+  return camera;
+}
+
 core::Result<TopView> RenderTopView(Renderer& renderer, const MeshHandle& mesh,
                                     const Eigen::Isometry3d& X_RM, const RenderInfo& info) {
   // A depth range that holds the whole mesh, whatever the pose, with a millimetre to spare.
@@ -172,6 +191,7 @@ core::Result<TopView> RenderTopView(Renderer& renderer, const MeshHandle& mesh,
   view.shaded = GrayImage(info.width_px, info.height_px);
   view.mask = GrayImage(info.width_px, info.height_px);
   view.height = HeightImage(info.width_px, info.height_px);
+  view.bottom = HeightImage(info.width_px, info.height_px);
   const double range = z_max - z_min;
   for (size_t i = 0; i < frame.depth.size(); ++i) {
     const float d = frame.depth[i];
@@ -179,6 +199,19 @@ core::Result<TopView> RenderTopView(Renderer& renderer, const MeshHandle& mesh,
     view.shaded.pixels[i] = frame.color.pixels[3 * i];
     view.mask.pixels[i] = 255;
     view.height.pixels[i] = HeightCode(z_max - d * range);
+  }
+  scene.camera = BottomViewCamera(info, z_min, z_max);
+  POSEDB_RETURN_IF_ERROR(renderer.DrawInto(scene, Readback::kColorAndDepth, frame));
+  const size_t width = static_cast<size_t>(info.width_px);
+  for (int j = 0; j < info.height_px; ++j) {
+    const float* d = &frame.depth[static_cast<size_t>(info.height_px - 1 - j) * width];
+    const size_t row = static_cast<size_t>(j) * width;
+    for (size_t i = 0; i < width; ++i) {
+      if (d[i] >= 1.0f || !view.mask.pixels[row + i]) continue;
+      // Below the table plane (the face it rests on) is on it; never above the top.
+      const double z = std::max(0.0, z_min + d[i] * range);
+      view.bottom.pixels[row + i] = std::min(view.height.pixels[row + i], BottomCode(z));
+    }
   }
   if (frame.depth.size() > kKeptFramePixels) frame = Frame();  // not megabytes held for good
   return view;

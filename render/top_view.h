@@ -57,6 +57,10 @@ core::Result<std::vector<RenderInfo>> PlanTopViews(std::span<const Eigen::Vector
 // The orthographic camera of `info`, looking down -z of the rest frame, with depth 0 at
 // z = z_max_mm and 1 at z = z_min_mm.
 Camera TopViewCamera(const RenderInfo& info, double z_min_mm, double z_max_mm);
+// The same camera turned over (half a turn about the image's x axis), looking up +z from below
+// the table: depth 0 at z = z_min_mm; its rows are the top view's upside down (row j is row
+// height_px - 1 - j) and its columns the same.
+Camera BottomViewCamera(const RenderInfo& info, double z_min_mm, double z_max_mm);
 
 // The three pictures of one pose, all from one exact (not antialiased) draw.
 struct TopView {
@@ -69,10 +73,16 @@ struct TopView {
   // Height of the visible surface above the table (rest-frame z) in units of 0.01 mm, rounded:
   // 0 where `mask` is 0, at least 1 where it is 255, clamped at 65535 (655.35 mm).
   HeightImage height;
+  // Height of the part's lowest surface in each pixel's column, as seen from below the table, in
+  // the same units: 0 where `mask` is 0 and where the part stands on the table or the view from
+  // below misses the pixel centre, at most `height` (a nut on its side: 0 along the face it
+  // lies on, rising to half its width under its widest edge). With `height`, the column of
+  // material a camera off to the side sees (vision/projection.h).
+  HeightImage bottom;
 };
 
-// Draws `mesh` (uploaded to `renderer`) moved into the rest frame by X_RM. Errors as
-// Renderer::Draw. Thread-safety: the renderer's (renderer.h).
+// Draws `mesh` (uploaded to `renderer`) moved into the rest frame by X_RM, from above and (for
+// `bottom`) from below. Errors as Renderer::Draw. Thread-safety: the renderer's (renderer.h).
 core::Result<TopView> RenderTopView(Renderer& renderer, const MeshHandle& mesh,
                                     const Eigen::Isometry3d& X_RM, const RenderInfo& info);
 

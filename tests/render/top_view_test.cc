@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <map>
 #include <memory>
+#include <numbers>
 #include <set>
 
 #include <gtest/gtest.h>
@@ -197,6 +198,69 @@ TEST_F(LBracketTopViewTest, HeightsAreTheAnalyticTopSurface) {
     // Only pixel centres on a step's edge may see the lower side of the step.
     EXPECT_GT(exact, 0.995 * covered) << "pose " << i;
   }
+}
+
+// A box stands on the table with its whole underside: the view from below sees the table plane
+// (0) wherever the view from above sees the box.
+TEST_F(BoxTopViewTest, UndersideIsOnTheTableInEveryPose) {
+  for (size_t i = 0; i < views_.size(); ++i) {
+    int covered = 0, on_table = 0;
+    for (size_t p = 0; p < views_[i].mask.pixels.size(); ++p) {
+      if (!views_[i].mask.pixels[p]) {
+        EXPECT_EQ(views_[i].bottom.pixels[p], 0);
+        continue;
+      }
+      ++covered;
+      on_table += views_[i].bottom.pixels[p] <= 1;
+    }
+    ASSERT_GT(covered, 10'000);
+    EXPECT_EQ(on_table, covered) << "pose " << i;
+  }
+}
+
+// A cylinder lying on a side of its 64-gon: seen from below, its underside rises from the line
+// it rests on to the axis' height at its edges, b(d) = a - sqrt(r^2 - d^2) at distance d from
+// the axis (a: the apothem), and seen from above its top falls as a + sqrt(r^2 - d^2). Within
+// 0.8 r of the axis the polygon is within 0.02 mm of the circle there.
+TEST(TopViewUndersideTest, LyingCylinderUndersideIsTheAnalyticCircle) {
+  constexpr double r = 10, length = 30;
+  constexpr int segments = 64;
+  const geometry::PartAnalysis a = AnalyzeShape(shapes::Cylinder(r, length, segments));
+  auto renderer = testing::NewRenderer();
+  ASSERT_NE(renderer, nullptr);
+  const std::vector<TopView> views = RenderAll(*renderer, a, {.px_per_mm = 10});
+  ASSERT_EQ(views.size(), a.poses.poses.size());
+  const double apothem = r * std::cos(std::numbers::pi / segments);
+  int lying = 0;
+  for (size_t i = 0; i < views.size(); ++i) {
+    const Eigen::Isometry3d& X_RM = a.poses.poses[i].X_RM;
+    const Eigen::Vector3d axis = X_RM.linear() * Eigen::Vector3d::UnitZ();
+    if (std::abs(axis.z()) > 1e-6) continue;  // standing on an end
+    ++lying;
+    const Eigen::Vector2d p0 = X_RM.translation().head<2>();
+    const Eigen::Vector2d u = axis.head<2>().normalized();
+    const TopView& v = views[i];
+    int checked = 0, bottom_ok = 0, top_ok = 0;
+    for (int j = 0; j < v.info.height_px; ++j) {
+      for (int k = 0; k < v.info.width_px; ++k) {
+        const size_t p = static_cast<size_t>(j) * v.info.width_px + k;
+        if (!v.mask.pixels[p]) continue;
+        const Eigen::Vector2d q((k + 0.5 - v.info.origin_px.x()) / v.info.px_per_mm,
+                                (v.info.origin_px.y() - (j + 0.5)) / v.info.px_per_mm);
+        const double along = (q - p0).dot(u);
+        const double d = std::abs(u.x() * (q - p0).y() - u.y() * (q - p0).x());
+        if (along < 1 || along > length - 1 || d > 0.8 * r) continue;
+        ++checked;
+        const double rise = std::sqrt(r * r - d * d);
+        bottom_ok += std::abs(0.01 * v.bottom.pixels[p] - (apothem - rise)) <= 0.05;
+        top_ok += std::abs(0.01 * v.height.pixels[p] - (apothem + rise)) <= 0.05;
+      }
+    }
+    ASSERT_GT(checked, 20'000) << "pose " << i;
+    EXPECT_EQ(bottom_ok, checked) << "pose " << i;
+    EXPECT_EQ(top_ok, checked) << "pose " << i;
+  }
+  EXPECT_GT(lying, 0);
 }
 
 TEST(TopViewPlanTest, SizeGivenFitsTheLargestPoseInsideTheMargins) {
