@@ -12,6 +12,7 @@ posedb_library(NAME vision
     index_codec.cc
     match_index.cc
     projection.cc
+    outline.cc
     matcher.cc
   DEPS posedb::geometry posedb::core Eigen3::Eigen
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_calib3d JPEG::JPEG)

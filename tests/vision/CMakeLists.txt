@@ -22,6 +22,7 @@ posedb_test(NAME vision_tests
     matcher_touching_test.cc
     segment_test.cc
     frame_io_test.cc
+    outline_test.cc
   DEPS posedb_vision_synthetic posedb::vision posedb::test_support ${OpenCV_LIBS} PNG::PNG
        JPEG::JPEG)
 target_include_directories(vision_tests PRIVATE ${OpenCV_INCLUDE_DIRS})
