@@ -657,6 +657,7 @@ paths:
         - {name: polarity, in: query, schema: {type: string, enum: [auto, dark_on_light, light_on_dark]}, description: "Default: the camera's."}
         - {name: width, in: query, schema: {type: integer, minimum: 1}, description: Raw frames only.}
         - {name: height, in: query, schema: {type: integer, minimum: 1}, description: Raw frames only.}
+        - {name: outline, in: query, schema: {type: string, enum: ['1', '0', 'true', 'false'], default: '1'}, description: "Each part's `outline_px` (0: left out, and the `outline` time with it)."}
       requestBody:
         required: true
         content:
@@ -1302,6 +1303,19 @@ components:
             view's where the camera's centre is unknown, over the silhouette predicted through
             the camera where it is known (then 1 up to shading and blur, not a free parameter).
         centroid_px: {$ref: '#/components/schemas/Vector2'}
+        outline_px:
+          type: array
+          description: |
+            The model's outline in this pose at (x_mm, y_mm, theta_deg), projected through the
+            camera: a closed polygon (the last point does not repeat the first) of at most 200
+            frame pixels [u, v] (continuous, distorted: the frame's own pixel grid, top-left
+            corner (0, 0)), simplified to 0.5 px (more where the pose's template is coarser than
+            the frame). Through a camera with a known centre it is the
+            silhouette of the pose's height map seen from that centre (walls and top), else the
+            footprint on the table. Left out with `outline=0`.
+          minItems: 3
+          maxItems: 200
+          items: {$ref: '#/components/schemas/Vector2'}
     MatchResult:
       type: object
       required: [parts, timing_ms]
@@ -1326,7 +1340,7 @@ components:
               best_score: {type: number}
         timing_ms:
           type: object
-          description: Milliseconds per stage (read, wait, decode, segment, measure, classify, match, total).
+          description: Milliseconds per stage (read, wait, decode, outline, segment, measure, classify, match, total).
           additionalProperties: {type: number}
     MatchIndex:
       type: object

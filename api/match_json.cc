@@ -22,12 +22,23 @@ Json MatrixJson(const Eigen::Matrix4d& m) {
 
 Json BoxJson(const std::array<int, 4>& b) { return {b[0], b[1], b[2], b[3]}; }
 
+// A polygon for drawing: a hundredth of a pixel is plenty, and keeps 200 points short.
+Json PolygonJson(const std::vector<Eigen::Vector2d>& points) {
+  Json out = Json::array();
+  for (const Eigen::Vector2d& p : points) {
+    out.push_back({std::round(p.x() * 100) / 100, std::round(p.y() * 100) / 100});
+  }
+  return out;
+}
+
 }  // namespace
 
 Json MatchResultJson(const std::string& camera_id, const vision::MatchResult& result,
-                     const std::vector<std::pair<std::string, double>>& extra_ms, double total_ms) {
+                     const std::vector<std::pair<std::string, double>>& extra_ms, double total_ms,
+                     const std::vector<std::vector<Eigen::Vector2d>>& outlines_px) {
   Json parts = Json::array();
-  for (const vision::PartMatch& p : result.parts) {
+  for (size_t i = 0; i < result.parts.size(); ++i) {
+    const vision::PartMatch& p = result.parts[i];
     Json alternatives = Json::array();
     for (const vision::PoseAlternative& a : p.alternatives) {
       alternatives.push_back({{"model_id", a.model_id},
@@ -56,6 +67,9 @@ Json MatchResultJson(const std::string& camera_id, const vision::MatchResult& re
                      {"area_mm2", R6(p.area_mm2)},
                      {"scale", R6(p.scale)},
                      {"centroid_px", {R6(p.centroid_px.x()), R6(p.centroid_px.y())}}});
+    if (i < outlines_px.size() && !outlines_px[i].empty()) {
+      parts.back()["outline_px"] = PolygonJson(outlines_px[i]);
+    }
   }
   Json unmatched = Json::array();
   for (const vision::UnmatchedBlob& u : result.unmatched) {

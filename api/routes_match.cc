@@ -1,4 +1,5 @@
 #include <charconv>
+#include <cmath>
 #include <cstddef>
 #include <string>
 #include <system_error>
@@ -13,6 +14,7 @@
 #include "api/shed_queue.h"
 #include "core/stopwatch.h"
 #include "vision/frame_io.h"
+#include "vision/outline.h"
 
 // POST /v1/match: a camera frame in, the parts on the table out (docs/DESIGN.md section 5), and
 // each model's pose index for inspection.
@@ -51,6 +53,33 @@ std::size_t DeclaredLength(const Request& req, std::size_t limit) {
   const auto [end, error] = std::from_chars(value.data(), value.data() + value.size(), length);
   if (error != std::errc() || end != value.data() + value.size() || length > limit) return 0;
   return length;
+}
+
+// Query parameter `name`: 1/true (or absent: `fallback`) or 0/false.
+core::Result<bool> FlagParam(const Request& req, const std::string& name, bool fallback) {
+  const auto text = Param(req, name);
+  if (!text) return fallback;
+  if (*text == "1" || *text == "true") return true;
+  if (*text == "0" || *text == "false") return false;
+  return core::InvalidArgumentError(name, "query parameter '" + name + "' must be 1 or 0");
+}
+
+// Each part's outline through the camera (vision/outline.h), from the templates of the snapshot
+// it was matched with; a part whose model left the snapshot since gets none.
+core::Result<std::vector<std::vector<Eigen::Vector2d>>> OutlinesOf(
+    const vision::MatchResult& result, const vision::IndexSnapshot& index,
+    const vision::CameraModel& camera) {
+  std::vector<std::vector<Eigen::Vector2d>> outlines(result.parts.size());
+  for (size_t i = 0; i < result.parts.size(); ++i) {
+    const vision::PartMatch& part = result.parts[i];
+    const auto model = index.models.find(part.model_id);
+    if (model == index.models.end()) continue;
+    const vision::PoseTemplate* t = model->second->Pose(part.pose_index);
+    if (t == nullptr) continue;
+    const vision::TablePose pose{{part.x_mm, part.y_mm}, part.theta_deg * M_PI / 180};
+    POSEDB_ASSIGN_OR_RETURN(outlines[i], vision::ProjectedOutlinePx(*t, pose, camera));
+  }
+  return outlines;
 }
 
 core::Status HandleMatch(MatchService& match, const Request& req, Response& res,
@@ -104,6 +133,7 @@ core::Status HandleMatch(MatchService& match, const Request& req, Response& res,
   if ((width == 0) != (height == 0)) {
     return core::InvalidArgumentError("width", "a raw frame needs both 'width' and 'height'");
   }
+  POSEDB_ASSIGN_OR_RETURN(const bool outline, FlagParam(req, "outline", true));
   // Unknown cameras and models are answered before a slot is taken.
   POSEDB_RETURN_IF_ERROR(match.Camera(*camera_id).status());
   for (const std::string& id : options.model_ids) {
@@ -130,10 +160,16 @@ core::Status HandleMatch(MatchService& match, const Request& req, Response& res,
   const double decode_ms = decode.ElapsedMs();
   POSEDB_ASSIGN_OR_RETURN(const vision::MatchResult result,
                           match.Match(*camera_id, frame, options));
-  ReplyJson(res, 200,
-            MatchResultJson(*camera_id, result,
-                            {{"read", read_ms}, {"wait", wait_ms}, {"decode", decode_ms}},
-                            total.ElapsedMs()));
+  std::vector<std::pair<std::string, double>> extra_ms = {
+      {"read", read_ms}, {"wait", wait_ms}, {"decode", decode_ms}};
+  std::vector<std::vector<Eigen::Vector2d>> outlines;
+  if (outline && !result.parts.empty()) {
+    core::Stopwatch lap;
+    POSEDB_ASSIGN_OR_RETURN(const auto camera, match.Camera(*camera_id));
+    POSEDB_ASSIGN_OR_RETURN(outlines, OutlinesOf(result, *match.Snapshot(), camera->camera));
+    extra_ms.emplace_back("outline", lap.ElapsedMs());
+  }
+  ReplyJson(res, 200, MatchResultJson(*camera_id, result, extra_ms, total.ElapsedMs(), outlines));
   return core::OkStatus();
 }
 

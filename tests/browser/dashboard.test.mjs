@@ -357,6 +357,9 @@ test('the match tester outlines a part on the frame', async (t) => {
   await page.selectOption('#match-camera', camera.id);
   await page.setInputFiles('#match-file', { name: 'frame.png', mimeType: 'image/png', buffer: frame });
   await page.locator('.part-outline').first().waitFor({ state: 'attached', timeout: 30000 });
+  // The model's outline through the camera, as the answer's outline_px.
+  const points = await page.locator('.part-outline polygon.model-outline').first().getAttribute('points');
+  assert.ok(points.trim().split(/\s+/).length >= 4, `outline polygon: ${points}`);
   const table = await page.getByRole('table', { name: 'Parts found' }).innerText();
   assert.match(table, /x, mm/);
   assert.match(await page.locator('.stats').innerText(), /round trip/);

@@ -1,5 +1,7 @@
 // Cameras and matching through the real `posedb serve` and `posedb match`: real HTTP, a
 // temporary database, frames synthesized from the same renders the server computes.
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <thread>
 
@@ -17,6 +19,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <nlohmann/json.hpp>
 #include "api/httplib_include.h"
@@ -234,9 +237,57 @@ TEST_F(MatchServerTest, FramesAreMatchedOverHttpAndOffline) {
   EXPECT_NEAR(com_W.y(), -7.25, 0.025);
   EXPECT_GT(com_W.z(), 1.0);
   EXPECT_EQ(p["bbox_px"].size(), 4u);
-  for (const char* stage : {"read", "wait", "decode", "segment", "measure", "classify", "total"}) {
+  for (const char* stage :
+       {"read", "wait", "decode", "outline", "segment", "measure", "classify", "total"}) {
     EXPECT_TRUE(result["timing_ms"].contains(stage)) << stage;
   }
+  // The model's outline through the camera: a closed polygon in frame pixels around the part,
+  // its bounding box the part's within a pixel or two, its area the part's. (An L's bbox
+  // centre and centroid lie outside it: the corner of the L is tested instead.)
+  ASSERT_TRUE(p.contains("outline_px")) << res->body;
+  const json& outline = p["outline_px"];
+  ASSERT_GE(outline.size(), 4u);
+  EXPECT_LE(outline.size(), 200u);
+  std::vector<cv::Point2f> polygon;
+  for (const json& q : outline) polygon.emplace_back(q[0].get<float>(), q[1].get<float>());
+  float u0 = polygon[0].x, v0 = polygon[0].y, u1 = u0, v1 = v0;
+  for (const cv::Point2f& q : polygon) {
+    u0 = std::min(u0, q.x), v0 = std::min(v0, q.y), u1 = std::max(u1, q.x), v1 = std::max(v1, q.y);
+  }
+  const json& bbox = p["bbox_px"];
+  EXPECT_NEAR(u0, bbox[0].get<double>(), 2.0);
+  EXPECT_NEAR(v0, bbox[1].get<double>(), 2.0);
+  EXPECT_NEAR(u1 - u0, bbox[2].get<double>(), 3.0);
+  EXPECT_NEAR(v1 - v0, bbox[3].get<double>(), 3.0);
+  EXPECT_NEAR(cv::contourArea(polygon) * kMmPerPx * kMmPerPx, 375, 375 * 0.03);  // the L face
+  // It encloses the part: the frame's pixels far from the table's grey lie inside it (or
+  // within a pixel of it), and those well inside it are the part's.
+  std::vector<std::uint8_t> grey(frame.pixels.begin(), frame.pixels.end());
+  std::nth_element(grey.begin(), grey.begin() + grey.size() / 2, grey.end());
+  const int table_grey = grey[grey.size() / 2];
+  int part_px = 0, part_enclosed = 0, inner_px = 0, inner_part = 0;
+  for (int v = 0; v < frame.height; ++v) {
+    for (int u = 0; u < frame.width; ++u) {
+      const bool part = std::abs(frame.at(u, v) - table_grey) > 40;
+      const double d = cv::pointPolygonTest(polygon, cv::Point2f(u + 0.5f, v + 0.5f), true);
+      part_px += part;
+      part_enclosed += part && d > -1;
+      inner_px += d > 1.5;
+      inner_part += part && d > 1.5;
+    }
+  }
+  ASSERT_GT(part_px, 1000);
+  EXPECT_GT(part_enclosed, 0.99 * part_px);
+  EXPECT_GT(inner_part, 0.99 * inner_px);
+  // outline=0 leaves it out.
+  auto plain =
+      client_->Post("/v1/match?camera=cell-1&outline=0&model=" + model, Png(frame), "image/png");
+  ASSERT_EQ(plain->status, 200) << plain->body;
+  const json plain_result = json::parse(plain->body);
+  EXPECT_FALSE(plain_result["parts"][0].contains("outline_px"));
+  EXPECT_FALSE(plain_result["timing_ms"].contains("outline"));
+  ExpectProblem(client_->Post("/v1/match?camera=cell-1&outline=maybe", Png(frame), "image/png"),
+                400, "outline");
 
   // The same frame as JPEG, as raw gray, and against every model at once.
   auto jpeg = client_->Post("/v1/match?camera=cell-1", Jpeg(frame, 95), "image/jpeg");
