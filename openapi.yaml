@@ -524,7 +524,9 @@ paths:
         is stored. Either way the lens, T_cam_table and polarity are kept, and the measurement
         is stored as `calibration_report.table` and answered in `fit`: the reprojection error
         of the corners in pixels (`rms_px`, `max_px`: found against projected) and on the table
-        (`rms_mm`, `max_mm`: found and back-projected onto the board against the board).
+        (`rms_mm`, `max_mm`: found and back-projected onto the board against the board), and
+        per corner where it was found (`corners_px`), where the fitted model projects it
+        (`projected_px`) and their distance (`residuals_px`).
       parameters:
         - {name: cols, in: query, required: true, schema: {type: integer, minimum: 2, maximum: 100}, description: Inner corners per row.}
         - {name: rows, in: query, required: true, schema: {type: integer, minimum: 2, maximum: 100}, description: Inner corners per column.}
@@ -1136,8 +1138,20 @@ components:
         corners: {type: integer}
         points: {type: integer}
         square_px: {type: number, description: Mean square side in the image.}
-        rms_px: {type: number, description: 'Corners found against the board''s corners projected (perspective).'}
+        rms_px: {type: number, description: 'Corners found against the board''s corners projected through the fitted model (chessboard_pose and chessboard): the RMS of residuals_px.'}
         max_px: {type: number}
+        corners_px:
+          type: array
+          description: 'Each inner corner as found (continuous frame pixels, distorted), from the origin corner row by row along x: cols x rows of them (chessboard_pose and chessboard).'
+          items: {$ref: '#/components/schemas/Vector2'}
+        projected_px:
+          type: array
+          description: The same corners of the board projected through the fitted model (frame pixels).
+          items: {$ref: '#/components/schemas/Vector2'}
+        residuals_px:
+          type: array
+          description: Per corner the distance between found and projected (px).
+          items: {type: number, minimum: 0}
         rms_mm: {type: number, description: Corners found and back-projected onto the board against the board's corners.}
         max_mm: {type: number}
         origin_px:
@@ -1183,6 +1197,9 @@ components:
               name: {type: string}
               rms_px: {type: number}
               tilt_deg: {type: number, description: The board's normal against the optical axis.}
+              corners_px: {type: array, items: {$ref: '#/components/schemas/Vector2'}, description: 'The frame''s corners as found, in OpenCV''s order.'}
+              projected_px: {type: array, items: {$ref: '#/components/schemas/Vector2'}, description: The board's corners projected through the new lens at this view's board pose.}
+              residuals_px: {type: array, items: {type: number, minimum: 0}, description: Per corner the distance between found and projected; their RMS is rms_px (to OpenCV's single precision).}
     CalibrationReport:
       type: object
       description: How the lens and the table mapping were measured; null parts were given by hand. Read-only.

@@ -218,6 +218,47 @@ core::Result<ChessboardPattern> PatternOf(const Request& req) {
   return board;
 }
 
+// The board's corners as `fitted` sees them, beside the corners as found: {"corners_px",
+// "projected_px", "residuals_px"} (OpenCV's order from the origin corner, row by row), and
+// their RMS and maximum. The board frame is the table's, as the fit chose it (origin at
+// found[0], x along its row, y the way found[cols] lies), its face thickness_mm up.
+struct CornerResiduals {
+  Json corners_px = Json::array();
+  Json projected_px = Json::array();
+  Json residuals_px = Json::array();
+  double rms_px = 0;
+  double max_px = 0;
+};
+CornerResiduals ResidualsOf(const std::vector<Eigen::Vector2d>& found, int cols, int rows,
+                            double square_mm, double thickness_mm,
+                            const vision::CameraModel& fitted) {
+  CornerResiduals out;
+  const double y_sign =
+      fitted.TableOfPixelAtHeight(found[static_cast<size_t>(cols)], thickness_mm).y() < 0 ? -1 : 1;
+  double sum = 0;
+  for (int j = 0; j < rows; ++j) {
+    for (int i = 0; i < cols; ++i) {
+      const Eigen::Vector2d& p = found[static_cast<size_t>(j * cols + i)];
+      const Eigen::Vector2d q =
+          fitted.PixelOfPoint({i * square_mm, y_sign * j * square_mm, thickness_mm});
+      const double e = (q - p).norm();
+      out.corners_px.push_back({p.x(), p.y()});
+      out.projected_px.push_back({q.x(), q.y()});
+      out.residuals_px.push_back(e);
+      sum += e * e;
+      out.max_px = std::max(out.max_px, e);
+    }
+  }
+  out.rms_px = std::sqrt(sum / static_cast<double>(found.size()));
+  return out;
+}
+
+void AddResiduals(const CornerResiduals& residuals, Json& fit) {
+  fit["corners_px"] = residuals.corners_px;
+  fit["projected_px"] = residuals.projected_px;
+  fit["residuals_px"] = residuals.residuals_px;
+}
+
 // POST /calibrate: the table mapping from one chessboard frame. With intrinsics the camera's
 // pose over the board (mapping=perspective, the default then), else a homography.
 core::Status CalibrateTable(RouteContext& ctx, MatchService& match, const Request& req,
@@ -280,6 +321,9 @@ core::Status CalibrateTable(RouteContext& ctx, MatchService& match, const Reques
            {"max_mm", pose.max_mm},
            {"origin_px", {pose.corners_px[0].x(), pose.corners_px[0].y()}},
            {"stale", false}};
+    POSEDB_ASSIGN_OR_RETURN(const vision::CameraModel fitted,
+                            vision::CameraModel::Create(calibration));
+    AddResiduals(ResidualsOf(pose.corners_px, cols, rows, square_mm, thickness_mm, fitted), fit);
   } else {
     POSEDB_ASSIGN_OR_RETURN(
         const vision::ChessboardFit board,
@@ -299,6 +343,22 @@ core::Status CalibrateTable(RouteContext& ctx, MatchService& match, const Reques
            {"max_mm", board.homography.max_mm},
            {"origin_px", {board.corners_px[0].x(), board.corners_px[0].y()}},
            {"stale", false}};
+    // The corners as found: the fit's are undistorted by the lens, so distorted back.
+    POSEDB_ASSIGN_OR_RETURN(const vision::CameraModel fitted,
+                            vision::CameraModel::Create(calibration));
+    std::vector<Eigen::Vector2d> found = board.corners_px;
+    if (calibration.intrinsics) {
+      vision::CameraCalibration only_lens = calibration;
+      only_lens.H_TP = Eigen::Matrix3d::Identity();
+      only_lens.height_mm = 0;
+      POSEDB_ASSIGN_OR_RETURN(const vision::CameraModel lens,
+                              vision::CameraModel::Create(only_lens));
+      for (Eigen::Vector2d& p : found) p = lens.PixelOfTable(p);
+    }
+    const CornerResiduals residuals = ResidualsOf(found, cols, rows, square_mm, 0, fitted);
+    fit["rms_px"] = residuals.rms_px;
+    fit["max_px"] = residuals.max_px;
+    AddResiduals(residuals, fit);
   }
   Json report = KeptReport(stored.calibration, stored.report, calibration);
   report["table"] = fit;
@@ -437,6 +497,18 @@ core::Status CalibrateIntrinsics(RouteContext& ctx, MatchService& match, const R
                       {"rms_px", lens.view_rms_px[i]},
                       {"tilt_deg", lens.view_tilt_deg[i]}});
     worst = std::max(worst, lens.view_rms_px[i]);
+    // Each view's corners through the new lens at its board's pose: the board frame B (z
+    // away from the camera) turned over, so that the camera looks down at it.
+    vision::CameraCalibration view = calibration;
+    view.mapping = vision::TableMapping::kPerspective;
+    view.height_mm = 0;
+    view.X_CT = lens.X_CB[i];
+    if ((lens.X_CB[i].inverse().translation()).z() < 0) {
+      view.X_CT = lens.X_CB[i] * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX());
+    }
+    if (auto model = vision::CameraModel::Create(view); model.ok()) {
+      AddResiduals(ResidualsOf(views[i], cols, rows, square_mm, 0, *model), frames.back());
+    }
   }
   const Json fit = {{"method", "chessboards"},
                     {"measured_at", TimeJson(jobs::WallClockMs())},

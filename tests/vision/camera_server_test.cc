@@ -1,6 +1,7 @@
 // Camera calibrations through the real `posedb serve`: a camera with a lens, its pose over a
 // synthesised chessboard frame (POST /calibrate), its lens from several frames (POST
 // /intrinsics/calibrate), and the problems bad frames get.
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <string>
@@ -59,6 +60,28 @@ json LensJson(const CellCamera& camera) {
           {"distortion", camera.distortion}};
 }
 
+// A calibration's per-corner report: `count` corners as found and as the fitted model projects
+// them, each residual their distance, and their RMS and maximum the report's rms_px and max_px.
+void ExpectCornerResiduals(const json& fit, size_t count) {
+  ASSERT_EQ(fit["corners_px"].size(), count) << fit.dump();
+  ASSERT_EQ(fit["projected_px"].size(), count);
+  ASSERT_EQ(fit["residuals_px"].size(), count);
+  double sum = 0;
+  double max = 0;
+  for (size_t i = 0; i < count; ++i) {
+    const Eigen::Vector2d found(fit["corners_px"][i][0].get<double>(),
+                                fit["corners_px"][i][1].get<double>());
+    const Eigen::Vector2d projected(fit["projected_px"][i][0].get<double>(),
+                                    fit["projected_px"][i][1].get<double>());
+    const double e = fit["residuals_px"][i].get<double>();
+    EXPECT_NEAR(e, (projected - found).norm(), 1e-9) << i;
+    sum += e * e;
+    max = std::max(max, e);
+  }
+  EXPECT_NEAR(std::sqrt(sum / static_cast<double>(count)), fit["rms_px"].get<double>(), 1e-6);
+  EXPECT_NEAR(max, fit["max_px"].get<double>(), 1e-9);
+}
+
 class CameraServerTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -107,6 +130,12 @@ TEST_F(CameraServerTest, ChessboardFrameGivesThePerspectiveCameraAndItsReport) {
   EXPECT_EQ(calibrated["fit"]["method"], "chessboard_pose");
   EXPECT_EQ(calibrated["fit"]["corners"], 88);
   EXPECT_LT(calibrated["fit"]["rms_px"].get<double>(), 0.3);
+  ExpectCornerResiduals(calibrated["fit"], 11 * 8);
+  // The first corner found is the table's origin, projected within a pixel of it.
+  const Eigen::Vector2d origin_px(calibrated["fit"]["origin_px"][0].get<double>(),
+                                  calibrated["fit"]["origin_px"][1].get<double>());
+  EXPECT_NEAR(calibrated["fit"]["corners_px"][0][0].get<double>(), origin_px.x(), 1e-9);
+  EXPECT_NEAR(calibrated["fit"]["projected_px"][0][1].get<double>(), origin_px.y(), 1.0);
 
   // GET shows the pose, the model it implies and how it was measured; lens and T_cam_table stay.
   const json shown = json::parse(client_->Get("/v1/cameras/cell-7")->body);
@@ -130,6 +159,7 @@ TEST_F(CameraServerTest, ChessboardFrameGivesThePerspectiveCameraAndItsReport) {
   EXPECT_LT(table["max_px"].get<double>(), 1.0);
   EXPECT_LT(table["rms_mm"].get<double>(), 0.3);
   EXPECT_EQ(table["stale"], false);
+  ExpectCornerResiduals(table, 11 * 8);  // the camera page draws them later
   EXPECT_TRUE(shown["calibration_report"]["intrinsics"].is_null());
 
   // The pose survives a PUT of what GET showed with a new polarity; a new lens makes it stale.
@@ -176,6 +206,10 @@ TEST_F(CameraServerTest, ChessboardFrameGivesThePerspectiveCameraAndItsReport) {
   ASSERT_EQ(homography->status, 200) << homography->body;
   EXPECT_EQ(json::parse(homography->body)["mapping"], "homography");
   EXPECT_EQ(json::parse(homography->body)["calibration_report"]["table"]["method"], "chessboard");
+  // A homography's corners too: the distortion it does not model shows in the residuals.
+  const json homography_fit = json::parse(homography->body)["fit"];
+  ExpectCornerResiduals(homography_fit, 11 * 8);
+  EXPECT_GT(homography_fit["max_px"].get<double>(), 3 * calibrated["fit"]["max_px"].get<double>());
 }
 
 TEST_F(CameraServerTest, SeveralChessboardFramesCalibrateTheLens) {
@@ -224,6 +258,15 @@ TEST_F(CameraServerTest, SeveralChessboardFramesCalibrateTheLens) {
   EXPECT_EQ(lens["frames"][2]["name"], "view2.png");
   EXPECT_GT(lens["frames"][2]["tilt_deg"].get<double>(), 25);
   EXPECT_GT(lens["std_dev"]["fx"].get<double>(), 0);
+  // Each view's corners, found and projected through the new lens at the view's board pose:
+  // their RMS is the view's (OpenCV's, from single-precision corners).
+  for (const json& view : lens["frames"]) {
+    ASSERT_EQ(view["corners_px"].size(), 9u * 6) << view.dump();
+    ASSERT_EQ(view["projected_px"].size(), 9u * 6);
+    double sum = 0;
+    for (const json& e : view["residuals_px"]) sum += e.get<double>() * e.get<double>();
+    EXPECT_NEAR(std::sqrt(sum / (9 * 6)), view["rms_px"].get<double>(), 1e-3) << view["name"];
+  }
   EXPECT_EQ(shown["mapping"], "scale");  // the table mapping is not this route's
 
   // The camera's pose then, from one of the frames: the lens's frame size is enforced.

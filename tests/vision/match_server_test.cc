@@ -438,6 +438,20 @@ TEST_F(MatchServerTest, ChessboardCalibratesACamera) {
   EXPECT_EQ(camera["fit"]["corners"], 35);
   EXPECT_LT(camera["fit"]["rms_mm"].get<double>(), 0.02);
   EXPECT_NEAR(camera["fit"]["square_px"].get<double>(), 40, 0.1);
+  // Per corner: as found, as the homography projects the board's corner, and their distance,
+  // whose RMS is the report's rms_px; the camera keeps them in its calibration report.
+  const json& fit = camera["fit"];
+  ASSERT_EQ(fit["corners_px"].size(), 35u);
+  ASSERT_EQ(fit["projected_px"].size(), 35u);
+  ASSERT_EQ(fit["residuals_px"].size(), 35u);
+  double sum = 0;
+  for (const json& e : fit["residuals_px"]) sum += e.get<double>() * e.get<double>();
+  EXPECT_NEAR(std::sqrt(sum / 35), fit["rms_px"].get<double>(), 1e-6);
+  EXPECT_LT(fit["max_px"].get<double>(), 0.1);
+  EXPECT_NEAR(fit["corners_px"][0][0].get<double>(), 140, 0.1);  // the origin corner
+  EXPECT_NEAR(fit["corners_px"][1][0].get<double>(), 180, 0.1);  // along its row
+  const json stored = json::parse(client_->Get("/v1/cameras/board")->body);
+  EXPECT_EQ(stored["calibration_report"]["table"]["residuals_px"], fit["residuals_px"]);
   // The first inner corner (140, 120) is the origin; 0.25 mm per px, y up the image.
   const json& H = camera["homography"];
   EXPECT_NEAR(H[0][0].get<double>(), 0.25, 1e-3);
