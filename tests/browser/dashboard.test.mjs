@@ -6,6 +6,7 @@
 import { spawn, spawnSync } from 'node:child_process';
 import { copyFileSync, existsSync, mkdirSync, mkdtempSync, openSync, readFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
+import { deflateSync } from 'node:zlib';
 import { dirname, join } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import assert from 'node:assert/strict';
@@ -122,6 +123,65 @@ async function imagesLoaded(page, selector) {
 }
 
 let uploadedModelId;
+
+// An 8-bit gray PNG of width x height from pixel(u, v) (0..255): signature, IHDR, one IDAT of
+// unfiltered rows, IEND, each chunk with its CRC-32 (PNG spec, ISO/IEC 15948 sections 5 and 11).
+const crcTable = Array.from({ length: 256 }, (_, n) => {
+  let c = n;
+  for (let k = 0; k < 8; k++) c = c & 1 ? 0xedb88320 ^ (c >>> 1) : c >>> 1;
+  return c >>> 0;
+});
+function crc32(bytes) {
+  let c = 0xffffffff;
+  for (const b of bytes) c = crcTable[(c ^ b) & 0xff] ^ (c >>> 8);
+  return (c ^ 0xffffffff) >>> 0;
+}
+function grayPng(width, height, pixel) {
+  const chunk = (type, data) => {
+    const head = Buffer.alloc(8);
+    head.writeUInt32BE(data.length, 0);
+    head.write(type, 4, 'latin1');
+    const crc = Buffer.alloc(4);
+    crc.writeUInt32BE(crc32(Buffer.concat([head.subarray(4), data])), 0);
+    return Buffer.concat([head, data, crc]);
+  };
+  const ihdr = Buffer.alloc(13);
+  ihdr.writeUInt32BE(width, 0);
+  ihdr.writeUInt32BE(height, 4);
+  ihdr.set([8, 0, 0, 0, 0], 8);  // 8-bit gray, deflate, no filter, no interlace
+  const raw = Buffer.alloc((width + 1) * height);
+  for (let v = 0; v < height; v++) {
+    for (let u = 0; u < width; u++) raw[v * (width + 1) + 1 + u] = pixel(u, v);
+  }
+  return Buffer.concat([Buffer.from([0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a]),
+    chunk('IHDR', ihdr), chunk('IDAT', deflateSync(raw)), chunk('IEND', Buffer.alloc(0))]);
+}
+
+// A chessboard of cols x rows inner corners (squares of `square` board units) seen through a
+// mild perspective: pixel p shows board point H^-1 p, 4 x 4 samples per pixel, dark squares
+// 40, light 215, a light margin around the board.
+function chessboardPng({ cols, rows, width = 640, height = 480 }) {
+  // Board (x, y in squares) to pixel: p ~ [[42, 4, 150], [-3, 40, 110], [0.0004, 0.0006, 1]] (x, y, 1).
+  const H = [[42, 4, 150], [-3, 40, 110], [0.0004, 0.0006, 1]];
+  const [a, b, c] = H[0]; const [d, e, f] = H[1]; const [g, hh, i] = H[2];
+  const inv = [[e * i - f * hh, c * hh - b * i, b * f - c * e], [f * g - d * i, a * i - c * g, c * d - a * f],
+    [d * hh - e * g, b * g - a * hh, a * e - b * d]];
+  const n = 4;
+  return grayPng(width, height, (u, v) => {
+    let sum = 0;
+    for (let sy = 0; sy < n; sy++) {
+      for (let sx = 0; sx < n; sx++) {
+        const pu = u + (sx + 0.5) / n; const pv = v + (sy + 0.5) / n;
+        const w = inv[2][0] * pu + inv[2][1] * pv + inv[2][2];
+        const x = (inv[0][0] * pu + inv[0][1] * pv + inv[0][2]) / w;
+        const y = (inv[1][0] * pu + inv[1][1] * pv + inv[1][2]) / w;
+        const inside = x >= 0 && y >= 0 && x < cols + 1 && y < rows + 1;
+        sum += inside && (Math.floor(x) + Math.floor(y)) % 2 === 0 ? 40 : 215;
+      }
+    }
+    return Math.round(sum / (n * n));
+  });
+}
 
 test('upload with the file picker ends with the pose cards and their images loaded', async () => {
   const { page, context, problems } = await openPage(base + '/');
@@ -364,6 +424,62 @@ test('the match tester outlines a part on the frame', async (t) => {
   assert.match(table, /x, mm/);
   assert.match(await page.locator('.stats').innerText(), /round trip/);
   await shot(page, 'match.png', { fullPage: true });
+  assertNoProblems(problems);
+  await context.close();
+});
+
+test('the camera page calibrates from a chessboard and draws its corners and residuals', async (t) => {
+  const paths = await openApiPaths(base);
+  if (!paths.has('/v1/cameras') || !paths.has('/v1/cameras/{camera_id}/calibrate')) {
+    t.skip('cameras: this server lists no /v1/cameras/{camera_id}/calibrate in openapi.yaml');
+    return;
+  }
+  await json(`${base}/v1/cameras`, {
+    method: 'POST', headers: { 'Content-Type': 'application/json' },
+    body: JSON.stringify({ id: 'board-cam', name: 'board camera', mm_per_px: 0.5, origin_px: [320, 240] }),
+  });
+  const { page, context, problems } = await openPage(`${base}/#/cameras`);
+  await page.getByRole('heading', { name: 'Cameras', exact: true }).waitFor();
+  const list = page.getByRole('table', { name: 'Cameras' });
+  await list.getByRole('link', { name: 'board camera' }).click();
+  await page.getByRole('heading', { name: 'Camera model' }).waitFor();
+  assert.match(await page.locator('section[aria-labelledby="camera-title"]').innerText(), /mm per px at the table\s+0\.5\s?mm/);
+
+  // A 7 x 5 board through a mild perspective, calibrated through the page (a homography: the
+  // camera has no lens yet).
+  const cols = 7;
+  const rows = 5;
+  await page.fill('#cal-cols', String(cols));
+  await page.fill('#cal-rows', String(rows));
+  await page.fill('#cal-square', '20');
+  await page.setInputFiles('#cal-file', { name: 'board.png', mimeType: 'image/png', buffer: chessboardPng({ cols, rows }) });
+  await page.locator('.corner-marker').first().waitFor({ state: 'attached', timeout: 30000 });
+  assert.equal(await page.locator('.corner-marker').count(), cols * rows);
+  await imagesLoaded(page, '.corners-figure img');
+  const camera = await json(`${base}/v1/cameras/board-cam`);
+  const table = camera.calibration_report.table;
+  assert.equal(table.corners_px.length, cols * rows);
+  assert.equal(await page.locator('.fit-rms').innerText(), table.rms_px.toFixed(4));
+  assert.match(await page.locator('.rms-px').innerText(), new RegExp(`^${table.rms_px.toFixed(4)}\\s?px$`));
+  assert.equal(await page.locator('.histogram rect').count(), 10);
+  assert.match(await page.getByRole('table', { name: 'Largest corner residuals' }).innerText(), /Residual, px/);
+  // The list follows the calibration.
+  await list.getByRole('cell', { name: 'homography' }).waitFor();
+  await shot(page, 'camera.png', { fullPage: true });
+  // The README's picture: the camera's model and report, and its corners.
+  const top = await page.locator('section[aria-labelledby="camera-title"]').boundingBox();
+  const bottom = await page.locator('section[aria-labelledby="corners-title"]').boundingBox();
+  const clip = { x: 0, y: top.y - 8, width: 1280, height: bottom.y + bottom.height - top.y + 16 };
+  toDocs(await shot(page, 'camera-calibrated.png', { fullPage: true, clip }), 'dashboard-camera.png');
+
+  // Shown again later from the stored report, without the frame; and on a narrow window.
+  await page.reload();
+  await page.locator('.corner-marker').first().waitFor({ state: 'attached' });
+  assert.equal(await page.locator('.corner-marker').count(), cols * rows);
+  await page.setViewportSize({ width: 390, height: 844 });
+  assert.ok(await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth) <= 0,
+    'the camera page scrolls sideways at 390 px');
+  await shot(page, 'camera-narrow.png', { fullPage: true });
   assertNoProblems(problems);
   await context.close();
 });
