@@ -82,7 +82,8 @@ core::Result<std::vector<Eigen::Vector2d>> ProjectedOutlinePx(const PoseTemplate
   try {
     if (centre_T == nullptr) {
       // The footprint: the template's own outline, placed. Its boundary pixels' centres lie
-      // half a template pixel inside the edge; the simplification tolerates that much.
+      // half a template pixel inside the edge and step by a pixel; the simplification
+      // tolerates a template pixel (below the template's resolution there is nothing to keep).
       std::vector<std::uint8_t> mask = t.mask;
       const std::vector<cv::Point> contour =
           LargestContour(t.mask_width, t.mask_height, mask.data());
@@ -94,7 +95,7 @@ core::Result<std::vector<Eigen::Vector2d>> ProjectedOutlinePx(const PoseTemplate
         p_T.push_back(pose.origin_T + R * rest);
       }
       const double template_px = 1 / (s * frame_mm);  // a template pixel in frame pixels
-      return FramePolygon(p_T, camera, std::max(options.tolerance_px, 0.75 * template_px),
+      return FramePolygon(p_T, camera, std::max(options.tolerance_px, template_px),
                           options.max_points);
     }
     const double magnification = centre_T->z() / (centre_T->z() - t.top_height_mm);
@@ -123,7 +124,8 @@ core::Result<std::vector<Eigen::Vector2d>> ProjectedOutlinePx(const PoseTemplate
     ProjectedSilhouette silhouette;
     ProjectSilhouette(t, pose, centre_T, region, &silhouette);
     // Through the boundary cells' centres: the mask is biased outwards by under half a cell
-    // (projection.h), the centres lie half a cell inside.
+    // (projection.h), the centres lie half a cell inside; they step by a cell, which the
+    // simplification tolerates.
     const std::vector<cv::Point> contour =
         LargestContour(region.width, region.height, silhouette.mask.data());
     std::vector<Eigen::Vector2d> p_T;
@@ -132,8 +134,7 @@ core::Result<std::vector<Eigen::Vector2d>> ProjectedOutlinePx(const PoseTemplate
       p_T.push_back(region.A * Eigen::Vector2d(q.x + 0.5, q.y + 0.5) + region.b);
     }
     const double cell_px = cell_mm / frame_mm;
-    return FramePolygon(p_T, camera, std::max(options.tolerance_px, 0.75 * cell_px),
-                        options.max_points);
+    return FramePolygon(p_T, camera, std::max(options.tolerance_px, cell_px), options.max_points);
   } catch (const cv::Exception& e) {
     return core::InternalError("opencv", std::string("outline: ") + e.what());
   }

@@ -4,11 +4,18 @@
 // shading, an illumination gradient and noise, and the empty table registered. The floor that
 // holds before candidates are verified through the projection (bench/RESULTS.md, "Matching on
 // perspective cell frames").
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <utility>
+#include <vector>
+
 #include <gtest/gtest.h>
 
 #include "tests/support/shapes.h"
 #include "tests/vision/cell_scenes.h"
 #include "vision/matcher.h"
+#include "vision/outline.h"
 
 namespace posedb::testing {
 namespace {
@@ -68,6 +75,92 @@ TEST(MatchSceneTest, FlatPartsInTiltedDistortedFramesAreFoundAndPlaced) {
     }
   }
   EXPECT_EQ(parts_seen, 12);
+}
+
+// Even-odd point-in-polygon test.
+bool Inside(const std::vector<Eigen::Vector2d>& polygon, const Eigen::Vector2d& p) {
+  bool inside = false;
+  for (size_t i = 0, j = polygon.size() - 1; i < polygon.size(); j = i++) {
+    const Eigen::Vector2d& a = polygon[i];
+    const Eigen::Vector2d& b = polygon[j];
+    if ((a.y() > p.y()) != (b.y() > p.y()) &&
+        p.x() < (b.x() - a.x()) * (p.y() - a.y()) / (b.y() - a.y()) + a.x()) {
+      inside = !inside;
+    }
+  }
+  return inside;
+}
+
+// The outline a matched part is drawn with (vision/outline.h), through the tilted, distorted
+// camera at the answered placement, against the part's true coverage in the frame (the
+// independent renderer's mask, its holes filled: the outline is the outer boundary): they
+// overlap with an IoU near 1, their boundaries about a pixel apart (the placement is off by
+// tenths of a millimetre, 1 to 2 px here).
+TEST(MatchSceneTest, MatchedPartsOutlinesCoverTheirTrueSilhouettes) {
+  const std::vector<SceneModel> models = FlatModels();
+  const vision::IndexSnapshot snapshot = SnapshotOf(models);
+  const CellSetup setup = CellSetupOf(500, 2.5, -0.15);
+  SceneRandom random(16);
+  SceneChoice choice;
+  choice.max_height_mm = kFlatMm;
+  int parts_seen = 0;
+  for (int f = 0; f < 3; ++f) {
+    SCOPED_TRACE("frame " + std::to_string(f));
+    const auto parts = IsolatedParts(models, setup, choice, 1 + f, 5, random);
+    const SceneLook look = RandomLook(random);
+    const CellFrame frame = SceneFrame(models, setup, parts, look, 300 + f);
+    vision::MatchOptions options;
+    options.background = EmptyTable(setup, look, 400 + f);
+    const auto result = vision::MatchFrame(snapshot, setup.model, frame.image, options);
+    ASSERT_TRUE(result.ok()) << result.status();
+    for (const vision::PartMatch& part : result->parts) {
+      SCOPED_TRACE(part.model_id + " pose " + std::to_string(part.pose_index));
+      const vision::PoseTemplate* t = snapshot.models.at(part.model_id)->Pose(part.pose_index);
+      ASSERT_NE(t, nullptr);
+      const auto outline = vision::ProjectedOutlinePx(
+          *t, {{part.x_mm, part.y_mm}, part.theta_deg * M_PI / 180}, setup.model);
+      ASSERT_TRUE(outline.ok()) << outline.status();
+      ASSERT_GE(outline->size(), 4u);
+      EXPECT_LE(outline->size(), 200u);
+      // IoU over the part's box and 10 px around it (the parts are isolated); the truth's
+      // holes are what the border's flood fill does not reach.
+      const auto& [u0, v0, w, h] = part.bbox_px;
+      const int left = std::max(0, u0 - 10), top = std::max(0, v0 - 10);
+      const int right = std::min(frame.mask.width, u0 + w + 10);
+      const int bottom = std::min(frame.mask.height, v0 + h + 10);
+      const int rw = right - left, rh = bottom - top;
+      std::vector<std::uint8_t> outside(static_cast<size_t>(rw) * rh, 0);
+      std::vector<std::pair<int, int>> stack;
+      auto visit = [&](int u, int v) {
+        if (u < 0 || v < 0 || u >= rw || v >= rh) return;
+        std::uint8_t& seen = outside[static_cast<size_t>(v) * rw + u];
+        if (seen || frame.mask.at(left + u, top + v) >= 128) return;
+        seen = 1;
+        stack.emplace_back(u, v);
+      };
+      for (int u = 0; u < rw; ++u) visit(u, 0), visit(u, rh - 1);
+      for (int v = 0; v < rh; ++v) visit(0, v), visit(rw - 1, v);
+      while (!stack.empty()) {
+        const auto [u, v] = stack.back();
+        stack.pop_back();
+        visit(u + 1, v), visit(u - 1, v), visit(u, v + 1), visit(u, v - 1);
+      }
+      int both = 0, either = 0;
+      for (int v = top; v < bottom; ++v) {
+        for (int u = left; u < right; ++u) {
+          const bool truth = !outside[static_cast<size_t>(v - top) * rw + (u - left)];
+          const bool drawn = Inside(*outline, {u + 0.5, v + 0.5});
+          both += truth && drawn;
+          either += truth || drawn;
+        }
+      }
+      ASSERT_GT(either, 1000);
+      const double iou = static_cast<double>(both) / either;
+      EXPECT_GT(iou, 0.95);
+      ++parts_seen;
+    }
+  }
+  EXPECT_EQ(parts_seen, 6);
 }
 
 }  // namespace
