@@ -113,8 +113,14 @@ core::Result<std::vector<Eigen::Vector2d>> ProjectedOutlinePx(const PoseTemplate
     }
     // The silhouette of the columns seen from the centre (projection.h), on cells of half a
     // frame pixel at the part, no finer than the template's samples allow without holes
-    // (projection.cc spaces its points at most kMaxSpacingPx cells apart).
-    double cell_mm = std::max(0.5 * frame_mm, magnification / (kMaxSpacingPx * s));
+    // (projection.cc spaces its points at most kMaxSpacingPx cells apart), and coarse enough
+    // that the projection samples every step-th template pixel, at most max_samples of them:
+    // its cost is one point per sample.
+    const double silhouette_px = t.area_mm2 * s * s;  // template pixels
+    const int step = std::max(
+        1,
+        static_cast<int>(std::ceil(std::sqrt(silhouette_px / std::max(1, options.max_samples)))));
+    double cell_mm = std::max(0.5 * frame_mm, step * magnification / (kMaxSpacingPx * s));
     cell_mm = std::max(cell_mm, box.sizes().maxCoeff() / kMaxRegionSide);
     RegionGeometry region;
     region.A << cell_mm, 0, 0, -cell_mm;

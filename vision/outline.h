@@ -17,6 +17,9 @@ namespace posedb::vision {
 struct OutlineOptions {
   double tolerance_px = 0.5;  // cv::approxPolyDP's epsilon, in frame pixels
   int max_points = 200;       // the tolerance grows until the polygon has at most this many
+  // Through a camera centre: the silhouette is drawn from at most about this many template
+  // samples (the cost: some tens of ns each), on cells coarser than half a pixel where needed.
+  int max_samples = 20000;
 };
 
 // The outline of template `t` placed at `pose` (rest-frame origin on the table, mm; turned by
