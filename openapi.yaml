@@ -176,8 +176,12 @@ paths:
       - $ref: '#/components/parameters/PoseIndex'
       - name: kind
         in: query
-        schema: {type: string, enum: [shaded, mask, height], default: shaded}
-        description: shaded (8-bit gray), mask (8-bit 0/255), height (16-bit, 0.01 mm per unit).
+        schema: {type: string, enum: [shaded, mask, height, bottom], default: shaded}
+        description: >-
+          shaded (8-bit gray), mask (8-bit 0/255), height (16-bit, 0.01 mm per unit: the top
+          surface above the table), bottom (16-bit, the same units: the part's underside in each
+          pixel's column seen from below, 0 where it stands on the table; models computed before
+          it was drawn have none).
     get:
       tags: [poses]
       operationId: getPoseImage
@@ -949,6 +953,7 @@ components:
             shaded: {type: string}
             mask: {type: string}
             height: {type: string}
+            bottom: {type: string}
         render:
           type: object
           required: [width, height, px_per_mm, origin_px]

@@ -39,7 +39,7 @@ storage::PoseRecord PoseRecordOf(const std::string& model_id, const geometry::Po
   return record;
 }
 
-// The part's pictures: as drawn, and as records (three per pose, the overview and the contact
+// The part's pictures: as drawn, and as records (four per pose, the overview and the contact
 // sheet).
 struct Pictures {
   render::PartRenders renders;
@@ -61,6 +61,7 @@ core::Result<Pictures> RenderPictures(const std::string& model_id,
     records.push_back(RenderRecordOf(model_id, index, "shaded", std::move(pose.shaded), pose.info));
     records.push_back(RenderRecordOf(model_id, index, "mask", std::move(pose.mask), pose.info));
     records.push_back(RenderRecordOf(model_id, index, "height", std::move(pose.height), pose.info));
+    records.push_back(RenderRecordOf(model_id, index, "bottom", std::move(pose.bottom), pose.info));
   }
   render::RenderInfo overview;
   overview.width_px = renders.overview.width;
@@ -105,6 +106,7 @@ core::Result<storage::MatchIndexRecord> MatchIndexOf(
               : *std::max_element(view.height.pixels.begin(), view.height.pixels.end());
       in.top_height_mm = top * 0.01;
       in.height = std::move(view.height.pixels);
+      if (view.bottom.pixels.size() == in.height.size()) in.bottom = std::move(view.bottom.pixels);
     }
     in.mask = std::move(view.mask);
     in.shaded = std::move(view.shaded);

@@ -54,6 +54,11 @@ core::Result<vision::ModelIndex> ModelIndexFromStoredRenders(storage::Store& sto
         in.top_height_mm = top * 0.01;
       }
     }
+    if (by_key.count({pose.index, "bottom"}) && !in.height.empty()) {
+      POSEDB_ASSIGN_OR_RETURN(const auto bottom, store.GetRender(model_id, pose.index, "bottom"));
+      POSEDB_ASSIGN_OR_RETURN(const core::Gray16Image b, vision::DecodeGray16(bottom.png));
+      if (b.pixels.size() == in.height.size()) in.bottom = b.pixels;
+    }
     inputs.push_back(std::move(in));
   }
   return vision::BuildModelIndex(model_id, storage::MatchIndexSourceSha256(renders), inputs);

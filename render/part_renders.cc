@@ -60,6 +60,7 @@ core::Result<PartPngs> EncodePartRenders(const PartRenders& renders,
     POSEDB_ASSIGN_OR_RETURN(pose.shaded, EncodePng(view.shaded));
     POSEDB_ASSIGN_OR_RETURN(pose.mask, EncodePng(view.mask));
     POSEDB_ASSIGN_OR_RETURN(pose.height, EncodePng(view.height));
+    POSEDB_ASSIGN_OR_RETURN(pose.bottom, EncodePng(view.bottom));
     pngs.poses.push_back(std::move(pose));
   }
   POSEDB_ASSIGN_OR_RETURN(pngs.overview, EncodePng(renders.overview));

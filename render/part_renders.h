@@ -43,6 +43,7 @@ struct PosePngs {
   std::string shaded;
   std::string mask;
   std::string height;
+  std::string bottom;  // 16-bit, as height (TopView::bottom)
 };
 struct PartPngs {
   std::vector<PosePngs> poses;

@@ -35,7 +35,8 @@ std::string MatchIndexSourceSha256(const std::vector<RenderRecord>& renders) {
   // current.
   std::vector<const RenderRecord*> sources;
   for (const RenderRecord& r : renders) {
-    if (r.pose_index >= 0 && (r.kind == "mask" || r.kind == "shaded" || r.kind == "height")) {
+    if (r.pose_index >= 0 &&
+        (r.kind == "mask" || r.kind == "shaded" || r.kind == "height" || r.kind == "bottom")) {
       sources.push_back(&r);
     }
   }

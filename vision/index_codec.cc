@@ -79,6 +79,8 @@ std::string SerializeModelIndex(const ModelIndex& index) {
     w.PutBytes(bits.data(), bits.size());
     w.Put<std::uint8_t>(t.height_cmm.empty() ? 0 : 1);
     for (std::uint16_t h : t.height_cmm) w.Put<std::uint16_t>(h);
+    w.Put<std::uint8_t>(t.bottom_cmm.empty() ? 0 : 1);
+    for (std::uint16_t b : t.bottom_cmm) w.Put<std::uint16_t>(b);
     w.Put<std::uint32_t>(static_cast<std::uint32_t>(t.inner_edges_R.size()));
     for (const Eigen::Vector2f& p : t.inner_edges_R) {
       w.Put<float>(p.x());
@@ -142,6 +144,14 @@ core::Result<ModelIndex> DeserializeModelIndex(std::string_view bytes) {
         if (!r.Get(&h)) return Bad("heights");
       }
       t.mean_height_mm = MeanHeightMm(t);
+    }
+    std::uint8_t has_bottom = 0;
+    if (!r.Get(&has_bottom) || has_bottom > has_height) return Bad("underside");
+    if (has_bottom) {
+      t.bottom_cmm.resize(pixels);
+      for (std::uint16_t& b : t.bottom_cmm) {
+        if (!r.Get(&b)) return Bad("underside");
+      }
     }
     std::uint32_t edges = 0;
     if (!r.Get(&edges) || edges > 10'000'000) return Bad("inner edges");

@@ -213,6 +213,30 @@ core::Status CheckRenders(const PoseRenders& r) {
   return core::OkStatus();
 }
 
+// The underside over the cropped mask, or none where the part stands on the table throughout
+// (within 0.05 mm: the render's rounding).
+core::Status CropUnderside(const PoseRenders& r, const cv::Rect& crop, PoseTemplate* t) {
+  if (r.bottom.empty() || t->height_cmm.empty()) return core::OkStatus();
+  if (r.bottom.size() != r.mask.pixels.size()) {
+    return core::InvalidArgumentError(
+        "bad_render", "pose " + std::to_string(r.pose_index) + ": underside and mask sizes differ");
+  }
+  constexpr std::uint16_t kOnTableCmm = 5;
+  std::vector<std::uint16_t> bottom(static_cast<size_t>(crop.area()), 0);
+  bool lifted = false;
+  for (int j = 0; j < crop.height; ++j) {
+    for (int i = 0; i < crop.width; ++i) {
+      const size_t k = static_cast<size_t>(j) * crop.width + i;
+      if (!t->mask[k]) continue;
+      const std::uint16_t b = r.bottom[static_cast<size_t>(crop.y + j) * r.mask.width + crop.x + i];
+      bottom[k] = std::min(b, t->height_cmm[k]);
+      lifted = lifted || bottom[k] > kOnTableCmm;
+    }
+  }
+  if (lifted) t->bottom_cmm = std::move(bottom);
+  return core::OkStatus();
+}
+
 core::Result<Work> BuildPose(const PoseRenders& r, const IndexOptions& options) {
   POSEDB_RETURN_IF_ERROR(CheckRenders(r));
   Work w;
@@ -295,6 +319,7 @@ core::Result<Work> BuildPose(const PoseRenders& r, const IndexOptions& options) 
     }
     t.mean_height_mm = MeanHeightMm(t);
   }
+  POSEDB_RETURN_IF_ERROR(CropUnderside(r, crop, &t));
   t.silhouette_order = SymmetryOrder(w, options.max_symmetry_order);
   t.symmetry_order = VisibleOrder(w);
   t.orientation_order = OrientationOrder(w);

@@ -30,6 +30,9 @@ struct PoseRenders {
   // Optional (empty): the height map, mask-sized, 0.01 mm units (render/top_view.h); it tells
   // whether a rotation that maps the silhouette onto itself maps the visible part onto itself.
   std::vector<std::uint16_t> height;
+  // Optional (empty): the underside, mask-sized, the same units (render/top_view.h TopView::
+  // bottom); without it every column stands on the table.
+  std::vector<std::uint16_t> bottom;
   double top_height_mm = 0;  // highest point of the part in this pose (from the height map)
 };
 
@@ -72,6 +75,10 @@ struct PoseTemplate {
   // projection through a real camera can be predicted (vision/projection.h): each pixel is a
   // column from the table up to this height.
   std::vector<std::uint16_t> height_cmm;
+  // The underside under each mask pixel, the same units: the column runs from here up to
+  // height_cmm. Empty (every column from the table) without an underside render, or where the
+  // part stands on the table everywhere (most parts: kept small).
+  std::vector<std::uint16_t> bottom_cmm;
   double mean_height_mm = 0;  // of the top surface over the silhouette (0 without heights)
 
   // Inner edges of the shaded render (crease lines, holes' rims inside the outline), rest
@@ -139,7 +146,7 @@ core::Result<ModelIndex> BuildModelIndex(std::string model_id, std::string sourc
 
 // The index as bytes and back (the match_index table). Deserialize answers kDataLoss
 // "bad_index" for bytes that are not an index of this version (rebuild it then).
-inline constexpr int kIndexFormatVersion = 2;  // 2: height_cmm
+inline constexpr int kIndexFormatVersion = 3;  // 2: height_cmm; 3: bottom_cmm
 std::string SerializeModelIndex(const ModelIndex& index);
 core::Result<ModelIndex> DeserializeModelIndex(std::string_view bytes);
 

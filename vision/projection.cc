@@ -64,26 +64,34 @@ void ProjectSilhouette(const PoseTemplate& t, const TablePose& pose,
   const Eigen::Matrix2d L = A_inv * Eigen::Rotation2Dd(pose.theta).toRotationMatrix();
   const Eigen::Vector2d l = A_inv * (pose.origin_T - region.b);
   thread_local std::vector<int> block_heights;  // reused: no allocation per projection
+  thread_local std::vector<int> block_bottoms;
   const double s = t.px_per_mm;
   const double spacing_px = view.Magnification(t.top_height_mm) / s / cell_mm;
   const int k = std::max(1, static_cast<int>(std::floor(kMaxSpacingPx / spacing_px)));
   const double sample_area_px = (k / s) * (k / s) / (cell_mm * cell_mm);
   const bool heights = t.height_cmm.size() == t.mask.size();
+  const bool bottoms = heights && t.bottom_cmm.size() == t.mask.size();
   const int w = t.mask_width;
   const int h = t.mask_height;
   const int blocks_x = (w + k - 1) / k;
   const int blocks_y = (h + k - 1) / k;
   // Each block's sample (its centre pixel) as a height in 0.01 mm, -1 outside the silhouette.
+  // With an underside, each block's bottom too (else every column stands on the table).
   block_heights.assign(static_cast<size_t>(blocks_x + 2) * (blocks_y + 2), -1);
-  auto sample = [&](int bi, int bj) -> int& {
-    return block_heights[static_cast<size_t>(bj + 1) * (blocks_x + 2) + (bi + 1)];
+  block_bottoms.assign(bottoms ? block_heights.size() : 0, 0);
+  auto cell = [&](int bi, int bj) {
+    return static_cast<size_t>(bj + 1) * (blocks_x + 2) + (bi + 1);
   };
+  auto sample = [&](int bi, int bj) -> int& { return block_heights[cell(bi, bj)]; };
+  auto bottom_of = [&](int bi, int bj) { return bottoms ? block_bottoms[cell(bi, bj)] : 0; };
   for (int bj = 0; bj < blocks_y; ++bj) {
     const int j = std::min(h - 1, bj * k + k / 2);
     for (int bi = 0; bi < blocks_x; ++bi) {
       const int i = std::min(w - 1, bi * k + k / 2);
       const size_t index = static_cast<size_t>(j) * w + i;
-      if (t.mask[index]) sample(bi, bj) = heights ? t.height_cmm[index] : 0;
+      if (!t.mask[index]) continue;
+      sample(bi, bj) = heights ? t.height_cmm[index] : 0;
+      if (bottoms) block_bottoms[cell(bi, bj)] = t.bottom_cmm[index];
     }
   }
   // Magnification of a height in 0.01 mm, and a bound on how far (px) a wall of a given
@@ -120,20 +128,34 @@ void ProjectSilhouette(const PoseTemplate& t, const TablePose& pose,
       const Eigen::Vector2d top = view.nadir_px + f * (p0 - view.nadir_px);
       if (!canvas.Mark(top)) out->outside_px += sample_area_px * f * f;
       if (view.centre_z <= 0 || z == 0) continue;
-      // Walls towards lower neighbours, drawn where they reach farther than a step.
+      const int b = bottom_of(bi, bj);
+      // The column [b, z] shows a wall towards each neighbour where the neighbour's column
+      // does not cover it: above the neighbour's top, and below its bottom (under an
+      // overhang), drawn where it reaches farther than a step.
       for (int n = 0; n < 4; ++n) {
-        const int below = std::max(0, sample(bi + neighbours[n].first, bj + neighbours[n].second));
-        if (below >= z) continue;
-        const double f_below = magnification(below);
-        if ((f - f_below) * reach_px < kStepPx) continue;
         // A wall facing away from the camera is hidden behind the part (every ray into a
         // solid enters through a face turned towards the camera): only the others are drawn.
         const Eigen::Vector2d edge = p0 + offsets[n] - view.nadir_px;
         if (offsets[n].dot(edge) >= 0) continue;
-        const Eigen::Vector2d foot = view.nadir_px + f_below * edge;
-        const Eigen::Vector2d wall_top = view.nadir_px + f * edge;
-        if ((wall_top - foot).squaredNorm() < kStepPx * kStepPx) continue;
-        canvas.Line(foot, wall_top);
+        auto wall = [&](int low, int high) {
+          if (low >= high) return;
+          const double f_low = magnification(low);
+          const double f_high = high == z ? f : magnification(high);
+          if ((f_high - f_low) * reach_px < kStepPx) return;
+          const Eigen::Vector2d foot = view.nadir_px + f_low * edge;
+          const Eigen::Vector2d wall_top = view.nadir_px + f_high * edge;
+          if ((wall_top - foot).squaredNorm() < kStepPx * kStepPx) return;
+          canvas.Line(foot, wall_top);
+        };
+        const int ni = bi + neighbours[n].first;
+        const int nj = bj + neighbours[n].second;
+        const int z_next = sample(ni, nj);
+        if (z_next < 0) {
+          wall(b, z);
+          continue;
+        }
+        wall(std::max(b, z_next), z);
+        wall(b, std::min(z, bottom_of(ni, nj)));
       }
     }
   }

@@ -38,14 +38,15 @@ struct ProjectedSilhouette {
   int samples = 0;                 // template columns drawn (for the benchmarks)
 };
 
-// Predicts which region pixels see the part: the tops of its columns and, where a column
-// stands above its neighbour (or the silhouette's edge), the wall between them if it faces the
-// camera (the others are hidden behind the part), drawn as
-// points no more than 0.7 region pixels apart, so the prediction has no holes. A pixel counts
-// when any point falls in it: the outline is biased outwards by under half a pixel, evenly.
-// The template is sampled every few pixels when it is finer than the region. Without heights
-// in `t` the columns have no height (the footprint). `centre_T` must lie above the part's top;
-// none gives the orthographic view. `out` is reused. Thread-safe.
+// Predicts which region pixels see the part: the tops of its columns and, where a column is
+// not covered by its neighbour's (above the neighbour's top, below its bottom under an
+// overhang, or at the silhouette's edge), the wall between them if it faces the camera (the
+// others are hidden behind the part), drawn as points no more than 0.7 region pixels apart,
+// so the prediction has no holes. A pixel counts when any point falls in it: the outline is
+// biased outwards by under half a pixel, evenly. The template is sampled every few pixels when
+// it is finer than the region. Without heights in `t` the columns have no height (the
+// footprint); without an underside each stands on the table. `centre_T` must lie above the
+// part's top; none gives the orthographic view. `out` is reused. Thread-safe.
 void ProjectSilhouette(const PoseTemplate& t, const TablePose& pose,
                        const Eigen::Vector3d* centre_T, const RegionGeometry& region,
                        ProjectedSilhouette* out);

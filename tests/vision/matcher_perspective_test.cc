@@ -132,6 +132,101 @@ TEST(ProjectionTest, ATallBoxCastsItsClosedFormSilhouette) {
   EXPECT_NEAR(top_px, expected, 0.75 * 2 * (30 + 20) * 500.0 / 460 / 0.2);
 }
 
+// A hexagonal prism lying on a flat by hand: `length` mm along rest x, across flats `af` (its
+// height), at s px/mm; over |y| <= a/2 (a = af / sqrt 3, the side) it rises from the table to
+// af, beyond that its top falls and its underside rises at sqrt 3 until they meet at a.
+PoseTemplate LyingHexTemplate(double length, double af, double s, bool underside) {
+  const double a = af / std::sqrt(3.0);
+  PoseTemplate t;
+  t.px_per_mm = s;
+  t.mask_width = static_cast<int>(std::lround(length * s)) + 4;
+  t.mask_height = static_cast<int>(std::lround(2 * a * s)) + 4;
+  t.origin_px = {t.mask_width / 2.0, t.mask_height / 2.0};
+  t.mask.assign(static_cast<size_t>(t.mask_width) * t.mask_height, 0);
+  t.height_cmm.assign(t.mask.size(), 0);
+  if (underside) t.bottom_cmm.assign(t.mask.size(), 0);
+  for (int j = 0; j < t.mask_height; ++j) {
+    const double y = std::abs((t.origin_px.y() - (j + 0.5)) / s);
+    if (y >= a) continue;
+    const double rise = std::max(0.0, std::sqrt(3.0) * (y - a / 2));
+    for (int i = 2; i < t.mask_width - 2; ++i) {
+      const size_t k = static_cast<size_t>(j) * t.mask_width + i;
+      t.mask[k] = 1;
+      t.height_cmm[k] = static_cast<std::uint16_t>(std::lround((af - rise) * 100));
+      if (underside) t.bottom_cmm[k] = static_cast<std::uint16_t>(std::lround(rise * 100));
+    }
+  }
+  t.top_height_mm = af;
+  t.mean_height_mm = MeanHeightMm(t);
+  return t;
+}
+
+// The lying prism's silhouette from centre C in closed form: the convex hull of its twelve
+// corners carried along their rays to the table, rasterised by pixel centres.
+std::vector<std::uint8_t> ClosedFormLyingHex(double length, double af, const TablePose& pose,
+                                             const Vector3d& C, const RegionGeometry& region) {
+  const double a = af / std::sqrt(3.0);
+  const Vector2d section[6] = {{-a / 2, 0}, {a / 2, 0},   {a, af / 2},
+                               {a / 2, af}, {-a / 2, af}, {-a, af / 2}};  // (y, z)
+  std::vector<cv::Point2f> corners;
+  const Eigen::Rotation2Dd R(pose.theta);
+  for (double x : {-length / 2, length / 2}) {
+    for (const Vector2d& yz : section) {
+      const Vector2d X = pose.origin_T + R * Vector2d(x, yz.x());
+      const Vector2d q = C.head<2>() + (X - C.head<2>()) * C.z() / (C.z() - yz.y());
+      const Vector2d p = region.A.inverse() * (q - region.b);
+      corners.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
+    }
+  }
+  std::vector<cv::Point2f> hull;
+  cv::convexHull(corners, hull);
+  std::vector<std::uint8_t> mask(static_cast<size_t>(region.width) * region.height, 0);
+  for (int j = 0; j < region.height; ++j) {
+    for (int i = 0; i < region.width; ++i) {
+      if (cv::pointPolygonTest(hull, cv::Point2f(i + 0.5f, j + 0.5f), false) >= 0) {
+        mask[static_cast<size_t>(j) * region.width + i] = 1;
+      }
+    }
+  }
+  return mask;
+}
+
+// A nut on its side tucks in under its widest edges: from a centre off to the side the
+// camera sees past the near edge onto the table, where columns standing on the table would
+// put material. With the underside the prediction is the closed form within the band of the
+// box's test; without it, it bulges towards the nadir by a multiple of that.
+TEST(ProjectionTest, ALyingHexPrismWithItsUndersideCastsItsClosedFormSilhouette) {
+  RegionGeometry region;
+  region.A << 0.2, 0, 0, -0.2;
+  region.b = {100, 80};
+  region.width = 450;
+  region.height = 450;
+  const TablePose pose{{145, 35}, 25 * kDeg};
+  const Vector3d C(-60, 10, 500);
+  const std::vector<std::uint8_t> exact = ClosedFormLyingHex(30, 24, pose, C, region);
+  int exact_px = 0;
+  for (std::uint8_t e : exact) exact_px += e;
+  ASSERT_GT(exact_px, 20'000);
+  const double perimeter_px = 2 * std::sqrt(M_PI * exact_px);
+  auto mismatch = [&](bool underside) {
+    ProjectedSilhouette projected;
+    ProjectSilhouette(LyingHexTemplate(30, 24, 8, underside), pose, &C, region, &projected);
+    EXPECT_EQ(projected.outside_px, 0);
+    int differ = 0;
+    for (size_t i = 0; i < exact.size(); ++i) differ += exact[i] != projected.mask[i];
+    return differ;
+  };
+  const int with_underside = mismatch(true);
+  const int from_the_table = mismatch(false);
+  std::printf(
+      "lying hex prism: %d px differ with the underside, %d from the table (outline %.0f px)\n",
+      with_underside, from_the_table, perimeter_px);
+  EXPECT_LT(with_underside, 1.0 * perimeter_px);
+  // 30 mm of near edge filled in by up to 12 mm x (f(12) - 1) x 205 mm / 500 ... : some
+  // 2 to 3 mm, over 10 px, along it.
+  EXPECT_GT(from_the_table, 3 * with_underside);
+}
+
 // The identity the projection relies on: the camera sees a point at height z at the pixel of
 // the table point on the same ray from its centre, lens distortion included.
 TEST(ProjectionTest, ACameraSeesAPointWhereItsRayMeetsTheTable) {

@@ -109,6 +109,37 @@ TEST(PoseIndexTest, CylinderOnItsCapHasEveryRotation) {
   EXPECT_EQ(round, 2);
 }
 
+// Standing on a cap a cylinder rests on the table under its whole silhouette: no underside is
+// kept. Lying, its underside rises from the line it rests on towards the axis' height (12 mm)
+// at its outline, and serialising keeps it.
+TEST(PoseIndexTest, LyingCylinderKeepsItsUndersideAndStandingOneNone) {
+  const ModelIndex index =
+      testing::IndexOf(testing::RenderMesh(testing::Cylinder(12, 30, 96)), "m_cyl");
+  const auto back = DeserializeModelIndex(SerializeModelIndex(index));
+  ASSERT_TRUE(back.ok()) << back.status();
+  int lying = 0;
+  for (size_t i = 0; i < index.poses.size(); ++i) {
+    const PoseTemplate& t = index.poses[i];
+    EXPECT_EQ(back->poses[i].bottom_cmm, t.bottom_cmm);
+    if (t.silhouette_order == 0) {
+      EXPECT_TRUE(t.bottom_cmm.empty()) << "pose " << t.pose_index;
+      continue;
+    }
+    ++lying;
+    ASSERT_EQ(t.bottom_cmm.size(), t.mask.size()) << "pose " << t.pose_index;
+    int on_table = 0, high = 0;
+    for (size_t k = 0; k < t.mask.size(); ++k) {
+      if (!t.mask[k]) continue;
+      EXPECT_LE(t.bottom_cmm[k], t.height_cmm[k]);
+      on_table += t.bottom_cmm[k] <= 5;
+      high += t.bottom_cmm[k] > 800;  // within the outer third of the radius
+    }
+    EXPECT_GT(on_table, 0);
+    EXPECT_GT(high, 0);
+  }
+  EXPECT_GT(lying, 0);
+}
+
 TEST(PoseIndexTest, SerializedIndexRoundTrips) {
   const auto part = testing::RenderMesh(testing::LBracket(50, 30, 5, 20));
   const ModelIndex index = testing::IndexOf(part, "m_l");
@@ -145,7 +176,7 @@ TEST(PoseIndexTest, SerializedIndexIsLittleEndian) {
   index.model_id = "m_x";
   index.source_sha256 = "ab";
   index.pairs.push_back({1, 258, 0.5, 0.25, true});
-  const std::string expected = "PDBX"s + "\x02\0\0\0"s +             // format version 2
+  const std::string expected = "PDBX"s + "\x03\0\0\0"s +             // format version 3
                                "\x03\0\0\0m_x"s + "\x02\0\0\0ab"s +  // the model id and the digest
                                "\0\0\0\0"s +                         // no poses
                                "\x01\0\0\0"s +  // one pair: 1, 258, 0.5, 0.25, distinguishable

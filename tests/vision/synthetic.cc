@@ -82,6 +82,7 @@ vision::PoseRenders PoseRendersOf(const geometry::Pose& pose, const render::TopV
   r.mask = view.mask;
   r.shaded = view.shaded;
   r.height = view.height.pixels;
+  r.bottom = view.bottom.pixels;
   std::uint16_t top = 0;
   for (std::uint16_t h : view.height.pixels) top = std::max(top, h);
   r.top_height_mm = top * 0.01;
