@@ -285,14 +285,15 @@ class Scorer {
     Polish(h);
   }
 
-  // Projected: places h by its centroid, moves it (and, where its walls show, turns it) once
-  // so that its predicted silhouette's centroid and orientation meet the frame's, and scores
-  // it: a quick look. Unmoved, a tall part's walls put its prediction cells away from the
-  // frame's (half their sweep) and it would rank below a flatter look-alike.
+  // Projected: places h by its centroid, where its walls show moves and turns it once so that
+  // its predicted silhouette's centroid and orientation meet the frame's, and scores it: a
+  // quick look. Unmoved, a tall part's walls put its prediction cells away from the frame's
+  // (half their sweep) and it would rank below a flatter look-alike; a flat one's top view
+  // is placed by its moments already.
   void Glance(Hypothesis* h) {
     InitialPlacement(h);
     h->previous_error = std::numeric_limits<double>::quiet_NaN();  // a fresh look: no secant
-    Refine(h, /*turn_too=*/ShowsWalls(*h->pose));
+    if (ShowsWalls(*h->pose)) Refine(h);
     ScoreProjected(h);
   }
 
