@@ -112,9 +112,11 @@ core::Status WritePictures(const std::filesystem::path& dir, const geometry::Par
     POSEDB_RETURN_IF_ERROR(WriteFile(dir / PoseFile(index, "shaded"), png.shaded));
     POSEDB_RETURN_IF_ERROR(WriteFile(dir / PoseFile(index, "mask"), png.mask));
     POSEDB_RETURN_IF_ERROR(WriteFile(dir / PoseFile(index, "height"), png.height));
+    POSEDB_RETURN_IF_ERROR(WriteFile(dir / PoseFile(index, "bottom"), png.bottom));
     poses[i]["images"] = {{"shaded", PoseFile(index, "shaded")},
                           {"mask", PoseFile(index, "mask")},
-                          {"height", PoseFile(index, "height")}};
+                          {"height", PoseFile(index, "height")},
+                          {"bottom", PoseFile(index, "bottom")}};
     poses[i]["render"] = {{"width", png.info.width_px},
                           {"height", png.info.height_px},
                           {"px_per_mm", png.info.px_per_mm},

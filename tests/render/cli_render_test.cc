@@ -46,7 +46,8 @@ TEST(CliRenderTest, WritesEveryPictureTheDocumentNames) {
     const struct {
       const char* kind;
       int type;
-    } kinds[] = {{"shaded", CV_8UC1}, {"mask", CV_8UC1}, {"height", CV_16UC1}};
+    } kinds[] = {
+        {"shaded", CV_8UC1}, {"mask", CV_8UC1}, {"height", CV_16UC1}, {"bottom", CV_16UC1}};
     for (const auto& [kind, type] : kinds) {
       const std::string file = out + "/" + pose["images"][kind].get<std::string>();
       ASSERT_TRUE(std::filesystem::exists(file)) << file;
@@ -59,6 +60,10 @@ TEST(CliRenderTest, WritesEveryPictureTheDocumentNames) {
     const cv::Mat mask = DecodeFile(out + "/" + pose["images"]["mask"].get<std::string>());
     const cv::Mat heights = DecodeFile(out + "/" + pose["images"]["height"].get<std::string>());
     EXPECT_EQ(cv::countNonZero(mask), cv::countNonZero(heights));
+    // The underside is never above the top, and nothing where the mask is empty.
+    const cv::Mat bottom = DecodeFile(out + "/" + pose["images"]["bottom"].get<std::string>());
+    EXPECT_EQ(cv::countNonZero(bottom > heights), 0);
+    EXPECT_EQ(cv::countNonZero((bottom > 0) & (mask == 0)), 0);
     EXPECT_EQ(cv::countNonZero(mask == 255) + cv::countNonZero(mask == 0), mask.rows * mask.cols);
   }
   for (const char* picture : {"overview.png", "contact-sheet.png"}) {
