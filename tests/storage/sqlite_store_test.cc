@@ -244,15 +244,19 @@ TEST_F(SqliteStoreTest, AStaleWorkerCannotOverwriteARerun) {
 }
 
 TEST_F(SqliteStoreTest, ConcurrentWorkersClaimEveryJobExactlyOnce) {
-  for (int i = 0; i < 40; ++i)
-    ASSERT_TRUE(store_->CreateModel(Upload("p" + std::to_string(i))).ok());
+  // Names appended, not "p" + std::to_string(i): GCC 12 at -O3 warns (-Wrestrict, a false
+  // positive) about that operator+ inlined here, and warnings are errors.
+  const auto named = [](const char* prefix, int i) {
+    return std::string(prefix).append(std::to_string(i));
+  };
+  for (int i = 0; i < 40; ++i) ASSERT_TRUE(store_->CreateModel(Upload(named("p", i))).ok());
   std::mutex mu;
   std::multiset<std::string> claimed;
   std::vector<std::thread> workers;
   for (int w = 0; w < 4; ++w) {
     workers.emplace_back([&, w] {
       for (;;) {
-        auto lease = store_->ClaimJob("w" + std::to_string(w), kNow, kLease);
+        auto lease = store_->ClaimJob(named("w", w), kNow, kLease);
         ASSERT_TRUE(lease.ok()) << lease.status();
         if (!lease->has_value()) return;
         std::lock_guard<std::mutex> lock(mu);
