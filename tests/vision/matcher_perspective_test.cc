@@ -30,26 +30,22 @@ using Eigen::Vector3d;
 
 constexpr double kDeg = M_PI / 180;
 
-// A box template by hand: sx x sy mm at s px/mm, every pixel `height_mm` tall, the rest origin
-// at its centre.
-PoseTemplate BoxTemplate(double sx, double sy, double height_mm, double s) {
-  PoseTemplate t;
-  t.px_per_mm = s;
-  t.mask_width = static_cast<int>(std::lround(sx * s)) + 4;
-  t.mask_height = static_cast<int>(std::lround(sy * s)) + 4;
-  t.origin_px = {t.mask_width / 2.0, t.mask_height / 2.0};
-  t.mask.assign(static_cast<size_t>(t.mask_width) * t.mask_height, 0);
-  t.height_cmm.assign(t.mask.size(), 0);
-  for (int j = 2; j < t.mask_height - 2; ++j) {
-    for (int i = 2; i < t.mask_width - 2; ++i) {
-      t.mask[static_cast<size_t>(j) * t.mask_width + i] = 1;
-      t.height_cmm[static_cast<size_t>(j) * t.mask_width + i] =
-          static_cast<std::uint16_t>(std::lround(height_mm * 100));
+using testing::BoxTemplate;
+
+// The convex hull of `corners` (region pixels), rasterised by pixel centres.
+std::vector<std::uint8_t> RasterisedHull(const std::vector<cv::Point2f>& corners,
+                                         const RegionGeometry& region) {
+  std::vector<cv::Point2f> hull;
+  cv::convexHull(corners, hull);
+  std::vector<std::uint8_t> mask(static_cast<size_t>(region.width) * region.height, 0);
+  for (int j = 0; j < region.height; ++j) {
+    for (int i = 0; i < region.width; ++i) {
+      if (cv::pointPolygonTest(hull, cv::Point2f(i + 0.5f, j + 0.5f), false) >= 0) {
+        mask[static_cast<size_t>(j) * region.width + i] = 1;
+      }
     }
   }
-  t.top_height_mm = height_mm;
-  t.mean_height_mm = MeanHeightMm(t);
-  return t;
+  return mask;
 }
 
 // The box's silhouette from centre C in closed form: the convex hull of its eight corners,
@@ -68,17 +64,7 @@ std::vector<std::uint8_t> ClosedFormBox(double sx, double sy, double height_mm,
       corners.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
     }
   }
-  std::vector<cv::Point2f> hull;
-  cv::convexHull(corners, hull);
-  std::vector<std::uint8_t> mask(static_cast<size_t>(region.width) * region.height, 0);
-  for (int j = 0; j < region.height; ++j) {
-    for (int i = 0; i < region.width; ++i) {
-      if (cv::pointPolygonTest(hull, cv::Point2f(i + 0.5f, j + 0.5f), false) >= 0) {
-        mask[static_cast<size_t>(j) * region.width + i] = 1;
-      }
-    }
-  }
-  return mask;
+  return RasterisedHull(corners, region);
 }
 
 TEST(ProjectionTest, ATallBoxCastsItsClosedFormSilhouette) {
@@ -178,17 +164,7 @@ std::vector<std::uint8_t> ClosedFormLyingHex(double length, double af, const Tab
       corners.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
     }
   }
-  std::vector<cv::Point2f> hull;
-  cv::convexHull(corners, hull);
-  std::vector<std::uint8_t> mask(static_cast<size_t>(region.width) * region.height, 0);
-  for (int j = 0; j < region.height; ++j) {
-    for (int i = 0; i < region.width; ++i) {
-      if (cv::pointPolygonTest(hull, cv::Point2f(i + 0.5f, j + 0.5f), false) >= 0) {
-        mask[static_cast<size_t>(j) * region.width + i] = 1;
-      }
-    }
-  }
-  return mask;
+  return RasterisedHull(corners, region);
 }
 
 // A nut on its side tucks in under its widest edges: from a centre off to the side the

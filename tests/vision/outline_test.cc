@@ -12,6 +12,8 @@
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "tests/vision/synthetic.h"
+
 namespace posedb::vision {
 namespace {
 
@@ -20,27 +22,7 @@ using Eigen::Vector3d;
 
 constexpr double kDeg = M_PI / 180;
 
-// A box template by hand: sx x sy mm at s px/mm, every pixel `height_mm` tall, the rest origin
-// at its centre.
-PoseTemplate BoxTemplate(double sx, double sy, double height_mm, double s) {
-  PoseTemplate t;
-  t.px_per_mm = s;
-  t.mask_width = static_cast<int>(std::lround(sx * s)) + 4;
-  t.mask_height = static_cast<int>(std::lround(sy * s)) + 4;
-  t.origin_px = {t.mask_width / 2.0, t.mask_height / 2.0};
-  t.mask.assign(static_cast<size_t>(t.mask_width) * t.mask_height, 0);
-  t.height_cmm.assign(t.mask.size(), 0);
-  for (int j = 2; j < t.mask_height - 2; ++j) {
-    for (int i = 2; i < t.mask_width - 2; ++i) {
-      t.mask[static_cast<size_t>(j) * t.mask_width + i] = 1;
-      t.height_cmm[static_cast<size_t>(j) * t.mask_width + i] =
-          static_cast<std::uint16_t>(std::lround(height_mm * 100));
-    }
-  }
-  t.top_height_mm = height_mm;
-  t.mean_height_mm = MeanHeightMm(t);
-  return t;
-}
+using testing::BoxTemplate;
 
 // The box's corners at z = 0 and z = height_mm, placed at `pose` on the table.
 std::vector<Vector3d> BoxCorners(double sx, double sy, double height_mm, const TablePose& pose) {

@@ -72,6 +72,26 @@ Sampler SamplerOf(const RenderedPart& part, const Placement& p) {
 
 }  // namespace
 
+vision::PoseTemplate BoxTemplate(double sx, double sy, double height_mm, double s) {
+  vision::PoseTemplate t;
+  t.px_per_mm = s;
+  t.mask_width = static_cast<int>(std::lround(sx * s)) + 4;
+  t.mask_height = static_cast<int>(std::lround(sy * s)) + 4;
+  t.origin_px = {t.mask_width / 2.0, t.mask_height / 2.0};
+  t.mask.assign(static_cast<size_t>(t.mask_width) * t.mask_height, 0);
+  t.height_cmm.assign(t.mask.size(), 0);
+  for (int j = 2; j < t.mask_height - 2; ++j) {
+    for (int i = 2; i < t.mask_width - 2; ++i) {
+      t.mask[static_cast<size_t>(j) * t.mask_width + i] = 1;
+      t.height_cmm[static_cast<size_t>(j) * t.mask_width + i] =
+          static_cast<std::uint16_t>(std::lround(height_mm * 100));
+    }
+  }
+  t.top_height_mm = height_mm;
+  t.mean_height_mm = vision::MeanHeightMm(t);
+  return t;
+}
+
 vision::PoseRenders PoseRendersOf(const geometry::Pose& pose, const render::TopView& view) {
   vision::PoseRenders r;
   r.pose_index = pose.index;

@@ -31,6 +31,10 @@ RenderedPart RenderMesh(const geometry::TriangleMesh& mesh, double px_per_mm = 0
 // The same from a mesh file.
 RenderedPart RenderMeshFile(const std::string& path, double px_per_mm = 0);
 
+// A box template by hand, no renderer: sx x sy mm at s px/mm, every pixel `height_mm` tall,
+// the rest origin at its centre (closed-form checks of the projection and the outline).
+vision::PoseTemplate BoxTemplate(double sx, double sy, double height_mm, double s);
+
 // The index's input for one rendered pose.
 vision::PoseRenders PoseRendersOf(const geometry::Pose& pose, const render::TopView& view);
 
