@@ -24,9 +24,14 @@
 #include <ctime>
 #include <fstream>
 #include <map>
+#include <numeric>
 #include <string>
 #include <thread>
 #include <vector>
+
+#include <linux/perf_event.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include "core/png.h"
 #include "tests/support/shapes.h"
@@ -56,6 +61,37 @@ struct Options {
   std::string failures_dir;
 };
 
+// User-space instructions of this thread and of the threads it starts from now on (a matcher's
+// helpers are joined before MatchFrame returns): a measure of the matcher's work that the
+// other load of a shared 2-core machine does not change, unlike its time. Unavailable (-1)
+// where perf events are not allowed.
+class InstructionCounter {
+ public:
+  InstructionCounter() {
+    perf_event_attr attr{};
+    attr.size = sizeof(attr);
+    attr.type = PERF_TYPE_HARDWARE;
+    attr.config = PERF_COUNT_HW_INSTRUCTIONS;
+    attr.exclude_kernel = 1;
+    attr.exclude_hv = 1;
+    attr.inherit = 1;
+    fd_ = static_cast<int>(syscall(SYS_perf_event_open, &attr, 0, -1, -1, 0));
+  }
+  ~InstructionCounter() {
+    if (fd_ >= 0) close(fd_);
+  }
+  InstructionCounter(const InstructionCounter&) = delete;
+  InstructionCounter& operator=(const InstructionCounter&) = delete;
+  long long Read() const {
+    long long value = -1;
+    if (fd_ < 0 || read(fd_, &value, sizeof(value)) != sizeof(value)) return -1;
+    return value;
+  }
+
+ private:
+  int fd_ = -1;
+};
+
 struct Group {
   int parts = 0;
   int found = 0;        // a reported part there
@@ -78,6 +114,7 @@ struct Stats {
   std::map<std::string, int> unmatched;       // every unmatched blob's reason
   std::vector<double> total_ms;
   std::vector<double> segment_ms, measure_ms, classify_ms;
+  std::vector<double> giga_instructions;  // per match
   int touching_frames = 0;
   int touching_parts = 0;
   int touching_reported = 0;
@@ -189,8 +226,11 @@ void IsolatedFrames(const std::vector<SceneModel>& models, const vision::IndexSn
     if (f == 0) (void)vision::MatchFrame(snapshot, setup.model, frame.image, match);  // warm
     std::vector<double> repeats;
     core::Result<vision::MatchResult> result = core::InternalError("not_matched", "not matched");
+    std::vector<double> instructions;
     for (int r = 0; r < std::max(1, options.repeat); ++r) {
+      const InstructionCounter counter;
       result = vision::MatchFrame(snapshot, setup.model, frame.image, match);
+      instructions.push_back(static_cast<double>(counter.Read()) * 1e-9);
       if (!result.ok()) {
         std::fprintf(stderr, "frame %d: %s\n", f, result.status().ToString().c_str());
         std::exit(1);
@@ -199,6 +239,7 @@ void IsolatedFrames(const std::vector<SceneModel>& models, const vision::IndexSn
     }
     ++stats.frames;
     stats.total_ms.push_back(Percentile(repeats, 0.5));
+    stats.giga_instructions.push_back(Percentile(instructions, 0.5));
     stats.segment_ms.push_back(result->timing.segment_ms);
     stats.measure_ms.push_back(result->timing.measure_ms);
     stats.classify_ms.push_back(result->timing.classify_ms);
@@ -285,6 +326,11 @@ void Report(const std::string& name, const Stats& s) {
       "Per frame p50: segment %.1f ms; measure %.1f ms and classify %.1f ms, summed over the "
       "blobs (which run on MatchOptions::threads threads).\n\n",
       Percentile(s.segment_ms, 0.5), Percentile(s.measure_ms, 0.5), Percentile(s.classify_ms, 0.5));
+  std::printf(
+      "Work per frame (user-space instructions of the match, all its threads; independent of "
+      "the machine's other load): p50 %.3f G, p99 %.3f G, sum %.2f G.\n\n",
+      Percentile(s.giga_instructions, 0.5), Percentile(s.giga_instructions, 0.99),
+      std::accumulate(s.giga_instructions.begin(), s.giga_instructions.end(), 0.0));
   std::printf(
       "| parts | n | found | right model reported | pose right, reported or offered (of found) | "
       "pose right and decided, "

@@ -6,6 +6,7 @@
 
 #include "core/bytes.h"
 #include "vision/pose_index.h"
+#include "vision/projection.h"
 
 namespace posedb::vision {
 namespace {
@@ -105,6 +106,7 @@ core::Result<ModelIndex> DeserializeModelIndex(std::string_view bytes) {
   if (!r.GetBytes(magic, 4) || std::memcmp(magic, kMagic, 4) != 0) return Bad("no magic");
   if (!r.Get(&version) || version != kIndexFormatVersion) return Bad("format version");
   ModelIndex index;
+  index.lattices = std::make_shared<ColumnLatticeStore>();
   std::uint32_t n = 0;
   if (!r.GetString(&index.model_id, kMaxStringBytes) ||
       !r.GetString(&index.source_sha256, kMaxStringBytes) || !r.Get(&n) || n > 100000) {

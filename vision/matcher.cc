@@ -387,7 +387,8 @@ class Scorer {
   // the mean magnification) and turns it by the phase difference of the orientation moment.
   void Refine(Hypothesis* h, bool turn_too = true) {
     const PoseTemplate& t = *h->pose;
-    ProjectSilhouette(t, {h->origin_T, h->theta}, &*centre_T_, region_, &projection_);
+    ProjectSilhouette(t, {h->origin_T, h->theta}, &*centre_T_, region_, &projection_,
+                      LatticesOf(*h));
     const int order = std::min(t.orientation_order, part_.max_order);
     const Silhouette predicted = MomentsOfMask(projection_.mask.data(), region_.width,
                                                region_.height, region_.width, {0, 0}, order);
@@ -421,9 +422,15 @@ class Scorer {
     }
   }
 
+  // A model's lattices last as long as its index: its poses are projected frame after frame.
+  ColumnLatticeStore* LatticesOf(const Hypothesis& h) {
+    return h.model != nullptr && h.model->lattices ? h.model->lattices.get() : &own_lattices_;
+  }
+
   void ScoreProjected(Hypothesis* h) {
     const PoseTemplate& t = *h->pose;
-    ProjectSilhouette(t, {h->origin_T, h->theta}, &*centre_T_, region_, &projection_);
+    ProjectSilhouette(t, {h->origin_T, h->theta}, &*centre_T_, region_, &projection_,
+                      LatticesOf(*h));
     const Coverage& cov = *part_.coverage;
     double diff = 0;
     double uni = 0;
@@ -451,6 +458,7 @@ class Scorer {
   std::optional<Eigen::Vector3d> centre_T_;
   RegionGeometry region_;
   ProjectedSilhouette projection_;
+  ColumnLatticeStore own_lattices_;  // for templates outside a model index
 };
 
 // Resolutions of the passes through the camera: the part about `cells` cells across.

@@ -7,6 +7,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "vision/projection.h"
+
 namespace posedb::vision {
 namespace {
 
@@ -421,6 +423,7 @@ core::Result<ModelIndex> BuildModelIndex(std::string model_id, std::string sourc
                                          const std::vector<PoseRenders>& renders,
                                          const IndexOptions& options) {
   ModelIndex index;
+  index.lattices = std::make_shared<ColumnLatticeStore>();
   index.model_id = std::move(model_id);
   index.source_sha256 = std::move(source_sha256);
   std::vector<Work> work;

@@ -114,11 +114,17 @@ struct PosePair {
 
 // The index of one model: templates in the order of the poses, and the pairs of poses whose
 // silhouettes are close (difference below kPairKeepMm or mirror images).
+class ColumnLatticeStore;  // vision/projection.h
+
 struct ModelIndex {
   std::string model_id;
   std::string source_sha256;  // of the renders it was built from: rebuild when they change
   std::vector<PoseTemplate> poses;
   std::vector<PosePair> pairs;
+  // The poses' column lattices for projecting them (vision/projection.h), built as the matcher
+  // needs them and kept with the index; set by BuildModelIndex and DeserializeModelIndex. A
+  // copy shares them: an index does not change once built.
+  std::shared_ptr<ColumnLatticeStore> lattices;
 
   const PoseTemplate* Pose(int pose_index) const;
   // Poses whose silhouettes differ from pose_index's by less than `resolution_mm` (the

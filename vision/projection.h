@@ -1,6 +1,8 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
+#include <mutex>
 #include <vector>
 
 #include <Eigen/Core>
@@ -50,5 +52,53 @@ struct ProjectedSilhouette {
 void ProjectSilhouette(const PoseTemplate& t, const TablePose& pose,
                        const Eigen::Vector3d* centre_T, const RegionGeometry& region,
                        ProjectedSilhouette* out);
+
+// A template's columns sampled every `step` template pixels, with the walls each one shows
+// towards its neighbours (where a neighbour does not cover it): what ProjectSilhouette draws,
+// independent of where the pose is placed. Built once per template and step, it makes each
+// further projection cost a few operations per column.
+struct ColumnLattice {
+  struct Column {
+    std::int16_t i = 0;  // block, in steps
+    std::int16_t j = 0;
+    std::uint16_t top_cmm = 0;
+  };
+  // A wall of column `column` towards neighbour `side` (0: -i, 1: +i, 2: -j, 3: +j), from
+  // low_cmm up to high_cmm.
+  struct Wall {
+    std::int32_t column = 0;
+    std::uint8_t side = 0;
+    std::uint16_t low_cmm = 0;
+    std::uint16_t high_cmm = 0;
+  };
+  int step = 0;
+  std::vector<Column> columns;  // row-major
+  std::vector<Wall> walls;      // tallest first; empty without heights
+  double radius_px = 0;         // template px: no column's edge lies farther from the origin
+};
+
+ColumnLattice BuildColumnLattice(const PoseTemplate& t, int step);
+
+// Lattices built on first use and kept, keyed by template and step: a model's (ModelIndex::
+// lattices) lasts as long as its index, so that frame after frame its poses are projected
+// without rebuilding them. The templates must outlive it and not change. Thread-safe. At most
+// about 1.7 columns per template pixel and template (the steps' sum of 1 / step^2).
+class ColumnLatticeStore {
+ public:
+  const ColumnLattice& Get(const PoseTemplate& t, int step);
+
+ private:
+  struct Entry {
+    const PoseTemplate* t = nullptr;
+    ColumnLattice lattice;
+  };
+  std::mutex mutex_;
+  std::vector<std::unique_ptr<Entry>> entries_;  // stable addresses
+};
+
+// As above, with the lattice from `store` (none: one built for this projection alone).
+void ProjectSilhouette(const PoseTemplate& t, const TablePose& pose,
+                       const Eigen::Vector3d* centre_T, const RegionGeometry& region,
+                       ProjectedSilhouette* out, ColumnLatticeStore* store);
 
 }  // namespace posedb::vision

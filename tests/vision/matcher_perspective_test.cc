@@ -203,6 +203,41 @@ TEST(ProjectionTest, ALyingHexPrismWithItsUndersideCastsItsClosedFormSilhouette)
   EXPECT_GT(from_the_table, 3 * with_underside);
 }
 
+// A lattice kept in a store (a model index's) gives the projection that one built for it alone
+// gives, pixel for pixel, wherever the pose is placed; the store builds it once per step.
+TEST(ProjectionTest, AStoredLatticeProjectsAsAFreshOne) {
+  RegionGeometry region;
+  region.A << 0.2, 0, 0, -0.2;
+  region.b = {100, 80};
+  region.width = 450;
+  region.height = 450;
+  const Vector3d C(-60, 10, 500);
+  const PoseTemplate t = LyingHexTemplate(30, 24, 8, /*underside=*/true);
+  ColumnLatticeStore store;
+  int compared = 0;
+  for (const TablePose& pose : {TablePose{{145, 35}, 25 * kDeg}, TablePose{{170, 10}, -70 * kDeg},
+                                TablePose{{120, 50}, 3 * kDeg}}) {
+    ProjectedSilhouette fresh;
+    ProjectedSilhouette stored;
+    ProjectSilhouette(t, pose, &C, region, &fresh);
+    ProjectSilhouette(t, pose, &C, region, &stored, &store);
+    ASSERT_EQ(fresh.mask.size(), stored.mask.size());
+    EXPECT_TRUE(fresh.mask == stored.mask);
+    EXPECT_EQ(fresh.outside_px, stored.outside_px);
+    EXPECT_EQ(fresh.samples, stored.samples);
+    compared += std::count(fresh.mask.begin(), fresh.mask.end(), 1);
+  }
+  EXPECT_GT(compared, 3 * 20'000);
+  const ColumnLattice& lattice = store.Get(t, 1);
+  EXPECT_EQ(&lattice, &store.Get(t, 1));
+  // The walls come tallest first (a projection stops at the first one too short to show).
+  ASSERT_GT(lattice.walls.size(), 2u);
+  for (size_t k = 1; k < lattice.walls.size(); ++k) {
+    EXPECT_GE(lattice.walls[k - 1].high_cmm - lattice.walls[k - 1].low_cmm,
+              lattice.walls[k].high_cmm - lattice.walls[k].low_cmm);
+  }
+}
+
 // The identity the projection relies on: the camera sees a point at height z at the pixel of
 // the table point on the same ray from its centre, lens distortion included.
 TEST(ProjectionTest, ACameraSeesAPointWhereItsRayMeetsTheTable) {
