@@ -431,17 +431,19 @@ class Scorer {
     const PoseTemplate& t = *h->pose;
     ProjectSilhouette(t, {h->origin_T, h->theta}, &*centre_T_, region_, &projection_,
                       LatticesOf(*h));
-    const Coverage& cov = *part_.coverage;
-    double diff = 0;
-    double uni = 0;
-    double inside = 0;
-    for (size_t i = 0; i < cov.c.size(); ++i) {
-      const double c = std::clamp(static_cast<double>(cov.c[i]), 0.0, 1.0);
-      const double m = projection_.mask[i];
-      diff += std::abs(c - m);
-      uni += std::max(c, m);
-      inside += m;
+    // With m in {0, 1}: |c - m| = c + m - 2 c m and max(c, m) = c + m - c m, so the sums need
+    // only the coverage under the prediction and the prediction's area.
+    if (clamped_.empty()) ClampCoverage();
+    float under = 0;
+    int area = 0;
+    const std::uint8_t* mask = projection_.mask.data();
+    for (size_t i = 0; i < clamped_.size(); ++i) {
+      under += mask[i] ? clamped_[i] : 0.0f;
+      area += mask[i];
     }
+    const double inside = area;
+    const double diff = coverage_sum_ + inside - 2.0 * under;
+    const double uni = coverage_sum_ + inside - under;
     // In the part's own pixels whatever this scorer's resolution, so passes compare.
     const double cell_px2 = std::abs(part_.A.determinant() / full_det_);
     h->difference_px2 = (diff + projection_.outside_px) * cell_px2;
@@ -452,8 +454,22 @@ class Scorer {
     h->scale = predicted > 0 ? std::sqrt(measured / predicted) : 1.0;
   }
 
+  // The coverage clipped to [0, 1], and its sum: what the projected scores compare with.
+  void ClampCoverage() {
+    const Coverage& cov = *part_.coverage;
+    clamped_.resize(cov.c.size());
+    double sum = 0;
+    for (size_t i = 0; i < cov.c.size(); ++i) {
+      clamped_[i] = std::clamp(cov.c[i], 0.0f, 1.0f);
+      sum += clamped_[i];
+    }
+    coverage_sum_ = sum;
+  }
+
   TablePart part_;
   double full_det_;  // of the part's own region pixels (mm^2 each)
+  std::vector<float> clamped_;
+  double coverage_sum_ = 0;
   Coverage coarse_;
   std::optional<Eigen::Vector3d> centre_T_;
   RegionGeometry region_;
@@ -685,14 +701,37 @@ Region MakeRegion(GrayView frame, GrayView background, const Segmentation& seg,
   r.grid_origin_T = {lo.x(), hi.y()};
   r.width = std::max(1, static_cast<int>(std::ceil((hi.x() - lo.x()) / m)));
   r.height = std::max(1, static_cast<int>(std::ceil((hi.y() - lo.y()) / m)));
+  // The camera's mapping is smooth over a region: evaluated every kMapStep cells and
+  // interpolated bilinearly between (under 0.01 px from the exact map for |k1| <= 0.3 over the
+  // frame; the exact map costs a lens model per cell).
+  constexpr int kMapStep = 8;
+  const int nodes_x = (r.width + kMapStep - 1) / kMapStep + 1;
+  const int nodes_y = (r.height + kMapStep - 1) / kMapStep + 1;
+  std::vector<Eigen::Vector2d> nodes(static_cast<size_t>(nodes_x) * nodes_y);
+  for (int nj = 0; nj < nodes_y; ++nj) {
+    for (int ni = 0; ni < nodes_x; ++ni) {
+      const Eigen::Vector2d p_T(lo.x() + (ni * kMapStep + 0.5) * m,
+                                hi.y() - (nj * kMapStep + 0.5) * m);
+      nodes[static_cast<size_t>(nj) * nodes_x + ni] =
+          camera.PixelOfTable(p_T) - Eigen::Vector2d(0.5 + roi.x, 0.5 + roi.y);
+    }
+  }
   cv::Mat map_x(r.height, r.width, CV_32F);
   cv::Mat map_y(r.height, r.width, CV_32F);
   for (int j = 0; j < r.height; ++j) {
+    const int nj = j / kMapStep;
+    const double fy = static_cast<double>(j - nj * kMapStep) / kMapStep;
+    float* row_x = map_x.ptr<float>(j);
+    float* row_y = map_y.ptr<float>(j);
     for (int i = 0; i < r.width; ++i) {
-      const Eigen::Vector2d p_T(lo.x() + (i + 0.5) * m, hi.y() - (j + 0.5) * m);
-      const Eigen::Vector2d q = camera.PixelOfTable(p_T);
-      map_x.at<float>(j, i) = static_cast<float>(q.x() - 0.5 - roi.x);
-      map_y.at<float>(j, i) = static_cast<float>(q.y() - 0.5 - roi.y);
+      const int ni = i / kMapStep;
+      const double fx = static_cast<double>(i - ni * kMapStep) / kMapStep;
+      const Eigen::Vector2d* n0 = &nodes[static_cast<size_t>(nj) * nodes_x + ni];
+      const Eigen::Vector2d* n1 = n0 + nodes_x;
+      const Eigen::Vector2d q =
+          (1 - fy) * ((1 - fx) * n0[0] + fx * n0[1]) + fy * ((1 - fx) * n1[0] + fx * n1[1]);
+      row_x[i] = static_cast<float>(q.x());
+      row_y[i] = static_cast<float>(q.y());
     }
   }
   const cv::Mat src(roi.height, roi.width, CV_32F, direct.data());
