@@ -357,12 +357,16 @@ PositionWelder::PositionWelder(std::size_t expected_positions) {
 int PositionWelder::Add(const Vector3d& p) {
   // Adding +0.0 turns -0.0 into +0.0, so both weld; every other value keeps its bits.
   const Vector3d key(p.x() + 0.0, p.y() + 0.0, p.z() + 0.0);
-  std::size_t s = PositionHash(key) >> shift_;
-  while (slots_[s] >= 0 && !SameBits(positions_[slots_[s]], key)) s = (s + 1) & mask_;
-  if (slots_[s] >= 0) return slots_[s];
+  const std::uint64_t hash = PositionHash(key);
+  const auto tag = static_cast<std::uint32_t>(hash);
+  std::size_t s = hash >> shift_;
+  for (; slots_[s] >= 0; s = (s + 1) & mask_) {
+    if (tags_[s] == tag && SameBits(positions_[slots_[s]], key)) return slots_[s];
+  }
   const int index = static_cast<int>(positions_.size());
   positions_.push_back(key);
   slots_[s] = index;
+  tags_[s] = tag;
   // Doubled at half load: short probes, and a table small enough for the cache.
   if (2 * positions_.size() > slots_.size()) Rehash(2 * slots_.size());
   return index;
@@ -377,12 +381,15 @@ std::vector<Vector3d> PositionWelder::TakePositions() {
 
 void PositionWelder::Rehash(std::size_t capacity) {
   slots_.assign(capacity, -1);
+  tags_.assign(capacity, 0);
   mask_ = capacity - 1;
   shift_ = 64 - std::countr_zero(capacity);
   for (int i = 0; i < static_cast<int>(positions_.size()); ++i) {
-    std::size_t s = PositionHash(positions_[i]) >> shift_;
+    const std::uint64_t hash = PositionHash(positions_[i]);
+    std::size_t s = hash >> shift_;
     while (slots_[s] >= 0) s = (s + 1) & mask_;
     slots_[s] = i;
+    tags_[s] = static_cast<std::uint32_t>(hash);
   }
 }
 

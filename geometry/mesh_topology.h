@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include <Eigen/Core>
@@ -33,7 +34,11 @@ class PositionWelder {
  private:
   void Rehash(std::size_t capacity);
 
-  std::vector<int> slots_;  // index into positions_, -1 when empty
+  // Per slot: the index into positions_ (-1 when empty) and the hash's low 32 bits, so that
+  // a probe reads positions_ only when the tags agree (an STL repeats each position about six
+  // times: most adds are hits, and most collisions end at the tag).
+  std::vector<std::int32_t> slots_;
+  std::vector<std::uint32_t> tags_;
   std::vector<Eigen::Vector3d> positions_;
   std::size_t mask_ = 0;
   int shift_ = 0;
