@@ -1,19 +1,46 @@
 // libFuzzer target: the mesh-parse path as the sandbox's child runs it (ReadMeshFromMemory:
-// posedb's pre-checks, assimp, welding, topology), one format hint per input.
-// The first byte picks the hint; the rest is the file.
+// posedb's own STL, OBJ and PLY readers, posedb's pre-checks, assimp, welding, topology), one
+// format hint per input, and each of posedb's readers on the bytes directly.
+// The first byte picks the hint (its value mod 8) and the readers (bit 3 set: assimp only);
+// the rest is the file.
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <string_view>
 
 #include "geometry/mesh_io.h"
+#include "geometry/mesh_readers.h"
+
+namespace {
+
+// A soup's triangles index its positions; an STL soup holds whole facets.
+void CheckSoup(const std::optional<posedb::geometry::MeshSoup>& soup) {
+  if (!soup) return;
+  if (soup->triangles.empty()) {
+    if (soup->positions.empty() || soup->positions.size() % 3 != 0) __builtin_trap();
+    return;
+  }
+  for (const auto& t : soup->triangles) {
+    for (std::uint32_t v : t) {
+      if (v >= soup->positions.size()) __builtin_trap();
+    }
+  }
+}
+
+}  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const char* const kHints[] = {"stl", "obj", "ply", "off", "gltf", "glb", "3mf", ""};
   if (size < 1) return 0;
   posedb::geometry::LoadOptions options;
   options.format_hint = kHints[data[0] % (sizeof kHints / sizeof kHints[0])];
+  options.readers = (data[0] & 8) != 0 ? posedb::geometry::MeshReaders::kAssimpOnly
+                                       : posedb::geometry::MeshReaders::kBuiltInFirst;
   options.max_triangles = 200'000;
   const std::string_view bytes(reinterpret_cast<const char*>(data) + 1, size - 1);
+  CheckSoup(posedb::geometry::ReadStlSoup(bytes, options.max_triangles));
+  CheckSoup(posedb::geometry::ReadObjSoup(bytes, options.max_triangles));
+  CheckSoup(posedb::geometry::ReadPlySoup(bytes, options.max_triangles));
   const auto loaded = posedb::geometry::ReadMeshFromMemory(bytes, options);
   // Every outcome is a mesh with valid indices or an error with a reason.
   if (loaded.ok()) {

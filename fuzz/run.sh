@@ -20,7 +20,8 @@ cmake --build "$build" -j "$(nproc)" --target ${targets[*]} >/dev/null
 work="$(mktemp -d)"
 mkdir -p "$root/fuzz/findings"
 trap 'rm -rf "$work"' EXIT
-# Seeds: the first byte of a mesh seed selects the format hint (see fuzz_mesh_parse.cc).
+# Seeds: the first byte of a mesh seed selects the format hint and the readers (see
+# fuzz_mesh_parse.cc).
 mkdir -p "$work/mesh" "$work/http" "$work/frame"
 cp "$root"/fuzz/seeds/frames/*.{png,jpg,pgm,ppm} "$work/frame/"
 meshes="$root/tests/data/meshes"
@@ -29,7 +30,10 @@ for pair in "0:debian-cgal-data/sphere.stl" "0:debian-openscad-testdata/stl/toom
             "1:debian-assimp-testmodels/OBJ/box.obj" "2:debian-assimp-testmodels/PLY/cube.ply" \
             "3:debian-cgal-data/corner.off" "4:debian-assimp-testmodels/glTF2/BoxTextured-glTF/BoxTextured.gltf" \
             "5:debian-assimp-testmodels/glTF2/BoxTextured-glTF-Binary/BoxTextured.glb" \
-            "6:3mf-consortium-samples/core_box.3mf" "6:3mf-consortium-samples/MUSTPASS_Components.3mf"; do
+            "6:3mf-consortium-samples/core_box.3mf" "6:3mf-consortium-samples/MUSTPASS_Components.3mf" \
+            "0:converted-formats/lbracket.ascii.stl" "1:converted-formats/lbracket.obj" \
+            "2:converted-formats/lbracket.ply" "2:debian-cgal-data/sphere.ply" \
+            "9:converted-formats/lbracket.obj" "10:debian-assimp-testmodels/PLY/cube_binary.ply"; do
   hint="${pair%%:*}" file="$meshes/${pair#*:}"
   [[ -f "$file" ]] || { echo "missing fuzz seed $file" >&2; exit 1; }
   { printf "\\x$(printf %02x "$hint")"; head -c 20000 "$file"; } > "$work/mesh/seed$((i++))"

@@ -3,6 +3,7 @@
 posedb_library(NAME geometry
   SRCS
     mesh_io.cc
+    mesh_readers.cc
     mesh_topology.cc
     mass_properties.cc
     convex_hull.cc

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <memory>
 #include <new>
+#include <optional>
 #include <string>
 #include <unordered_set>
 #include <utility>
@@ -29,6 +30,7 @@
 #include <assimp/Importer.hpp>
 
 #include "core/utf8.h"
+#include "geometry/mesh_readers.h"
 #include "geometry/mesh_topology.h"
 
 namespace posedb::geometry {
@@ -580,6 +582,59 @@ core::Status CollectTriangles(const aiScene& scene, double scale, const LoadOpti
   return core::OkStatus();
 }
 
+// The order in which AddSoup welds positions, as assimp's reader of the format lists them:
+// its OBJ reader gives every face corner its own vertex (so positions come in the order the
+// faces first use them), its PLY reader keeps the file's vertex list.
+enum class WeldOrder { kFirstUse, kFileOrder };
+
+// Adds a soup of posedb's own readers as AddMesh adds an assimp mesh: the same float
+// positions scaled to mm in double, welded in `order`, checked where a triangle uses them.
+core::Status AddSoup(const MeshSoup& soup, WeldOrder order, double scale, double limit,
+                     Collected& out) {
+  const auto in_range = [limit](const Vector3d& p) {
+    // Each comparison is false for NaN, so NaN is out of range too.
+    return std::abs(p.x()) <= limit && std::abs(p.y()) <= limit && std::abs(p.z()) <= limit;
+  };
+  const auto position = [&](std::uint32_t i) {
+    const std::array<float, 3>& f = soup.positions[i];
+    return Vector3d(scale * Vector3d(f[0], f[1], f[2]));
+  };
+  const bool indexed = !soup.triangles.empty();
+  out.remap.assign(indexed ? soup.positions.size() : 0, -1);
+  if (indexed && order == WeldOrder::kFileOrder) {
+    for (std::size_t i = 0; i < soup.positions.size(); ++i) {
+      out.remap[i] = out.welder.Add(position(static_cast<std::uint32_t>(i)));
+    }
+  }
+  const std::size_t count = soup.TriangleCount();
+  out.triangles.reserve(out.triangles.size() + count);
+  for (std::size_t f = 0; f < count; ++f) {
+    int corner[3];
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t i =
+          indexed ? soup.triangles[f][k] : static_cast<std::uint32_t>(3 * f + k);
+      if (indexed && out.remap[i] >= 0) {
+        corner[k] = out.remap[i];
+        if (order == WeldOrder::kFileOrder && !in_range(out.welder.positions()[corner[k]])) {
+          return CoordinateError(out.welder.positions()[corner[k]], limit);
+        }
+        continue;
+      }
+      const Vector3d p_M = position(i);
+      if (!in_range(p_M)) return CoordinateError(p_M, limit);
+      corner[k] = out.welder.Add(p_M);
+      if (indexed) out.remap[i] = corner[k];
+    }
+    ++out.input_triangles;
+    if (corner[0] == corner[1] || corner[1] == corner[2] || corner[2] == corner[0]) {
+      ++out.dropped_triangles;
+      continue;
+    }
+    out.triangles.push_back(Triangle{corner[0], corner[1], corner[2]});
+  }
+  return core::OkStatus();
+}
+
 // A first guess of the distinct positions: an STL soup repeats each about six times.
 std::size_t ExpectedPositions(const aiScene& scene) {
   std::size_t vertices = 0;
@@ -746,6 +801,47 @@ core::Result<LoadedMesh> Attempt(Assimp::Importer& importer, std::string_view by
   return Finish(std::move(mesh), collected, format, options);
 }
 
+// The load through posedb's own readers, or nullopt when none of them takes the file (see
+// MeshReaders): STL and PLY by their content, OBJ only when hinted (its content has no
+// signature). A hint that names another format leaves the file to assimp.
+std::optional<core::Result<LoadedMesh>> ReadWithBuiltInReaders(std::string_view bytes,
+                                                               const std::string& hint,
+                                                               const LoadOptions& options) {
+  if (!hint.empty() && hint != "stl" && hint != "obj" && hint != "ply") return std::nullopt;
+  std::optional<MeshSoup> soup;
+  std::string format;
+  if (IsBinaryStlSize(bytes) || LooksLikeAsciiStl(bytes)) {
+    format = "stl";
+    soup = ReadStlSoup(bytes, options.max_triangles);
+  } else if (StartsWithNoCase(bytes, "ply")) {
+    format = "ply";
+    soup = ReadPlySoup(bytes, options.max_triangles);
+  } else if (hint == "obj") {
+    format = "obj";
+    soup = ReadObjSoup(bytes, options.max_triangles);
+  }
+  if (!soup) return std::nullopt;
+  Collected collected;
+  collected.welder = PositionWelder(soup->triangles.empty() ? soup->positions.size() / 6 + 16
+                                                            : soup->positions.size() + 16);
+  const double scale = MillimetresPerUnit(options.unit);
+  const WeldOrder order = format == "ply" ? WeldOrder::kFileOrder : WeldOrder::kFirstUse;
+  if (core::Status added = AddSoup(*soup, order, scale, options.max_coordinate_mm, collected);
+      !added.ok()) {
+    return core::Result<LoadedMesh>(std::move(added));
+  }
+  core::Result<TriangleMesh> mesh = WeldedMesh(collected, format, options);
+  if (!mesh.ok()) return core::Result<LoadedMesh>(mesh.status());
+  soup.reset();  // freed before the topology, as Attempt frees assimp's scene
+  LoadedMesh loaded = Finish(std::move(*mesh), collected, format, options);
+  if (!hint.empty() && hint != format) {
+    loaded.report.warnings.insert(
+        loaded.report.warnings.begin(),
+        "the content is " + format + ", not " + hint + " as its name says");
+  }
+  return core::Result<LoadedMesh>(std::move(loaded));
+}
+
 // Errors that may mean the hinted reader was the wrong one for the content.
 bool MayBeWrongReader(const core::Status& status) {
   return status.code() == core::StatusCode::kUnsupportedFormat ||
@@ -765,6 +861,10 @@ core::Result<LoadedMesh> ReadMesh(std::string_view bytes, const LoadOptions& opt
   std::string hint = Lower(options.format_hint);
   while (!hint.empty() && hint.front() == '.') hint.erase(0, 1);
   if (hint.size() > Assimp::Importer::MaxLenHint) hint.clear();
+  if (options.readers == MeshReaders::kBuiltInFirst) {
+    std::optional<core::Result<LoadedMesh>> built_in = ReadWithBuiltInReaders(bytes, hint, options);
+    if (built_in) return std::move(*built_in);
+  }
   std::string cleaned;
   POSEDB_ASSIGN_OR_RETURN(bytes, PrepareInput(bytes, hint, cleaned));
 

@@ -11,7 +11,8 @@
 #include "core/result.h"
 #include "geometry/mesh.h"
 
-// Mesh files in, welded triangle meshes in millimetres out (assimp behind this interface).
+// Mesh files in, welded triangle meshes in millimetres out (posedb's own STL, OBJ and PLY
+// readers and assimp behind this interface).
 namespace posedb::geometry {
 
 // Reasons of ReadMeshFromMemory's errors that callers tell apart within one code.
@@ -34,6 +35,13 @@ enum class ExternalFiles { kDeny, kAllowBesideFile };
 // Whether the loader turns closed shells outward (OrientOutward) or keeps the file's winding.
 enum class Orientation { kOutward, kAsInFile };
 
+// Which readers parse a file. kBuiltInFirst: posedb's own readers (geometry/mesh_readers.h)
+// take STL, PLY and (hinted) OBJ files they can read completely; every other file, and every
+// file they do not take (an unusual feature, malformed content), goes to assimp, so errors are
+// assimp's path's errors. kAssimpOnly: assimp for every file (the reference the built-in
+// readers are tested and benchmarked against).
+enum class MeshReaders { kBuiltInFirst, kAssimpOnly };
+
 struct LoadOptions {
   LengthUnit unit = LengthUnit::kMillimetre;
   // File extension without the dot ("stl", "glb"); empty: detect from the content.
@@ -42,6 +50,7 @@ struct LoadOptions {
   // Directory that relative references resolve against when external files are allowed.
   std::string base_directory;
   Orientation orientation = Orientation::kOutward;
+  MeshReaders readers = MeshReaders::kBuiltInFirst;
   // Inputs beyond these are refused with kResourceExhausted (reason "too_large").
   std::size_t max_bytes = std::size_t{1} << 30;
   std::size_t max_triangles = 20'000'000;
@@ -59,9 +68,11 @@ struct LoadOptions {
 // repeated vertex and vertices no triangle uses, applies the scene graph's transforms, scales
 // to mm, orients closed shells outward (unless options.orientation says otherwise), and
 // analyses topology; the report describes the mesh returned, its warnings what was changed.
-// Points and lines are ignored. The format comes from `format_hint` when assimp has a reader
-// for it, else from the content; when the hinted reader fails and the content is recognised
-// as another format, that reader is used (with a warning).
+// Points and lines are ignored. STL (binary or ASCII) and PLY content, and OBJ content hinted
+// "obj", are parsed by posedb's own readers (options.readers) unless the hint names another
+// format; otherwise the format comes from `format_hint` when assimp has a reader for it, else
+// from the content; when the hinted reader fails and the content is recognised as another
+// format, that reader is used (with a warning). Both paths give the same welded mesh.
 // Errors (code, reason):
 //   kInvalidContent "empty_file"        the input has no bytes (or only whitespace)
 //   kUnsupportedFormat "unsupported_format" no reader recognises the content or extension

@@ -44,7 +44,7 @@ using geometry::LoadOptions;
 constexpr std::uint32_t kRequestMagic = 0x51424450;  // "PDBQ"
 constexpr std::uint32_t kReplyMagic = 0x52424450;    // "PDBR"
 constexpr std::uint32_t kEndMark = 0x21444E45;       // "END!"
-constexpr std::uint32_t kVersion = 2;
+constexpr std::uint32_t kVersion = 3;
 constexpr std::size_t kMaxHeaderBytes = 1 << 16;
 constexpr std::uint8_t kReplyStatus = 0;
 constexpr std::uint8_t kReplyMesh = 1;
@@ -64,6 +64,7 @@ std::string EncodeRequestHeader(const LoadOptions& options, const SandboxLimits&
   header.Put<std::uint8_t>(static_cast<std::uint8_t>(options.unit));
   header.Put<std::uint8_t>(static_cast<std::uint8_t>(options.external_files));
   header.Put<std::uint8_t>(static_cast<std::uint8_t>(options.orientation));
+  header.Put<std::uint8_t>(static_cast<std::uint8_t>(options.readers));
   header.PutString(options.format_hint);
   header.PutString(options.base_directory);
   header.Put<std::uint64_t>(options.max_bytes);
@@ -93,11 +94,14 @@ bool DecodeRequestHeader(std::string_view bytes, RequestHeader& out) {
   const auto unit = in.Get<std::uint8_t>();
   const auto external = in.Get<std::uint8_t>();
   const auto orientation = in.Get<std::uint8_t>();
+  const auto readers = in.Get<std::uint8_t>();
   if (unit > static_cast<int>(geometry::LengthUnit::kInch) ||
       external > static_cast<int>(geometry::ExternalFiles::kAllowBesideFile) ||
-      orientation > static_cast<int>(geometry::Orientation::kAsInFile)) {
+      orientation > static_cast<int>(geometry::Orientation::kAsInFile) ||
+      readers > static_cast<int>(geometry::MeshReaders::kAssimpOnly)) {
     return false;
   }
+  out.options.readers = static_cast<geometry::MeshReaders>(readers);
   out.options.unit = static_cast<geometry::LengthUnit>(unit);
   out.options.external_files = static_cast<geometry::ExternalFiles>(external);
   out.options.orientation = static_cast<geometry::Orientation>(orientation);

@@ -10,6 +10,7 @@
 #include <set>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -390,14 +391,44 @@ TEST(MeshParseSandboxTest, AFailedLoadStreamsNoVertices) {
   }
 }
 
+// posedb's own STL, OBJ and PLY readers run in the child as assimp does, with the readers the
+// options choose, and give the mesh of the same load in this process.
+TEST(MeshParseSandboxTest, TheBuiltInReadersRunInTheChildToo) {
+  const geometry::TriangleMesh pulley = testing::Pulley(40);
+  const std::vector<std::pair<std::string, std::string>> files = {
+      {testing::EncodeAsciiStl(pulley), "stl"},
+      {testing::EncodeObj(pulley), "obj"},
+      {testing::EncodePly(pulley, testing::PlyEncoding::kBinaryLittleEndian), "ply"}};
+  for (SandboxLaunch launch : kLaunches) {
+    for (const auto& [bytes, hint] : files) {
+      for (geometry::MeshReaders readers :
+           {geometry::MeshReaders::kBuiltInFirst, geometry::MeshReaders::kAssimpOnly}) {
+        SCOPED_TRACE(std::string(Name(launch)) + " " + hint);
+        LoadOptions options;
+        options.format_hint = hint;
+        options.readers = readers;
+        const auto isolated = LoadMeshIsolated(bytes, options, Launch(launch));
+        const auto local = geometry::ReadMeshFromMemory(bytes, options);
+        ASSERT_TRUE(isolated.ok()) << isolated.status();
+        ASSERT_TRUE(local.ok()) << local.status();
+        EXPECT_EQ(isolated->report.vertices, 37 * 40);
+        EXPECT_EQ(isolated->mesh.vertices, local->mesh.vertices);
+        EXPECT_EQ(isolated->mesh.triangles, local->mesh.triangles);
+        EXPECT_EQ(isolated->report.format, hint);
+      }
+    }
+  }
+  EXPECT_TRUE(NoChildrenLeft());
+}
+
 TEST(MeshParseSandboxTest, AChildThatDiesAfterItsVerticesIsABadReply) {
-  // A vertices frame of one point (magic "PDBR", version 2, kind 2, count 1, 24 zero bytes,
+  // A vertices frame of one point (magic "PDBR", version 3, kind 2, count 1, 24 zero bytes,
   // end mark "END!"), and then nothing.
   testing::TempDir dir;
   SandboxOptions sandbox = Launch(SandboxLaunch::kForkExec);
   sandbox.helper_binary = HelperScript(
       dir,
-      "printf 'PDBR\\002\\000\\000\\000\\002\\001\\000\\000\\000\\000\\000\\000\\000'\n"
+      "printf 'PDBR\\003\\000\\000\\000\\002\\001\\000\\000\\000\\000\\000\\000\\000'\n"
       "head -c 24 /dev/zero\nprintf 'END!'\nexit 0");
   LoadOptions options;
   std::vector<Eigen::Vector3d> streamed;

@@ -7,6 +7,8 @@
 #include <stdexcept>
 #include <tuple>
 
+#include "geometry/mesh_topology.h"
+
 namespace posedb::testing {
 namespace {
 
@@ -257,6 +259,44 @@ TriangleMesh Transformed(const TriangleMesh& mesh, const Eigen::Isometry3d& X) {
   TriangleMesh out = mesh;
   for (Vector3d& p : out.vertices) p = X * p;
   return out;
+}
+
+TriangleMesh RevolvedProfile(const std::vector<Vector2d>& profile_rz, int segments) {
+  TriangleMesh mesh;
+  const int n = static_cast<int>(profile_rz.size());
+  for (int s = 0; s < segments; ++s) {
+    const double angle = 2 * std::numbers::pi * s / segments;
+    for (const Vector2d& q : profile_rz) {
+      mesh.vertices.emplace_back(q.x() * std::cos(angle), q.x() * std::sin(angle), q.y());
+    }
+  }
+  for (int s = 0; s < segments; ++s) {
+    const int a = s * n, b = ((s + 1) % segments) * n;
+    for (int i = 0; i < n; ++i) {
+      const int j = (i + 1) % n;
+      mesh.triangles.push_back({a + i, a + j, b + j});
+      mesh.triangles.push_back({a + i, b + j, b + i});
+    }
+  }
+  return geometry::SignedVolume(mesh) < 0 ? Inverted(mesh) : mesh;
+}
+
+TriangleMesh Pulley(int segments) {
+  std::vector<Vector2d> profile = {Vector2d(4, 0), Vector2d(20, 0)};
+  // The groove: an arc from (20, 1.5) to (20, 10.5) reaching in to r = 18.
+  const int kArc = 31;
+  const Vector2d centre(24.0, 6.0);
+  const double radius = (Vector2d(20, 1.5) - centre).norm();
+  const double half = std::asin(4.5 / radius);
+  for (int k = 0; k < kArc; ++k) {
+    const double angle = std::numbers::pi + half - 2 * half * k / (kArc - 1);
+    profile.emplace_back(centre.x() + radius * std::cos(angle),
+                         centre.y() + radius * std::sin(angle));
+  }
+  for (const Vector2d& q : {Vector2d(20, 12), Vector2d(4, 12), Vector2d(4, 8), Vector2d(4, 4)}) {
+    profile.push_back(q);
+  }
+  return RevolvedProfile(profile, segments);
 }
 
 TriangleMesh Inverted(const TriangleMesh& mesh) {

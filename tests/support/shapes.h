@@ -26,6 +26,17 @@ geometry::TriangleMesh Cylinder(double radius, double height, int segments);
 geometry::TriangleMesh ExtrudedProfile(const std::vector<Eigen::Vector2d>& profile_yz,
                                        double length);
 
+// Turned part: the closed polygon `profile_rz` (radius r > 0, height z; either winding) revolved
+// about the z axis in `segments` steps, as OpenSCAD's rotate_extrude makes it: profile size
+// times `segments` vertices, twice that many triangles, outward normals.
+geometry::TriangleMesh RevolvedProfile(const std::vector<Eigen::Vector2d>& profile_rz,
+                                       int segments);
+
+// A V-belt pulley 40 mm across and 12 mm tall with an 8 mm bore, a profile of 37 points (its
+// groove a circular arc of 31) revolved in `segments` steps: 730 give 27,010 vertices, the
+// OpenSCAD export of issue 18.
+geometry::TriangleMesh Pulley(int segments);
+
 // L bracket of two plates: a horizontal leg of `leg_y` along y and a vertical leg of `leg_z`
 // along z, both `thickness` thick, `width` long along x. Profile corners (y, z): (0,0),
 // (leg_y,0), (leg_y,t), (t,t), (t,leg_z), (0,leg_z).

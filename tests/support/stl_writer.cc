@@ -61,6 +61,51 @@ std::string EncodeAsciiStl(const geometry::TriangleMesh& mesh, const std::string
   return out.str();
 }
 
+std::string EncodeObj(const geometry::TriangleMesh& mesh) {
+  std::ostringstream out;
+  out.precision(9);
+  out << "# posedb test mesh\n";
+  for (const Eigen::Vector3d& p : mesh.vertices) {
+    out << "v " << p.x() << " " << p.y() << " " << p.z() << "\n";
+  }
+  for (const geometry::Triangle& t : mesh.triangles) {
+    out << "f " << t[0] + 1 << " " << t[1] + 1 << " " << t[2] + 1 << "\n";
+  }
+  return out.str();
+}
+
+std::string EncodePly(const geometry::TriangleMesh& mesh, PlyEncoding encoding) {
+  std::ostringstream out;
+  out.precision(9);
+  out << "ply\nformat " << (encoding == PlyEncoding::kAscii ? "ascii" : "binary_little_endian")
+      << " 1.0\ncomment posedb test mesh\nelement vertex " << mesh.vertices.size()
+      << "\nproperty float x\nproperty float y\nproperty float z\nelement face "
+      << mesh.triangles.size() << "\nproperty list uchar int vertex_indices\nend_header\n";
+  if (encoding == PlyEncoding::kAscii) {
+    for (const Eigen::Vector3d& p : mesh.vertices) {
+      out << p.x() << " " << p.y() << " " << p.z() << "\n";
+    }
+    for (const geometry::Triangle& t : mesh.triangles) {
+      out << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+    }
+    return out.str();
+  }
+  std::string bytes = out.str();
+  for (const Eigen::Vector3d& p : mesh.vertices) {
+    for (int k = 0; k < 3; ++k) AppendFloat(bytes, p[k]);
+  }
+  for (const geometry::Triangle& t : mesh.triangles) {
+    bytes.push_back(3);
+    for (int v : t) {
+      const auto index = static_cast<std::int32_t>(v);
+      char index_bytes[4];
+      std::memcpy(index_bytes, &index, 4);
+      bytes.append(index_bytes, 4);
+    }
+  }
+  return bytes;
+}
+
 void WriteBinaryStl(const std::string& path, const geometry::TriangleMesh& mesh) {
   WriteFileBytes(path, EncodeBinaryStl(mesh));
 }
