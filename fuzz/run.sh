@@ -32,7 +32,7 @@ for pair in "0:debian-cgal-data/sphere.stl" "0:debian-openscad-testdata/stl/toom
             "5:debian-assimp-testmodels/glTF2/BoxTextured-glTF-Binary/BoxTextured.glb" \
             "6:3mf-consortium-samples/core_box.3mf" "6:3mf-consortium-samples/MUSTPASS_Components.3mf" \
             "0:converted-formats/lbracket.ascii.stl" "1:converted-formats/lbracket.obj" \
-            "2:converted-formats/lbracket.ply" "2:debian-cgal-data/sphere.ply" \
+            "2:debian-cgal-data/sphere.ply" \
             "9:converted-formats/lbracket.obj" "10:debian-assimp-testmodels/PLY/cube_binary.ply"; do
   hint="${pair%%:*}" file="$meshes/${pair#*:}"
   [[ -f "$file" ]] || { echo "missing fuzz seed $file" >&2; exit 1; }
