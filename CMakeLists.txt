@@ -47,7 +47,11 @@ find_package(CGAL REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 find_package(PNG REQUIRED)
 find_package(JPEG REQUIRED)
+# Debian builds libcpp-httplib.so with OpenSSL, and its pkg-config flags define
+# CPPHTTPLIB_OPENSSL_SUPPORT, which changes the layout of its classes: every includer must see
+# it (api/httplib_include.h checks). api/tls.cc calls OpenSSL itself.
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+find_package(OpenSSL 3 REQUIRED)
 pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet-float64)

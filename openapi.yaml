@@ -9,13 +9,25 @@ info:
     millimetres, degrees, kilograms, seconds. Matrices are 4 rows of 4 numbers, row-major.
     Errors are application/problem+json (RFC 9457). Long work answers 202 with the job's
     Location. Any request may be answered 503 (reason overloaded, with Retry-After) when
-    every connection the server serves at once is taken and the wait list is full, and 400,
-    411, 413, 414, 415, 416, 431 or 501 by the request firewall before its body is read.
+    every connection the server serves at once is taken and the wait list is full, 429
+    (reason too_many_connections, with Retry-After) when the client's address holds the most
+    connections one address may (--max-client-connections), and 400, 411, 413, 414, 415, 416,
+    431 or 501 by the request firewall before its body is read. A request whose line and
+    headers take longer than --head-timeout-s (5 s), or whose body comes slower than 16 KiB/s
+    after 10 s, loses its connection. With --tls-cert the server speaks HTTPS only (TLS 1.2
+    and 1.3): a plain HTTP request on its port is answered 400 (reason https_required) and
+    reaches no route.
   license:
     name: GPL-3.0-or-later
     identifier: GPL-3.0-or-later
 servers:
   - url: http://127.0.0.1:8080
+    description: the default, plain HTTP on loopback
+  - url: https://{host}:{port}
+    description: posedb serve --tls-cert FILE --tls-key FILE (optionally --tls-client-ca FILE)
+    variables:
+      host: {default: localhost}
+      port: {default: '8443'}
 # API keys when the server runs with --auth on (the default when it binds to anything but
 # loopback): as bearer tokens, or, from the dashboard, in the posedb_key cookie; without them
 # on a single-user desk.
@@ -1396,12 +1408,18 @@ components:
                     difference_mm: {type: number}
     Health:
       type: object
-      required: [status, database, workers]
+      required: [status, database, workers, tls, plaintext_exposed]
       properties:
         status: {type: string, enum: [ok, degraded]}
         database: {type: string}
         workers: {type: integer}
         busy_workers: {type: integer}
+        tls: {type: boolean, description: 'every connection speaks TLS (--tls-cert)'}
+        plaintext_exposed:
+          type: boolean
+          description: >-
+            plain HTTP on an address other machines can reach (not loopback): API keys and
+            data cross the network unencrypted; the server logged a warning at start
         queue:
           type: object
           properties:

@@ -23,6 +23,8 @@ posedb_library(NAME api
     auth.cc
     shed_queue.cc
     request_framing.cc
+    connection.cc
+    tls.cc
     ${embedded_sources}
   DEPS posedb::matching posedb::jobs posedb::storage posedb::physics posedb::vision posedb::geometry posedb::core nlohmann_json::nlohmann_json
-  PRIVATE_DEPS PkgConfig::HTTPLIB)
+  PRIVATE_DEPS PkgConfig::HTTPLIB OpenSSL::SSL OpenSSL::Crypto)

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include "api/httplib_include.h"
 
+#include "api/connection.h"
 #include "api/http_util.h"
 #include "api/problem.h"
 #include "api/request_framing.h"
@@ -33,7 +34,10 @@ class ApiServer::Impl {
         hooks_(std::move(hooks)),
         metrics_(metrics),
         auth_(store, options_.auth),
-        context_{store, metrics_, options_, hooks_, auth_, changes} {
+        context_{store, metrics_, options_, hooks_, auth_, changes},
+        crowding_(std::make_shared<Crowding>()),
+        http_(Limits(options_), options_.tls, crowding_),
+        http(http_) {
     // Before Configure: the firewall's frame limit is the match service's. It listens to the
     // changes the routes and the server's jobs publish.
     match_ = std::make_shared<matching::MatchService>(store, matching::MatchServiceOptionsFromEnv(),
@@ -48,13 +52,28 @@ class ApiServer::Impl {
     InstallMatchRoutes(http, context_, match_);
   }
 
-  HttpServer http;
+  HttpServer& server() { return http_; }
 
  private:
+  static ConnectionLimits Limits(const ApiOptions& options) {
+    ConnectionLimits limits;
+    limits.head_timeout = std::chrono::milliseconds(options.head_timeout_ms);
+    limits.read_timeout = std::chrono::seconds(options.read_timeout_s);
+    limits.write_timeout = std::chrono::seconds(options.write_timeout_s);
+    limits.keep_alive_timeout = std::chrono::seconds(options.keep_alive_timeout_s);
+    limits.keep_alive_max_requests = static_cast<std::size_t>(options.keep_alive_max_requests);
+    limits.min_body_rate = options.min_body_rate;
+    limits.body_grace = std::chrono::milliseconds(options.body_grace_ms);
+    limits.max_per_client = options.max_connections_per_client;
+    return limits;
+  }
+
   void Configure() {
     const auto threads = static_cast<std::size_t>(options_.threads);
     const auto waiting = static_cast<std::size_t>(options_.max_waiting_connections);
-    http.new_task_queue = [threads, waiting] { return new SheddingTaskQueue(threads, waiting); };
+    http.new_task_queue = [threads, waiting, crowding = crowding_] {
+      return new SheddingTaskQueue(threads, waiting, /*shedders=*/8, crowding);
+    };
     // Without TCP_NODELAY every keep-alive response waits ~40 ms for a delayed ACK.
     http.set_tcp_nodelay(true);
     http.set_read_timeout(options_.read_timeout_s, 0);
@@ -67,6 +86,7 @@ class ApiServer::Impl {
         std::max(options_.max_upload_bytes + (1 << 16), match_->options().max_frame_bytes));
 
     http.set_pre_routing_handler([this](const Request& req, Response& res) {
+      BodyStarts();
       CurrentRequest().start = std::chrono::steady_clock::now();
       CurrentRequest().route = "unmatched";
       CurrentRequest().principal = Principal{};
@@ -82,6 +102,7 @@ class ApiServer::Impl {
     // before it sends a byte of it; otherwise it would learn of the 413 or 401 only after
     // writing the whole body, or from a reset connection.
     http.set_expect_100_continue_handler([this](const Request& req, Response& res) {
+      BodyStarts();
       CurrentRequest().start = std::chrono::steady_clock::now();
       CurrentRequest().route = "unmatched";
       CurrentRequest().principal = Principal{};
@@ -126,9 +147,12 @@ class ApiServer::Impl {
     });
     http.set_logger([this](const Request& req, const Response& res) {
       // A request httplib could not parse never reached the pre-routing handler: it has no
-      // start time of its own, and its method and path are whatever bytes came.
+      // start time of its own, and its method and path are whatever bytes came. Where it
+      // ended is unknown, so nothing after it on the connection is read, as after a refusal
+      // that closes.
       RequestScope& scope = CurrentRequest();
       const bool screened = scope.start != std::chrono::steady_clock::time_point{};
+      if (!screened || res.get_header_value("Connection") == "close") CloseAfterResponse();
       const double seconds =
           screened ? std::chrono::duration<double>(std::chrono::steady_clock::now() - scope.start)
                          .count()
@@ -305,8 +329,8 @@ class ApiServer::Impl {
     return std::nullopt;
   }
 
-  // Whether the Origin header names the host the request was sent to. The server speaks plain
-  // HTTP, but behind a TLS proxy that keeps the Host header the dashboard's origin is https.
+  // Whether the Origin header names the host the request was sent to: https when the server
+  // speaks TLS itself (--tls-cert) or sits behind a TLS proxy that keeps the Host header.
   static bool SameOrigin(const Request& req) {
     const std::string origin = ToLower(req.get_header_value("Origin"));
     const std::string host = ToLower(req.get_header_value("Host"));
@@ -332,8 +356,19 @@ class ApiServer::Impl {
   Metrics& metrics_;
   Authenticator auth_;
   RouteContext context_;
+  std::shared_ptr<Crowding> crowding_;
+  HttpServer http_;
+
+ public:
+  httplib::Server& http;  // http_, as the routes know it
+
+ private:
   std::shared_ptr<matching::MatchService> match_;
 };
+
+bool IsLoopbackAddress(std::string_view bind) {
+  return bind == "127.0.0.1" || bind == "::1" || bind == "localhost";
+}
 
 ApiServer::ApiServer(storage::Store& store, ApiOptions options, ApiHooks hooks)
     : options_(options),
@@ -343,7 +378,7 @@ ApiServer::ApiServer(storage::Store& store, ApiOptions options, ApiHooks hooks)
 ApiServer::~ApiServer() = default;
 
 core::Status ApiServer::Bind() {
-  HttpServer& http = impl_->http;
+  HttpServer& http = impl_->server();
   if (options_.port == 0) {
     port_ = http.bind_to_any_port(options_.bind);
   } else {
@@ -360,8 +395,8 @@ core::Status ApiServer::Bind() {
   return core::OkStatus();
 }
 
-bool ApiServer::Serve() { return impl_->http.listen_after_bind(); }
+bool ApiServer::Serve() { return impl_->server().Serve(); }
 
-void ApiServer::Stop() { impl_->http.stop(); }
+void ApiServer::Stop() { impl_->server().Stop(); }
 
 }  // namespace posedb::api

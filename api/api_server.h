@@ -5,9 +5,11 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <string_view>
 
 #include "api/auth.h"
 #include "api/metrics.h"
+#include "api/tls.h"
 #include "core/result.h"
 #include "jobs/mesh_parse_sandbox.h"
 #include "storage/change_events.h"
@@ -28,9 +30,22 @@ struct ApiOptions {
   int write_timeout_s = 30;
   int keep_alive_timeout_s = 5;
   int keep_alive_max_requests = 1000;
+  // Slow clients (issue 19, docs/RELIABILITY.md "Slow clients"): a request's head must come
+  // whole within head_timeout_ms of its first byte, a body at min_body_rate bytes/s after
+  // body_grace_ms, and one address may hold max_connections_per_client (0: any number).
+  int head_timeout_ms = 5000;
+  std::size_t min_body_rate = 16 << 10;
+  int body_grace_ms = 10000;
+  int max_connections_per_client = 64;
+  // Non-null: every connection speaks TLS with this context (the server owns its reloads).
+  std::shared_ptr<const TlsContext> tls;
   jobs::SandboxOptions sandbox;  // for checking uploads before they are stored
   AuthOptions auth;
 };
+
+// Whether `bind` names a loopback address (127.0.0.1, ::1, localhost): only this machine can
+// connect.
+bool IsLoopbackAddress(std::string_view bind);
 
 // What the server around the API provides.
 struct ApiHooks {

@@ -5,6 +5,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 
 #include "core/mutex.h"
 #include "core/result.h"
@@ -76,5 +77,10 @@ class Authenticator {
   std::map<std::string, Bucket> buckets_ GUARDED_BY(mu_);   // key id -> bucket
   std::chrono::steady_clock::time_point known_loaded_ GUARDED_BY(mu_);
 };
+
+// Makes an API key in the store (for the keys route and `posedb keys add`); returns the record
+// and the key, which is shown this once and stored only as its SHA-256.
+core::Result<std::pair<storage::ApiKeyRecord, std::string>> MakeApiKey(storage::Store& store,
+                                                                       Role role, std::string name);
 
 }  // namespace posedb::api

@@ -16,13 +16,6 @@
 // labels a route for metrics and turns a Status into problem+json. Internal to api/.
 namespace posedb::api {
 
-// cpp-httplib keeps its listening socket protected; the backlog it passes to listen(2) is a
-// compile-time 5 in Debian's build, so posedb calls listen(2) again with its own.
-class HttpServer : public httplib::Server {
- public:
-  int listening_socket() const { return svr_sock_; }
-};
-
 // Per-request bookkeeping: a server thread serves one request at a time.
 struct RequestScope {
   std::chrono::steady_clock::time_point start;

@@ -40,12 +40,3 @@ void InstallMatchRoutes(httplib::Server& http, RouteContext& ctx,
 void InstallKeyRoutes(httplib::Server& http, RouteContext& ctx);
 
 }  // namespace posedb::api
-
-namespace posedb::api {
-
-// Makes an API key in the store (for the keys route and `posedb keys add`); returns the record
-// and the key, which is shown this once and stored only as its SHA-256.
-core::Result<std::pair<storage::ApiKeyRecord, std::string>> MakeApiKey(storage::Store& store,
-                                                                       Role role, std::string name);
-
-}  // namespace posedb::api

@@ -17,7 +17,11 @@ void InstallSystemRoutes(httplib::Server& http, RouteContext& ctx) {
              Json body = {{"status", counts.ok() ? "ok" : "degraded"},
                           {"database", counts.ok() ? "ok" : counts.status().message()},
                           {"workers", ctx.hooks.workers},
-                          {"busy_workers", ctx.hooks.busy_workers ? ctx.hooks.busy_workers() : 0}};
+                          {"busy_workers", ctx.hooks.busy_workers ? ctx.hooks.busy_workers() : 0},
+                          {"tls", ctx.options.tls != nullptr},
+                          // Plain HTTP that other machines can reach: keys travel in clear.
+                          {"plaintext_exposed",
+                           ctx.options.tls == nullptr && !IsLoopbackAddress(ctx.options.bind)}};
              if (counts.ok())
                body["queue"] = {{"queued", counts->queued}, {"running", counts->running}};
              ReplyJson(res, counts.ok() ? 200 : 503, body);

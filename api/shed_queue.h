@@ -3,6 +3,7 @@
 #include <cstddef>
 #include <deque>
 #include <functional>
+#include <memory>
 #include <thread>
 #include <vector>
 
@@ -19,11 +20,32 @@
 // ever-growing wait, and the server recovers the moment the load drops.
 namespace posedb::api {
 
+// Raised while connections wait for a worker: its fd is readable then, and idle keep-alive
+// connections, which watch it, close (connection.h), so that waiting ones get their threads.
+// Thread-safe.
+class Crowding {
+ public:
+  Crowding();
+  ~Crowding();
+  Crowding(const Crowding&) = delete;
+  Crowding& operator=(const Crowding&) = delete;
+
+  int fd() const { return fd_; }
+  void Set(bool crowded) EXCLUDES(mu_);
+
+ private:
+  const int fd_;  // an eventfd: readable while crowded
+  core::Mutex mu_;
+  bool crowded_ GUARDED_BY(mu_) = false;
+};
+
 class SheddingTaskQueue : public httplib::TaskQueue {
  public:
   // A shedder is held by a refused client for as long as that client takes to send its request
-  // line and headers (up to the keep-alive timeout for a silent one), so there are several.
-  SheddingTaskQueue(std::size_t workers, std::size_t max_waiting, std::size_t shedders = 8);
+  // line and headers (at most the head deadline, connection.h), so there are several.
+  // `crowding` (may be null) is raised while a connection waits for a worker.
+  SheddingTaskQueue(std::size_t workers, std::size_t max_waiting, std::size_t shedders = 8,
+                    std::shared_ptr<Crowding> crowding = nullptr);
   ~SheddingTaskQueue() override;
 
   void enqueue(std::function<void()> fn) override EXCLUDES(mu_);
@@ -34,6 +56,7 @@ class SheddingTaskQueue : public httplib::TaskQueue {
   void Work(bool shedding) EXCLUDES(mu_);
 
   const std::size_t max_waiting_;
+  const std::shared_ptr<Crowding> crowding_;
   core::Mutex mu_;
   core::CondVar work_ready_;
   core::CondVar shed_ready_;

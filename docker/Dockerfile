@@ -7,7 +7,7 @@ RUN apt-get update \
       build-essential cmake ninja-build pkg-config ca-certificates \
       libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev libassimp-dev libcgal-dev \
       libgmp-dev libmpfr-dev libeigen3-dev libosmesa6-dev libopencv-dev libbullet-dev \
-      libpng-dev libjpeg-dev libdeflate-dev \
+      libpng-dev libjpeg-dev libdeflate-dev libssl-dev \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .
@@ -23,7 +23,7 @@ RUN apt-get update \
  && apt-get install -y --no-install-recommends \
       libcpp-httplib0.11 libsqlite3-0 libassimp5 libgmp10 libmpfr6 libosmesa6 \
       libopencv-core406 libopencv-imgproc406 libopencv-calib3d406 \
-      libbullet3.24 libpng16-16 libdeflate0 libjpeg62-turbo curl \
+      libbullet3.24 libpng16-16 libdeflate0 libjpeg62-turbo libssl3 curl \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --uid 10001 --home-dir /var/lib/posedb --shell /usr/sbin/nologin posedb \
  && mkdir -p /var/lib/posedb && chown posedb:posedb /var/lib/posedb
@@ -35,6 +35,7 @@ USER posedb
 WORKDIR /var/lib/posedb
 VOLUME ["/var/lib/posedb"]
 EXPOSE 8080
+# Plain HTTP; a container serving --tls-cert overrides it with https (docker/compose.yaml).
 HEALTHCHECK --interval=30s --timeout=3s CMD curl -fsS http://127.0.0.1:8080/healthz || exit 1
 # SIGTERM drains: running jobs get their grace period, leases go back, the WAL is checkpointed.
 STOPSIGNAL SIGTERM

@@ -38,6 +38,7 @@ Fixture& Server() {
     options.threads = 8;
     options.read_timeout_s = 1;
     options.keep_alive_timeout_s = 1;
+    options.head_timeout_ms = 1000;  // an incomplete request costs 1 s, not 5
     options.max_upload_bytes = 1 << 20;
     options.sandbox.helper_binary =
         std::getenv("POSEDB_BINARY") ? std::getenv("POSEDB_BINARY") : "";

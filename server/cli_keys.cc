@@ -3,7 +3,6 @@
 #include <cstdio>
 
 #include "api/auth.h"
-#include "api/routes.h"
 #include "jobs/job_context.h"
 #include "server/cli_common.h"
 #include "storage/sqlite_store.h"

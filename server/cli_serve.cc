@@ -10,6 +10,7 @@
 
 #include "api/api_server.h"
 #include "api/model_options.h"
+#include "api/tls.h"
 #include "core/logging.h"
 #include "jobs/drops_job.h"
 #include "jobs/poses_job.h"
@@ -26,7 +27,9 @@ constexpr char kHelp[] =
     "usage: posedb serve [options]\n"
     "\n"
     "Serves the HTTP API and runs the job workers on one SQLite database. SIGTERM or SIGINT\n"
-    "drains: no new requests or jobs, running jobs get a grace period, then exit 0.\n"
+    "drains: no new requests or jobs, running jobs get a grace period, then exit 0. With\n"
+    "--tls-cert and --tls-key every connection speaks TLS 1.2 or 1.3 (plain HTTP on the port\n"
+    "gets 400 https_required); SIGHUP reloads the certificate files, open connections stay.\n"
     "\n"
     "options:\n";
 
@@ -38,24 +41,31 @@ std::vector<OptionSpec> Specs() {
       {"workers", true, "job worker threads (default: the number of cores)"},
       {"drop-threads", true, "simulation threads of each drop job (default: the number of cores)"},
       {"max-upload-mb", true, "largest accepted upload in MiB (default 256)"},
-      {"http-threads", true, "connections served at once; more wait or get 503 (default 64)"},
+      {"http-threads", true, "connections served at once; more wait or get 503 (default 256)"},
       {"grace-s", true, "seconds running jobs get to finish on shutdown (default 20)"},
       {"lease-s", true,
        "job lease in seconds; a worker silent this long loses its job (default 15)"},
       {"auth", true, "API keys: on, off, or auto (default: on unless bound to loopback)"},
       {"rate-camera", true, "requests per second per camera key (default 500)"},
       {"rate-engineer", true, "requests per second per engineer or admin key (default 50)"},
+      {"tls-cert", true, "PEM certificate (then any intermediates): serve HTTPS only"},
+      {"tls-key", true, "PEM private key of --tls-cert"},
+      {"tls-client-ca", true, "PEM CA certificates: clients must present a certificate of one"},
+      {"head-timeout-s", true, "seconds a request's line and headers may take (default 5)"},
+      {"max-client-connections", true,
+       "open connections one client address may hold; 0: any number (default 64)"},
       {"help", false, "show this help"},
   };
 }
 
-// Blocks SIGTERM and SIGINT in every thread (threads inherit the mask) so one thread can take
-// them with sigwait and shut down in an orderly way.
-sigset_t BlockShutdownSignals() {
+// Blocks SIGTERM, SIGINT and SIGHUP in every thread (threads inherit the mask) so one thread
+// can take them with sigwait: shut down in an orderly way, or reload the TLS files.
+sigset_t BlockServerSignals() {
   sigset_t set;
   sigemptyset(&set);
   sigaddset(&set, SIGTERM);
   sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &set, nullptr);
   return set;
 }
@@ -81,9 +91,14 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   const auto grace_s = args->GetInt("grace-s", 20);
   const auto lease_s = args->GetInt("lease-s", 15);
   const auto drop_threads = args->GetInt("drop-threads", cores);
-  const auto http_threads = args->GetInt("http-threads", 64);
-  for (const auto* value :
-       {&port, &workers, &max_upload_mb, &grace_s, &lease_s, &drop_threads, &http_threads}) {
+  const auto http_threads = args->GetInt("http-threads", 256);
+  const auto head_timeout_s = args->GetDouble("head-timeout-s", 5);
+  const auto max_client_connections = args->GetInt("max-client-connections", 64);
+  if (!head_timeout_s.ok() || *head_timeout_s <= 0 || *head_timeout_s > 3600) {
+    return UsageError("--head-timeout-s must be a number of seconds from 0 to 3600");
+  }
+  for (const auto* value : {&port, &workers, &max_upload_mb, &grace_s, &lease_s, &drop_threads,
+                            &http_threads, &max_client_connections}) {
     if (!value->ok()) return UsageError(value->status().message());
   }
   if (*port < 0 || *port > 65535) return UsageError("--port must be from 0 to 65535");
@@ -95,9 +110,26 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   if (*http_threads < 2 || *http_threads > 4096) {
     return UsageError("--http-threads must be from 2 to 4096");
   }
+  if (*max_client_connections < 0) return UsageError("--max-client-connections must be >= 0");
   const std::string db_path = args->Get("db").value_or("posedb.sqlite");
+  api::TlsFiles tls_files;
+  tls_files.cert_file = args->Get("tls-cert").value_or("");
+  tls_files.key_file = args->Get("tls-key").value_or("");
+  tls_files.client_ca_file = args->Get("tls-client-ca").value_or("");
+  if (tls_files.cert_file.empty() != tls_files.key_file.empty()) {
+    return UsageError("--tls-cert and --tls-key go together");
+  }
+  if (!tls_files.client_ca_file.empty() && tls_files.cert_file.empty()) {
+    return UsageError("--tls-client-ca needs --tls-cert and --tls-key");
+  }
+  std::shared_ptr<api::TlsContext> tls;
+  if (!tls_files.cert_file.empty()) {
+    auto loaded = api::TlsContext::Load(tls_files);
+    if (!loaded.ok()) return Failure(loaded.status());
+    tls = std::move(*loaded);
+  }
 
-  const sigset_t signals = BlockShutdownSignals();
+  const sigset_t signals = BlockServerSignals();
   auto store = storage::OpenSqliteStore(db_path);
   if (!store.ok()) return Failure(store.status().WithContext(db_path));
 
@@ -142,11 +174,13 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   api_options.max_upload_bytes = static_cast<std::size_t>(*max_upload_mb) << 20;
   api_options.threads = *http_threads;
   api_options.sandbox.helper_binary = parse_helper;
+  api_options.tls = tls;
+  api_options.head_timeout_ms = static_cast<int>(*head_timeout_s * 1000);
+  api_options.max_connections_per_client = *max_client_connections;
   const std::string auth = args->Get("auth").value_or("auto");
   if (auth != "on" && auth != "off" && auth != "auto")
     return UsageError("--auth must be on, off or auto");
-  const bool loopback = api_options.bind == "127.0.0.1" || api_options.bind == "::1" ||
-                        api_options.bind == "localhost";
+  const bool loopback = api::IsLoopbackAddress(api_options.bind);
   api_options.auth.enabled = auth == "on" || (auth == "auto" && !loopback);
   const auto rate_camera = args->GetDouble("rate-camera", api_options.auth.camera_rate);
   const auto rate_engineer = args->GetDouble("rate-engineer", api_options.auth.engineer_rate);
@@ -162,16 +196,33 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   api_server = std::make_unique<api::ApiServer>(**store, api_options, hooks);
   if (const core::Status bound = api_server->Bind(); !bound.ok()) return Failure(bound);
   if (const core::Status started = pool.Start(); !started.ok()) return Failure(started);
-  POSEDB_LOG(Info) << "posedb serving http://" << api_options.bind << ":" << api_server->port()
-                   << " on " << db_path << " with " << *workers << " workers, API keys "
-                   << (api_options.auth.enabled ? "required" : "off");
+  POSEDB_LOG(Info) << "posedb serving " << (tls ? "https" : "http") << "://" << api_options.bind
+                   << ":" << api_server->port() << " on " << db_path << " with " << *workers
+                   << " workers, API keys " << (api_options.auth.enabled ? "required" : "off")
+                   << (tls ? ", certificate " + tls->Subject() : "")
+                   << (tls_files.client_ca_file.empty() ? "" : ", client certificates required");
+  if (!tls && !loopback) {
+    POSEDB_LOG(Warning) << "plain HTTP on " << api_options.bind
+                        << ", a non-loopback address: API keys and data cross the network "
+                           "unencrypted; serve with --tls-cert and --tls-key";
+  }
   // Tests and scripts read the port from this line when they ask for port 0.
   std::printf("listening on %s:%d\n", api_options.bind.c_str(), api_server->port());
   std::fflush(stdout);
 
-  std::thread signal_thread([&signals, &api_server, &pool] {
+  std::thread signal_thread([&signals, &api_server, &pool, &tls] {
     int signal_number = 0;
-    sigwait(&signals, &signal_number);
+    // SIGHUP reloads the certificate: new connections get it, open ones keep theirs.
+    while (sigwait(&signals, &signal_number) == 0 && signal_number == SIGHUP) {
+      if (!tls) {
+        POSEDB_LOG(Info) << "SIGHUP: no TLS certificate to reload";
+      } else if (const core::Status reloaded = tls->Reload(); reloaded.ok()) {
+        POSEDB_LOG(Info) << "SIGHUP: TLS certificate reloaded: " << tls->Subject();
+      } else {
+        POSEDB_LOG(Error) << "SIGHUP: TLS certificate not reloaded, the old one stays: "
+                          << reloaded;
+      }
+    }
     POSEDB_LOG(Info) << "signal " << signal_number << ": draining";
     pool.StopClaiming();
     api_server->Stop();

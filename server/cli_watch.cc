@@ -64,6 +64,9 @@ std::vector<OptionSpec> Specs() {
       {"fps", true, "send at most N frames per second (default 0: as fast as they come)"},
       {"max-frames", true, "stop after N frames (default 0: no limit)"},
       {"api-key", true, "API key (default: $POSEDB_API_KEY)"},
+      {"ca-cert", true, "https: PEM CA certificates to trust (default: the system's)"},
+      {"client-cert", true, "https: PEM client certificate, for a server with --tls-client-ca"},
+      {"client-key", true, "https: PEM private key of --client-cert"},
       {"stats-every-s", true, "frames/s and latency on stderr every S seconds (5; 0: never)"},
       {"max-errors", true, "give up after N failed frames in a row (default 10)"},
       {"retry-s", true, "keep retrying an unreachable server for S seconds (default 30)"},
@@ -309,6 +312,9 @@ struct WatchOptions {
   double fps = 0;
   int max_frames = 0;
   std::string api_key;
+  std::string ca_cert;      // empty: OpenSSL's default trust store
+  std::string client_cert;  // with client_key: presented to a server that asks
+  std::string client_key;
   double stats_every_s = 5;
   int max_errors = 10;
   double retry_s = 30;
@@ -357,6 +363,12 @@ core::Result<WatchOptions> WatchOptionsFrom(const ParsedArgs& args) {
   if (!(o.timeout_s > 0)) {
     return core::InvalidArgumentError("timeout-s", "--timeout-s must be positive");
   }
+  o.ca_cert = args.Get("ca-cert").value_or("");
+  o.client_cert = args.Get("client-cert").value_or("");
+  o.client_key = args.Get("client-key").value_or("");
+  if (o.client_cert.empty() != o.client_key.empty()) {
+    return core::InvalidArgumentError("usage", "--client-cert and --client-key go together");
+  }
   if (const auto key = args.Get("api-key")) {
     o.api_key = *key;
   } else if (const char* env = std::getenv("POSEDB_API_KEY")) {
@@ -370,7 +382,11 @@ core::Result<WatchOptions> WatchOptionsFrom(const ParsedArgs& args) {
 class MatchClient {
  public:
   MatchClient(const WatchOptions& options, ServerUrl url)
-      : options_(options), url_(std::move(url)), http_(url_.origin) {
+      : options_(options),
+        url_(std::move(url)),
+        http_(url_.origin, options.client_cert, options.client_key) {
+    // https:// verifies the server's certificate and name, against --ca-cert when given.
+    if (!options.ca_cert.empty()) http_.set_ca_cert_path(options.ca_cert);
     http_.set_keep_alive(true);
     // Without it the body's last segment waits for a delayed ACK: 40 ms on every PNG or JPEG
     // frame (measured), whose sizes seldom fill the last segment.

@@ -16,3 +16,11 @@ posedb_test(NAME watch_tests
        ${OpenCV_LIBS} opencv_videoio
   LABELS integration)
 target_include_directories(watch_tests PRIVATE ${OpenCV_INCLUDE_DIRS})
+
+# HTTPS (issue 19): curl, cpp-httplib's client and a raw OpenSSL client against the real
+# server, with certificates made by the openssl tool at test time (tests/support/test_pki.h).
+posedb_test(NAME tls_tests
+  SRCS tls_test.cc
+  DEPS posedb::test_support nlohmann_json::nlohmann_json PkgConfig::HTTPLIB OpenSSL::SSL
+       OpenSSL::Crypto
+  LABELS integration)

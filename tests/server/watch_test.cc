@@ -27,6 +27,7 @@
 #include "tests/support/stl_writer.h"
 #include "tests/support/subprocess.h"
 #include "tests/support/test_paths.h"
+#include "tests/support/test_pki.h"
 #include "tests/vision/synthetic.h"
 #include "vision/frame_io.h"
 
@@ -96,12 +97,19 @@ class WatchTest : public ::testing::Test {
 
   // A server with the L bracket computed and camera cell-1 (0.25 mm per px, origin at the
   // frame centre).
+  // With `pki`, the server speaks HTTPS with its certificate.
   void StartServer(const std::vector<std::pair<const char*, const char*>>& env = {},
-                   const std::vector<std::string>& args = {}, const std::string& key = "") {
+                   std::vector<std::string> args = {}, const std::string& key = "",
+                   const testing::TestPki* pki = nullptr) {
+    if (pki != nullptr) {
+      args.insert(args.end(), {"--tls-cert", pki->server_cert, "--tls-key", pki->server_key});
+    }
+    scheme_ = pki != nullptr ? "https" : "http";
     for (const auto& [name, value] : env) setenv(name, value, 1);
     server_ = std::make_unique<ServerProcess>(Db(), args);
     for (const auto& [name, value] : env) unsetenv(name);
-    httplib::Client client("127.0.0.1", server_->port());
+    httplib::Client client(Url());
+    if (pki != nullptr) client.set_ca_cert_path(pki->ca);
     client.set_read_timeout(60, 0);
     if (!key.empty()) client.set_default_headers({{"Authorization", "Bearer " + key}});
     auto res = client.Post("/v1/models?name=bracket&unit=mm",
@@ -134,7 +142,7 @@ class WatchTest : public ::testing::Test {
     return run.out.substr(0, run.out.find('\n'));
   }
 
-  std::string Url() const { return "http://127.0.0.1:" + std::to_string(server_->port()); }
+  std::string Url() const { return scheme_ + "://127.0.0.1:" + std::to_string(server_->port()); }
 
   // The pose the bracket lies in (its first L-shaped face down) and its index in the model.
   int FlatPose() const {
@@ -206,6 +214,7 @@ class WatchTest : public ::testing::Test {
   static testing::RenderedPart* part_;
   testing::TempDir dir_;
   std::unique_ptr<ServerProcess> server_;
+  std::string scheme_ = "http";
   std::string model_;
 };
 
@@ -365,6 +374,33 @@ TEST_F(WatchTest, TheApiKeyIsSentAndAMissingOneStopsAtOnce) {
   unsetenv("POSEDB_API_KEY");
   EXPECT_EQ(from_env.exit_code, 0) << from_env.err;
   EXPECT_EQ(LineCount(from_env.out), 1);
+}
+
+// Issue 19: a camera client on the plant network talks HTTPS; it verifies the server against
+// --ca-cert and refuses it without.
+TEST_F(WatchTest, HttpsWithTheCaCertMatchesAndWithoutItFailsVerification) {
+  const std::string pki_dir = dir_.File("pki");
+  std::filesystem::create_directory(pki_dir);
+  const testing::TestPki pki = testing::MakeTestPki(pki_dir);
+  StartServer({}, {}, "", &pki);
+  const std::string folder = dir_.File("frames");
+  std::filesystem::create_directory(folder);
+  testing::WriteFileBytes(folder + "/0.png", *core::EncodePng(Frame(0)));
+  const std::vector<std::string> args = {"--server", Url(),  "--camera",  "cell-1",
+                                         "--source", folder, "--retry-s", "0"};
+  ASSERT_EQ(Url().rfind("https://", 0), 0u);
+
+  std::vector<std::string> trusted = args;
+  trusted.insert(trusted.end(), {"--ca-cert", pki.ca});
+  const auto run = Watch(trusted);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  ASSERT_EQ(LineCount(run.out), 1) << run.out;
+  ExpectMatched(JsonLines(run.out)[0], 0, 0.05);
+
+  const auto untrusted = Watch(args);
+  EXPECT_EQ(untrusted.exit_code, 1);
+  EXPECT_EQ(LineCount(untrusted.out), 0) << untrusted.out;
+  EXPECT_NE(untrusted.err.find("SSL"), std::string::npos) << untrusted.err;
 }
 
 TEST_F(WatchTest, MaxFramesStops) {
