@@ -24,3 +24,9 @@ posedb_test(NAME tls_tests
   DEPS posedb::test_support nlohmann_json::nlohmann_json PkgConfig::HTTPLIB OpenSSL::SSL
        OpenSSL::Crypto
   LABELS integration)
+
+# Slowloris and trickled bodies against the real server (issue 19, docs/RELIABILITY.md).
+posedb_test(NAME slow_client_tests
+  SRCS slow_clients_test.cc
+  DEPS posedb::test_support
+  LABELS integration slow)

@@ -1,0 +1,255 @@
+// Slow clients against the real server (issue 19, docs/RELIABILITY.md "Slow clients"): 500
+// slowloris connections from one address and 100 from four others, each sending a request line
+// and then a header line every 2 s and reconnecting as soon as it is dropped, while a client
+// from a fifth address asks /healthz every 50 ms and one upload trickles its body at 1 KiB/s.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "tests/support/server_process.h"
+#include "tests/support/test_paths.h"
+
+namespace posedb {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using testing::ServerProcess;
+
+double MsSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+// A connection to 127.0.0.1:port from `source` (another loopback address is another client).
+int ConnectFrom(const char* source, int port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in from{};
+  from.sin_family = AF_INET;
+  ::inet_pton(AF_INET, source, &from.sin_addr);
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(static_cast<uint16_t>(port));
+  to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&from), sizeof from) != 0 ||
+      ::connect(fd, reinterpret_cast<sockaddr*>(&to), sizeof to) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+// Whether the server closed `fd` (a read returns the end or an error, without waiting).
+bool Closed(int fd) {
+  char buffer[4096];
+  for (;;) {
+    const ssize_t n = ::recv(fd, buffer, sizeof buffer, MSG_DONTWAIT);
+    if (n == 0) return true;
+    if (n < 0) return errno != EAGAIN && errno != EWOULDBLOCK;
+  }
+}
+
+struct Percentiles {
+  double p50 = 0, p99 = 0, max = 0;
+};
+Percentiles PercentilesOf(std::vector<double> values) {
+  std::sort(values.begin(), values.end());
+  if (values.empty()) return {};
+  const auto at = [&values](double q) {
+    return values[std::min(values.size() - 1, static_cast<std::size_t>(q * values.size()))];
+  };
+  return {at(0.5), at(0.99), values.back()};
+}
+
+// The slowloris: connections that never finish their heads, reconnected when dropped.
+class Slowloris {
+ public:
+  struct Slot {
+    const char* source;
+    int fd = -1;
+    Clock::time_point opened;
+    Clock::time_point next_line;
+  };
+
+  Slowloris(int port, std::vector<std::pair<const char*, int>> sources) : port_(port) {
+    for (const auto& [source, count] : sources) {
+      for (int i = 0; i < count; ++i) slots_.push_back({source, -1, {}, {}});
+    }
+    thread_ = std::thread([this] { Run(); });
+  }
+  ~Slowloris() {
+    stop_ = true;
+    thread_.join();
+    for (Slot& slot : slots_) {
+      if (slot.fd >= 0) ::close(slot.fd);
+    }
+  }
+
+  // Connections the server closed, and how long those that sent a head had lived.
+  int drops() const { return drops_; }
+  std::vector<double> held_s() {
+    std::vector<double> copy;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      copy = held_s_;
+    }
+    return copy;
+  }
+
+ private:
+  void Run() {
+    static const char kLine[] = "GET /healthz HTTP/1.1\r\nHost: x\r\n";
+    static const char kHeader[] = "X-Slow: 1\r\n";
+    while (!stop_) {
+      const auto now = Clock::now();
+      for (Slot& slot : slots_) {
+        if (slot.fd >= 0 && Closed(slot.fd)) {
+          ::close(slot.fd);
+          slot.fd = -1;
+          ++drops_;
+          const double lived = std::chrono::duration<double>(now - slot.opened).count();
+          // Those the cap refused close at once; the held ones show the head deadline.
+          if (lived > 1.0) {
+            std::lock_guard<std::mutex> lock(mu_);
+            held_s_.push_back(lived);
+          }
+        }
+        if (slot.fd < 0) {
+          slot.fd = ConnectFrom(slot.source, port_);
+          if (slot.fd < 0) continue;
+          ::send(slot.fd, kLine, sizeof kLine - 1, MSG_NOSIGNAL);
+          slot.opened = now;
+          slot.next_line = now + std::chrono::seconds(2);
+        } else if (now >= slot.next_line) {
+          ::send(slot.fd, kHeader, sizeof kHeader - 1, MSG_NOSIGNAL);
+          slot.next_line = now + std::chrono::seconds(2);
+        }
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
+
+  const int port_;
+  std::vector<Slot> slots_;
+  std::atomic<bool> stop_{false};
+  std::atomic<int> drops_{0};
+  std::mutex mu_;
+  std::vector<double> held_s_;
+  std::thread thread_;
+};
+
+// GET /healthz on a new connection from `source`: the milliseconds to the whole answer, or -1
+// when it was not a 200.
+double TimedHealth(const char* source, int port) {
+  const auto start = Clock::now();
+  const int fd = ConnectFrom(source, port);
+  if (fd < 0) return -1;
+  const int one = 1;
+  ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+  timeval timeout{5, 0};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+  static const char kRequest[] = "GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n";
+  ::send(fd, kRequest, sizeof kRequest - 1, MSG_NOSIGNAL);
+  std::string answer;
+  char buffer[4096];
+  for (ssize_t n; (n = ::recv(fd, buffer, sizeof buffer, 0)) > 0;) answer.append(buffer, n);
+  ::close(fd);
+  if (answer.rfind("HTTP/1.1 200", 0) == 0) return MsSince(start);
+  std::printf("healthz from %s after %.0f ms: '%s'\n", source, MsSince(start),
+              answer.substr(0, 200).c_str());
+  return -1;
+}
+
+TEST(SlowClientsTest, SlowlorisFromManyConnectionsLeavesHealthzFast) {
+  testing::TempDir dir;
+  ServerProcess server(dir.File("posedb.sqlite"));
+  const int port = server.port();
+
+  std::vector<double> idle;
+  for (int i = 0; i < 40; ++i) idle.push_back(TimedHealth("127.0.0.9", port));
+
+  // A body trickled at 1 KiB/s: below the minimum rate once the 10 s grace is over.
+  std::atomic<double> upload_cut_s{-1};
+  std::thread upload([port, &upload_cut_s] {
+    const int fd = ConnectFrom("127.0.0.8", port);
+    const std::string head =
+        "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 1000000\r\n\r\n";
+    ::send(fd, head.data(), head.size(), MSG_NOSIGNAL);
+    const auto start = Clock::now();
+    const std::string chunk(256, 'x');
+    while (MsSince(start) < 20000) {
+      if (::send(fd, chunk.data(), chunk.size(), MSG_NOSIGNAL) < 0 || Closed(fd)) {
+        upload_cut_s = MsSince(start) / 1000;
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    }
+    ::close(fd);
+  });
+
+  std::vector<double> loaded;
+  int failed = 0;
+  int drops = 0;
+  std::vector<double> held;
+  {
+    Slowloris attack(port, {{"127.0.0.1", 500},
+                            {"127.0.0.2", 25},
+                            {"127.0.0.3", 25},
+                            {"127.0.0.4", 25},
+                            {"127.0.0.5", 25}});
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    // 14 s: every held slowloris connection reaches its head deadline at least twice.
+    const auto start = Clock::now();
+    while (MsSince(start) < 14000) {
+      const double ms = TimedHealth("127.0.0.9", port);
+      if (ms < 0) {
+        ++failed;
+      } else {
+        loaded.push_back(ms);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    drops = attack.drops();
+    held = attack.held_s();
+  }
+  upload.join();
+
+  const Percentiles before = PercentilesOf(idle);
+  const Percentiles during = PercentilesOf(loaded);
+  const Percentiles lifetimes = PercentilesOf(held);
+  std::printf(
+      "healthz idle p50 %.2f p99 %.2f max %.2f ms; under 600 slow connections (%zu probes, %d "
+      "failed) p50 %.2f p99 %.2f max %.2f ms; %d slow connections dropped, held ones lived p50 "
+      "%.2f max %.2f s; the 1 KiB/s upload was cut after %.1f s\n",
+      before.p50, before.p99, before.max, loaded.size(), failed, during.p50, during.p99, during.max,
+      drops, lifetimes.p50, lifetimes.max, upload_cut_s.load());
+  EXPECT_EQ(failed, 0);
+  EXPECT_GT(loaded.size(), 100u);
+  EXPECT_LT(during.p99, 100.0);
+  // The head deadline: 5 s after the first byte (a line every 2 s never finishes a head).
+  ASSERT_FALSE(held.empty());
+  EXPECT_GT(lifetimes.p50, 4.5);
+  EXPECT_LT(lifetimes.max, 7.5);
+  // The cap: most of the 500 from one address are refused at once, again and again.
+  EXPECT_GT(drops, 1000);
+  // The body rate: 10 s of grace, then 16 KiB/s on average; 1 KiB/s falls behind at once.
+  EXPECT_GT(upload_cut_s.load(), 9.0);
+  EXPECT_LT(upload_cut_s.load(), 13.0);
+  // And the server serves on.
+  EXPECT_GT(TimedHealth("127.0.0.1", port), 0);
+}
+
+}  // namespace
+}  // namespace posedb
