@@ -28,5 +28,5 @@ posedb_test(NAME tls_tests
 # Slowloris and trickled bodies against the real server (issue 19, docs/RELIABILITY.md).
 posedb_test(NAME slow_client_tests
   SRCS slow_clients_test.cc
-  DEPS posedb::test_support
+  DEPS posedb_vision_synthetic posedb::test_support nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
   LABELS integration slow)
