@@ -49,7 +49,7 @@ async function startServer(name, workers, extra = []) {
     });
     server.on('exit', (code) => reject(new Error(`${binary} serve exited with ${code}`)));
   });
-  return `http://127.0.0.1:${line}`;
+  return `${extra.includes('--tls-cert') ? 'https' : 'http'}://127.0.0.1:${line}`;
 }
 
 before(async () => {
@@ -72,8 +72,8 @@ after(async () => {
 });
 
 // A fresh page at 1280x800 that records console errors, page errors and failed requests.
-async function openPage(url, { viewport = { width: 1280, height: 800 }, permissions = [] } = {}) {
-  const context = await browser.newContext({ viewport, acceptDownloads: true });
+async function openPage(url, { viewport = { width: 1280, height: 800 }, permissions = [], ignoreHTTPSErrors = false } = {}) {
+  const context = await browser.newContext({ viewport, acceptDownloads: true, ignoreHTTPSErrors });
   if (permissions.length) await context.grantPermissions(permissions, { origin: new URL(url).origin });
   const page = await context.newPage();
   const problems = [];
@@ -600,5 +600,45 @@ test('on a server with --auth on the page asks for an API key, then works with i
   await change.waitFor({ state: 'hidden' });
   assert.equal((await context.cookies()).filter((c) => c.name === 'posedb_key').length, 0);
   await page.locator('#key-banner').getByText('This server needs an API key').waitFor();
+  await context.close();
+});
+
+test('over HTTPS (--tls-cert) with --auth on, the key cookie is Secure and an upload works', async () => {
+  // A throwaway self-signed certificate for 127.0.0.1, made with the openssl tool.
+  const cert = join(scratch, 'tls-cert.pem');
+  const key = join(scratch, 'tls-key.pem');
+  const made = spawnSync('openssl', ['req', '-x509', '-newkey', 'ec', '-pkeyopt', 'ec_paramgen_curve:P-256', '-nodes',
+    '-keyout', key, '-out', cert, '-days', '2', '-subj', '/CN=posedb browser test', '-addext', 'subjectAltName=IP:127.0.0.1'],
+  { encoding: 'utf8' });
+  assert.equal(made.status, 0, made.stderr);
+  const keys = spawnSync(binary, ['keys', 'add', '--role', 'engineer', '--db', dbOf('tls'), '--name', 'browser over tls'],
+    { encoding: 'utf8' });
+  assert.equal(keys.status, 0, keys.stderr);
+  const apiKey = keys.stdout.split('\n')[0].trim();
+  const tlsBase = await startServer('tls', undefined, ['--auth', 'on', '--tls-cert', cert, '--tls-key', key]);
+  assert.match(tlsBase, /^https:/);
+
+  // The browser does not know the certificate's issuer; it is told to accept it.
+  const { page, context, problems } = await openPage(tlsBase + '/', { ignoreHTTPSErrors: true });
+  const dialog = page.getByRole('dialog', { name: 'This server needs an API key' });
+  await dialog.waitFor();
+  problems.length = 0;  // the 401s that asked for the key
+  await dialog.getByLabel('API key').fill(apiKey);
+  await dialog.getByRole('button', { name: 'Save' }).click();
+  await dialog.waitFor({ state: 'hidden' });
+  const cookie = (await context.cookies()).find((c) => c.name === 'posedb_key');
+  assert.equal(cookie?.value, apiKey);
+  assert.equal(cookie.secure, true, 'over https the key cookie is Secure');
+  await page.waitForFunction(() => document.querySelector('#health .dot.ok'));
+  await page.getByText('No models yet: upload a part above.').waitFor();
+
+  await page.setInputFiles('#upload-file', lbracket);
+  await page.fill('#upload-name', 'L bracket over TLS');
+  await page.getByRole('button', { name: 'Upload and compute poses' }).click();
+  await page.waitForURL(/#\/models\/m_[A-Za-z0-9_]+$/);
+  await page.waitForFunction(() => document.querySelectorAll('.pose').length > 0, null, { timeout: 60000 });
+  assert.equal((await imagesLoaded(page, '.pose img')).length, kLBracketPoses);
+  assertNoProblems(problems);
+  await shot(page, 'model-page-over-https.png');
   await context.close();
 });
