@@ -159,6 +159,21 @@ void WorkerPool::WorkerLoop(int index) {
     }
     auto lease = store_.ClaimJob(owner, options_.clock(), options_.lease_ms);
     if (lease.ok() && lease->has_value()) {
+      // A claim still in flight when the pool stopped claiming (SIGTERM; the claim may have
+      // waited for the database's write lock) hands its job straight back: after the signal
+      // no job starts.
+      bool stopping = false;
+      {
+        core::MutexLock lock(mu_);
+        stopping = stopping_;
+      }
+      if (stopping) {
+        const auto released = store_.ReleaseLeases(owner, options_.clock());
+        POSEDB_LOG(Info) << "job " << lease->value().job.id
+                         << " was claimed as the pool stopped; returned to the queue unstarted"
+                         << (released.ok() ? "" : ": " + released.status().ToString());
+        return;
+      }
       RunJob(lease->value());
       continue;
     }

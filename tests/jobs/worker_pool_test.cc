@@ -267,6 +267,50 @@ TEST(WorkerPoolTest, ARenewalWaitingForTheDatabaseDoesNotBlockThePool) {
   EXPECT_EQ(job.state, JobState::kSucceeded) << job.error_json;
 }
 
+// Issue 19: SIGTERM while a worker's claim waits for the database's write lock. The claim
+// takes the job after StopClaiming (the SIGTERM thread's call) has returned; the job must not
+// start, and goes back to the queue.
+TEST(WorkerPoolTest, AClaimInFlightAtStopClaimingHandsItsJobBackUnstarted) {
+  testing::TempDir dir;
+  const std::string path = dir.File("posedb.sqlite");
+  storage::SqliteOptions sqlite;
+  sqlite.busy_timeout_ms = 10'000;
+  auto store = storage::OpenSqliteStore(path, sqlite);
+  ASSERT_TRUE(store.ok()) << store.status();
+  const storage::NewModel in = QueuedModel();
+  ASSERT_TRUE((*store)->CreateModel(in).ok());
+  auto writer = storage::sqlite::Connection::Open(path, 4000);
+  ASSERT_TRUE(writer.ok()) << writer.status();
+  // Not claimable until the writer's transaction below commits.
+  ASSERT_TRUE((*writer)->Execute("UPDATE jobs SET not_before_ms = 9000000000000000").ok());
+  std::atomic<bool> ran{false};
+  std::map<JobType, JobHandler> handlers;
+  handlers[JobType::kPoses] = [&](JobContext& context) {
+    ran = true;
+    return context.CompletePoses(EmptyPosesResults());
+  };
+  WorkerPoolOptions options = FastPoolOptions();
+  options.workers = 1;
+  WorkerPool pool(**store, std::move(handlers), options);
+  ASSERT_TRUE(pool.Start().ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_TRUE((*writer)->Execute("BEGIN IMMEDIATE").ok());
+  ASSERT_TRUE((*writer)->Execute("UPDATE jobs SET not_before_ms = 0").ok());
+  // The worker's next poll now waits inside its claim for the write lock.
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  pool.StopClaiming();
+  ASSERT_TRUE((*writer)->Execute("COMMIT").ok());
+  // The claim goes through now; give it time to (wrongly) start the job.
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  pool.Drain(std::chrono::milliseconds(0));
+  EXPECT_FALSE(ran.load());
+  auto job = (*store)->GetJob(in.job.id);
+  ASSERT_TRUE(job.ok()) << job.status();
+  EXPECT_EQ(job->state, JobState::kQueued);
+  // It was claimed (the claim really was in flight) and handed back.
+  EXPECT_EQ(job->attempts, 1);
+}
+
 // A glTF whose buffer refers to a file that cannot be opened, with a name assimp quotes in its
 // error: quotes, a backslash and control characters (JSON escapes), then `padding` ASCII
 // bytes and a long run of 2-, 3- and 4-byte UTF-8 characters, so that the cut of a long
