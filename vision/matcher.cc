@@ -12,6 +12,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/parallel.h"
 #include "core/stopwatch.h"
 #include "vision/projection.h"
 #include "vision/segment.h"
@@ -615,20 +616,6 @@ struct BlobOutcome {
   MatchTimings timing;
 };
 
-// Runs work(k) for k < count on `threads` threads (this one among them), each taking the next
-// index in turn.
-void ForEachIndex(size_t count, int threads, const std::function<void(size_t)>& work) {
-  std::atomic<size_t> next{0};
-  auto drain = [&] {
-    for (size_t k = next++; k < count; k = next++) work(k);
-  };
-  std::vector<std::thread> helpers;
-  const size_t extra = std::min(count, static_cast<size_t>(std::max(1, threads))) - (count > 0);
-  for (size_t i = 0; i < extra; ++i) helpers.emplace_back(drain);
-  drain();
-  for (std::thread& t : helpers) t.join();
-}
-
 // The region around a blob as canonical floats, in frame pixels or rectified onto a
 // table-aligned grid when the camera is not locally a similarity.
 struct Region {
@@ -873,6 +860,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
       options.polarity != Polarity::kAuto ? options.polarity : camera.calibration().polarity;
   seg_options.background = options.background;
   seg_options.min_area_px = options.min_area_px;
+  seg_options.threads = options.threads;
   POSEDB_ASSIGN_OR_RETURN(Segmentation seg, Segment(frame, seg_options));
   result.polarity = seg.polarity;
   result.timing.segment_ms = lap.Lap();
@@ -1171,7 +1159,8 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
   // the answer is assembled in the blobs' order, so it does not depend on the threads.
   const size_t examined = std::min(seg.blobs.size(), static_cast<size_t>(blob_limit));
   std::vector<BlobOutcome> outcomes(examined);
-  ForEachIndex(examined, options.threads, [&](size_t k) { match_blob(seg.blobs[k], outcomes[k]); });
+  core::ForEachIndex(examined, options.threads,
+                     [&](size_t k) { match_blob(seg.blobs[k], outcomes[k]); });
   for (BlobOutcome& outcome : outcomes) {
     if (static_cast<int>(result.parts.size()) >= options.max_parts) break;
     for (UnmatchedBlob& u : outcome.unmatched) result.unmatched.push_back(std::move(u));

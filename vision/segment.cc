@@ -9,6 +9,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/parallel.h"
+
 namespace posedb::vision {
 namespace {
 
@@ -630,7 +632,7 @@ std::vector<float> CanonicalRegion(GrayView frame, GrayView background, const Se
 // low-resolution blob is kept as it is.
 void MeasureBlobs(GrayView frame, GrayView background, const SegmentOptions& options,
                   const cv::Mat& labels_low, int k, const cv::Rect& box_low, int area_low,
-                  Segmentation* seg) {
+                  const Segmentation* seg, std::vector<Blob>* out) {
   const int f = seg->factor;
   const CoverageOptions cov_options{
       .band_px = 3, .min_contrast = options.min_contrast, .contrast = seg->contrast};
@@ -674,11 +676,6 @@ void MeasureBlobs(GrayView frame, GrayView background, const SegmentOptions& opt
     blob.width = box.width;
     blob.height = box.height;
     blob.mask_px = stats.at<int>(c, cv::CC_STAT_AREA);
-    const bool seen = std::any_of(seg->blobs.begin(), seg->blobs.end(), [&](const Blob& b) {
-      return b.x == blob.x && b.y == blob.y && b.width == blob.width && b.height == blob.height &&
-             b.mask_px == blob.mask_px;
-    });
-    if (seen) continue;
     cv::Mat part;
     cv::compare(labels, c, part, cv::CMP_EQ);
     const cv::Mat others = OthersOf(above, labels, stats, c, seg->contrast);
@@ -752,7 +749,7 @@ void MeasureBlobs(GrayView frame, GrayView background, const SegmentOptions& opt
     } else if (blob.solidity < options.min_solidity) {
       blob.reason = BlobReason::kUnknownShape;
     }
-    seg->blobs.push_back(std::move(blob));
+    out->push_back(std::move(blob));
   }
   // Not measurable at full resolution: without a background the low-resolution blob as found,
   // with one nothing (too faint to be a part).
@@ -777,7 +774,7 @@ void MeasureBlobs(GrayView frame, GrayView background, const SegmentOptions& opt
       }
     }
   }
-  seg->blobs.push_back(std::move(blob));
+  out->push_back(std::move(blob));
 }
 
 // Without a background: polarity, Otsu, the table's plane (seg->t0, tu, tv, levels) and the
@@ -1006,12 +1003,37 @@ core::Result<Segmentation> Segment(GrayView frame, const SegmentOptions& options
       }
     }
     const int min_area = std::max(1, options.min_area_px / (f * f));
+    std::vector<int> kept;
     for (int k = 1; k < n; ++k) {
       const int area = stats.at<int>(k, cv::CC_STAT_AREA);
-      if (area < min_area || !has_core[static_cast<size_t>(k)]) continue;
+      if (area >= min_area && has_core[static_cast<size_t>(k)]) kept.push_back(k);
+    }
+    // Each low-resolution blob measured on its own, on several threads; a region that two of
+    // them overlap is kept once, for the first.
+    std::vector<std::vector<Blob>> measured(kept.size());
+    std::vector<std::string> errors(kept.size());
+    core::ForEachIndex(kept.size(), options.threads, [&](size_t i) {
+      const int k = kept[i];
       const cv::Rect box(stats.at<int>(k, cv::CC_STAT_LEFT), stats.at<int>(k, cv::CC_STAT_TOP),
                          stats.at<int>(k, cv::CC_STAT_WIDTH), stats.at<int>(k, cv::CC_STAT_HEIGHT));
-      MeasureBlobs(frame, options.background, options, labels, k, box, area, &seg);
+      try {
+        MeasureBlobs(frame, options.background, options, labels, k, box,
+                     stats.at<int>(k, cv::CC_STAT_AREA), &seg, &measured[i]);
+      } catch (const cv::Exception& e) {
+        errors[i] = e.what();
+      }
+    });
+    for (const std::string& e : errors) {
+      if (!e.empty()) return core::InternalError("opencv", "segmentation: " + e);
+    }
+    for (std::vector<Blob>& blobs : measured) {
+      for (Blob& blob : blobs) {
+        const bool seen = std::any_of(seg.blobs.begin(), seg.blobs.end(), [&](const Blob& b) {
+          return b.x == blob.x && b.y == blob.y && b.width == blob.width &&
+                 b.height == blob.height && b.mask_px == blob.mask_px;
+        });
+        if (!seen) seg.blobs.push_back(std::move(blob));
+      }
     }
     std::sort(seg.blobs.begin(), seg.blobs.end(),
               [](const Blob& a, const Blob& b) { return a.area_px > b.area_px; });

@@ -61,6 +61,7 @@ struct SegmentOptions {
   double noise_k = 4;
   ExposureModel exposure = ExposureModel::kGain;
   double min_solidity = 0.8;  // below it an unsplit blob is BlobReason::kUnknownShape
+  int threads = 1;            // the blobs are measured at full resolution on this many
 };
 
 // A part's soft silhouette in a region of canonical intensity (MeasureCoverage).
