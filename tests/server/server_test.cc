@@ -56,28 +56,6 @@ void ExpectProblem(const httplib::Result& res, int status, const std::string& de
       << problem.dump();
 }
 
-// Sends raw bytes on a fresh connection and returns what comes back until the server closes
-// it or 1 s passes.
-std::string RawExchange(int port, const std::string& request) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_port = htons(static_cast<uint16_t>(port));
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0) {
-    ::close(fd);
-    return "";
-  }
-  ::send(fd, request.data(), request.size(), MSG_NOSIGNAL);
-  timeval timeout{1, 0};
-  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
-  std::string response;
-  char buffer[4096];
-  for (ssize_t n; (n = ::recv(fd, buffer, sizeof buffer, 0)) > 0;) response.append(buffer, n);
-  ::close(fd);
-  return response;
-}
-
 class ServerTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -313,17 +291,19 @@ TEST_F(ServerTest, TheFirewallRefusesOversizeRequestsBeforeReadingThem) {
   // Small JSON routes take 1 MiB and no chunks; the check comes from the headers alone, so
   // the answer comes before the body is sent.
   const std::string big_json =
-      RawExchange(server_->port(),
-                  "POST /v1/keys HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
-                  "Content-Length: 2097152\r\n\r\n{");
+      testing::RawExchange(server_->port(),
+                           "POST /v1/keys HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                           "Content-Length: 2097152\r\n\r\n{",
+                           1);
   EXPECT_EQ(big_json.rfind("HTTP/1.1 413", 0), 0u) << big_json;
   EXPECT_NE(big_json.find("Connection: close"), std::string::npos) << big_json;
   // Raw, because the refusal may close the socket before a streaming client sends its last
   // chunk, and httplib's client then reports the write error instead of the answer.
   const std::string chunked =
-      RawExchange(server_->port(),
-                  "POST /v1/keys HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
-                  "Transfer-Encoding: chunked\r\n\r\n2\r\n{}\r\n0\r\n\r\n");
+      testing::RawExchange(server_->port(),
+                           "POST /v1/keys HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                           "Transfer-Encoding: chunked\r\n\r\n2\r\n{}\r\n0\r\n\r\n",
+                           1);
   EXPECT_EQ(chunked.rfind("HTTP/1.1 411", 0), 0u) << chunked;
   // The connection still serves after every refusal.
   auto fine = client_->Get("/healthz");
@@ -368,7 +348,7 @@ TEST_F(ServerTest, SmugglingAndInjectionProbesAreEachRefused) {
   };
   for (const Probe& probe : probes) {
     SCOPED_TRACE(probe.name);
-    const std::string reply = RawExchange(server_->port(), probe.request);
+    const std::string reply = testing::RawExchange(server_->port(), probe.request, 1);
     EXPECT_EQ(reply.rfind("HTTP/1.1 " + std::to_string(probe.status), 0), 0u) << reply;
     size_t answers = 0;
     for (size_t at = reply.find("HTTP/1.1 "); at != std::string::npos;
@@ -386,9 +366,11 @@ TEST_F(ServerTest, SmugglingAndInjectionProbesAreEachRefused) {
 // Found by fuzz/fuzz_http_request: the 404 problem echoes the path, and nlohmann's dump()
 // threw on the invalid UTF-8 in it from inside the error handler, ending the process.
 TEST_F(ServerTest, InvalidUtf8InThePathGetsAProblemAndTheServerLives) {
-  const std::string reply = RawExchange(server_->port(),
-                                        "GET /v1/models/\xff\xfe%C0%80\x80 HTTP/1.1\r\nHost: x\r\n"
-                                        "Connection: close\r\n\r\n");
+  const std::string reply =
+      testing::RawExchange(server_->port(),
+                           "GET /v1/models/\xff\xfe%C0%80\x80 HTTP/1.1\r\nHost: x\r\n"
+                           "Connection: close\r\n\r\n",
+                           1);
   EXPECT_EQ(reply.rfind("HTTP/1.1 404", 0), 0u) << reply;
   EXPECT_NE(reply.find("application/problem+json"), std::string::npos) << reply;
   EXPECT_NE(reply.find("\xEF\xBF\xBD"), std::string::npos) << "invalid bytes become U+FFFD";
@@ -404,21 +386,23 @@ TEST(ServerLimitsTest, UploadsOverTheLimitGet413AlsoWhenChunked) {
   const std::string big(3 << 20, 'x');
   // A declared length over the limit is refused from the headers, before any of the body;
   // raw, so that the test does not race the refusal with writing 3 MiB.
-  const std::string sized = RawExchange(
-      server.port(), "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 3145728\r\n\r\n");
+  const std::string sized = testing::RawExchange(
+      server.port(), "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 3145728\r\n\r\n", 1);
   EXPECT_EQ(sized.rfind("HTTP/1.1 413", 0), 0u) << sized;
   // A client that asks first (curl does for large bodies) hears it instead of "100 Continue".
   const std::string asked =
-      RawExchange(server.port(),
-                  "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 3145728\r\n"
-                  "Expect: 100-continue\r\n\r\n");
+      testing::RawExchange(server.port(),
+                           "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 3145728\r\n"
+                           "Expect: 100-continue\r\n\r\n",
+                           1);
   EXPECT_EQ(asked.rfind("HTTP/1.1 413", 0), 0u) << asked;
   EXPECT_NE(asked.find("application/problem+json"), std::string::npos) << asked;
   // Under the limit it may go on.
   const std::string welcome =
-      RawExchange(server.port(),
-                  "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 1000\r\n"
-                  "Expect: 100-continue\r\n\r\n");
+      testing::RawExchange(server.port(),
+                           "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 1000\r\n"
+                           "Expect: 100-continue\r\n\r\n",
+                           1);
   EXPECT_EQ(welcome.rfind("HTTP/1.1 100 Continue", 0), 0u) << welcome;
   // A chunked body has no length to judge: it is read to the limit, the rest drained, and
   // the 413 arrives intact.
@@ -454,10 +438,11 @@ TEST(ServerLimitsTest, MatchFramesFollowPosedbMatchMaxFrameMb) {
   const std::size_t limit = std::size_t{65} << 20;
   // Raw and asking first, so that only the headers are judged and no body is sent.
   const auto ask = [&server](std::size_t length) {
-    return RawExchange(server.port(),
-                       "POST /v1/match?camera=cell-1 HTTP/1.1\r\nHost: x\r\n"
-                       "Content-Length: " +
-                           std::to_string(length) + "\r\nExpect: 100-continue\r\n\r\n");
+    return testing::RawExchange(server.port(),
+                                "POST /v1/match?camera=cell-1 HTTP/1.1\r\nHost: x\r\n"
+                                "Content-Length: " +
+                                    std::to_string(length) + "\r\nExpect: 100-continue\r\n\r\n",
+                                1);
   };
   const std::string at_limit = ask(limit);
   EXPECT_EQ(at_limit.rfind("HTTP/1.1 100 Continue", 0), 0u) << at_limit;
@@ -479,12 +464,8 @@ TEST(ServerLimitsTest, MatchFramesFollowPosedbMatchMaxFrameMb) {
 // A connection to the server's port that sends half a request: it holds an HTTP thread (or a
 // place in the wait list) until the 10 s read timeout.
 int StalledConnection(int port) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_port = htons(static_cast<uint16_t>(port));
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  EXPECT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address), 0);
+  const int fd = testing::ConnectLoopback(port, 10);
+  EXPECT_GE(fd, 0);
   static const char kHalf[] = "GET /healthz HTTP/1.1\r\nHost: x\r\n";
   ::send(fd, kHalf, sizeof kHalf - 1, MSG_NOSIGNAL);
   return fd;
@@ -501,24 +482,26 @@ TEST(ServerOverloadTest, ConnectionsBeyondThreadsAndWaitListGet503AndServiceReco
   // probes that do take places themselves, so a few attempts reach the refusal.
   std::string refused;
   for (int attempt = 0; attempt < 8 && refused.rfind("HTTP/1.1 503", 0) != 0; ++attempt) {
-    refused = RawExchange(server.port(), "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
+    refused = testing::RawExchange(server.port(), "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n", 1);
   }
   EXPECT_EQ(refused.rfind("HTTP/1.1 503", 0), 0u) << refused;
   EXPECT_NE(refused.find("Retry-After: 1"), std::string::npos) << refused;
   EXPECT_NE(refused.find("urn:posedb:problem:overloaded"), std::string::npos) << refused;
   // An upload that comes then is read, dropped and refused (a client that sends its whole
   // body before reading still gets the 503); nothing of it is stored.
-  const std::string upload = RawExchange(
-      server.port(), "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 1000\r\n\r\n" +
-                         std::string(1000, 'x'));
+  const std::string upload =
+      testing::RawExchange(server.port(),
+                           "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 1000\r\n\r\n" +
+                               std::string(1000, 'x'),
+                           1);
   EXPECT_EQ(upload.rfind("HTTP/1.1 503", 0), 0u) << upload;
   for (int fd : idle) ::close(fd);
   // The threads notice the closed connections at once; service is back.
   std::string health;
   for (int attempt = 0; attempt < 50 && health.rfind("HTTP/1.1 200", 0) != 0; ++attempt) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    health =
-        RawExchange(server.port(), "GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+    health = testing::RawExchange(
+        server.port(), "GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n", 1);
   }
   EXPECT_EQ(health.rfind("HTTP/1.1 200", 0), 0u) << health;
   httplib::Client client("127.0.0.1", server.port());

@@ -33,33 +33,6 @@ using testing::CommandResult;
 using testing::RunCommand;
 using testing::ServerProcess;
 
-int ConnectLoopback(int port) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_port = htons(static_cast<uint16_t>(port));
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0) {
-    ::close(fd);
-    return -1;
-  }
-  timeval timeout{5, 0};
-  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
-  return fd;
-}
-
-// Plain bytes to the port and everything that comes back until the server closes.
-std::string PlainExchange(int port, const std::string& request) {
-  const int fd = ConnectLoopback(port);
-  if (fd < 0) return "";
-  ::send(fd, request.data(), request.size(), MSG_NOSIGNAL);
-  std::string response;
-  char buffer[4096];
-  for (ssize_t n; (n = ::recv(fd, buffer, sizeof buffer, 0)) > 0;) response.append(buffer, n);
-  ::close(fd);
-  return response;
-}
-
 // One TLS connection made with OpenSSL directly, so that a test can keep it open across a
 // reload and read the certificate it was served.
 class TlsConnection {
@@ -68,7 +41,7 @@ class TlsConnection {
     ctx_ = SSL_CTX_new(TLS_client_method());
     SSL_CTX_load_verify_locations(ctx_, ca_file.c_str(), nullptr);
     SSL_CTX_set_verify(ctx_, SSL_VERIFY_PEER, nullptr);
-    fd_ = ConnectLoopback(port);
+    fd_ = testing::ConnectLoopback(port, 5);
     ssl_ = SSL_new(ctx_);
     SSL_set_fd(ssl_, fd_);
     SSL_set1_host(ssl_, "127.0.0.1");
@@ -184,7 +157,7 @@ TEST_F(TlsTest, PlainHttpOnTheTlsPortGetsA400AndNeverTheApi) {
        {"GET /v1/models HTTP/1.1\r\nHost: x\r\n\r\n",
         "POST /v1/keys HTTP/1.1\r\nHost: x\r\nContent-Length: 2\r\n\r\n{}",
         "DELETE /v1/models/m_1 HTTP/1.1\r\nHost: x\r\n\r\n"}) {
-    const std::string answer = PlainExchange(port, request);
+    const std::string answer = testing::RawExchange(port, request, 5);
     EXPECT_EQ(answer.rfind("HTTP/1.1 400 Bad Request\r\n", 0), 0u) << answer;
     EXPECT_NE(answer.find("urn:posedb:problem:https_required"), std::string::npos) << answer;
     EXPECT_NE(answer.find("Connection: close"), std::string::npos) << answer;

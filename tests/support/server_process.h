@@ -33,4 +33,12 @@ class ServerProcess {
   bool exited_ = false;
 };
 
+// A TCP connection to 127.0.0.1:port whose reads give up after read_timeout_s; -1 when it
+// cannot connect.
+int ConnectLoopback(int port, double read_timeout_s);
+
+// Sends `request` as raw bytes on a fresh connection and returns what comes back until the
+// server closes it or a read waits read_timeout_s; "" when it cannot connect.
+std::string RawExchange(int port, const std::string& request, double read_timeout_s);
+
 }  // namespace posedb::testing
