@@ -29,6 +29,8 @@
 #include <thread>
 #include <vector>
 
+#include <sys/resource.h>
+
 #include <linux/perf_event.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -92,6 +94,17 @@ class InstructionCounter {
   int fd_ = -1;
 };
 
+// CPU seconds (user and system) of the whole process so far: around a match, the matcher's
+// threads' work (the benchmark does nothing else meanwhile). Unlike the instruction count it
+// grows when the other load slows the cores down, but far less than the wall time; it is what
+// there is on a virtual machine without hardware performance counters.
+double ProcessCpuSeconds() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  auto seconds = [](const timeval& t) { return t.tv_sec + 1e-6 * t.tv_usec; };
+  return seconds(usage.ru_utime) + seconds(usage.ru_stime);
+}
+
 struct Group {
   int parts = 0;
   int found = 0;        // a reported part there
@@ -114,7 +127,8 @@ struct Stats {
   std::map<std::string, int> unmatched;       // every unmatched blob's reason
   std::vector<double> total_ms;
   std::vector<double> segment_ms, measure_ms, classify_ms;
-  std::vector<double> giga_instructions;  // per match
+  std::vector<double> giga_instructions;  // per match (negative: no counter here)
+  std::vector<double> cpu_ms;             // per match
   int touching_frames = 0;
   int touching_parts = 0;
   int touching_reported = 0;
@@ -227,9 +241,12 @@ void IsolatedFrames(const std::vector<SceneModel>& models, const vision::IndexSn
     std::vector<double> repeats;
     core::Result<vision::MatchResult> result = core::InternalError("not_matched", "not matched");
     std::vector<double> instructions;
+    std::vector<double> cpu_ms;
     for (int r = 0; r < std::max(1, options.repeat); ++r) {
       const InstructionCounter counter;
+      const double cpu_start = ProcessCpuSeconds();
       result = vision::MatchFrame(snapshot, setup.model, frame.image, match);
+      cpu_ms.push_back(1e3 * (ProcessCpuSeconds() - cpu_start));
       instructions.push_back(static_cast<double>(counter.Read()) * 1e-9);
       if (!result.ok()) {
         std::fprintf(stderr, "frame %d: %s\n", f, result.status().ToString().c_str());
@@ -240,6 +257,7 @@ void IsolatedFrames(const std::vector<SceneModel>& models, const vision::IndexSn
     ++stats.frames;
     stats.total_ms.push_back(Percentile(repeats, 0.5));
     stats.giga_instructions.push_back(Percentile(instructions, 0.5));
+    stats.cpu_ms.push_back(Percentile(cpu_ms, 0.5));
     stats.segment_ms.push_back(result->timing.segment_ms);
     stats.measure_ms.push_back(result->timing.measure_ms);
     stats.classify_ms.push_back(result->timing.classify_ms);
@@ -326,11 +344,22 @@ void Report(const std::string& name, const Stats& s) {
       "Per frame p50: segment %.1f ms; measure %.1f ms and classify %.1f ms, summed over the "
       "blobs (which run on MatchOptions::threads threads).\n\n",
       Percentile(s.segment_ms, 0.5), Percentile(s.measure_ms, 0.5), Percentile(s.classify_ms, 0.5));
+  if (!s.giga_instructions.empty() && s.giga_instructions.front() >= 0) {
+    std::printf(
+        "Work per frame (user-space instructions of the match, all its threads; independent of "
+        "the machine's other load): p50 %.3f G, p99 %.3f G, sum %.2f G.\n\n",
+        Percentile(s.giga_instructions, 0.5), Percentile(s.giga_instructions, 0.99),
+        std::accumulate(s.giga_instructions.begin(), s.giga_instructions.end(), 0.0));
+  } else {
+    std::printf(
+        "Work per frame in instructions: not counted (no hardware performance counters "
+        "on this machine).\n\n");
+  }
   std::printf(
-      "Work per frame (user-space instructions of the match, all its threads; independent of "
-      "the machine's other load): p50 %.3f G, p99 %.3f G, sum %.2f G.\n\n",
-      Percentile(s.giga_instructions, 0.5), Percentile(s.giga_instructions, 0.99),
-      std::accumulate(s.giga_instructions.begin(), s.giga_instructions.end(), 0.0));
+      "CPU time per frame (user and system, all the matcher's threads): p50 %.1f ms, p99 %.1f "
+      "ms, sum %.0f ms.\n\n",
+      Percentile(s.cpu_ms, 0.5), Percentile(s.cpu_ms, 0.99),
+      std::accumulate(s.cpu_ms.begin(), s.cpu_ms.end(), 0.0));
   std::printf(
       "| parts | n | found | right model reported | pose right, reported or offered (of found) | "
       "pose right and decided, "

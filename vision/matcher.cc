@@ -306,14 +306,19 @@ class Scorer {
     return WallSweep(t) > 0.05 * std::sqrt(t.area_mm2);
   }
 
+  // Whether SearchAngle would search h's angle.
+  bool SearchesAngle(const Hypothesis& h) const {
+    return h.weak_angle && h.pose->silhouette_order != 0 && ShowsWalls(*h.pose);
+  }
+
   // Projected: where h's angle is weakly tied to its silhouette's orientation, turns it about
-  // the measured centroid by 8 degrees while the score improves, then by 4, 2 and 1 (at most
-  // 16 trials).
-  void SearchAngle(Hypothesis* h) {
-    if (!h->weak_angle || h->pose->silhouette_order == 0 || !ShowsWalls(*h->pose)) return;
+  // the measured centroid by first_step_deg while the score improves, then by half that, and
+  // so on down to last_step_deg (at most 16 trials). h's score must be this scorer's.
+  void SearchAngle(Hypothesis* h, double first_step_deg = 8, double last_step_deg = 1) {
+    if (!SearchesAngle(*h)) return;
     constexpr int kMaxTrials = 16;
-    double step_deg = 8;
-    for (int trials = 0; step_deg >= 1 && trials < kMaxTrials;) {
+    double step_deg = first_step_deg;
+    for (int trials = 0; step_deg >= last_step_deg && trials < kMaxTrials;) {
       bool better = false;
       for (const double sign : {1.0, -1.0}) {
         Hypothesis trial = *h;
@@ -574,8 +579,16 @@ std::vector<Hypothesis> CoarseCandidates(const TablePart& part,
   Scorer coarse(part, centre_T, FactorFor(coverage, kCoarseCells));
   for (Hypothesis& h : out) coarse.Polish(&h, 2);
   std::sort(out.begin(), out.end(), by_difference);
-  // The best only: a search of its angle on the score costs up to 16 projections.
-  if (!out.empty()) coarse.SearchAngle(&out.front());
+  // The best only: a search of its angle on the score costs up to 16 projections per
+  // resolution. Its large turns are told apart on the glance's grid already, at a sixth of the
+  // cost; the small ones need the finer grid.
+  if (!out.empty() && coarse.SearchesAngle(out.front())) {
+    Hypothesis& best = out.front();
+    glance.Polish(&best, 0);
+    glance.SearchAngle(&best, 8, 4);
+    coarse.Polish(&best, 0);
+    coarse.SearchAngle(&best, 2, 1);
+  }
   return out;
 }
 
