@@ -55,6 +55,14 @@ find_package(OpenSSL 3 REQUIRED)
 pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet-float64)
+# OpenCASCADE (7.6 in Debian 12; its version file accepts only an exact request) for STEP and IGES, used only by geometry/step_io.cc (a shared module). Its
+# config file appends definitions (HAVE_TBB, ...) to this directory's targets, which no posedb
+# file needs: they are put back as they were. DataExchange needs the Visualization and
+# ApplicationFramework components listed too, or its targets refer to missing ones.
+get_directory_property(posedb_definitions COMPILE_DEFINITIONS)
+find_package(OpenCASCADE REQUIRED COMPONENTS FoundationClasses ModelingData
+             ModelingAlgorithms Visualization ApplicationFramework DataExchange)
+set_directory_properties(PROPERTIES COMPILE_DEFINITIONS "${posedb_definitions}")
 
 include(cmake/PosedbLibrary.cmake)
 

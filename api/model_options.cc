@@ -30,12 +30,37 @@ core::Result<double> NumberParam(const ParamLookup& lookup, const std::string& n
 
 // The file formats posedb accepts by name (assimp reads more, detected from the content).
 bool KnownFormat(const std::string& format) {
-  static const char* const kFormats[] = {"stl", "obj", "ply", "off", "3mf", "gltf", "glb",
-                                         "dae", "fbx", "amf", "3ds", "x3d", "x",    "ifc"};
+  static const char* const kFormats[] = {"stl",  "obj", "ply", "off",  "3mf", "gltf", "glb",
+                                         "dae",  "fbx", "amf", "3ds",  "x3d", "x",    "ifc",
+                                         "step", "stp", "p21", "iges", "igs", "brep", "brp"};
   for (const char* known : kFormats) {
     if (format == known) return true;
   }
   return false;
+}
+
+// The CAD files' parameters (geometry/mesh_io.h, LoadOptions): deflection_mm, angle_deg, and
+// solid=K or solids=all.
+core::Status CadParams(const ParamLookup& lookup, geometry::LoadOptions& load) {
+  POSEDB_ASSIGN_OR_RETURN(load.deflection_mm, NumberParam(lookup, "deflection_mm", 0));
+  if (lookup("deflection_mm") && !(load.deflection_mm > 0 && load.deflection_mm <= 100)) {
+    return BadParameter("deflection_mm", "must be in (0, 100] mm");
+  }
+  POSEDB_ASSIGN_OR_RETURN(load.angle_deg, NumberParam(lookup, "angle_deg", 0));
+  if (lookup("angle_deg") && !(load.angle_deg > 0 && load.angle_deg <= 90)) {
+    return BadParameter("angle_deg", "must be in (0, 90] degrees");
+  }
+  POSEDB_ASSIGN_OR_RETURN(const double solid, NumberParam(lookup, "solid", 0));
+  if (lookup("solid") && (solid != std::floor(solid) || solid < 1 || solid > 1e6)) {
+    return BadParameter("solid", "must be a whole number from 1");
+  }
+  load.solid = static_cast<int>(solid);
+  if (const auto solids = lookup("solids")) {
+    if (*solids != "all") return BadParameter("solids", "must be 'all'");
+    if (lookup("solid")) return BadParameter("solids", "and 'solid' exclude each other");
+    load.solid = geometry::kCadAllSolids;
+  }
+  return core::OkStatus();
 }
 
 }  // namespace
@@ -46,6 +71,7 @@ core::Result<jobs::ModelOptions> ModelOptionsFromParams(const ParamLookup& looku
     const auto parsed = geometry::ParseLengthUnit(*unit);
     if (!parsed.ok()) return BadParameter("unit", "must be mm, cm, m or in, not '" + *unit + "'");
     options.load.unit = *parsed;
+    options.load.unit_given = true;
   }
   if (const auto format = lookup("format")) {
     std::string lower;
@@ -75,6 +101,7 @@ core::Result<jobs::ModelOptions> ModelOptionsFromParams(const ParamLookup& looku
     return BadParameter("max_poses", "must be a whole number, 0 for all");
   }
   poses.max_poses = static_cast<int>(max_poses);
+  POSEDB_RETURN_IF_ERROR(CadParams(lookup, options.load));
   const core::Status valid = geometry::ValidatePoseOptions(poses);
   if (!valid.ok())
     return BadParameter(valid.reason(), valid.message().substr(valid.reason().size() + 1));
@@ -93,6 +120,14 @@ std::string ModelOptionsJson(const jobs::ModelOptions& options) {
       {"max_poses", poses.max_poses},
       {"family_tilt_deg", poses.family_tilt_deg},
   };
+  // The CAD fields only where set, so that a mesh's options (its de-duplication key) read as
+  // they did before CAD files.
+  const geometry::LoadOptions& load = options.load;
+  if (load.unit_given) json["unit_given"] = true;
+  if (load.deflection_mm > 0) json["deflection_mm"] = load.deflection_mm;
+  if (load.angle_deg > 0) json["angle_deg"] = load.angle_deg;
+  if (load.solid == geometry::kCadAllSolids) json["solids"] = "all";
+  if (load.solid > 0) json["solid"] = load.solid;
   return JsonText(json);
 }
 
@@ -111,6 +146,12 @@ core::Result<jobs::ModelOptions> ModelOptionsFromJson(const std::string& text) {
     poses.min_probability = json.value("min_probability", poses.min_probability);
     poses.max_poses = json.value("max_poses", poses.max_poses);
     poses.family_tilt_deg = json.value("family_tilt_deg", poses.family_tilt_deg);
+    geometry::LoadOptions& load = options.load;
+    load.unit_given = json.value("unit_given", false);
+    load.deflection_mm = json.value("deflection_mm", 0.0);
+    load.angle_deg = json.value("angle_deg", 0.0);
+    load.solid = json.value("solid", 0);
+    if (json.value("solids", std::string()) == "all") load.solid = geometry::kCadAllSolids;
     return options;
   } catch (const nlohmann::json::exception& e) {
     return core::DataLossError("options_json",
@@ -130,6 +171,7 @@ std::string JsonResultCodec::EncodeSummary(const geometry::PartAnalysis& analysi
   summary["timing_ms"] = {{"mass", analysis.timings.mass_ms},
                           {"hull", analysis.timings.hull_ms},
                           {"poses", analysis.timings.poses_ms}};
+  AddCadTimings(analysis, summary["timing_ms"]);
   return JsonText(summary);
 }
 

@@ -17,8 +17,9 @@ namespace posedb::api {
 using ParamLookup = std::function<std::optional<std::string>(const std::string& name)>;
 
 // unit, format, density (kg/m^3), normal_tol_deg, min_tilt_deg, min_probability, max_poses,
-// family_tilt_deg. kInvalidArgument with the parameter's name as reason; kUnsupportedFormat
-// "unsupported_format" for a format posedb does not read.
+// family_tilt_deg, and for CAD files deflection_mm, angle_deg, solid (K, 1-based) or solids=all.
+// kInvalidArgument with the parameter's name as reason; kUnsupportedFormat "unsupported_format" for
+// a format posedb does not read.
 core::Result<jobs::ModelOptions> ModelOptionsFromParams(const ParamLookup& lookup);
 
 // Canonical: fixed key order and number formatting, so equal options give equal text.

@@ -56,6 +56,40 @@ nlohmann::ordered_json MassJson(const geometry::MassProperties& mass) {
   };
 }
 
+nlohmann::ordered_json BrepJson(const geometry::BrepReport& b) {
+  using Json = nlohmann::ordered_json;
+  return {
+      {"file_unit", b.file_unit.empty() ? Json(nullptr) : Json(b.file_unit)},
+      {"mm_per_file_unit", b.mm_per_file_unit > 0 ? Json(b.mm_per_file_unit) : Json(nullptr)},
+      {"solids", b.solids},
+      {"solid", b.solid},
+      {"sewn_solids", b.sewn_solids},
+      {"open_shells", b.open_shells},
+      {"closed_solid", b.closed_solid},
+      {"faces",
+       {{"total", b.faces},
+        {"plane", b.planar_faces},
+        {"cylinder", b.cylindrical_faces},
+        {"cone", b.conical_faces},
+        {"sphere", b.spherical_faces},
+        {"torus", b.toroidal_faces},
+        {"other", b.other_faces}}},
+      {"tessellation",
+       {{"deflection_mm", b.deflection_mm},
+        {"angle_deg", b.angle_deg},
+        {"max_triangles", b.max_triangles},
+        {"passes", b.mesh_passes}}},
+  };
+}
+
+void AddCadTimings(const geometry::PartAnalysis& analysis, nlohmann::ordered_json& timing_ms) {
+  if (!analysis.loaded.brep) return;
+  const geometry::BrepReport& b = *analysis.loaded.brep;
+  timing_ms["cad_read"] = b.read_ms + b.heal_ms;
+  timing_ms["brep_mass"] = b.mass_ms;
+  timing_ms["tessellate"] = b.mesh_ms;
+}
+
 nlohmann::ordered_json PoseJson(const geometry::Pose& pose) {
   nlohmann::ordered_json polygon = nlohmann::ordered_json::array();
   for (const Eigen::Vector3d& p : pose.support_polygon_M) polygon.push_back(Vector3Json(p));
@@ -96,13 +130,25 @@ nlohmann::ordered_json PartAnalysisJson(const geometry::PartAnalysis& analysis,
   nlohmann::ordered_json poses = nlohmann::ordered_json::array();
   for (const geometry::Pose& pose : analysis.poses.poses) poses.push_back(PoseJson(pose));
   const geometry::EquilibriumCounts& eq = analysis.poses.equilibria;
+  nlohmann::ordered_json mesh = MeshReportJson(analysis.loaded.report);
+  if (analysis.loaded.brep) mesh["brep"] = BrepJson(*analysis.loaded.brep);
+  nlohmann::ordered_json mass = MassJson(analysis.mass);
+  if (analysis.mesh_mass) {
+    const geometry::MassProperties& m = *analysis.mesh_mass;
+    mass["mesh"] = {
+        {"volume_mm3", m.volume_mm3},
+        {"center_of_mass_mm", Vector3Json(m.center_of_mass_mm)},
+        {"volume_error", m.volume_mm3 / analysis.mass.volume_mm3 - 1.0},
+        {"com_error_mm", (m.center_of_mass_mm - analysis.mass.center_of_mass_mm).norm()},
+    };
+  }
   return {
-      {"mesh", MeshReportJson(analysis.loaded.report)},
+      {"mesh", mesh},
       {"hull",
        {{"vertices", analysis.hull.vertices.size()},
         {"triangles", analysis.hull.triangles.size()},
         {"faces", analysis.poses.faces}}},
-      {"mass", MassJson(analysis.mass)},
+      {"mass", mass},
       {"equilibria",
        {{"stable", eq.stable},
         {"saddle", eq.saddle},

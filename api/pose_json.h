@@ -20,13 +20,19 @@ nlohmann::ordered_json Matrix3Json(const Eigen::Matrix3d& m);
 
 nlohmann::ordered_json MeshReportJson(const geometry::MeshReport& report);
 nlohmann::ordered_json MassJson(const geometry::MassProperties& mass);
+// A CAD file's B-rep facts (mesh.brep): file unit, solids, faces by surface type, tessellation.
+nlohmann::ordered_json BrepJson(const geometry::BrepReport& brep);
+// The CAD stages' milliseconds (cad_read, brep_mass, tessellate) added to a timing_ms object,
+// when the part came from a CAD file.
+void AddCadTimings(const geometry::PartAnalysis& analysis, nlohmann::ordered_json& timing_ms);
 // One entry of "poses": index, normal, transform, probability, stability measures, support
 // polygon, family.
 nlohmann::ordered_json PoseJson(const geometry::Pose& pose);
 nlohmann::ordered_json PoseOptionsJson(const geometry::PartOptions& options);
 
 // {"mesh", "hull", "mass", "equilibria", "poses", "options", "warnings"}; callers add
-// "timing_ms".
+// "timing_ms". From a CAD file, mesh.brep holds BrepJson and mass.mesh the tessellation's own
+// volume and centre of mass with their errors against the exact (B-rep) values.
 nlohmann::ordered_json PartAnalysisJson(const geometry::PartAnalysis& analysis,
                                         const geometry::PartOptions& options);
 

@@ -1,3 +1,6 @@
+#include <cctype>
+#include <cmath>
+
 #include <nlohmann/json.hpp>
 #include "api/httplib_include.h"
 
@@ -92,12 +95,30 @@ UploadBody ReadUpload(const Request& req, const httplib::ContentReader& reader, 
   return upload;
 }
 
+// The model's unit for a CAD file that names one: mm, cm, m or in where it is one of them, else
+// the file's own name for it.
+std::string FileUnitName(const geometry::BrepReport& brep) {
+  for (const geometry::LengthUnit unit :
+       {geometry::LengthUnit::kMillimetre, geometry::LengthUnit::kCentimetre,
+        geometry::LengthUnit::kMetre, geometry::LengthUnit::kInch}) {
+    if (std::abs(geometry::MillimetresPerUnit(unit) / brep.mm_per_file_unit - 1) < 1e-9) {
+      return std::string(geometry::LengthUnitName(unit));
+    }
+  }
+  std::string name;
+  for (char c : brep.file_unit)
+    name += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return name;
+}
+
 std::string ContentTypeOf(const std::string& format) {
   if (format == "stl") return "model/stl";
   if (format == "obj") return "model/obj";
   if (format == "gltf") return "model/gltf+json";
   if (format == "glb") return "model/gltf-binary";
   if (format == "3mf") return "model/3mf";
+  if (format == "step") return "model/step";
+  if (format == "iges") return "model/iges";
   return "application/octet-stream";
 }
 
@@ -143,6 +164,12 @@ core::Status HandleUpload(RouteContext& ctx, const Request& req, Response& res,
           .value_or(upload.filename.empty() ? std::string("part") : StemOf(upload.filename)));
   in.model.format = checked.report.format;
   in.model.unit = std::string(geometry::LengthUnitName(options.load.unit));
+  if (checked.brep) {
+    // A CAD file's own unit is the model's; the user's applies only to a file without one.
+    if (checked.brep->mm_per_file_unit > 0) in.model.unit = FileUnitName(*checked.brep);
+  } else {
+    options.load.unit_given = false;  // meaningless for meshes: kept out of their options
+  }
   in.model.options_json = ModelOptionsJson(options);
   in.model.sha256 = core::Sha256Hex(upload.bytes);
   in.model.size_bytes = static_cast<std::int64_t>(upload.bytes.size());

@@ -8,13 +8,15 @@ RUN apt-get update \
       libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev libassimp-dev libcgal-dev \
       libgmp-dev libmpfr-dev libeigen3-dev libosmesa6-dev libopencv-dev libbullet-dev \
       libpng-dev libjpeg-dev libdeflate-dev libssl-dev \
+      libocct-data-exchange-dev libocct-modeling-algorithms-dev libocct-modeling-data-dev \
+      libocct-foundation-dev \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .
 RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release \
       -DPOSEDB_BUILD_TESTS=OFF -DPOSEDB_BUILD_BENCH=OFF \
  && cmake --build /build --target posedb \
- && strip /build/server/posedb /build/server/posedb-full
+ && strip /build/server/posedb /build/server/posedb-full /build/server/libposedb_step.so
 
 # The runtime image: the shared libraries posedb links, no compilers, no -dev packages.
 FROM debian:12-slim
@@ -24,13 +26,17 @@ RUN apt-get update \
       libcpp-httplib0.11 libsqlite3-0 libassimp5 libgmp10 libmpfr6 libosmesa6 \
       libopencv-core406 libopencv-imgproc406 libopencv-calib3d406 \
       libbullet3.24 libpng16-16 libdeflate0 libjpeg62-turbo libssl3 curl \
+      libocct-data-exchange-7.6 libocct-modeling-algorithms-7.6 libocct-modeling-data-7.6 \
+      libocct-foundation-7.6 \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --uid 10001 --home-dir /var/lib/posedb --shell /usr/sbin/nologin posedb \
  && mkdir -p /var/lib/posedb && chown posedb:posedb /var/lib/posedb
 # posedb runs `poses` and the mesh parser itself and hands every other command to
 # posedb-full, which it looks for in its own folder. The camera client (posedb-watch, with
-# OpenCV's video libraries) belongs on the cell PC, not in the server's image.
-COPY --from=build /build/server/posedb /build/server/posedb-full /usr/local/bin/
+# OpenCV's video libraries) belongs on the cell PC, not in the server's image. The STEP/IGES
+# reader (OpenCASCADE) is a module the parser opens from the same folder on the first CAD file.
+COPY --from=build /build/server/posedb /build/server/posedb-full \
+     /build/server/libposedb_step.so /usr/local/bin/
 USER posedb
 WORKDIR /var/lib/posedb
 VOLUME ["/var/lib/posedb"]

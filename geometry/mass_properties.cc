@@ -27,7 +27,15 @@ AxisTerms Subexpressions(double w0, double w1, double w2) {
 }  // namespace
 
 std::string_view MassSourceName(MassSource source) {
-  return source == MassSource::kMesh ? "mesh" : "hull";
+  switch (source) {
+    case MassSource::kMesh:
+      return "mesh";
+    case MassSource::kHull:
+      return "hull";
+    case MassSource::kBrep:
+      return "brep";
+  }
+  return "mesh";
 }
 
 core::Result<MassProperties> SolidMassProperties(const TriangleMesh& mesh,

@@ -16,9 +16,9 @@ inline constexpr char kReasonInsideOut[] = "inside_out";
 // Steel, the DESIGN default: 7.85 g/cm^3.
 inline constexpr double kDefaultDensityKgPerM3 = 7850.0;
 
-// Where the mass properties came from: the closed mesh itself, or its convex hull when the
-// mesh does not bound a solid.
-enum class MassSource { kMesh, kHull };
+// Where the mass properties came from: the closed mesh itself, its convex hull when the mesh
+// does not bound a solid, or a CAD file's exact B-rep (geometry/step_io.h).
+enum class MassSource { kMesh, kHull, kBrep };
 std::string_view MassSourceName(MassSource source);
 
 struct MassProperties {

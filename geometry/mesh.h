@@ -1,6 +1,7 @@
 #pragma once
 
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -36,10 +37,48 @@ struct MeshReport {
   std::vector<std::string> warnings;
 };
 
-// A mesh as loaded: geometry plus its report.
+// What a CAD file's boundary representation (STEP, IGES, OCCT BREP; geometry/step_io.h) tells
+// beyond its tessellation: its unit, its solids and faces, the exact mass properties.
+struct BrepReport {
+  std::string file_unit;        // the file's length unit as it names it ("MM", "INCH"); "" none
+  double mm_per_file_unit = 0;  // 0 when the file names none (the user's unit applies)
+  int solids = 0;               // closed solids in the file, after healing and sewing
+  int solid = 0;                // the one analysed (1-based); 0: all of them as one part
+  int sewn_solids = 0;          // of the solids, those made by sewing shells or faces
+  int open_shells = 0;          // shells that stayed open
+  int faces = 0;                // B-rep faces of the part analysed, by surface type:
+  int planar_faces = 0;
+  int cylindrical_faces = 0;
+  int conical_faces = 0;
+  int spherical_faces = 0;
+  int toroidal_faces = 0;
+  int other_faces = 0;        // B-spline, Bezier, revolved, extruded, offset
+  bool closed_solid = false;  // the part is one closed solid (or, with solids=all, several)
+  // Exact properties of the solid at unit density (BRepGProp::VolumeProperties): volume,
+  // centre of mass p_M, and the inertia tensor about it on model-frame axes in mm^5.
+  double volume_mm3 = 0;
+  Eigen::Vector3d center_of_mass_mm = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d inertia_mm5 = Eigen::Matrix3d::Zero();
+  // The tessellation: deflections used, the triangle budget, meshing passes (more than one
+  // when a finer mesh was over budget and was coarsened), milliseconds per stage.
+  double deflection_mm = 0;
+  double angle_deg = 0;
+  int max_triangles = 0;
+  int mesh_passes = 0;
+  double read_ms = 0;
+  double heal_ms = 0;
+  double mass_ms = 0;
+  double mesh_ms = 0;
+};
+
+// LoadOptions::solid (and CadReadRequest::solid) for "all solids of the file as one part".
+inline constexpr int kCadAllSolids = -1;
+
+// A mesh as loaded: geometry plus its report (and, from a CAD file, its B-rep facts).
 struct LoadedMesh {
   TriangleMesh mesh;
   MeshReport report;
+  std::optional<BrepReport> brep;
 };
 
 }  // namespace posedb::geometry

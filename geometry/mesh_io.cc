@@ -30,6 +30,7 @@
 #include <assimp/Importer.hpp>
 
 #include "core/utf8.h"
+#include "geometry/cad_module.h"
 #include "geometry/mesh_readers.h"
 #include "geometry/mesh_topology.h"
 
@@ -842,6 +843,88 @@ std::optional<core::Result<LoadedMesh>> ReadWithBuiltInReaders(std::string_view 
   return core::Result<LoadedMesh>(std::move(loaded));
 }
 
+// ---------------------------------------------------------------------------------------------
+// CAD files: read, healed and tessellated by the module (geometry/step_io.h), welded here.
+
+CadReadRequest CadRequestOf(CadFormat format, const LoadOptions& options) {
+  CadReadRequest request;
+  request.format = format;
+  request.mm_per_unit = MillimetresPerUnit(options.unit);
+  request.unit_name = std::string(LengthUnitName(options.unit));
+  request.unit_given = options.unit_given;
+  request.deflection_mm = options.deflection_mm;
+  request.angle_deg = options.angle_deg;
+  request.max_triangles = static_cast<int>(std::min<std::size_t>(
+      static_cast<std::size_t>(std::max(options.max_cad_triangles, 1)), options.max_triangles));
+  request.solid = options.solid;
+  return request;
+}
+
+core::Result<LoadedMesh> ReadCad(std::string_view bytes, CadFormat format, const std::string& hint,
+                                 const LoadOptions& options) {
+  POSEDB_ASSIGN_OR_RETURN(CadReadResult cad,
+                          ReadCadWithModule(bytes, CadRequestOf(format, options)));
+  if (cad.code != core::StatusCode::kOk) {
+    return core::Status(cad.code, std::move(cad.reason), std::move(cad.message));
+  }
+  const std::string name(CadFormatName(format));
+  Collected collected;
+  collected.welder = PositionWelder(cad.vertices.size() / 2 + 16);
+  std::vector<int> welded(cad.vertices.size());
+  for (std::size_t i = 0; i < cad.vertices.size(); ++i) {
+    const Vector3d& p = cad.vertices[i];
+    const double limit = options.max_coordinate_mm;
+    if (!(std::abs(p.x()) <= limit && std::abs(p.y()) <= limit && std::abs(p.z()) <= limit)) {
+      return CoordinateError(p, limit);
+    }
+    welded[i] = collected.welder.Add(p);
+  }
+  collected.triangles.reserve(cad.triangles.size());
+  for (const Triangle& t : cad.triangles) {
+    const Triangle corner = {welded[t[0]], welded[t[1]], welded[t[2]]};
+    ++collected.input_triangles;
+    if (corner[0] == corner[1] || corner[1] == corner[2] || corner[2] == corner[0]) {
+      ++collected.dropped_triangles;
+      continue;
+    }
+    collected.triangles.push_back(corner);
+  }
+  cad.vertices = {};
+  cad.triangles = {};
+  POSEDB_ASSIGN_OR_RETURN(TriangleMesh mesh, WeldedMesh(collected, name, options));
+  LoadedMesh loaded = Finish(std::move(mesh), collected, name, options);
+  std::vector<std::string>& warnings = loaded.report.warnings;
+  warnings.insert(warnings.begin(), cad.warnings.begin(), cad.warnings.end());
+  const std::optional<CadFormat> named = CadFormatOfExtension(hint);
+  if (!hint.empty() && (!named || *named != format)) {
+    warnings.insert(warnings.begin(),
+                    "the content is " + name + ", not " + hint + " as its name says");
+  }
+  loaded.brep = std::move(cad.report);
+  return loaded;
+}
+
+// A file named as a CAD file whose content is not one: a mesh by its content (with a
+// warning), or an error that names what is missing. Never assimp: its .step reader is IFC's.
+core::Result<LoadedMesh> ReadMisnamedCad(std::string_view bytes, const std::string& hint,
+                                         const LoadOptions& options) {
+  std::optional<core::Result<LoadedMesh>> mesh = ReadWithBuiltInReaders(bytes, "", options);
+  if (mesh && mesh->ok()) {
+    (*mesh)->report.warnings.insert(
+        (*mesh)->report.warnings.begin(),
+        "the content is " + (*mesh)->report.format + ", not " + hint + " as its name says");
+  }
+  if (mesh) return std::move(*mesh);
+  const CadFormat format = *CadFormatOfExtension(hint);
+  const char* header = format == CadFormat::kStep ? "no ISO-10303-21; header"
+                       : format == CadFormat::kIges
+                           ? "no 80-column records with S or G in column 73"
+                           : "no DBRep_DrawableShape or CASCADE Topology header";
+  return core::InvalidContentError(kReasonUnreadable,
+                                   "the file is named ." + hint + ", but its content is not " +
+                                       std::string(CadFormatName(format)) + " (" + header + ")");
+}
+
 // Errors that may mean the hinted reader was the wrong one for the content.
 bool MayBeWrongReader(const core::Status& status) {
   return status.code() == core::StatusCode::kUnsupportedFormat ||
@@ -861,6 +944,10 @@ core::Result<LoadedMesh> ReadMesh(std::string_view bytes, const LoadOptions& opt
   std::string hint = Lower(options.format_hint);
   while (!hint.empty() && hint.front() == '.') hint.erase(0, 1);
   if (hint.size() > Assimp::Importer::MaxLenHint) hint.clear();
+  if (const std::optional<CadFormat> cad = CadFormatOf(bytes)) {
+    return ReadCad(bytes, *cad, hint, options);
+  }
+  if (CadFormatOfExtension(hint)) return ReadMisnamedCad(bytes, hint, options);
   if (options.readers == MeshReaders::kBuiltInFirst) {
     std::optional<core::Result<LoadedMesh>> built_in = ReadWithBuiltInReaders(bytes, hint, options);
     if (built_in) return std::move(*built_in);

@@ -44,6 +44,9 @@ enum class MeshReaders { kBuiltInFirst, kAssimpOnly };
 
 struct LoadOptions {
   LengthUnit unit = LengthUnit::kMillimetre;
+  // Whether the user gave `unit` (true) or it is the default. A CAD file that names its own
+  // unit is read in that unit; a given unit that differs from it is a warning.
+  bool unit_given = false;
   // File extension without the dot ("stl", "glb"); empty: detect from the content.
   std::string format_hint;
   ExternalFiles external_files = ExternalFiles::kDeny;
@@ -62,17 +65,33 @@ struct LoadOptions {
   // Only for a load that then succeeds (through jobs/mesh_parse_sandbox.h, which calls it in
   // the caller's process, a child that dies afterwards still fails the load).
   std::function<void(const std::vector<Eigen::Vector3d>& vertices)> on_vertices;
+  // CAD files (STEP, IGES, OCCT BREP; geometry/step_io.h). The tessellation's linear
+  // deflection (0: 0.05% of the part's bounding-box diagonal, within 0.001 to 0.5 mm) and
+  // angular deflection (0: 5 degrees), and its triangle budget: a finer tessellation is
+  // coarsened until it fits (never more than max_triangles).
+  double deflection_mm = 0;
+  double angle_deg = 0;
+  int max_cad_triangles = 500'000;
+  // Which solid of a file that has several: 0 (only a file with one), K the K-th (1-based),
+  // kCadAllSolids (-1) all of them as one rigid part.
+  int solid = 0;
 };
 
-// Parses a mesh from memory. Welds vertices at equal positions, drops triangles with a
-// repeated vertex and vertices no triangle uses, applies the scene graph's transforms, scales
-// to mm, orients closed shells outward (unless options.orientation says otherwise), and
-// analyses topology; the report describes the mesh returned, its warnings what was changed.
-// Points and lines are ignored. STL (binary or ASCII) and PLY content, and OBJ content hinted
-// "obj", are parsed by posedb's own readers (options.readers) unless the hint names another
+// Parses a mesh (or a CAD file, tessellated) from memory. Welds vertices at equal positions, drops
+// triangles with a repeated vertex and vertices no triangle uses, applies the scene graph's
+// transforms, scales to mm, orients closed shells outward (unless options.orientation says
+// otherwise), and analyses topology; the report describes the mesh returned, its warnings what was
+// changed. Points and lines are ignored. STL (binary or ASCII) and PLY content, and OBJ content
+// hinted "obj", are parsed by posedb's own readers (options.readers) unless the hint names another
 // format; otherwise the format comes from `format_hint` when assimp has a reader for it, else
 // from the content; when the hinted reader fails and the content is recognised as another
 // format, that reader is used (with a warning). Both paths give the same welded mesh.
+// CAD files are recognised by their content (STEP, IGES, OCCT BREP; geometry/cad_module.h),
+// read in their own unit (the user's when they name none), healed, sewn, tessellated to
+// follow the part, and their B-rep facts (exact mass properties, faces by type) come in
+// LoadedMesh::brep; a file named as a CAD file whose content is not one is read by its content
+// (STL, PLY) with a warning, or refused as unreadable, never handed to assimp (whose .step
+// reader is IFC's).
 // Errors (code, reason):
 //   kInvalidContent "empty_file"        the input has no bytes (or only whitespace)
 //   kUnsupportedFormat "unsupported_format" no reader recognises the content or extension
@@ -82,6 +101,10 @@ struct LoadOptions {
 //   kInvalidContent "zero_volume"       all points are coplanar (or collinear, or one point)
 //   kResourceExhausted "too_large"      beyond the limits in `options`
 //   kResourceExhausted "out_of_memory"  an allocation failed while parsing
+//   kInvalidContent "no_geometry"       a CAD file without surfaces OCCT can read
+//   kInvalidContent "several_solids"    a CAD file with several solids and options.solid 0
+//   kInvalidArgument "solid"            options.solid beyond the file's solids
+//   kUnavailable "cad_module"           the CAD reader module (libposedb_step.so) is missing
 // Runs the parser in this process: callers that must survive parser crashes use
 // jobs/mesh_parse_sandbox.h. Thread-safe.
 core::Result<LoadedMesh> ReadMeshFromMemory(std::string_view bytes, const LoadOptions& options);

@@ -46,6 +46,18 @@ bool StrictlyInside(const ConvexHull& hull, const Eigen::Vector3d& point) {
   return true;
 }
 
+// The exact mass properties of a CAD file's solid at the given density.
+MassProperties BrepMass(const BrepReport& brep, double density_kg_per_m3) {
+  const double density_kg_per_mm3 = density_kg_per_m3 * 1e-9;
+  MassProperties mass;
+  mass.source = MassSource::kBrep;
+  mass.volume_mm3 = brep.volume_mm3;
+  mass.mass_kg = brep.volume_mm3 * density_kg_per_mm3;
+  mass.center_of_mass_mm = brep.center_of_mass_mm;
+  mass.inertia_kg_mm2 = brep.inertia_mm5 * density_kg_per_mm3;
+  return mass;
+}
+
 // kCancelled when the caller has asked the analysis to stop.
 core::Status CheckNotCancelled(const PartOptions& options) {
   if (options.cancelled && options.cancelled()) {
@@ -90,12 +102,20 @@ core::Result<PartAnalysis> Analyze(LoadedMesh& loaded, const PartOptions& option
   analysis.timings.hull_ms = hull_ms;
   watch.Lap();
 
-  if (mesh_mass.ok() && StrictlyInside(analysis.hull, mesh_mass->center_of_mass_mm)) {
+  const std::optional<BrepReport>& brep = loaded.brep;
+  const bool exact = brep && brep->closed_solid && brep->volume_mm3 > 0;
+  if (exact && StrictlyInside(analysis.hull, brep->center_of_mass_mm)) {
+    analysis.mass = BrepMass(*brep, options.density_kg_per_m3);
+    if (mesh_mass.ok()) analysis.mesh_mass = *mesh_mass;
+  } else if (!brep && mesh_mass.ok() &&
+             StrictlyInside(analysis.hull, mesh_mass->center_of_mass_mm)) {
     analysis.mass = *mesh_mass;
     analysis.warnings.insert(analysis.warnings.end(), mass_warnings.begin(), mass_warnings.end());
   } else {
-    const std::string why =
-        mesh_mass.ok() ? "its centre of mass falls outside its hull" : mesh_mass.status().message();
+    const std::string why = brep && !exact ? std::string("the CAD file has no closed solid")
+                            : exact || mesh_mass.ok()
+                                ? std::string("its centre of mass falls outside its hull")
+                                : mesh_mass.status().message();
     POSEDB_ASSIGN_OR_RETURN(
         analysis.mass, SolidMassProperties(HullMesh(analysis.hull), options.density_kg_per_m3));
     analysis.mass.source = MassSource::kHull;

@@ -2,6 +2,7 @@
 
 #include <functional>
 #include <future>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -33,6 +34,9 @@ struct PartTimings {
 struct PartAnalysis {
   LoadedMesh loaded;  // mesh as analysed (oriented outward where that could be decided)
   MassProperties mass;
+  // From a CAD file whose exact B-rep mass properties are in `mass`: the tessellation's own,
+  // beside them, to show the tessellation's error.
+  std::optional<MassProperties> mesh_mass;
   ConvexHull hull;
   PoseAnalysis poses;
   std::vector<std::string> warnings;  // mesh report warnings plus those of each step
@@ -40,7 +44,9 @@ struct PartAnalysis {
 };
 
 // Runs the pipeline on a loaded mesh. A mesh that does not bound a solid (open, non-manifold
-// beyond repair) takes its mass properties from the hull, with a warning. Errors come from the
+// beyond repair) takes its mass properties from the hull, with a warning. A CAD file's closed
+// solid takes them from its B-rep (loaded.brep, exact), with the mesh's beside them; a CAD file
+// without a closed solid is treated as an open mesh. Errors come from the
 // steps: zero_volume, com_outside_hull, invalid options; kCancelled "cancelled" when
 // options.cancelled said so. Thread-safe.
 core::Result<PartAnalysis> AnalyzePart(LoadedMesh loaded, const PartOptions& options);

@@ -21,6 +21,7 @@
 #include <filesystem>
 #include <functional>
 #include <new>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -44,7 +45,7 @@ using geometry::LoadOptions;
 constexpr std::uint32_t kRequestMagic = 0x51424450;  // "PDBQ"
 constexpr std::uint32_t kReplyMagic = 0x52424450;    // "PDBR"
 constexpr std::uint32_t kEndMark = 0x21444E45;       // "END!"
-constexpr std::uint32_t kVersion = 3;
+constexpr std::uint32_t kVersion = 4;                // 4: CAD options and the B-rep report
 constexpr std::size_t kMaxHeaderBytes = 1 << 16;
 constexpr std::uint8_t kReplyStatus = 0;
 constexpr std::uint8_t kReplyMesh = 1;
@@ -70,6 +71,11 @@ std::string EncodeRequestHeader(const LoadOptions& options, const SandboxLimits&
   header.Put<std::uint64_t>(options.max_bytes);
   header.Put<std::uint64_t>(options.max_triangles);
   header.Put<double>(options.max_coordinate_mm);
+  header.Put<std::uint8_t>(options.unit_given ? 1 : 0);
+  header.Put<double>(options.deflection_mm);
+  header.Put<double>(options.angle_deg);
+  header.Put<std::int32_t>(options.max_cad_triangles);
+  header.Put<std::int32_t>(options.solid);
   header.Put<std::uint64_t>(limits.address_space_bytes);
   ByteWriter frame;
   frame.Put<std::uint32_t>(kRequestMagic);
@@ -110,6 +116,13 @@ bool DecodeRequestHeader(std::string_view bytes, RequestHeader& out) {
   out.options.max_bytes = in.Get<std::uint64_t>();
   out.options.max_triangles = in.Get<std::uint64_t>();
   out.options.max_coordinate_mm = in.Get<double>();
+  const auto unit_given = in.Get<std::uint8_t>();
+  if (unit_given > 1) return false;
+  out.options.unit_given = unit_given == 1;
+  out.options.deflection_mm = in.Get<double>();
+  out.options.angle_deg = in.Get<double>();
+  out.options.max_cad_triangles = in.Get<std::int32_t>();
+  out.options.solid = in.Get<std::int32_t>();
   out.address_space_bytes = in.Get<std::uint64_t>();
   return !in.failed() && in.remaining() == 0;
 }
@@ -129,6 +142,48 @@ std::string EncodeStatusReply(const core::Status& status) {
 void PutVertices(ByteWriter& out, const std::vector<Eigen::Vector3d>& vertices) {
   out.Put<std::uint64_t>(vertices.size());
   for (const Eigen::Vector3d& p : vertices) out.PutArray(p.data(), 3);
+}
+
+// A CAD file's B-rep report, after a presence byte (0: a mesh file, nothing follows).
+void PutBrep(ByteWriter& out, const std::optional<geometry::BrepReport>& brep) {
+  out.Put<std::uint8_t>(brep ? 1 : 0);
+  if (!brep) return;
+  const geometry::BrepReport& b = *brep;
+  out.PutString(b.file_unit);
+  for (double value : {b.mm_per_file_unit, b.volume_mm3, b.deflection_mm, b.angle_deg, b.read_ms,
+                       b.heal_ms, b.mass_ms, b.mesh_ms}) {
+    out.Put<double>(value);
+  }
+  out.PutArray(b.center_of_mass_mm.data(), 3);
+  out.PutArray(b.inertia_mm5.data(), 9);
+  for (int value : {b.solids, b.solid, b.sewn_solids, b.open_shells, b.faces, b.planar_faces,
+                    b.cylindrical_faces, b.conical_faces, b.spherical_faces, b.toroidal_faces,
+                    b.other_faces, b.max_triangles, b.mesh_passes}) {
+    out.Put<std::int32_t>(value);
+  }
+  out.Put<std::uint8_t>(b.closed_solid ? 1 : 0);
+}
+
+bool GetBrep(ByteReader& in, std::optional<geometry::BrepReport>& brep) {
+  const auto present = in.Get<std::uint8_t>();
+  if (present == 0) return !in.failed();
+  if (present != 1) return false;
+  geometry::BrepReport& b = brep.emplace();
+  b.file_unit = in.GetString();
+  for (double* value : {&b.mm_per_file_unit, &b.volume_mm3, &b.deflection_mm, &b.angle_deg,
+                        &b.read_ms, &b.heal_ms, &b.mass_ms, &b.mesh_ms}) {
+    *value = in.Get<double>();
+  }
+  in.GetArray(b.center_of_mass_mm.data(), 3);
+  in.GetArray(b.inertia_mm5.data(), 9);
+  for (int* value : {&b.solids, &b.solid, &b.sewn_solids, &b.open_shells, &b.faces, &b.planar_faces,
+                     &b.cylindrical_faces, &b.conical_faces, &b.spherical_faces, &b.toroidal_faces,
+                     &b.other_faces, &b.max_triangles, &b.mesh_passes}) {
+    *value = in.Get<std::int32_t>();
+  }
+  const auto closed = in.Get<std::uint8_t>();
+  b.closed_solid = closed == 1;
+  return !in.failed() && closed <= 1;
 }
 
 std::string EncodeVerticesFrame(const std::vector<Eigen::Vector3d>& vertices) {
@@ -165,6 +220,7 @@ std::string EncodeMeshReply(const LoadedMesh& loaded, bool vertices_sent) {
   for (bool flag : {r.closed, r.oriented, r.watertight}) out.Put<std::uint8_t>(flag ? 1 : 0);
   out.Put<std::uint32_t>(static_cast<std::uint32_t>(r.warnings.size()));
   for (const std::string& w : r.warnings) out.PutString(w);
+  PutBrep(out, loaded.brep);
   out.Put<std::uint32_t>(kEndMark);
   return std::move(out.str());
 }
@@ -220,6 +276,7 @@ core::Result<LoadedMesh> DecodeMesh(ByteReader& in, std::vector<Eigen::Vector3d>
     r.warnings.push_back(in.GetString());
   }
   if (in.failed()) return BadReply("truncated");
+  if (!GetBrep(in, loaded.brep)) return BadReply("garbled (the B-rep report)");
   return loaded;
 }
 

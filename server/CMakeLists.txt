@@ -19,7 +19,7 @@ endforeach()
 add_executable(posedb launcher_main.cc)
 target_link_libraries(posedb PRIVATE posedb_cli)
 target_link_options(posedb PRIVATE LINKER:--as-needed)
-add_dependencies(posedb posedb-full posedb-watch)
+add_dependencies(posedb posedb-full posedb-watch posedb_step)
 
 add_executable(posedb-watch watch_main.cc cli_watch.cc)
 target_link_libraries(posedb-watch PRIVATE posedb_cli posedb::vision_capture posedb::vision

@@ -130,6 +130,10 @@ std::vector<OptionSpec> PartOptionSpecs() {
       {"min-probability", true, "drop poses less likely than this (default 0)"},
       {"max-poses", true, "keep only the N most probable poses (default: all)"},
       {"family-tilt-deg", true, "join rolling faces within this tilt (default 10)"},
+      {"deflection-mm", true, "CAD files: tessellation deflection (default 0.05% of the size)"},
+      {"angle-deg", true, "CAD files: tessellation angle (default 5)"},
+      {"solid", true, "CAD files with several solids: analyse the K-th (1..N)"},
+      {"solids", true, "CAD files with several solids: 'all' takes them as one part"},
   };
 }
 
@@ -161,7 +165,27 @@ core::Result<geometry::LoadOptions> LoadOptionsFrom(const ParsedArgs& args) {
         "unit", "--unit must be mm, cm, m or in, not '" + args.Get("unit").value_or("") + "'");
   }
   options.unit = *unit;
+  options.unit_given = args.Has("unit");
   options.format_hint = args.Get("format").value_or("");
+  POSEDB_ASSIGN_OR_RETURN(options.deflection_mm, args.GetDouble("deflection-mm", 0));
+  POSEDB_ASSIGN_OR_RETURN(options.angle_deg, args.GetDouble("angle-deg", 0));
+  if (args.Has("deflection-mm") && !(options.deflection_mm > 0 && options.deflection_mm <= 100)) {
+    return core::InvalidArgumentError("deflection_mm", "--deflection-mm must be in (0, 100]");
+  }
+  if (args.Has("angle-deg") && !(options.angle_deg > 0 && options.angle_deg <= 90)) {
+    return core::InvalidArgumentError("angle_deg", "--angle-deg must be in (0, 90]");
+  }
+  POSEDB_ASSIGN_OR_RETURN(options.solid, args.GetInt("solid", 0));
+  if (args.Has("solid") && options.solid < 1) {
+    return core::InvalidArgumentError("solid", "--solid must be 1 or more");
+  }
+  if (const auto solids = args.Get("solids")) {
+    if (*solids != "all") return core::InvalidArgumentError("solids", "--solids takes 'all'");
+    if (args.Has("solid")) {
+      return core::InvalidArgumentError("solids", "--solid and --solids exclude each other");
+    }
+    options.solid = geometry::kCadAllSolids;
+  }
   return options;
 }
 

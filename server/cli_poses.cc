@@ -15,10 +15,12 @@ namespace posedb::server {
 namespace {
 
 constexpr char kHelp[] =
-    "usage: posedb poses MESH [--json] [options]\n"
+    "usage: posedb poses FILE [--json] [options]\n"
     "\n"
     "Computes the stable resting poses of a rigid part on a flat table: their probabilities,\n"
-    "stability measures and the 4x4 transform into each pose.\n"
+    "stability measures and the 4x4 transform into each pose. FILE is a mesh (STL, OBJ, PLY,\n"
+    "OFF, 3MF, glTF, ...) or a CAD file (STEP, IGES, OCCT BREP), whose mass properties then\n"
+    "come exactly from its B-rep.\n"
     "\n"
     "options:\n";
 
@@ -60,7 +62,8 @@ int RunPosesCommand(const std::vector<std::string>& raw_args) {
   const CommandArgs parsed = ParseCommandArgs(raw_args, Specs(), kHelp);
   if (!parsed.args) return parsed.exit_code;
   const ParsedArgs* args = &*parsed.args;
-  if (args->positional().size() != 1) return UsageError("poses needs exactly one MESH file");
+  if (args->positional().size() != 1)
+    return UsageError("poses needs exactly one FILE (a mesh or a STEP/IGES file)");
   const std::string& path = args->positional()[0];
   const auto options = PartOptionsFrom(*args);
   if (!options.ok()) return UsageError(options.status().message());
@@ -83,6 +86,7 @@ int RunPosesCommand(const std::vector<std::string>& raw_args) {
                            {"hull", t.hull_ms},
                            {"poses", t.poses_ms},
                            {"total", total.ElapsedMs()}};
+  api::AddCadTimings(*analysis, document["timing_ms"]);
   std::printf("%s\n", api::JsonText(document, 2).c_str());
   return 0;
 }

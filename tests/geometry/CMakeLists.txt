@@ -1,6 +1,7 @@
 posedb_test(NAME geometry_tests
   SRCS
     mesh_io_test.cc
+    step_io_test.cc
     mesh_readers_test.cc
     mesh_topology_test.cc
     mass_properties_test.cc

@@ -16,6 +16,7 @@
 #include <gtest/gtest.h>
 
 #include "geometry/mesh_io.h"
+#include "tests/support/cad_parts.h"
 #include "tests/support/shapes.h"
 #include "tests/support/stl_writer.h"
 #include "tests/support/test_paths.h"
@@ -422,13 +423,13 @@ TEST(MeshParseSandboxTest, TheBuiltInReadersRunInTheChildToo) {
 }
 
 TEST(MeshParseSandboxTest, AChildThatDiesAfterItsVerticesIsABadReply) {
-  // A vertices frame of one point (magic "PDBR", version 3, kind 2, count 1, 24 zero bytes,
+  // A vertices frame of one point (magic "PDBR", version 4, kind 2, count 1, 24 zero bytes,
   // end mark "END!"), and then nothing.
   testing::TempDir dir;
   SandboxOptions sandbox = Launch(SandboxLaunch::kForkExec);
   sandbox.helper_binary = HelperScript(
       dir,
-      "printf 'PDBR\\003\\000\\000\\000\\002\\001\\000\\000\\000\\000\\000\\000\\000'\n"
+      "printf 'PDBR\\004\\000\\000\\000\\002\\001\\000\\000\\000\\000\\000\\000\\000'\n"
       "head -c 24 /dev/zero\nprintf 'END!'\nexit 0");
   LoadOptions options;
   std::vector<Eigen::Vector3d> streamed;
@@ -465,6 +466,47 @@ TEST(MeshParseSandboxTest, ACancelledParseKillsTheChild) {
   ASSERT_TRUE(loaded.ok()) << loaded.status();
   EXPECT_EQ(loaded->report.triangles, 12);
   EXPECT_GE(polls, 1);
+}
+
+// A CAD file through the sandbox, both ways: the B-rep report and the options travel (wire
+// format version 4), and an assembly's error comes back with its reason.
+TEST(MeshParseSandboxTest, CadFilesKeepTheirBrepReportAndErrors) {
+  namespace parts = testing::cad_parts;
+  const std::string step = ReadFileBytes(parts::CadPart(parts::kBracketInStep));
+  const std::string assembly = ReadFileBytes(parts::CadPart(parts::kAssemblyStep));
+  for (SandboxLaunch launch : {SandboxLaunch::kFork, SandboxLaunch::kForkExec}) {
+    LoadOptions options;
+    options.deflection_mm = 0.05;
+    options.angle_deg = 10;
+    const core::Result<LoadedMesh> direct = geometry::ReadMeshFromMemory(step, options);
+    const core::Result<LoadedMesh> isolated = LoadMeshIsolated(step, options, Launch(launch));
+    ASSERT_TRUE(direct.ok()) << direct.status();
+    ASSERT_TRUE(isolated.ok()) << Name(launch) << ": " << isolated.status();
+    ASSERT_TRUE(isolated->brep.has_value()) << Name(launch);
+    const geometry::BrepReport& a = *direct->brep;
+    const geometry::BrepReport& b = *isolated->brep;
+    EXPECT_EQ(b.file_unit, "INCH");
+    EXPECT_EQ(b.mm_per_file_unit, 25.4);
+    EXPECT_EQ(b.volume_mm3, a.volume_mm3);
+    EXPECT_EQ(b.center_of_mass_mm, a.center_of_mass_mm);
+    EXPECT_EQ(b.inertia_mm5, a.inertia_mm5);
+    EXPECT_EQ(b.deflection_mm, 0.05);
+    EXPECT_EQ(b.angle_deg, 10);
+    EXPECT_EQ(b.faces, a.faces);
+    EXPECT_EQ(b.cylindrical_faces, 1);
+    EXPECT_TRUE(b.closed_solid);
+    EXPECT_EQ(isolated->mesh.triangles, direct->mesh.triangles);
+
+    const core::Result<LoadedMesh> refused = LoadMeshIsolated(assembly, {}, Launch(launch));
+    ASSERT_FALSE(refused.ok());
+    EXPECT_EQ(refused.status().reason(), "several_solids") << refused.status();
+    LoadOptions second;
+    second.solid = 2;
+    const core::Result<LoadedMesh> picked = LoadMeshIsolated(assembly, second, Launch(launch));
+    ASSERT_TRUE(picked.ok()) << picked.status();
+    EXPECT_EQ(picked->brep->solid, 2);
+  }
+  EXPECT_TRUE(NoChildrenLeft());
 }
 
 }  // namespace

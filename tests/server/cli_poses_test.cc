@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "tests/support/cad_parts.h"
 #include "tests/support/shapes.h"
 #include "tests/support/stl_writer.h"
 #include "tests/support/subprocess.h"
@@ -146,6 +147,69 @@ TEST(CliPosesTest, ParserCrashIsAnErrorLineNotACrash) {
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_EQ(LineCount(run.err), 1) << run.err;
   EXPECT_NE(run.err.find("crashed"), std::string::npos) << run.err;
+}
+
+// A STEP part (issue 20): exact mass properties from its B-rep, the tessellation's beside them,
+// the B-rep facts, the CAD stages' times, and the CAD options.
+TEST(CliPosesTest, StepPartHasBrepMassAndItsTessellation) {
+  namespace parts = testing::cad_parts;
+  const parts::Exact exact = parts::BracketExact();
+  const auto run = RunCommand({PosedbBinary(), "poses", parts::CadPart(parts::kBracketInStep),
+                               "--json", "--angle-deg", "4"});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const nlohmann::json doc = nlohmann::json::parse(run.out);
+  const nlohmann::json& mass = doc["mass"];
+  EXPECT_EQ(mass["source"], "brep");
+  EXPECT_NEAR(mass["volume_mm3"].get<double>(), exact.volume_mm3, 1e-5 * exact.volume_mm3);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(mass["center_of_mass_mm"][k].get<double>(), exact.center_of_mass_mm[k], 1e-4);
+  }
+  EXPECT_NEAR(mass["mesh"]["volume_mm3"].get<double>(), exact.volume_mm3, 5e-3 * exact.volume_mm3);
+  EXPECT_LT(std::abs(mass["mesh"]["volume_error"].get<double>()), 5e-3);
+  EXPECT_LT(mass["mesh"]["com_error_mm"].get<double>(), 2e-3 * exact.size_mm);
+  const nlohmann::json& brep = doc["mesh"]["brep"];
+  EXPECT_EQ(doc["mesh"]["format"], "step");
+  EXPECT_EQ(brep["file_unit"], "INCH");
+  EXPECT_EQ(brep["solids"], 1);
+  EXPECT_EQ(brep["faces"]["cylinder"], 1);
+  EXPECT_EQ(brep["faces"]["plane"], brep["faces"]["total"].get<int>() - 1);
+  EXPECT_EQ(brep["tessellation"]["angle_deg"], 4.0);
+  for (const char* key : {"cad_read", "brep_mass", "tessellate"}) {
+    EXPECT_GT(doc["timing_ms"][key].get<double>(), 0.0) << key;
+  }
+  EXPECT_EQ(doc["poses"].size(), 5u);
+}
+
+TEST(CliPosesTest, BadCadFilesGiveOneReadableLine) {
+  namespace parts = testing::cad_parts;
+  struct Case {
+    std::vector<std::string> args;
+    int exit_code;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {{parts::CadPart(parts::kAssemblyStep)}, 1, "2 solids"},
+      {{parts::CadPart(parts::kAssemblyStep), "--solid", "3"}, 1, "solid=3"},
+      {{parts::CadPart(parts::kTruncatedStep)}, 1, "not a readable STEP file"},
+      {{parts::CadPart(parts::kCorruptedStep)}, 1, "STEP"},
+      {{parts::CadPart(parts::kBoxMmStep), "--solids", "some"}, 2, "--solids"},
+      {{parts::CadPart(parts::kBoxMmStep), "--angle-deg", "0"}, 2, "--angle-deg"},
+  };
+  for (const Case& c : cases) {
+    std::vector<std::string> argv = {PosedbBinary(), "poses"};
+    argv.insert(argv.end(), c.args.begin(), c.args.end());
+    const auto run = RunCommand(argv);
+    SCOPED_TRACE(c.args.front() + " " + c.args.back());
+    EXPECT_EQ(run.exit_code, c.exit_code);
+    EXPECT_EQ(LineCount(run.err), 1) << run.err;
+    EXPECT_NE(run.err.find(c.message), std::string::npos) << run.err;
+    EXPECT_TRUE(run.out.empty());
+  }
+  const auto both = RunCommand(
+      {PosedbBinary(), "poses", parts::CadPart(parts::kAssemblyStep), "--solids", "all", "--json"});
+  ASSERT_EQ(both.exit_code, 0) << both.err;
+  EXPECT_NEAR(nlohmann::json::parse(both.out)["mass"]["volume_mm3"].get<double>(),
+              2 * parts::BoxExact().volume_mm3, 1e-3);
 }
 
 }  // namespace

@@ -16,6 +16,7 @@
 
 // Eigen (through shapes.h) before httplib: OpenSSL's headers, which httplib pulls in, define
 // macros that break Eigen's templates when they come first.
+#include "tests/support/cad_parts.h"
 #include "tests/support/job_wait.h"
 #include "tests/support/server_process.h"
 #include "tests/support/shapes.h"
@@ -508,6 +509,52 @@ TEST(ServerOverloadTest, ConnectionsBeyondThreadsAndWaitListGet503AndServiceReco
   auto models = client.Get("/v1/models");
   ASSERT_TRUE(models);
   EXPECT_EQ(json::parse(models->body)["models"].size(), 0u);
+}
+
+// STEP uploads (issue 20): a part is computed with its exact B-rep mass and its file unit; an
+// assembly, a truncated and a corrupted file get 422 with the reason and leave nothing behind.
+TEST_F(ServerTest, StepUploadsAreComputedAndBadOnesGet422) {
+  namespace parts = testing::cad_parts;
+  const std::string step = testing::ReadFileBytes(parts::CadPart(parts::kBracketInStep));
+  auto res =
+      client_->Post("/v1/models?name=bracket&deflection_mm=0.02", step, "application/octet-stream");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 202) << res->body;
+  const json created = json::parse(res->body);
+  EXPECT_EQ(created["model"]["format"], "step");
+  EXPECT_EQ(created["model"]["unit"], "in");
+  EXPECT_EQ(created["model"]["options"]["deflection_mm"], 0.02);
+  const json job = WaitForJob(*client_, created["job"]["id"]);
+  ASSERT_EQ(job["state"], "succeeded") << job.dump();
+  const json model = Body(client_->Get("/v1/models/" + created["model"]["id"].get<std::string>()));
+  EXPECT_EQ(model["mass"]["source"], "brep");
+  const double volume = parts::BracketExact().volume_mm3;
+  EXPECT_NEAR(model["mass"]["volume_mm3"].get<double>(), volume, 1e-5 * volume);
+  EXPECT_LT(std::abs(model["mass"]["mesh"]["volume_error"].get<double>()), 5e-3);
+  EXPECT_EQ(model["mesh"]["brep"]["tessellation"]["deflection_mm"], 0.02);
+  EXPECT_EQ(model["pose_count"], 5);
+
+  const std::string assembly = testing::ReadFileBytes(parts::CadPart(parts::kAssemblyStep));
+  ExpectProblem(client_->Post("/v1/models", assembly, "application/octet-stream"), 422, "2 solids");
+  ExpectProblem(client_->Post("/v1/models?solid=5", assembly, "application/octet-stream"), 400,
+                "solid=5");
+  ExpectProblem(client_->Post("/v1/models?solids=most", assembly, "application/octet-stream"), 400,
+                "'solids'");
+  ExpectProblem(
+      client_->Post("/v1/models", testing::ReadFileBytes(parts::CadPart(parts::kTruncatedStep)),
+                    "application/octet-stream"),
+      422, "STEP");
+  ExpectProblem(
+      client_->Post("/v1/models", testing::ReadFileBytes(parts::CadPart(parts::kCorruptedStep)),
+                    "application/octet-stream"),
+      422, "STEP");
+  auto picked = client_->Post("/v1/models?solids=all", assembly, "application/octet-stream");
+  ASSERT_TRUE(picked);
+  EXPECT_EQ(picked->status, 202) << picked->body;
+  auto health = client_->Get("/healthz");
+  ASSERT_TRUE(health);
+  EXPECT_EQ(health->status, 200);
+  EXPECT_EQ(Body(client_->Get("/v1/models"))["total"], 2);
 }
 
 TEST_F(ServerTest, CancelEndsAQueuedJob) {

@@ -1,5 +1,7 @@
 #include "tests/support/test_paths.h"
 
+#include "tests/support/cad_parts.h"
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -101,3 +103,10 @@ std::vector<ManifestRow> ReadManifest() {
 }
 
 }  // namespace posedb::testing
+
+namespace posedb::testing::cad_parts {
+
+std::string CadPartsDir() { return POSEDB_CAD_PARTS_DIR; }
+std::string CadPart(const std::string& name) { return CadPartsDir() + "/" + name; }
+
+}  // namespace posedb::testing::cad_parts
