@@ -57,22 +57,37 @@ paths:
     post:
       tags: [models]
       operationId: uploadModel
-      summary: Upload a mesh and queue its poses job
+      summary: Upload a mesh or a CAD file and queue its poses job
       description: |
-        The body is the mesh file itself, or multipart/form-data with the file in a part named
-        `file`. The file is parsed (in a child process) before anything is stored, so a bad
-        file is answered here. The same bytes with the same options return the model that
-        exists already (200).
+        The body is the file itself, or multipart/form-data with the file in a part named
+        `file`: a mesh (STL, OBJ, PLY, OFF, 3MF, glTF/GLB, ...) or a CAD file with a B-rep
+        (STEP AP203/AP214/AP242 `.step`/`.stp`, IGES `.igs`/`.iges`, OpenCASCADE `.brep`), each
+        recognised by its content. The file is parsed (in a child process) before anything is
+        stored, so a bad file is answered here. The same bytes with the same options return the
+        model that exists already (200).
+
+        A CAD file is read in its own unit (the model's `unit`); `unit` applies only to a file
+        that names none (BREP), and a `unit` that contradicts the file's is a warning. It is
+        healed and sewn into a closed solid; its mass properties come exactly from the B-rep
+        (`mass.source` = `brep`, the tessellation's own in `mass.mesh`), and it is tessellated
+        with a linear deflection of 0.05% of its bounding-box diagonal (0.001 to 0.5 mm) and
+        5 degrees, coarsened to at most 500,000 triangles. A file with several solids is 422
+        `several_solids` unless `solid` or `solids=all` says what to take; a file with no
+        closed solid is treated as an open mesh (hull mass properties, with a warning).
       parameters:
         - {name: name, in: query, schema: {type: string, maxLength: 200}, description: "Default: the multipart file name, or 'part'."}
-        - {name: unit, in: query, schema: {type: string, enum: [mm, cm, m, in], default: mm}}
-        - {name: format, in: query, schema: {type: string, examples: [stl]}, description: File format when the name or content does not tell.}
+        - {name: unit, in: query, schema: {type: string, enum: [mm, cm, m, in], default: mm}, description: "The file's length unit; a CAD file that names its own unit keeps it."}
+        - {name: format, in: query, schema: {type: string, examples: [stl, step]}, description: File format when the name or content does not tell.}
         - {name: density, in: query, schema: {type: number, exclusiveMinimum: 0, default: 7850}, description: 'kg/m^3: it changes mass and energies, never the poses.'}
         - {name: normal_tol_deg, in: query, schema: {type: number, minimum: 0, maximum: 45, default: 2}}
         - {name: min_tilt_deg, in: query, schema: {type: number, minimum: 0, exclusiveMaximum: 90, default: 1}}
         - {name: min_probability, in: query, schema: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0}}
         - {name: max_poses, in: query, schema: {type: integer, minimum: 0, default: 0}, description: Keep the N most probable poses; 0 keeps all.}
         - {name: family_tilt_deg, in: query, schema: {type: number, minimum: 0, exclusiveMaximum: 90, default: 10}}
+        - {name: deflection_mm, in: query, schema: {type: number, exclusiveMinimum: 0, maximum: 100}, description: "CAD files: the tessellation's linear deflection (default 0.05% of the bounding-box diagonal, within 0.001 to 0.5 mm)."}
+        - {name: angle_deg, in: query, schema: {type: number, exclusiveMinimum: 0, maximum: 90, default: 5}, description: "CAD files: the tessellation's angular deflection."}
+        - {name: solid, in: query, schema: {type: integer, minimum: 1}, description: "CAD files with several solids: analyse the K-th (1-based)."}
+        - {name: solids, in: query, schema: {type: string, enum: [all]}, description: "CAD files with several solids: take them all as one rigid part."}
       requestBody:
         required: true
         content:
@@ -891,15 +906,53 @@ components:
         oriented: {type: boolean}
         watertight: {type: boolean}
         warnings: {type: array, items: {type: string}}
+        brep: {$ref: '#/components/schemas/BrepReport'}
+    BrepReport:
+      type: object
+      description: What a CAD file's B-rep tells beyond its tessellation (only for CAD files).
+      required: [file_unit, solids, solid, closed_solid, faces, tessellation]
+      properties:
+        file_unit: {type: [string, 'null'], description: "The file's unit as it names it (millimetre, INCH, MM); null when it names none."}
+        mm_per_file_unit: {type: [number, 'null']}
+        solids: {type: integer, description: Closed solids in the file after healing and sewing.}
+        solid: {type: integer, description: The solid analysed (1-based); 0 for all of them or none.}
+        sewn_solids: {type: integer}
+        open_shells: {type: integer}
+        closed_solid: {type: boolean}
+        faces:
+          type: object
+          properties:
+            total: {type: integer}
+            plane: {type: integer}
+            cylinder: {type: integer}
+            cone: {type: integer}
+            sphere: {type: integer}
+            torus: {type: integer}
+            other: {type: integer}
+        tessellation:
+          type: object
+          properties:
+            deflection_mm: {type: number}
+            angle_deg: {type: number}
+            max_triangles: {type: integer}
+            passes: {type: integer, description: More than 1 when a finer tessellation was over the budget and was coarsened.}
     Mass:
       type: object
       required: [source, volume_mm3, mass_kg, center_of_mass_mm, inertia_kg_mm2]
       properties:
-        source: {type: string, enum: [mesh, hull]}
+        source: {type: string, enum: [mesh, hull, brep]}
         volume_mm3: {type: number}
         mass_kg: {type: number}
         center_of_mass_mm: {$ref: '#/components/schemas/Vector3'}
         inertia_kg_mm2: {$ref: '#/components/schemas/Matrix3'}
+        mesh:
+          type: object
+          description: With source brep, the tessellation's own figures and their errors against the exact ones.
+          properties:
+            volume_mm3: {type: number}
+            center_of_mass_mm: {$ref: '#/components/schemas/Vector3'}
+            volume_error: {type: number, description: Relative (mesh / brep - 1).}
+            com_error_mm: {type: number}
     Model:
       type: object
       required: [id, name, status, format, unit, sha256, size_bytes, pose_count, created_at, updated_at, options, error, mesh, hull, mass, equilibria, warnings, links]
