@@ -7,6 +7,8 @@ add_executable(fuzz_mesh_parse fuzz_mesh_parse.cc)
 target_link_libraries(fuzz_mesh_parse PRIVATE posedb::geometry)
 target_compile_options(fuzz_mesh_parse PRIVATE -fsanitize=fuzzer,address)
 target_link_options(fuzz_mesh_parse PRIVATE -fsanitize=fuzzer,address)
+# The CAD reader is a module that geometry opens on the first STEP, IGES or BREP input.
+add_dependencies(fuzz_mesh_parse posedb_step)
 
 add_executable(fuzz_http_request fuzz_http_request.cc)
 target_link_libraries(fuzz_http_request PRIVATE posedb::api posedb::storage)

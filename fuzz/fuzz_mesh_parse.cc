@@ -1,5 +1,6 @@
 // libFuzzer target: the mesh-parse path as the sandbox's child runs it (ReadMeshFromMemory:
-// posedb's own STL, OBJ and PLY readers, posedb's pre-checks, assimp, welding, topology), one
+// posedb's own STL, OBJ and PLY readers, posedb's pre-checks, assimp, the CAD reader of
+// geometry/step_io.cc for content that looks like STEP, IGES or BREP, welding, topology), one
 // format hint per input, and each of posedb's readers on the bytes directly.
 // The first byte picks the hint (its value mod 8) and the readers (bit 3 set: assimp only);
 // the rest is the file.
@@ -28,6 +29,16 @@ void CheckSoup(const std::optional<posedb::geometry::MeshSoup>& soup) {
 }
 
 }  // namespace
+
+// The CAD module (OpenCASCADE) is loaded and its readers' one-time state built before the first
+// input, so that neither counts as a leak of an input.
+extern "C" int LLVMFuzzerInitialize(int* /*argc*/, char*** /*argv*/) {
+  static const char kStep[] =
+      "ISO-10303-21;\nHEADER;\nFILE_DESCRIPTION((''),'2;1');\nFILE_NAME('','',(''),(''),'','','');"
+      "\nFILE_SCHEMA(('AUTOMOTIVE_DESIGN'));\nENDSEC;\nDATA;\nENDSEC;\nEND-ISO-10303-21;\n";
+  (void)posedb::geometry::ReadMeshFromMemory(kStep, {});
+  return 0;
+}
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const char* const kHints[] = {"stl", "obj", "ply", "off", "gltf", "glb", "3mf", ""};

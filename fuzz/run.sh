@@ -33,7 +33,8 @@ for pair in "0:debian-cgal-data/sphere.stl" "0:debian-openscad-testdata/stl/toom
             "6:3mf-consortium-samples/core_box.3mf" "6:3mf-consortium-samples/MUSTPASS_Components.3mf" \
             "0:converted-formats/lbracket.ascii.stl" "1:converted-formats/lbracket.obj" \
             "2:debian-cgal-data/sphere.ply" \
-            "9:converted-formats/lbracket.obj" "10:debian-assimp-testmodels/PLY/cube_binary.ply"; do
+            "9:converted-formats/lbracket.obj" "10:debian-assimp-testmodels/PLY/cube_binary.ply" \
+            "7:../cad/xr2-ct-214_nut.stp" "7:../cad/OCC8842_cylinder_CATIA.igs"; do
   hint="${pair%%:*}" file="$meshes/${pair#*:}"
   [[ -f "$file" ]] || { echo "missing fuzz seed $file" >&2; exit 1; }
   { printf "\\x$(printf %02x "$hint")"; head -c 20000 "$file"; } > "$work/mesh/seed$((i++))"

@@ -31,6 +31,11 @@ target_link_libraries(posedb_step PRIVATE Eigen3::Eigen Threads::Threads
   TKSTEP TKIGES TKXSBase TKMesh TKShHealing TKTopAlgo TKGeomAlgo TKBRep TKGeomBase TKG3d TKG2d
   TKMath TKernel)
 target_compile_features(posedb_step PRIVATE cxx_std_20)
+if(POSEDB_FUZZ)
+  # No coverage counters in the module: their symbols live in the fuzzer executable, which does
+  # not export them to what it opens with dlopen.
+  target_compile_options(posedb_step PRIVATE -fno-sanitize=fuzzer-no-link)
+endif()
 set_target_properties(posedb_step PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/server
   CXX_VISIBILITY_PRESET hidden
