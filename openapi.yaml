@@ -919,6 +919,7 @@ components:
         sewn_solids: {type: integer}
         open_shells: {type: integer}
         closed_solid: {type: boolean}
+        diagonal_mm: {type: number, description: "The part's bounding-box diagonal."}
         faces:
           type: object
           properties:

@@ -66,6 +66,7 @@ nlohmann::ordered_json BrepJson(const geometry::BrepReport& b) {
       {"sewn_solids", b.sewn_solids},
       {"open_shells", b.open_shells},
       {"closed_solid", b.closed_solid},
+      {"diagonal_mm", b.diagonal_mm},
       {"faces",
        {{"total", b.faces},
         {"plane", b.planar_faces},

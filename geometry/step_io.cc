@@ -551,6 +551,7 @@ std::optional<Failure> ReadAndMesh(std::string_view bytes, const CadReadRequest&
 
   start = Clock::now();
   const double part_diagonal = DiagonalOf(part);
+  report.diagonal_mm = part_diagonal;
   report.deflection_mm = request.deflection_mm > 0
                              ? request.deflection_mm
                              : std::clamp(kCadRelativeDeflection * part_diagonal,

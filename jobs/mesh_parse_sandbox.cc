@@ -150,8 +150,8 @@ void PutBrep(ByteWriter& out, const std::optional<geometry::BrepReport>& brep) {
   if (!brep) return;
   const geometry::BrepReport& b = *brep;
   out.PutString(b.file_unit);
-  for (double value : {b.mm_per_file_unit, b.volume_mm3, b.deflection_mm, b.angle_deg, b.read_ms,
-                       b.heal_ms, b.mass_ms, b.mesh_ms}) {
+  for (double value : {b.mm_per_file_unit, b.volume_mm3, b.diagonal_mm, b.deflection_mm,
+                       b.angle_deg, b.read_ms, b.heal_ms, b.mass_ms, b.mesh_ms}) {
     out.Put<double>(value);
   }
   out.PutArray(b.center_of_mass_mm.data(), 3);
@@ -170,8 +170,8 @@ bool GetBrep(ByteReader& in, std::optional<geometry::BrepReport>& brep) {
   if (present != 1) return false;
   geometry::BrepReport& b = brep.emplace();
   b.file_unit = in.GetString();
-  for (double* value : {&b.mm_per_file_unit, &b.volume_mm3, &b.deflection_mm, &b.angle_deg,
-                        &b.read_ms, &b.heal_ms, &b.mass_ms, &b.mesh_ms}) {
+  for (double* value : {&b.mm_per_file_unit, &b.volume_mm3, &b.diagonal_mm, &b.deflection_mm,
+                        &b.angle_deg, &b.read_ms, &b.heal_ms, &b.mass_ms, &b.mesh_ms}) {
     *value = in.Get<double>();
   }
   in.GetArray(b.center_of_mass_mm.data(), 3);

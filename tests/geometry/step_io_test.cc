@@ -77,6 +77,7 @@ TEST_P(CadPartTest, ExactMassPropertiesAndPoses) {
   const BrepReport& brep = *loaded.brep;
   EXPECT_EQ(brep.solids, 1);
   EXPECT_TRUE(brep.closed_solid);
+  EXPECT_NEAR(brep.diagonal_mm, c.exact.size_mm, 1e-6 * c.exact.size_mm);
   EXPECT_EQ(brep.file_unit, c.file_unit);
   EXPECT_EQ(brep.mm_per_file_unit, c.file_unit[0] == '\0'  ? 0.0
                                    : c.file_unit[0] == 'I' ? 25.4

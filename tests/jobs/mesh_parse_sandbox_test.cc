@@ -493,6 +493,7 @@ TEST(MeshParseSandboxTest, CadFilesKeepTheirBrepReportAndErrors) {
     EXPECT_EQ(b.deflection_mm, 0.05);
     EXPECT_EQ(b.angle_deg, 10);
     EXPECT_EQ(b.faces, a.faces);
+    EXPECT_EQ(b.diagonal_mm, a.diagonal_mm);
     EXPECT_EQ(b.cylindrical_faces, 1);
     EXPECT_TRUE(b.closed_solid);
     EXPECT_EQ(isolated->mesh.triangles, direct->mesh.triangles);
