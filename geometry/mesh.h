@@ -54,6 +54,7 @@ struct BrepReport {
   int toroidal_faces = 0;
   int other_faces = 0;        // B-spline, Bezier, revolved, extruded, offset
   bool closed_solid = false;  // the part is one closed solid (or, with solids=all, several)
+  double diagonal_mm = 0;     // the part's bounding-box diagonal
   // Exact properties of the solid at unit density (BRepGProp::VolumeProperties): volume,
   // centre of mass p_M, and the inertia tensor about it on model-frame axes in mm^5.
   double volume_mm3 = 0;

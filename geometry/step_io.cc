@@ -3,6 +3,8 @@
 // why); it links OCCT and nothing of posedb's. Exceptions stop here (rule 14).
 #include "geometry/step_io.h"
 
+#include <pthread.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -159,6 +161,13 @@ std::variant<Read, Failure> ReadIges(std::string_view bytes) {
   int fds[2];
   if (::pipe(fds) != 0) return Failure{StatusCode::kInternal, "pipe", "cannot make a pipe"};
   std::thread writer([fd = fds[1], bytes] {
+    // A reader that stops early makes the next write fail: EPIPE here, never a SIGPIPE that
+    // would end the process (the signal is directed at this thread, which blocks it, and
+    // taken back before the thread ends).
+    sigset_t pipe_signal;
+    ::sigemptyset(&pipe_signal);
+    ::sigaddset(&pipe_signal, SIGPIPE);
+    ::pthread_sigmask(SIG_BLOCK, &pipe_signal, nullptr);
     std::string_view left = bytes;
     while (!left.empty()) {
       const ssize_t n = ::write(fd, left.data(), left.size());
@@ -167,6 +176,9 @@ std::variant<Read, Failure> ReadIges(std::string_view bytes) {
       left.remove_prefix(static_cast<std::size_t>(n));
     }
     ::close(fd);
+    const timespec now = {0, 0};
+    while (::sigtimedwait(&pipe_signal, nullptr, &now) == SIGPIPE) {
+    }
   });
   const std::string path = "/proc/self/fd/" + std::to_string(fds[0]);
   IGESControl_Reader reader;
