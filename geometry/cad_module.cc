@@ -2,6 +2,7 @@
 
 #include <dlfcn.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <mutex>
@@ -77,18 +78,35 @@ const Module& LoadedModule() {
   return module;
 }
 
-}  // namespace
-
-std::optional<CadFormat> CadFormatOf(std::string_view bytes) {
+// The text after leading whitespace and a UTF-8 byte-order mark.
+std::string_view Trimmed(std::string_view bytes) {
   std::size_t start = 0;
-  if (StartsWith(bytes, "\xEF\xBB\xBF")) start = 3;  // a UTF-8 byte-order mark
+  if (StartsWith(bytes, "\xEF\xBB\xBF")) start = 3;
   while (start < bytes.size() && start < 4096 &&
          (bytes[start] == ' ' || bytes[start] == '\t' || bytes[start] == '\r' ||
           bytes[start] == '\n')) {
     ++start;
   }
-  const std::string_view text = bytes.substr(start);
-  if (StartsWith(text, "ISO-10303-21;")) return CadFormat::kStep;
+  return bytes.substr(start);
+}
+
+}  // namespace
+
+bool IsIfcStep(std::string_view bytes) {
+  const std::string_view text = Trimmed(bytes);
+  if (!StartsWith(text, "ISO-10303-21;")) return false;
+  const std::string_view header = text.substr(0, std::min<std::size_t>(text.size(), 1 << 16));
+  const std::size_t schema = header.find("FILE_SCHEMA");
+  if (schema == std::string_view::npos) return false;
+  const std::size_t name = header.find_first_not_of(" \t\r\n(\'", schema + 11);
+  return name != std::string_view::npos && header.substr(name, 3) == "IFC";
+}
+
+std::optional<CadFormat> CadFormatOf(std::string_view bytes) {
+  const std::string_view text = Trimmed(bytes);
+  if (StartsWith(text, "ISO-10303-21;")) {
+    return IsIfcStep(bytes) ? std::nullopt : std::optional(CadFormat::kStep);
+  }
   if (StartsWith(text, "DBRep_DrawableShape") || StartsWith(text, "CASCADE Topology")) {
     return CadFormat::kBrep;
   }

@@ -14,8 +14,13 @@ inline constexpr char kReasonCadModule[] = "cad_module";
 
 // The CAD format of `bytes` by their content: STEP by its `ISO-10303-21;` header, IGES by its
 // fixed 80-column records with the section letter S or G in column 73, OCCT's BREP text by its
-// `DBRep_DrawableShape` or `CASCADE Topology` header. nullopt for anything else. Thread-safe.
+// `DBRep_DrawableShape` or `CASCADE Topology` header. nullopt for anything else (IFC STEP
+// among it, see IsIfcStep). Thread-safe.
 std::optional<CadFormat> CadFormatOf(std::string_view bytes);
+
+// Whether `bytes` are STEP of the IFC schemas (buildings, not parts): left to assimp's IFC
+// reader, which reads them, and never taken by CadFormatOf.
+bool IsIfcStep(std::string_view bytes);
 
 // "step", "iges", "brep".
 std::string_view CadFormatName(CadFormat format);

@@ -947,7 +947,9 @@ core::Result<LoadedMesh> ReadMesh(std::string_view bytes, const LoadOptions& opt
   if (const std::optional<CadFormat> cad = CadFormatOf(bytes)) {
     return ReadCad(bytes, *cad, hint, options);
   }
-  if (CadFormatOfExtension(hint)) return ReadMisnamedCad(bytes, hint, options);
+  if (CadFormatOfExtension(hint) && !IsIfcStep(bytes)) {
+    return ReadMisnamedCad(bytes, hint, options);
+  }
   if (options.readers == MeshReaders::kBuiltInFirst) {
     std::optional<core::Result<LoadedMesh>> built_in = ReadWithBuiltInReaders(bytes, hint, options);
     if (built_in) return std::move(*built_in);

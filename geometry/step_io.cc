@@ -253,7 +253,8 @@ struct Solids {
   int sewn = 0;
   int open_shells = 0;
   int reversed = 0;
-  TopoDS_Shape loose;  // what is not a closed solid, sewn: the part when no solid closes
+  int ignored_faces = 0;  // faces outside the closed solids, when there are closed solids
+  TopoDS_Shape loose;     // what is not a closed solid, sewn: the part when no solid closes
 };
 
 // A closed solid of positive volume from `solid`, or null.
@@ -293,6 +294,7 @@ Solids SolidsOf(const TopoDS_Shape& shape, double diagonal) {
     any_loose = true;
   }
   if (!out.closed.empty() || !any_loose) {
+    for (TopExp_Explorer it(loose, TopAbs_FACE); it.More(); it.Next()) ++out.ignored_faces;
     out.loose = loose;
     return out;
   }
@@ -513,6 +515,10 @@ std::optional<Failure> ReadAndMesh(std::string_view bytes, const CadReadRequest&
   if (solids.reversed > 0) {
     out.warnings.push_back(std::to_string(solids.reversed) +
                            " solid(s) were inside out (negative volume) and were reversed");
+  }
+  if (solids.ignored_faces > 0) {
+    out.warnings.push_back(std::to_string(solids.ignored_faces) +
+                           " face(s) outside the file's closed solids were ignored");
   }
   if (solids.sewn > 0) {
     out.warnings.push_back("the file has no closed solid; sewing its faces made " +

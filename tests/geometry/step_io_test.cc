@@ -52,6 +52,11 @@ TEST(CadFormatTest, DetectsStepIgesAndBrepByContent) {
   EXPECT_EQ(CadFormatOf("\xEF\xBB\xBF\r\nISO-10303-21;\nHEADER;"), CadFormat::kStep);
   EXPECT_EQ(CadFormatOf(std::string(72, ' ') + "S      1\n"), CadFormat::kIges);
   EXPECT_EQ(CadFormatOf(std::string(72, ' ') + "X      1\n"), std::nullopt);
+  // IFC is STEP too, but of buildings: assimp's IFC reader keeps it.
+  const std::string ifc = "ISO-10303-21;\nHEADER;\nFILE_SCHEMA(('IFC2X3'));\nENDSEC;\n";
+  EXPECT_TRUE(IsIfcStep(ifc));
+  EXPECT_EQ(CadFormatOf(ifc), std::nullopt);
+  EXPECT_FALSE(IsIfcStep(ReadFileBytes(parts::CadPart(parts::kBoxMmStep))));
 }
 
 // Every single-solid part: exact mass properties from the B-rep (volume within 0.5% and COM
