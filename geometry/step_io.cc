@@ -480,7 +480,9 @@ std::optional<Failure> ReadAndMesh(std::string_view bytes, const CadReadRequest&
   if (file.shape.IsNull()) {
     return Failure{StatusCode::kInvalidContent, "no_geometry",
                    std::string("the ") + format + " file has no shape that OCCT 7.6 can read " +
-                       "(no B-rep solids or surfaces; a tessellated-only STEP is not read)"};
+                       (request.format == CadFormat::kStep
+                            ? "(no B-rep solids or surfaces; a tessellated-only STEP is not read)"
+                            : "(no solids or surfaces)")};
   }
 
   // Units: the file's, else the user's; a user's unit that disagrees with the file's is noted.

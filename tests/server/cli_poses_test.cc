@@ -192,6 +192,9 @@ TEST(CliPosesTest, BadCadFilesGiveOneReadableLine) {
       {{parts::CadPart(parts::kAssemblyStep), "--solid", "3"}, 1, "solid=3"},
       {{parts::CadPart(parts::kTruncatedStep)}, 1, "not a readable STEP file"},
       {{parts::CadPart(parts::kCorruptedStep)}, 1, "STEP"},
+      {{parts::CadPart(parts::kTruncatedIges)}, 1, "IGES"},
+      // OCCT 7.6 crashes on it (contained: one line, exit 1); any clean error would do too.
+      {{parts::CadPart(parts::kCorruptedIges)}, 1, parts::kCorruptedIges},
       {{parts::CadPart(parts::kBoxMmStep), "--solids", "some"}, 2, "--solids"},
       {{parts::CadPart(parts::kBoxMmStep), "--angle-deg", "0"}, 2, "--angle-deg"},
   };

@@ -548,6 +548,11 @@ TEST_F(ServerTest, StepUploadsAreComputedAndBadOnesGet422) {
       client_->Post("/v1/models", testing::ReadFileBytes(parts::CadPart(parts::kCorruptedStep)),
                     "application/octet-stream"),
       422, "STEP");
+  // OCCT 7.6's IGES reader crashes on this one: contained in the parser's child process.
+  ExpectProblem(
+      client_->Post("/v1/models", testing::ReadFileBytes(parts::CadPart(parts::kCorruptedIges)),
+                    "application/octet-stream"),
+      422, "");
   auto picked = client_->Post("/v1/models?solids=all", assembly, "application/octet-stream");
   ASSERT_TRUE(picked);
   EXPECT_EQ(picked->status, 202) << picked->body;

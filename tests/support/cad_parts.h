@@ -34,6 +34,8 @@ inline constexpr char kAssemblyStep[] = "assembly_two_boxes.step";
 inline constexpr char kOpenShellStep[] = "open_shell.step";
 inline constexpr char kTruncatedStep[] = "lbracket_truncated.step";
 inline constexpr char kCorruptedStep[] = "lbracket_corrupted.step";
+inline constexpr char kTruncatedIges[] = "lbracket_truncated.igs";
+inline constexpr char kCorruptedIges[] = "lbracket_corrupted.igs";
 inline constexpr char kBracketFineStl[] = "lbracket_fine.stl";
 inline constexpr char kCylinderFineStl[] = "cylinder_fine.stl";
 

@@ -159,6 +159,13 @@ int main(int argc, char** argv) {
     corrupted[i] = static_cast<char>("#(=)';,\x01\xff"[i % 9]);
   }
   ok = ok && data != std::string::npos && Spit(at(kCorruptedStep), corrupted);
+  // The same for IGES: OCCT 7.6's IGES reader crashes (SIGSEGV) on this corrupted one, which
+  // the parse sandbox must contain.
+  const std::string iges = Slurp(at(kBracketMmIges));
+  ok = ok && iges.size() > 10000 && Spit(at(kTruncatedIges), iges.substr(0, 5000));
+  std::string broken = iges;
+  for (std::size_t i = 8000; i < 9000; ++i) broken[i] = i % 2 == 0 ? '\0' : '\xff';
+  ok = ok && Spit(at(kCorruptedIges), broken);
   if (!ok) {
     std::fprintf(stderr, "make_cad_parts: could not write the parts into %s\n", dir.c_str());
     return 1;
