@@ -57,3 +57,11 @@ if(TARGET posedb_vision_cell_scenes)
   target_link_libraries(match_scene_benchmark PRIVATE posedb_vision_cell_scenes posedb::vision
                         posedb::test_support)
 endif()
+
+# The measured cuboid series against the quasi-static probabilities and the landing estimate
+# under a drop protocol (bench/RESULTS.md, "Landing frequencies").
+if(TARGET posedb_physics)
+  add_executable(landing_cuboids landing_cuboids.cc)
+  target_link_libraries(landing_cuboids PRIVATE posedb::physics posedb::geometry
+                        posedb::test_support)
+endif()

@@ -396,6 +396,8 @@ core::Result<PoseAnalysis> StablePoses(const ConvexHull& hull, const MassPropert
     if (class_remap[classes[i]] < 0) class_remap[classes[i]] = next_class++;
     pose.symmetry_class = class_remap[classes[i]];
     pose.index = static_cast<int>(sorted.size());
+    pose.probability_quasi_static = pose.probability;
+    pose.probability_ci95_lo = pose.probability_ci95_hi = pose.probability;
     sorted.push_back(std::move(pose));
   }
   analysis.poses = std::move(sorted);

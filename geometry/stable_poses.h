@@ -43,7 +43,14 @@ struct Pose {
   // T_pose: model frame M to rest frame R (z up, table at z = 0, COM at x = y = 0, principal
   // axis of the projected hull along +x; docs/DESIGN.md section 3, docs/ALGORITHMS.md section 5).
   Eigen::Isometry3d X_RM = Eigen::Isometry3d::Identity();
-  double probability = 0;        // quasi-static capture-region fraction; sums to 1 over poses
+  // How often the part lands in this pose; sums to 1 over poses. The geometry sets the
+  // quasi-static capture-region fraction; physics/landing_estimate.h replaces it with the
+  // landing frequency under a protocol (and re-sorts the list).
+  double probability = 0;
+  double probability_quasi_static = 0;  // the capture-region fraction, always
+  // 95% interval of `probability`: [p, p] where it is exact (quasi-static).
+  double probability_ci95_lo = 0;
+  double probability_ci95_hi = 0;
   double com_height_mm = 0;      // height of the COM above the table
   double tilt_deg = 0;           // smallest tilt that topples the part out of this pose
   double energy_barrier_mm = 0;  // rise of the COM needed to tip over the easiest edge

@@ -5,5 +5,6 @@ posedb_library(NAME physics
     rigid_body.cc
     drop_simulation.cc
     drop_statistics.cc
+    landing_estimate.cc
   DEPS posedb::geometry posedb::core Eigen3::Eigen
   PRIVATE_DEPS PkgConfig::BULLET Threads::Threads)

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <exception>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <numbers>
@@ -113,6 +114,7 @@ class DropWorld {
     btRigidBody rigid(info);
     rigid.setActivationState(DISABLE_DEACTIVATION);
     rigid.setAngularVelocity(Bt(start.omega_W_rad_s));
+    rigid.setLinearVelocity(btVector3(params_.horizontal_speed_mm_s * kMetresPerMillimetre, 0, 0));
     // CCD as a safety net against tunnelling: near the plane the step size keeps the motion
     // per step at step_motion_fraction (a tenth) of the smallest width, so the sweep only
     // runs on the long free-flight steps, which by construction end above the plane.
@@ -357,6 +359,9 @@ core::Status ValidateDropParams(const DropParams& params) {
   if (!InRange(params.max_spin_rad_s, 0, 1000)) {
     return RangeError("max_spin_rad_s", "in [0, 1000]");
   }
+  if (!InRange(params.horizontal_speed_mm_s, 0, 1e5)) {
+    return RangeError("horizontal_speed_mm_s", "in [0, 100000]");
+  }
   if (!InRange(params.match_tol_deg, 0, 45) || params.match_tol_deg == 0) {
     return RangeError("match_tol_deg", "in (0, 45]");
   }
@@ -422,7 +427,12 @@ core::Result<std::vector<DropOutcome>> SimulateDrops(const RigidBodyModel& body,
   if (control.threads < 1 || control.threads > 1024) {
     return core::InvalidArgumentError("threads", "threads must be between 1 and 1024");
   }
+  if (control.first_drop < 0 ||
+      control.first_drop > std::numeric_limits<int>::max() - params.drops) {
+    return core::InvalidArgumentError("first_drop", "first_drop must be >= 0 and leave room");
+  }
   const int n = params.drops;
+  const int first = control.first_drop;
   std::vector<DropOutcome> outcomes(n);
   std::atomic<int> next{0};
   std::atomic<bool> stop{false};
@@ -434,11 +444,11 @@ core::Result<std::vector<DropOutcome>> SimulateDrops(const RigidBodyModel& body,
 
   // Workers take the next drop index until none is left; each owns its Bullet world.
   auto work = [&body, &params, &settings, &outcomes, &next, &stop, &mu, &cv, &done,
-               &workers_running, &failure, n] {
+               &workers_running, &failure, n, first] {
     try {
       DropWorld world(body, params, settings);
       for (int i = next++; i < n && !stop.load(); i = next++) {
-        outcomes[i] = world.Drop(i);
+        outcomes[i] = world.Drop(first + i);
         std::lock_guard<std::mutex> lock(mu);
         ++done;
       }

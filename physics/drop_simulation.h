@@ -35,6 +35,9 @@ struct DropParams {
   std::uint64_t seed = 1;
   // Spin at release: a uniformly random axis, magnitude uniform in [0, max_spin_rad_s].
   double max_spin_rad_s = 1.0;
+  // Horizontal speed at release (a toss or a roll across the table rather than a drop); the
+  // direction is the world's +x, which with a uniformly random orientation is no restriction.
+  double horizontal_speed_mm_s = 0;
   // Classification (drop_statistics.h): a rest direction belongs to a pose when it lies within
   // match_tol_deg of the pose's normal or of one of its family normals. A drop ends on one hull
   // triangle (DropOutcome::down_M), and the geometry merges triangles within normal_tol_deg
@@ -49,7 +52,8 @@ inline constexpr int kMaxDrops = 1'000'000;
 
 // kInvalidArgument with the parameter's name as reason ("drops", "height_mm", ...) when a value
 // is out of range: drops in [1, kMaxDrops], height_mm in [0, 10^5], restitution in [0, 1], friction
-// in [0, 10], max_spin_rad_s in [0, 1000], match_tol_deg in (0, 45], cluster_deg in (0, 90].
+// in [0, 10], max_spin_rad_s in [0, 1000], horizontal_speed_mm_s in [0, 10^5], match_tol_deg in
+// (0, 45], cluster_deg in (0, 90].
 core::Status ValidateDropParams(const DropParams& params);
 
 // Numerical settings. Lengths and times scale with the body (RigidBodyModel::min_width_m,
@@ -140,6 +144,9 @@ DropOutcome SimulateDrop(const RigidBodyModel& body, const DropParams& params, i
 
 struct RunControl {
   int threads = 1;  // worker threads (>= 1); the result does not depend on it
+  // outcome[i] is drop first_drop + i: a run can go on where an earlier one stopped
+  // (landing_estimate.h draws its drops in batches), with the same starts as one long run.
+  int first_drop = 0;
   // Called on the calling thread with the fraction of drops done (0..1), about every 20 ms
   // and with 1.0 at the end of a successful run.
   std::function<void(double fraction)> progress;
@@ -148,10 +155,11 @@ struct RunControl {
 };
 
 // Runs params.drops drops on control.threads threads, each owning its Bullet world.
-// outcome[i] is drop i's. Errors: kInvalidArgument from ValidateDropParams or threads < 1;
-// kCancelled "cancelled" when control.cancelled() said so; kResourceExhausted "threads" when no
-// thread could be started. The callbacks are only called from the calling thread.
-// Thread-safe: the body is only read (one immutable model, one Bullet world per thread).
+// outcome[i] is drop control.first_drop + i's (first_drop >= 0, first_drop + drops <= 2^31 - 1).
+// Errors: kInvalidArgument from ValidateDropParams or threads < 1; kCancelled "cancelled" when
+// control.cancelled() said so; kResourceExhausted "threads" when no thread could be started. The
+// callbacks are only called from the calling thread. Thread-safe: the body is only read (one
+// immutable model, one Bullet world per thread).
 core::Result<std::vector<DropOutcome>> SimulateDrops(const RigidBodyModel& body,
                                                      const DropParams& params,
                                                      const RunControl& control,

@@ -105,6 +105,7 @@ DropResult DropStatistics(const std::vector<DropOutcome>& outcomes,
   const int n = result.at_rest;
   const double z95 = 1.959963984540054;
   double tv = 0;
+  double tv_quasi_static = 0;
   for (std::size_t i = 0; i < poses.size(); ++i) {
     PoseCount count;
     count.pose_index = poses[i].index;
@@ -113,7 +114,9 @@ DropResult DropStatistics(const std::vector<DropOutcome>& outcomes,
     count.frequency = n > 0 ? static_cast<double>(counts[i]) / n : 0.0;
     std::tie(count.ci95_lo, count.ci95_hi) = WilsonInterval(counts[i], n, z95);
     count.probability = poses[i].probability;
+    count.probability_quasi_static = poses[i].probability_quasi_static;
     tv += std::abs(count.frequency - count.probability);
+    tv_quasi_static += std::abs(count.frequency - count.probability_quasi_static);
     if (count.count == 0) {
       ++result.type_i;
     } else {
@@ -154,6 +157,7 @@ DropResult DropStatistics(const std::vector<DropOutcome>& outcomes,
     out.frequency = n > 0 ? static_cast<double>(out.count) / n : 0.0;
     std::tie(out.ci95_lo, out.ci95_hi) = WilsonInterval(out.count, n, z95);
     tv += out.frequency;
+    tv_quasi_static += out.frequency;
     result.unmatched.push_back(out);
     first_of.push_back(unmatched[group[0]].first);
   }
@@ -173,6 +177,7 @@ DropResult DropStatistics(const std::vector<DropOutcome>& outcomes,
   result.type_ii = static_cast<int>(result.unmatched.size());
   result.poses_seen += result.type_ii;
   result.tv_distance = n > 0 ? 0.5 * tv : 0.0;
+  result.tv_distance_quasi_static = n > 0 ? 0.5 * tv_quasi_static : 0.0;
   return result;
 }
 

@@ -21,7 +21,8 @@ struct PoseCount {
   double frequency = 0;                                // count / drops at rest
   double ci95_lo = 0;                                  // Wilson 95% interval of frequency
   double ci95_hi = 0;
-  double probability = 0;  // quasi-static, from the geometry
+  double probability = 0;  // the pose's probability (the landing estimate, or quasi-static)
+  double probability_quasi_static = 0;  // the capture region, from the geometry
 };
 
 // Rest directions that matched no computed pose and lie close together: one missed pose.
@@ -53,8 +54,11 @@ struct DropResult {
   int type_i = 0;      // computed poses that never landed (false positives)
   int type_ii = 0;     // unmatched clusters: landed poses the computation missed
   // Total variation distance, 1/2 sum |frequency - probability| over computed poses and
-  // unmatched clusters (probability 0); 0 when nothing came to rest.
+  // unmatched clusters (probability 0), against Pose::probability (the landing estimate where
+  // the poses carry one); 0 when nothing came to rest.
   double tv_distance = 0;
+  // The same against the quasi-static probabilities (Pose::probability_quasi_static).
+  double tv_distance_quasi_static = 0;
   double mean_simulated_s = 0;  // mean simulated time per drop
   double mean_steps = 0;        // mean solver steps per drop
   double seconds = 0;           // wall-clock time of the run (set by RunDropTest)

@@ -5,6 +5,7 @@ posedb_test(NAME physics_tests
     drop_simulation_test.cc
     drop_statistics_test.cc
     drop_json_test.cc
+    landing_estimate_test.cc
   DEPS posedb::physics posedb::api posedb::test_support)
 
 # Drop tests of real size (thousands of drops per part) and the CLI: seconds, not minutes.

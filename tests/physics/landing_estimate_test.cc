@@ -1,0 +1,186 @@
+// The landing estimate (physics/landing_estimate.h): batches that continue one drop sequence,
+// determinism, symmetric classes, the stops, and the measured cuboid series of The
+// Mathematical Gazette note 97.16 (tests/data/landing/cuboid_rolls.csv) at the default
+// protocol.
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "physics/landing_estimate.h"
+#include "tests/physics/drop_fixtures.h"
+#include "tests/support/shapes.h"
+#include "tests/support/test_paths.h"
+
+namespace posedb::physics {
+namespace {
+
+using testing::Analyzed;
+
+EstimateOptions Fixed(int drops, int batch) {
+  EstimateOptions options;
+  options.max_drops = drops;
+  options.batch_drops = batch;
+  options.target_half_width = 1e-6;  // never: the drop count decides
+  options.budget_s = 0;
+  options.threads = 2;
+  return options;
+}
+
+TEST(LandingEstimate, BatchesContinueOneDropSequence) {
+  // Drops 0..599 in one batch or in batches of 100 are the same drops.
+  const geometry::PartAnalysis part = Analyzed(posedb::testing::Box(30, 20, 10));
+  const DropParams protocol = DefaultProtocol();
+  auto one =
+      EstimateLandingFrequencies(part.hull, part.mass, part.poses.poses, protocol, Fixed(600, 600));
+  auto many =
+      EstimateLandingFrequencies(part.hull, part.mass, part.poses.poses, protocol, Fixed(600, 100));
+  ASSERT_TRUE(one.ok()) << one.status();
+  ASSERT_TRUE(many.ok()) << many.status();
+  EXPECT_EQ(one->drops, 600);
+  EXPECT_EQ(many->drops, 600);
+  EXPECT_EQ(one->stop, EstimateStop::kMaxDrops);
+  ASSERT_EQ(one->poses.size(), many->poses.size());
+  for (std::size_t i = 0; i < one->poses.size(); ++i) {
+    EXPECT_EQ(one->poses[i].count, many->poses[i].count) << i;
+    EXPECT_EQ(one->poses[i].probability, many->poses[i].probability) << i;
+  }
+}
+
+TEST(LandingEstimate, StopsAtTheHalfWidthDeterministicallyWithSymmetricNumbers) {
+  const geometry::PartAnalysis part = Analyzed(posedb::testing::Box(30, 20, 10));
+  EstimateOptions options;
+  options.budget_s = 0;  // only the deterministic stops
+  options.target_half_width = 0.02;
+  auto a = EstimateLandingFrequencies(part.hull, part.mass, part.poses.poses, DefaultProtocol(),
+                                      options);
+  options.threads = 1;
+  auto b = EstimateLandingFrequencies(part.hull, part.mass, part.poses.poses, DefaultProtocol(),
+                                      options);
+  ASSERT_TRUE(a.ok()) << a.status();
+  ASSERT_TRUE(b.ok()) << b.status();
+  EXPECT_EQ(a->stop, EstimateStop::kHalfWidth);
+  EXPECT_LE(a->max_half_width, 0.02);
+  EXPECT_EQ(a->drops % options.batch_drops, 0);
+  EXPECT_EQ(a->drops, b->drops);
+  double sum = 0;
+  for (std::size_t i = 0; i < a->poses.size(); ++i) {
+    EXPECT_EQ(a->poses[i].probability, b->poses[i].probability) << i;
+    EXPECT_LE(a->poses[i].ci95_lo, a->poses[i].probability);
+    EXPECT_GE(a->poses[i].ci95_hi, a->poses[i].probability);
+    sum += a->poses[i].probability;
+    // The box's opposite faces are one symmetry class: one number.
+    for (std::size_t j = 0; j < a->poses.size(); ++j) {
+      if (part.poses.poses[i].symmetry_class == part.poses.poses[j].symmetry_class) {
+        EXPECT_EQ(a->poses[i].probability, a->poses[j].probability);
+      }
+    }
+  }
+  EXPECT_NEAR(sum, 1.0, 1e-12);
+}
+
+TEST(LandingEstimate, AppliedPosesAreSortedByTheEstimateAndKeepTheQuasiStaticValue) {
+  // A flat box lands on its large faces more often than their capture regions say (README,
+  // drop tests: 0.44 against 0.32 each).
+  const geometry::PartAnalysis part = Analyzed(posedb::testing::Box(30, 20, 10));
+  auto estimate = EstimateLandingFrequencies(part.hull, part.mass, part.poses.poses,
+                                             DefaultProtocol(), Fixed(1000, 500));
+  ASSERT_TRUE(estimate.ok()) << estimate.status();
+  std::vector<geometry::Pose> poses = part.poses.poses;
+  ApplyLandingEstimate(*estimate, poses);
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    EXPECT_EQ(poses[i].index, static_cast<int>(i));
+    if (i > 0) {
+      EXPECT_GE(poses[i - 1].probability, poses[i].probability);
+    }
+    const auto original = std::find_if(
+        part.poses.poses.begin(), part.poses.poses.end(),
+        [&](const geometry::Pose& p) { return p.normal_M.isApprox(poses[i].normal_M); });
+    ASSERT_NE(original, part.poses.poses.end());
+    EXPECT_EQ(poses[i].probability_quasi_static, original->probability);
+  }
+  EXPECT_NEAR(std::abs(poses[0].normal_M.z()), 1.0, 1e-9);  // a 30 x 20 face
+  EXPECT_GT(poses[0].probability, poses[0].probability_quasi_static + 0.05);
+  EXPECT_EQ(poses[0].symmetry_class, 0);
+}
+
+TEST(LandingEstimate, RejectsBadOptions) {
+  EstimateOptions options;
+  options.target_half_width = 0;
+  EXPECT_EQ(ValidateEstimateOptions(options).reason(), "target_half_width");
+  options = {};
+  options.budget_s = -1;
+  EXPECT_EQ(ValidateEstimateOptions(options).reason(), "budget_s");
+  options = {};
+  options.batch_drops = 0;
+  EXPECT_EQ(ValidateEstimateOptions(options).reason(), "batch_drops");
+}
+
+struct CuboidRow {
+  double x_over_y = 0;
+  double measured = 0;
+};
+
+std::vector<CuboidRow> CuboidSeries() {
+  std::ifstream in(posedb::testing::TestDataFile("landing/cuboid_rolls.csv"));
+  std::vector<CuboidRow> rows;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || line[0] == 'x') continue;
+    std::istringstream fields(line);
+    CuboidRow row;
+    char comma = 0;
+    fields >> row.x_over_y >> comma >> row.measured;
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+TEST(LandingEstimate, MatchesTheMeasuredSquareCuboidSeries) {
+  // 15 steel square cuboids, square face 16 x 16 mm, length x (the note's dice were cut from
+  // a bar; their absolute size does not change the dynamics' outcome much, gravity scales).
+  // Converged (bench/RESULTS.md, "Landing frequencies") the default protocol misses the
+  // measurements by the figures there; here 800 drops per cuboid keep the test to seconds.
+  // Sampling error: P(square) has a standard deviation sigma_i <= sqrt(p (1 - p) / 800) per
+  // cuboid, so the mean of the 15 |errors| may move by up to 2 sqrt(sum sigma_i^2) / 15 and the
+  // worst by 2 max sigma_i (two standard deviations) from their converged values; those go on
+  // top of the bounds (mean 0.03, worst 0.08).
+  constexpr int kDrops = 800;
+  constexpr double kY = 16;
+  const std::vector<CuboidRow> rows = CuboidSeries();
+  ASSERT_EQ(rows.size(), 15u);
+  double sum = 0, worst = 0, variance = 0, sigma_max = 0;
+  double quasi_static_sum = 0;
+  for (const CuboidRow& row : rows) {
+    const geometry::PartAnalysis part = Analyzed(posedb::testing::Box(kY, kY, row.x_over_y * kY));
+    auto estimate = EstimateLandingFrequencies(part.hull, part.mass, part.poses.poses,
+                                               DefaultProtocol(), Fixed(kDrops, kDrops));
+    ASSERT_TRUE(estimate.ok()) << estimate.status();
+    double square = 0, quasi_static = 0;
+    for (std::size_t i = 0; i < part.poses.poses.size(); ++i) {
+      if (std::abs(part.poses.poses[i].normal_M.z()) < 0.99) continue;  // a rectangular face
+      square += estimate->poses[i].probability;
+      quasi_static += part.poses.poses[i].probability;
+    }
+    const double error = std::abs(square - row.measured);
+    sum += error;
+    worst = std::max(worst, error);
+    quasi_static_sum += std::abs(quasi_static - row.measured);
+    const double var = square * (1 - square) / estimate->matched;
+    variance += var;
+    sigma_max = std::max(sigma_max, std::sqrt(var));
+    SCOPED_TRACE(row.x_over_y);
+  }
+  const double n = static_cast<double>(rows.size());
+  EXPECT_LE(sum / n, 0.03 + 2 * std::sqrt(variance) / n);
+  EXPECT_LE(worst, 0.08 + 2 * sigma_max);
+  // The quasi-static capture regions miss by far more (0.131 on average).
+  EXPECT_GT(quasi_static_sum / n, 0.12);
+}
+
+}  // namespace
+}  // namespace posedb::physics
