@@ -73,6 +73,8 @@ paths:
         - {name: min_probability, in: query, schema: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0}}
         - {name: max_poses, in: query, schema: {type: integer, minimum: 0, default: 0}, description: Keep the N most probable poses; 0 keeps all.}
         - {name: family_tilt_deg, in: query, schema: {type: number, minimum: 0, exclusiveMaximum: 90, default: 10}}
+        - {name: probability, in: query, schema: {type: string, enum: [drop, quasi-static], default: drop}, description: "What each pose's `probability` is: `drop`, the landing frequency under `protocol`, estimated by simulated drops until every pose's 95% interval is within +-0.01 (or the server's budget, 3 s by default, is spent); `quasi-static`, the capture regions of a part that rolls without momentum (exact, no simulation). Both are always given (`probability_quasi_static`)."}
+        - {name: protocol, in: query, schema: {type: string, default: drop, examples: ['drop,height_mm:300,restitution:0.2']}, description: "The landing protocol: `drop`, then optional `key:value` (or `key=value` with `=` encoded as %3D) pairs, comma-separated, over height_mm (release height of the lowest point, default 500), restitution (0), friction (0.5), max_spin_rad_s (spin at release up to this, default 1), horizontal_speed_mm_s (a toss, default 0) and seed (1). The defaults match a measured series of hand-rolled steel cuboids (bench/RESULTS.md, Landing frequencies)."}
       requestBody:
         required: true
         content:
@@ -914,7 +916,18 @@ components:
         pose_count: {type: integer}
         created_at: {type: string, format: date-time}
         updated_at: {type: string, format: date-time}
-        options: {type: object}
+        options: {type: object, description: 'The options the model was computed with, `probability` and `protocol` included.'}
+        probability: {type: string, enum: [drop, quasi-static], description: "What the poses' `probability` is (models stored before the landing estimate: quasi-static)."}
+        protocol:
+          description: The landing protocol of the estimate; null for quasi-static probabilities.
+          oneOf:
+            - {$ref: '#/components/schemas/Protocol'}
+            - {type: 'null'}
+        landing_estimate:
+          description: How the landing estimate went; null for quasi-static probabilities or before the poses are computed.
+          oneOf:
+            - {$ref: '#/components/schemas/LandingEstimate'}
+            - {type: 'null'}
         error: {$ref: '#/components/schemas/ErrorSummary'}
         mesh:
           oneOf:
@@ -939,16 +952,44 @@ components:
             poincare_hopf: {type: boolean}
         warnings: {type: [array, 'null'], items: {type: string}}
         links: {$ref: '#/components/schemas/Links'}
+    Protocol:
+      type: object
+      required: [type, height_mm, restitution, friction, max_spin_rad_s, horizontal_speed_mm_s, seed]
+      properties:
+        type: {type: string, enum: [drop]}
+        height_mm: {type: number, description: Release height of the lowest point above the table.}
+        restitution: {type: number}
+        friction: {type: number}
+        max_spin_rad_s: {type: number, description: 'Spin at release: a random axis, magnitude uniform up to this.'}
+        horizontal_speed_mm_s: {type: number, description: Horizontal speed at release (a toss).}
+        seed: {type: integer, description: 'Same seed, same estimate, unless the time budget stopped it.'}
+    LandingEstimate:
+      type: object
+      required: [drops, matched, unmatched, max_half_width, stop, seconds]
+      properties:
+        drops: {type: integer, description: Drops simulated.}
+        matched: {type: integer, description: Drops that came to rest in a computed pose (the denominator).}
+        unmatched: {type: integer, description: Drops that came to rest elsewhere or not at all (left out).}
+        max_half_width: {type: number, description: Half-width of the widest pose interval.}
+        stop: {type: string, enum: [half_width, max_drops, budget], description: "Why it stopped: every half-width <= 0.01, the drop cap, or the time budget (only this stop depends on the machine's speed)."}
+        seconds: {type: number}
     Pose:
       type: object
-      required: [id, model_id, index, normal, transform, probability, com_height_mm, tilt_deg, support_area_mm2, support_polygon_mm, family_size, family_normals, symmetry_class, images]
+      required: [id, model_id, index, normal, transform, probability, probability_quasi_static, probability_ci95, com_height_mm, tilt_deg, support_area_mm2, support_polygon_mm, family_size, family_normals, symmetry_class, images]
       properties:
         id: {type: string, description: 'Global: {model_id}-p{index}.'}
         model_id: {type: string}
         index: {type: integer, description: Position in the model's list; stable.}
         normal: {$ref: '#/components/schemas/Vector3'}
         transform: {$ref: '#/components/schemas/Matrix4'}
-        probability: {type: number, minimum: 0, maximum: 1}
+        probability: {type: number, minimum: 0, maximum: 1, description: "How often the part lands in this pose: the landing frequency under the model's protocol (averaged over the pose's symmetry class), or the quasi-static capture region where the model asks for it. The list is sorted by it."}
+        probability_quasi_static: {type: number, minimum: 0, maximum: 1, description: The capture region of the pose's face for a part that rolls without momentum.}
+        probability_ci95:
+          type: array
+          description: 95% interval of `probability` (Wilson, of the symmetry class's landings); [p, p] where it is exact (quasi-static).
+          items: {type: number}
+          minItems: 2
+          maxItems: 2
         com_height_mm: {type: number}
         tilt_deg: {type: number}
         energy_barrier_mm: {type: number}
@@ -1015,6 +1056,7 @@ components:
         friction: {type: number, minimum: 0, maximum: 10, default: 0.5}
         seed: {type: integer, minimum: 0, default: 1, description: 'Same seed, same counts, whatever the number of threads.'}
         max_spin_rad_s: {type: number, minimum: 0, maximum: 1000, default: 1}
+        horizontal_speed_mm_s: {type: number, minimum: 0, maximum: 100000, default: 0, description: Horizontal speed at release (a toss).}
         match_tol_deg: {type: number, exclusiveMinimum: 0, maximum: 45, default: 3}
         cluster_deg: {type: number, exclusiveMinimum: 0, maximum: 90, default: 10}
     Interval:
@@ -1032,7 +1074,8 @@ components:
         count: {type: integer}
         frequency: {type: number}
         ci95: {$ref: '#/components/schemas/Interval'}
-        probability: {type: number, description: The computed quasi-static probability.}
+        probability: {type: number, description: "The pose's probability (the landing estimate under the model's protocol, or quasi-static)."}
+        probability_quasi_static: {type: number, description: The pose's quasi-static capture region.}
     DropUnmatched:
       type: object
       required: [normal, count, frequency, ci95, spread_deg]
@@ -1086,7 +1129,8 @@ components:
         unmatched: {type: array, items: {$ref: '#/components/schemas/DropUnmatched'}}
         type_i: {type: integer}
         type_ii: {type: integer}
-        tv_distance: {type: number}
+        tv_distance: {type: number, description: "Total variation distance of the frequencies and the poses' `probability`."}
+        tv_distance_quasi_static: {type: number, description: The same against `probability_quasi_static`.}
         mean_simulated_s: {type: number}
         mean_steps: {type: number}
         seconds: {type: number}

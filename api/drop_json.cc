@@ -45,6 +45,7 @@ nlohmann::json DropParamsJson(const physics::DropParams& params) {
       {"friction", params.friction},
       {"seed", params.seed},
       {"max_spin_rad_s", params.max_spin_rad_s},
+      {"horizontal_speed_mm_s", params.horizontal_speed_mm_s},
       {"match_tol_deg", params.match_tol_deg},
       {"cluster_deg", params.cluster_deg},
   };
@@ -55,8 +56,8 @@ core::Result<physics::DropParams> DropParamsFromJson(const nlohmann::json& body)
     return core::InvalidArgumentError("body", "drop parameters must be a JSON object");
   }
   static const std::set<std::string, std::less<>> kFields = {
-      "drops", "height_mm",      "restitution",   "friction",
-      "seed",  "max_spin_rad_s", "match_tol_deg", "cluster_deg",
+      "drops",         "height_mm",   "restitution",           "friction", "seed", "max_spin_rad_s",
+      "match_tol_deg", "cluster_deg", "horizontal_speed_mm_s",
   };
   for (const auto& item : body.items()) {
     if (kFields.find(item.key()) == kFields.end()) {
@@ -81,6 +82,7 @@ core::Result<physics::DropParams> DropParamsFromJson(const nlohmann::json& body)
   POSEDB_RETURN_IF_ERROR(ReadNumber(body, "restitution", params.restitution));
   POSEDB_RETURN_IF_ERROR(ReadNumber(body, "friction", params.friction));
   POSEDB_RETURN_IF_ERROR(ReadNumber(body, "max_spin_rad_s", params.max_spin_rad_s));
+  POSEDB_RETURN_IF_ERROR(ReadNumber(body, "horizontal_speed_mm_s", params.horizontal_speed_mm_s));
   POSEDB_RETURN_IF_ERROR(ReadNumber(body, "match_tol_deg", params.match_tol_deg));
   POSEDB_RETURN_IF_ERROR(ReadNumber(body, "cluster_deg", params.cluster_deg));
   POSEDB_RETURN_IF_ERROR(physics::ValidateDropParams(params));
@@ -98,6 +100,7 @@ nlohmann::json DropResultJson(const physics::DropResult& result, std::string_vie
         {"frequency", p.frequency},
         {"ci95", Interval(p.ci95_lo, p.ci95_hi)},
         {"probability", p.probability},
+        {"probability_quasi_static", p.probability_quasi_static},
     });
   }
   nlohmann::json unmatched = nlohmann::json::array();
@@ -127,6 +130,7 @@ nlohmann::json DropResultJson(const physics::DropResult& result, std::string_vie
       {"type_i", result.type_i},
       {"type_ii", result.type_ii},
       {"tv_distance", result.tv_distance},
+      {"tv_distance_quasi_static", result.tv_distance_quasi_static},
       {"mean_simulated_s", result.mean_simulated_s},
       {"mean_steps", result.mean_steps},
       {"seconds", result.seconds},

@@ -2,7 +2,9 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
+#include <vector>
 
 #include "api/drop_json.h"
 #include "api/json_text.h"
@@ -38,7 +40,117 @@ bool KnownFormat(const std::string& format) {
   return false;
 }
 
+std::string Trimmed(const std::string& text) {
+  const auto first = text.find_first_not_of(" \t");
+  if (first == std::string::npos) return "";
+  return text.substr(first, text.find_last_not_of(" \t") - first + 1);
+}
+
+core::Status BadProtocol(const std::string& name, const std::string& what) {
+  return core::InvalidArgumentError(name, "protocol: " + what);
+}
+
+// One key=value of the protocol text into `protocol`.
+core::Status SetProtocolValue(const std::string& key, const std::string& value,
+                              physics::DropParams& protocol) {
+  char* end = nullptr;
+  errno = 0;
+  const double number = std::strtod(value.c_str(), &end);
+  if (value.empty() || *end != '\0' || errno != 0 || !std::isfinite(number)) {
+    return BadProtocol(key, key + " must be a number, not '" + value + "'");
+  }
+  if (key == "height_mm") {
+    protocol.height_mm = number;
+  } else if (key == "restitution") {
+    protocol.restitution = number;
+  } else if (key == "friction") {
+    protocol.friction = number;
+  } else if (key == "max_spin_rad_s") {
+    protocol.max_spin_rad_s = number;
+  } else if (key == "horizontal_speed_mm_s") {
+    protocol.horizontal_speed_mm_s = number;
+  } else if (key == "seed") {
+    if (number < 0 || number != std::floor(number) || number > 9e15) {
+      return BadProtocol(key, "seed must be a non-negative integer");
+    }
+    protocol.seed = static_cast<std::uint64_t>(number);
+  } else {
+    return BadProtocol("protocol", "unknown key '" + key + "'");
+  }
+  return core::OkStatus();
+}
+
 }  // namespace
+
+core::Result<physics::DropParams> ProtocolFromText(const std::string& text) {
+  physics::DropParams protocol = physics::DefaultProtocol();
+  std::vector<std::string> parts;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = text.find(',', start);
+    parts.push_back(Trimmed(text.substr(start, comma - start)));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  if (parts[0] != "drop") {
+    return BadProtocol("protocol", "must start with 'drop', not '" + parts[0] + "'");
+  }
+  for (std::size_t i = 1; i < parts.size(); ++i) {
+    // key:value as well, for URLs: cpp-httplib 0.11 keeps only what follows a query value's
+    // last '=' (an encoded %3D passes).
+    const std::size_t eq = parts[i].find_first_of("=:");
+    if (eq == std::string::npos) {
+      return BadProtocol("protocol", "expected key=value, not '" + parts[i] + "'");
+    }
+    POSEDB_RETURN_IF_ERROR(SetProtocolValue(Trimmed(parts[i].substr(0, eq)),
+                                            Trimmed(parts[i].substr(eq + 1)), protocol));
+  }
+  protocol.drops = 1;  // not part of a protocol; keeps ValidateDropParams quiet
+  const core::Status valid = physics::ValidateDropParams(protocol);
+  if (!valid.ok()) return BadProtocol(valid.reason(), valid.message());
+  protocol.drops = physics::DefaultProtocol().drops;
+  return protocol;
+}
+
+core::Result<physics::ProbabilityOptions> ProbabilityOptionsFrom(
+    const std::optional<std::string>& method, const std::optional<std::string>& protocol) {
+  physics::ProbabilityOptions options;
+  if (method) {
+    if (*method == "quasi-static") {
+      options.method = physics::ProbabilityMethod::kQuasiStatic;
+    } else if (*method != "drop") {
+      return core::InvalidArgumentError(
+          "probability", "probability must be drop or quasi-static, not '" + *method + "'");
+    }
+  }
+  if (protocol) {
+    POSEDB_ASSIGN_OR_RETURN(options.protocol, ProtocolFromText(*protocol));
+  }
+  return options;
+}
+
+nlohmann::ordered_json ProtocolJson(const physics::DropParams& protocol) {
+  return {
+      {"type", "drop"},
+      {"height_mm", protocol.height_mm},
+      {"restitution", protocol.restitution},
+      {"friction", protocol.friction},
+      {"max_spin_rad_s", protocol.max_spin_rad_s},
+      {"horizontal_speed_mm_s", protocol.horizontal_speed_mm_s},
+      {"seed", protocol.seed},
+  };
+}
+
+nlohmann::ordered_json LandingEstimateJson(const physics::LandingEstimate& estimate) {
+  return {
+      {"drops", estimate.drops},
+      {"matched", estimate.matched},
+      {"unmatched", estimate.unmatched},
+      {"max_half_width", estimate.max_half_width},
+      {"stop", std::string(physics::EstimateStopName(estimate.stop))},
+      {"seconds", estimate.seconds},
+  };
+}
 
 core::Result<jobs::ModelOptions> ModelOptionsFromParams(const ParamLookup& lookup) {
   jobs::ModelOptions options;
@@ -78,6 +190,14 @@ core::Result<jobs::ModelOptions> ModelOptionsFromParams(const ParamLookup& looku
   const core::Status valid = geometry::ValidatePoseOptions(poses);
   if (!valid.ok())
     return BadParameter(valid.reason(), valid.message().substr(valid.reason().size() + 1));
+  auto probability = ProbabilityOptionsFrom(lookup("probability"), lookup("protocol"));
+  if (!probability.ok()) {
+    const std::string name = lookup("protocol") && probability.status().reason() != "probability"
+                                 ? "protocol"
+                                 : "probability";
+    return BadParameter(name, probability.status().message());
+  }
+  options.probability = *probability;
   return options;
 }
 
@@ -93,6 +213,13 @@ std::string ModelOptionsJson(const jobs::ModelOptions& options) {
       {"max_poses", poses.max_poses},
       {"family_tilt_deg", poses.family_tilt_deg},
   };
+  // Options stored without "probability" come from a posedb whose probabilities were
+  // quasi-static: ModelOptionsFromJson reads them back as such.
+  const physics::ProbabilityOptions& probability = options.probability;
+  json["probability"] = std::string(physics::ProbabilityMethodName(probability.method));
+  json["protocol"] = probability.method == physics::ProbabilityMethod::kDrop
+                         ? ProtocolJson(probability.protocol)
+                         : nlohmann::ordered_json(nullptr);
   return JsonText(json);
 }
 
@@ -111,6 +238,21 @@ core::Result<jobs::ModelOptions> ModelOptionsFromJson(const std::string& text) {
     poses.min_probability = json.value("min_probability", poses.min_probability);
     poses.max_poses = json.value("max_poses", poses.max_poses);
     poses.family_tilt_deg = json.value("family_tilt_deg", poses.family_tilt_deg);
+    // Options stored before the landing estimate have no "probability": quasi-static.
+    physics::ProbabilityOptions& probability = options.probability;
+    probability.method = json.value("probability", std::string("quasi-static")) == "drop"
+                             ? physics::ProbabilityMethod::kDrop
+                             : physics::ProbabilityMethod::kQuasiStatic;
+    if (const auto it = json.find("protocol"); it != json.end() && it->is_object()) {
+      physics::DropParams& protocol = probability.protocol;
+      protocol.height_mm = it->value("height_mm", protocol.height_mm);
+      protocol.restitution = it->value("restitution", protocol.restitution);
+      protocol.friction = it->value("friction", protocol.friction);
+      protocol.max_spin_rad_s = it->value("max_spin_rad_s", protocol.max_spin_rad_s);
+      protocol.horizontal_speed_mm_s =
+          it->value("horizontal_speed_mm_s", protocol.horizontal_speed_mm_s);
+      protocol.seed = it->value("seed", protocol.seed);
+    }
     return options;
   } catch (const nlohmann::json::exception& e) {
     return core::DataLossError("options_json",
@@ -124,9 +266,12 @@ core::Result<jobs::ModelOptions> JsonResultCodec::DecodeModelOptions(
 }
 
 std::string JsonResultCodec::EncodeSummary(const geometry::PartAnalysis& analysis,
-                                           const geometry::PartOptions& options) const {
+                                           const geometry::PartOptions& options,
+                                           const physics::LandingEstimate* estimate) const {
   nlohmann::ordered_json summary = PartAnalysisJson(analysis, options);
   summary.erase("poses");
+  summary["landing_estimate"] =
+      estimate ? LandingEstimateJson(*estimate) : nlohmann::ordered_json(nullptr);
   summary["timing_ms"] = {{"mass", analysis.timings.mass_ms},
                           {"hull", analysis.timings.hull_ms},
                           {"poses", analysis.timings.poses_ms}};

@@ -17,9 +17,32 @@ namespace posedb::api {
 using ParamLookup = std::function<std::optional<std::string>(const std::string& name)>;
 
 // unit, format, density (kg/m^3), normal_tol_deg, min_tilt_deg, min_probability, max_poses,
-// family_tilt_deg. kInvalidArgument with the parameter's name as reason; kUnsupportedFormat
+// family_tilt_deg, probability ("drop", the default, or "quasi-static"), protocol (see
+// ProtocolFromText). kInvalidArgument with the parameter's name as reason; kUnsupportedFormat
 // "unsupported_format" for a format posedb does not read.
 core::Result<jobs::ModelOptions> ModelOptionsFromParams(const ParamLookup& lookup);
+
+// A landing protocol from its text form, as the CLI's --protocol and the upload's `protocol`
+// parameter take it: "drop" followed by optional comma-separated key=value pairs over
+// height_mm, restitution, friction, max_spin_rad_s, horizontal_speed_mm_s and seed, e.g.
+// "drop,height_mm=300,restitution=0.2" (key:value too, for URLs); unnamed keys keep
+// physics::DefaultProtocol()'s values.
+// kInvalidArgument "protocol" (or the key's name) when the text or a value is bad.
+core::Result<physics::DropParams> ProtocolFromText(const std::string& text);
+
+// The method (`probability`: "drop" or "quasi-static") and the protocol text together;
+// nullopt arguments keep the defaults (drop, the default protocol). kInvalidArgument
+// "probability" or from ProtocolFromText.
+core::Result<physics::ProbabilityOptions> ProbabilityOptionsFrom(
+    const std::optional<std::string>& method, const std::optional<std::string>& protocol);
+
+// {"type": "drop", "height_mm", "restitution", "friction", "max_spin_rad_s",
+// "horizontal_speed_mm_s", "seed"}.
+nlohmann::ordered_json ProtocolJson(const physics::DropParams& protocol);
+
+// The landing estimate's figures: {"drops", "matched", "unmatched", "max_half_width", "stop",
+// "seconds"}.
+nlohmann::ordered_json LandingEstimateJson(const physics::LandingEstimate& estimate);
 
 // Canonical: fixed key order and number formatting, so equal options give equal text.
 std::string ModelOptionsJson(const jobs::ModelOptions& options);
@@ -30,7 +53,8 @@ class JsonResultCodec final : public jobs::ResultCodec {
  public:
   core::Result<jobs::ModelOptions> DecodeModelOptions(const std::string& json) const override;
   std::string EncodeSummary(const geometry::PartAnalysis& analysis,
-                            const geometry::PartOptions& options) const override;
+                            const geometry::PartOptions& options,
+                            const physics::LandingEstimate* estimate) const override;
   std::string EncodePose(const geometry::Pose& pose) const override;
   core::Result<physics::DropParams> DecodeDropParams(const std::string& json) const override;
   std::string EncodeDropResult(const physics::DropResult& result, const std::string& id,

@@ -66,6 +66,8 @@ nlohmann::ordered_json PoseJson(const geometry::Pose& pose) {
       {"normal", Vector3Json(pose.normal_M)},
       {"transform", MatrixJson(pose.X_RM.matrix())},
       {"probability", Clean(pose.probability)},
+      {"probability_quasi_static", Clean(pose.probability_quasi_static)},
+      {"probability_ci95", {Clean(pose.probability_ci95_lo), Clean(pose.probability_ci95_hi)}},
       {"com_height_mm", pose.com_height_mm},
       {"tilt_deg", pose.tilt_deg},
       {"energy_barrier_mm", pose.energy_barrier_mm},

@@ -61,9 +61,15 @@ nlohmann::ordered_json ModelJson(const storage::ModelRecord& m) {
       {"error", ErrorOf(m.error_json, self + " error")},
   };
   const nlohmann::ordered_json summary = ParsedOr(m.summary_json, nullptr, self + " summary");
-  for (const char* key : {"mesh", "hull", "mass", "equilibria", "warnings"}) {
+  for (const char* key : {"mesh", "hull", "mass", "equilibria", "warnings", "landing_estimate"}) {
     json[key] = summary.is_object() && summary.contains(key) ? summary[key] : nullptr;
   }
+  // What the poses' `probability` means: the stored options say (quasi-static where they
+  // predate the landing estimate, as ModelOptionsFromJson reads them).
+  const nlohmann::ordered_json& options = json["options"];
+  const bool drop = options.is_object() && options.value("probability", "") == "drop";
+  json["probability"] = drop ? "drop" : "quasi-static";
+  json["protocol"] = drop && options.contains("protocol") ? options["protocol"] : nullptr;
   json["links"] = {{"self", self},
                    {"poses", self + "/poses"},
                    {"mesh", self + "/mesh"},
@@ -105,6 +111,11 @@ nlohmann::ordered_json PoseApiJson(const storage::PoseRecord& pose,
   nlohmann::ordered_json out = {{"id", id}, {"model_id", pose.model_id}};
   if (json.is_object()) {
     for (const auto& [key, value] : json.items()) out[key] = value;
+    // Poses stored before the landing estimate: their probability is the quasi-static one.
+    if (!out.contains("probability_quasi_static") && out.contains("probability")) {
+      out["probability_quasi_static"] = out["probability"];
+      out["probability_ci95"] = {out["probability"], out["probability"]};
+    }
   } else {
     out["json"] = json;  // text that did not parse
   }

@@ -1,6 +1,8 @@
 #include "jobs/drops_job.h"
 
 #include <algorithm>
+#include <cmath>
+#include <numbers>
 #include <string>
 #include <utility>
 #include <vector>
@@ -109,6 +111,35 @@ core::Result<physics::DropResult> SimulateWithProgress(JobContext& context,
   return result;
 }
 
+// The stored poses' order and probabilities on the re-analysed poses: the poses job sorted
+// them by the landing estimate, which is not computed again here. Matched by normal (the
+// analysis is deterministic, so the normals are the stored ones to round-off).
+core::Result<std::vector<geometry::Pose>> InStoredOrder(
+    const std::vector<geometry::Pose>& analysed, const std::vector<storage::PoseRecord>& stored) {
+  std::vector<geometry::Pose> poses;
+  for (const storage::PoseRecord& record : stored) {
+    const Eigen::Vector3d normal(record.normal[0], record.normal[1], record.normal[2]);
+    const geometry::Pose* best = nullptr;
+    for (const geometry::Pose& pose : analysed) {
+      if (!best || pose.normal_M.dot(normal) > best->normal_M.dot(normal)) best = &pose;
+    }
+    if (!best || best->normal_M.dot(normal) < std::cos(0.1 * std::numbers::pi / 180)) {
+      return core::FailedPreconditionError(
+          "poses_changed", "stored pose " + std::to_string(record.index) +
+                               " is not among the part's poses now; recompute the poses first");
+    }
+    geometry::Pose pose = *best;
+    pose.index = record.index;
+    pose.symmetry_class = record.symmetry_class;
+    pose.probability = record.probability;
+    pose.probability_quasi_static = record.probability_quasi_static;
+    pose.probability_ci95_lo = record.probability_ci95_lo;
+    pose.probability_ci95_hi = record.probability_ci95_hi;
+    poses.push_back(std::move(pose));
+  }
+  return poses;
+}
+
 }  // namespace
 
 std::string LandingRenderKind(const std::string& drop_id) { return "landing:" + drop_id; }
@@ -127,7 +158,7 @@ core::Status RunDropsJob(JobContext& context, const ResultCodec& codec,
   POSEDB_ASSIGN_OR_RETURN(const ModelOptions model_options,
                           codec.DecodeModelOptions(model.options_json));
   POSEDB_ASSIGN_OR_RETURN(const std::string original, context.store().GetOriginal(model.id));
-  POSEDB_ASSIGN_OR_RETURN(const geometry::PartAnalysis analysis,
+  POSEDB_ASSIGN_OR_RETURN(geometry::PartAnalysis analysis,
                           LoadAndAnalyze(context, original, model_options, options.sandbox, 0, 0));
   // The analysis is deterministic, so it gives the stored poses again; a changed list (a newer
   // posedb with other results) would put counts on the wrong pose indices.
@@ -137,6 +168,9 @@ core::Status RunDropsJob(JobContext& context, const ResultCodec& codec,
                              " poses, the stored list has " + std::to_string(model.pose_count) +
                              "; recompute the poses first");
   }
+  POSEDB_ASSIGN_OR_RETURN(const std::vector<storage::PoseRecord> stored,
+                          context.store().ListPoses(model.id));
+  POSEDB_ASSIGN_OR_RETURN(analysis.poses.poses, InStoredOrder(analysis.poses.poses, stored));
   POSEDB_RETURN_IF_ERROR(context.Progress(kAnalysed, /*force=*/true));
 
   POSEDB_ASSIGN_OR_RETURN(const physics::DropResult result,

@@ -21,4 +21,22 @@ core::Result<geometry::PartAnalysis> LoadAndAnalyze(JobContext& context, std::st
   return analysis_step.Finish(geometry::AnalyzePart(std::move(loaded), part_options));
 }
 
+core::Result<std::optional<physics::LandingEstimate>> EstimateLanding(
+    JobContext& context, geometry::PartAnalysis& analysis, const ModelOptions& model_options,
+    const physics::EstimateOptions& estimate_options, double fraction) {
+  if (model_options.probability.method != physics::ProbabilityMethod::kDrop) {
+    return std::optional<physics::LandingEstimate>();
+  }
+  POSEDB_RETURN_IF_ERROR(context.Progress(fraction));
+  StoppableStep step(context, fraction);
+  physics::EstimateOptions options = estimate_options;
+  options.cancelled = step.Cancelled();
+  POSEDB_ASSIGN_OR_RETURN(physics::LandingEstimate estimate,
+                          step.Finish(physics::EstimateLandingFrequencies(
+                              analysis.hull, analysis.mass, analysis.poses.poses,
+                              model_options.probability.protocol, options)));
+  physics::ApplyLandingEstimate(estimate, analysis.poses.poses);
+  return std::optional<physics::LandingEstimate>(std::move(estimate));
+}
+
 }  // namespace posedb::jobs

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -25,6 +26,9 @@ storage::PoseRecord PoseRecordOf(const std::string& model_id, const geometry::Po
   record.model_id = model_id;
   record.index = pose.index;
   record.probability = pose.probability;
+  record.probability_quasi_static = pose.probability_quasi_static;
+  record.probability_ci95_lo = pose.probability_ci95_lo;
+  record.probability_ci95_hi = pose.probability_ci95_hi;
   for (int k = 0; k < 3; ++k) record.normal[k] = pose.normal_M[k];
   const Eigen::Matrix4d T = pose.X_RM.matrix();
   for (int r = 0; r < 4; ++r) {
@@ -137,12 +141,15 @@ core::Status RunPosesJob(JobContext& context, const ResultCodec& codec,
 
   POSEDB_RETURN_IF_ERROR(context.Progress(0.05));
   POSEDB_ASSIGN_OR_RETURN(
-      const geometry::PartAnalysis analysis,
-      LoadAndAnalyze(context, original, model_options, options.sandbox, 0.05, 0.3));
+      geometry::PartAnalysis analysis,
+      LoadAndAnalyze(context, original, model_options, options.sandbox, 0.05, 0.2));
+  POSEDB_ASSIGN_OR_RETURN(const std::optional<physics::LandingEstimate> estimate,
+                          EstimateLanding(context, analysis, model_options, options.estimate, 0.3));
   POSEDB_RETURN_IF_ERROR(context.Progress(0.5));
 
   storage::PosesJobResults results;
-  results.summary_json = codec.EncodeSummary(analysis, model_options.part);
+  results.summary_json =
+      codec.EncodeSummary(analysis, model_options.part, estimate ? &*estimate : nullptr);
   for (const geometry::Pose& pose : analysis.poses.poses) {
     results.poses.push_back(PoseRecordOf(model.id, pose, codec));
   }

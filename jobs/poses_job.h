@@ -5,6 +5,7 @@
 #include "jobs/job_context.h"
 #include "jobs/mesh_parse_sandbox.h"
 #include "jobs/result_codec.h"
+#include "physics/landing_estimate.h"
 #include "render/part_renders.h"
 
 // The poses job: parse the stored upload in a sandbox, analyse it, render every pose, and
@@ -14,6 +15,8 @@ namespace posedb::jobs {
 struct PosesJobOptions {
   SandboxOptions sandbox;  // kForkExec from the multi-threaded server
   render::PartRenderOptions render;
+  // The landing estimate's budget and threads (the model's options give the protocol).
+  physics::EstimateOptions estimate;
 };
 
 // Runs one poses job to completion through `context`. Errors decide retry or failure (see

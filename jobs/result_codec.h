@@ -7,6 +7,7 @@
 #include "geometry/part_analysis.h"
 #include "physics/drop_simulation.h"
 #include "physics/drop_statistics.h"
+#include "physics/landing_estimate.h"
 
 // How jobs write their results down and read their parameters: the API's JSON codecs, handed
 // in by the server, so that jobs/ needs no JSON library and both speak the same field names
@@ -16,6 +17,8 @@ namespace posedb::jobs {
 struct ModelOptions {
   geometry::LoadOptions load;
   geometry::PartOptions part;
+  // How `probability` is computed: the landing estimate under a protocol, or quasi-static.
+  physics::ProbabilityOptions probability;
 };
 
 class ResultCodec {
@@ -23,9 +26,11 @@ class ResultCodec {
   virtual ~ResultCodec() = default;
   // A model's stored options (unit, format, density, pose options).
   virtual core::Result<ModelOptions> DecodeModelOptions(const std::string& json) const = 0;
-  // The analysis without its poses: mesh report, hull, mass, equilibria, warnings.
+  // The analysis without its poses: mesh report, hull, mass, equilibria, warnings, and the
+  // landing estimate's figures (null for quasi-static probabilities).
   virtual std::string EncodeSummary(const geometry::PartAnalysis& analysis,
-                                    const geometry::PartOptions& options) const = 0;
+                                    const geometry::PartOptions& options,
+                                    const physics::LandingEstimate* estimate) const = 0;
   // One pose as the CLI prints it.
   virtual std::string EncodePose(const geometry::Pose& pose) const = 0;
   // A drop job's parameters (its params_json), as validated when it was queued.

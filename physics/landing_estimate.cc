@@ -86,11 +86,7 @@ std::string_view ProbabilityMethodName(ProbabilityMethod method) {
   return method == ProbabilityMethod::kDrop ? "drop" : "quasi-static";
 }
 
-DropParams DefaultProtocol() {
-  DropParams protocol;
-  protocol.max_spin_rad_s = 20;
-  return protocol;
-}
+DropParams DefaultProtocol() { return DropParams{}; }
 
 core::Status ValidateEstimateOptions(const EstimateOptions& options) {
   if (!InRange(options.target_half_width, 0, 0.5) || options.target_half_width == 0) {

@@ -26,9 +26,10 @@ enum class ProbabilityMethod { kDrop, kQuasiStatic };
 std::string_view ProbabilityMethodName(ProbabilityMethod method);  // "drop", "quasi-static"
 
 // The default drop protocol, chosen against the measured cuboid series (bench/RESULTS.md,
-// "Landing frequencies"; tests/data/landing/cuboid_rolls.csv): released with the lowest point
-// 500 mm above the plane, inelastic, friction 0.5, spin up to 20 rad/s (a tumbling hand roll;
-// DropParams' 1 rad/s lands elongated parts on their ends too often), no horizontal speed.
+// "Landing frequencies"; tests/data/landing/cuboid_rolls.csv): DropParams' own defaults,
+// released with the lowest point 500 mm above the plane, inelastic, friction 0.5, spin up to
+// 1 rad/s, no horizontal speed. Of the protocols tried (restitution, friction, height, spin,
+// horizontal speed) none came closer to the measurements, and these are `posedb drop`'s.
 DropParams DefaultProtocol();
 
 // What a model's `probability` means (part of the model's options).

@@ -11,9 +11,11 @@
 
 #include "api/drop_json.h"
 #include "api/json_text.h"
+#include "api/model_options.h"
 #include "core/stopwatch.h"
 #include "geometry/part_analysis.h"
 #include "physics/drop_statistics.h"
+#include "physics/landing_estimate.h"
 #include "server/cli_common.h"
 
 namespace posedb::server {
@@ -25,9 +27,11 @@ constexpr char kHelp[] =
     "\n"
     "Validates the computed stable poses with a simulated drop test (Bullet): N drops from\n"
     "random orientations onto a plane, each rest orientation matched to a computed pose.\n"
-    "Reports per pose the landing frequency with its 95% interval beside the quasi-static\n"
-    "probability, Type I errors (computed poses that never occurred), Type II errors\n"
-    "(landed poses the computation missed) and the total variation distance.\n"
+    "Reports per pose the landing frequency with its 95% interval beside the pose's\n"
+    "probability (the landing estimate of `posedb poses`, under --protocol, or with\n"
+    "--probability quasi-static the capture regions) and its quasi-static probability, Type I\n"
+    "errors (computed poses that never occurred), Type II errors (landed poses the\n"
+    "computation missed) and the total variation distance to both.\n"
     "\n"
     "options:\n";
 
@@ -44,6 +48,12 @@ std::vector<OptionSpec> Specs() {
                    "at least 3)"});
   specs.push_back({"cluster-deg", true,
                    "unmatched rest directions chain into one cluster within (default 10)"});
+  specs.push_back({"max-spin-rad-s", true, "spin at release up to this (default 1)"});
+  specs.push_back({"horizontal-speed-mm-s", true, "horizontal speed at release (default 0)"});
+  specs.push_back({"probability", true,
+                   "the poses' probability: drop (the landing estimate, default) or quasi-static"});
+  specs.push_back({"protocol", true, "the landing estimate's protocol, as for posedb poses"});
+  specs.push_back({"estimate-budget-s", true, "seconds the landing estimate may take (default 3)"});
   specs.push_back({"json", false, "print the drop result as JSON"});
   specs.push_back({"csv", false, "print the per-pose table as CSV"});
   specs.push_back({"help", false, "show this help"});
@@ -71,6 +81,9 @@ core::Result<physics::DropParams> DropParamsFrom(const ParsedArgs& args,
   POSEDB_ASSIGN_OR_RETURN(p.restitution, args.GetDouble("restitution", p.restitution));
   POSEDB_ASSIGN_OR_RETURN(p.friction, args.GetDouble("friction", p.friction));
   POSEDB_ASSIGN_OR_RETURN(p.seed, SeedFrom(args, p.seed));
+  POSEDB_ASSIGN_OR_RETURN(p.max_spin_rad_s, args.GetDouble("max-spin-rad-s", p.max_spin_rad_s));
+  POSEDB_ASSIGN_OR_RETURN(p.horizontal_speed_mm_s,
+                          args.GetDouble("horizontal-speed-mm-s", p.horizontal_speed_mm_s));
   // A rest direction lies within the face-merging tolerance of its merged face's normal.
   const double match_default = std::max(p.match_tol_deg, part.poses.normal_tol_deg + 1.0);
   POSEDB_ASSIGN_OR_RETURN(p.match_tol_deg, args.GetDouble("match-tol-deg", match_default));
@@ -94,11 +107,11 @@ void PrintTable(const std::string& path, const geometry::PartAnalysis& a,
               p.height_mm, p.restitution, p.friction, static_cast<unsigned long long>(p.seed));
   std::printf(
       "  pose  normal                    count   frequency  95%% interval      "
-      "probability\n");
+      "probability  quasi-static\n");
   for (const physics::PoseCount& c : r.poses) {
-    std::printf("  %4d  (%6.3f, %6.3f, %6.3f)  %6d  %-9.4f  [%.4f, %.4f]  %.4f\n", c.pose_index,
-                c.normal_M.x(), c.normal_M.y(), c.normal_M.z(), c.count, c.frequency, c.ci95_lo,
-                c.ci95_hi, c.probability);
+    std::printf("  %4d  (%6.3f, %6.3f, %6.3f)  %6d  %-9.4f  [%.4f, %.4f]  %-11.4f  %.4f\n",
+                c.pose_index, c.normal_M.x(), c.normal_M.y(), c.normal_M.z(), c.count, c.frequency,
+                c.ci95_lo, c.ci95_hi, c.probability, c.probability_quasi_static);
   }
   if (!r.unmatched.empty()) {
     std::printf("\nlanded in poses that were not computed (Type II):\n");
@@ -108,8 +121,9 @@ void PrintTable(const std::string& path, const geometry::PartAnalysis& a,
                   u.ci95_hi, u.spread_deg);
     }
   }
-  std::printf("\ncomputed %zu, seen %d, Type I %d, Type II %d, TV distance %.4f\n", r.poses.size(),
-              r.poses_seen, r.type_i, r.type_ii, r.tv_distance);
+  std::printf(
+      "\ncomputed %zu, seen %d, Type I %d, Type II %d, TV distance %.4f (quasi-static %.4f)\n",
+      r.poses.size(), r.poses_seen, r.type_i, r.type_ii, r.tv_distance, r.tv_distance_quasi_static);
   std::printf(
       "at rest %d (%d still rolling, %d wobbling), not at rest %d; mean simulated "
       "time %.2f s\n",
@@ -137,10 +151,30 @@ int RunDropCommand(const std::vector<std::string>& raw_args) {
   const auto threads = args->GetInt("threads", cores);
   if (!threads.ok()) return UsageError(threads.status().message());
   if (*threads < 1 || *threads > 1024) return UsageError("--threads must be between 1 and 1024");
+  const auto probability =
+      api::ProbabilityOptionsFrom(args->Get("probability"), args->Get("protocol"));
+  if (!probability.ok()) return UsageError(probability.status().message());
+  physics::EstimateOptions estimate_options;
+  estimate_options.threads = *threads;
+  const auto budget = args->GetDouble("estimate-budget-s", estimate_options.budget_s);
+  if (!budget.ok()) return UsageError(budget.status().message());
+  estimate_options.budget_s = *budget;
+  if (const core::Status valid = physics::ValidateEstimateOptions(estimate_options); !valid.ok()) {
+    return UsageError(valid.message());
+  }
 
   core::Stopwatch total;
-  const auto analysis = AnalyzeMeshFile(path, *load_options, *part_options);
+  auto analysis = AnalyzeMeshFile(path, *load_options, *part_options);
   if (!analysis.ok()) return Failure(analysis.status().WithContext(path));
+  // The poses as `posedb poses` gives them: the landing estimate (its own drops, seeded by the
+  // protocol, not by --seed) and its order, unless quasi-static probabilities were asked for.
+  if (probability->method == physics::ProbabilityMethod::kDrop) {
+    const auto estimate =
+        physics::EstimateLandingFrequencies(analysis->hull, analysis->mass, analysis->poses.poses,
+                                            probability->protocol, estimate_options);
+    if (!estimate.ok()) return Failure(estimate.status().WithContext(path));
+    physics::ApplyLandingEstimate(*estimate, analysis->poses.poses);
+  }
   physics::RunControl control;
   control.threads = *threads;
   const auto result =

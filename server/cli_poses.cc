@@ -1,14 +1,17 @@
 #include "server/cli_poses.h"
 
 #include <cstdio>
+#include <optional>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
 #include "api/json_text.h"
+#include "api/model_options.h"
 #include "api/pose_json.h"
 #include "core/stopwatch.h"
 #include "geometry/part_analysis.h"
+#include "physics/landing_estimate.h"
 #include "server/cli_common.h"
 
 namespace posedb::server {
@@ -20,13 +23,43 @@ constexpr char kHelp[] =
     "Computes the stable resting poses of a rigid part on a flat table: their probabilities,\n"
     "stability measures and the 4x4 transform into each pose.\n"
     "\n"
+    "A pose's probability is how often the part lands in it when dropped under the protocol\n"
+    "(--protocol; estimated by simulated drops until every 95% interval is +-0.01 or the\n"
+    "budget is spent), and its quasi-static capture region beside it; --probability\n"
+    "quasi-static gives the capture regions alone, without simulation.\n"
+    "\n"
     "options:\n";
 
 std::vector<OptionSpec> Specs() {
   std::vector<OptionSpec> specs = PartOptionSpecs();
+  specs.push_back({"probability", true, "drop (default: the landing estimate) or quasi-static"});
+  specs.push_back({"protocol", true,
+                   "drop[,height_mm=H][,restitution=E][,friction=MU][,max_spin_rad_s=W]"
+                   "[,horizontal_speed_mm_s=V][,seed=S] (default: drop,height_mm=500,"
+                   "restitution=0,friction=0.5,max_spin_rad_s=1)"});
+  specs.push_back({"estimate-budget-s", true, "seconds the landing estimate may take (default 3)"});
+  specs.push_back(
+      {"estimate-max-drops", true, "drops the landing estimate may simulate (default 40000)"});
+  specs.push_back({"threads", true, "simulation threads (default 2)"});
   specs.push_back({"json", false, "print the JSON document instead of a table"});
   specs.push_back({"help", false, "show this help"});
   return specs;
+}
+
+void PrintProtocol(const physics::ProbabilityOptions& probability,
+                   const std::optional<physics::LandingEstimate>& estimate) {
+  if (!estimate) {
+    std::printf("probability: quasi-static capture regions\n");
+    return;
+  }
+  const physics::DropParams& p = probability.protocol;
+  std::printf(
+      "probability: landing frequency, drops from %.0f mm, restitution %g, friction %g, spin up "
+      "to %g rad/s, horizontal speed %g mm/s, seed %llu: %d drops in %.2f s, widest 95%% "
+      "interval +-%.4f (stopped by %s)\n",
+      p.height_mm, p.restitution, p.friction, p.max_spin_rad_s, p.horizontal_speed_mm_s,
+      static_cast<unsigned long long>(p.seed), estimate->drops, estimate->seconds,
+      estimate->max_half_width, std::string(physics::EstimateStopName(estimate->stop)).c_str());
 }
 
 void PrintTable(const geometry::PartAnalysis& a, const std::string& path, double total_ms) {
@@ -41,13 +74,18 @@ void PrintTable(const geometry::PartAnalysis& a, const std::string& path, double
               std::string(geometry::MassSourceName(a.mass.source)).c_str(), a.mass.volume_mm3,
               a.mass.mass_kg, c.x(), c.y(), c.z());
   std::printf(
-      "\n  #  probability  normal                    COM height  tilt    area      "
-      "family\n");
-  std::printf("                                            mm          deg     mm^2\n");
+      "\n  #  probability  95%% interval     quasi-static  normal                    COM height  "
+      "tilt    area      family\n");
+  std::printf(
+      "                                                                          mm          deg  "
+      "   mm^2\n");
   for (const geometry::Pose& p : a.poses.poses) {
-    std::printf("%3d  %-11.4f  (%6.3f, %6.3f, %6.3f)  %-10.3f  %-6.2f  %-8.1f  %zu\n", p.index,
-                p.probability, p.normal_M.x(), p.normal_M.y(), p.normal_M.z(), p.com_height_mm,
-                p.tilt_deg, p.support_area_mm2, p.family_normals_M.size());
+    std::printf(
+        "%3d  %-11.4f  [%.4f, %.4f]  %-12.4f  (%6.3f, %6.3f, %6.3f)  %-10.3f  %-6.2f  %-8.1f  "
+        "%zu\n",
+        p.index, p.probability, p.probability_ci95_lo, p.probability_ci95_hi,
+        p.probability_quasi_static, p.normal_M.x(), p.normal_M.y(), p.normal_M.z(), p.com_height_mm,
+        p.tilt_deg, p.support_area_mm2, p.family_normals_M.size());
   }
   for (const std::string& warning : a.warnings) std::printf("\nwarning: %s", warning.c_str());
   if (!a.warnings.empty()) std::printf("\n");
@@ -67,21 +105,54 @@ int RunPosesCommand(const std::vector<std::string>& raw_args) {
   const auto load_options = LoadOptionsFrom(*args);
   if (!load_options.ok()) return UsageError(load_options.status().message());
 
+  const auto probability =
+      api::ProbabilityOptionsFrom(args->Get("probability"), args->Get("protocol"));
+  if (!probability.ok()) return UsageError(probability.status().message());
+  physics::EstimateOptions estimate_options;
+  const auto budget = args->GetDouble("estimate-budget-s", estimate_options.budget_s);
+  if (!budget.ok()) return UsageError(budget.status().message());
+  estimate_options.budget_s = *budget;
+  const auto max_drops = args->GetInt("estimate-max-drops", estimate_options.max_drops);
+  if (!max_drops.ok()) return UsageError(max_drops.status().message());
+  estimate_options.max_drops = *max_drops;
+  const auto threads = args->GetInt("threads", estimate_options.threads);
+  if (!threads.ok()) return UsageError(threads.status().message());
+  estimate_options.threads = *threads;
+  if (const core::Status valid = physics::ValidateEstimateOptions(estimate_options); !valid.ok()) {
+    return UsageError(valid.message());
+  }
+
   core::Stopwatch total;
   double load_ms = 0;
-  const auto analysis = AnalyzeMeshFile(path, *load_options, *options, &load_ms);
+  auto analysis = AnalyzeMeshFile(path, *load_options, *options, &load_ms);
   if (!analysis.ok()) return Failure(analysis.status().WithContext(path));
+  std::optional<physics::LandingEstimate> estimate;
+  if (probability->method == physics::ProbabilityMethod::kDrop) {
+    auto landed =
+        physics::EstimateLandingFrequencies(analysis->hull, analysis->mass, analysis->poses.poses,
+                                            probability->protocol, estimate_options);
+    if (!landed.ok()) return Failure(landed.status().WithContext(path));
+    physics::ApplyLandingEstimate(*landed, analysis->poses.poses);
+    estimate = std::move(*landed);
+  }
 
   if (!args->Has("json")) {
+    PrintProtocol(*probability, estimate);
     PrintTable(*analysis, path, total.ElapsedMs());
     return 0;
   }
   nlohmann::ordered_json document = api::PartAnalysisJson(*analysis, *options);
+  document["probability"] = std::string(physics::ProbabilityMethodName(probability->method));
+  document["protocol"] =
+      estimate ? api::ProtocolJson(probability->protocol) : nlohmann::ordered_json(nullptr);
+  document["landing_estimate"] =
+      estimate ? api::LandingEstimateJson(*estimate) : nlohmann::ordered_json(nullptr);
   const geometry::PartTimings& t = analysis->timings;
   document["timing_ms"] = {{"load", load_ms},
                            {"mass", t.mass_ms},
                            {"hull", t.hull_ms},
                            {"poses", t.poses_ms},
+                           {"landing_estimate", estimate ? 1000 * estimate->seconds : 0.0},
                            {"total", total.ElapsedMs()}};
   std::printf("%s\n", api::JsonText(document, 2).c_str());
   return 0;

@@ -15,6 +15,7 @@
 #include "jobs/drops_job.h"
 #include "jobs/poses_job.h"
 #include "jobs/worker_pool.h"
+#include "physics/landing_estimate.h"
 #include "server/cli_common.h"
 #include "server/launcher.h"
 #include "storage/sqlite_store.h"
@@ -39,7 +40,12 @@ std::vector<OptionSpec> Specs() {
       {"port", true, "TCP port (default 8080; 0 picks a free one)"},
       {"bind", true, "address to listen on (default 127.0.0.1)"},
       {"workers", true, "job worker threads (default: the number of cores)"},
-      {"drop-threads", true, "simulation threads of each drop job (default: the number of cores)"},
+      {"drop-threads", true,
+       "simulation threads of each drop job and landing estimate (default: the number of cores)"},
+      {"estimate-budget-s", true,
+       "seconds a poses job's landing estimate may take (default 3; 0: no limit)"},
+      {"estimate-max-drops", true,
+       "drops a poses job's landing estimate may simulate (default 40000)"},
       {"max-upload-mb", true, "largest accepted upload in MiB (default 256)"},
       {"http-threads", true, "connections served at once; more wait or get 503 (default 256)"},
       {"grace-s", true, "seconds running jobs get to finish on shutdown (default 20)"},
@@ -94,12 +100,22 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   const auto http_threads = args->GetInt("http-threads", 256);
   const auto head_timeout_s = args->GetDouble("head-timeout-s", 5);
   const auto max_client_connections = args->GetInt("max-client-connections", 64);
+  physics::EstimateOptions estimate;
+  const auto estimate_budget_s = args->GetDouble("estimate-budget-s", estimate.budget_s);
+  const auto estimate_max_drops = args->GetInt("estimate-max-drops", estimate.max_drops);
+  if (!estimate_budget_s.ok()) return UsageError(estimate_budget_s.status().message());
   if (!head_timeout_s.ok() || *head_timeout_s <= 0 || *head_timeout_s > 3600) {
     return UsageError("--head-timeout-s must be a number of seconds from 0 to 3600");
   }
   for (const auto* value : {&port, &workers, &max_upload_mb, &grace_s, &lease_s, &drop_threads,
-                            &http_threads, &max_client_connections}) {
+                            &http_threads, &max_client_connections, &estimate_max_drops}) {
     if (!value->ok()) return UsageError(value->status().message());
+  }
+  estimate.budget_s = *estimate_budget_s;
+  estimate.max_drops = *estimate_max_drops;
+  estimate.threads = *drop_threads;
+  if (const core::Status valid = physics::ValidateEstimateOptions(estimate); !valid.ok()) {
+    return UsageError(valid.message());
   }
   if (*port < 0 || *port > 65535) return UsageError("--port must be from 0 to 65535");
   if (*workers < 0 || *workers > 256) return UsageError("--workers must be from 0 to 256");
@@ -135,6 +151,7 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
 
   const api::JsonResultCodec codec;
   jobs::PosesJobOptions poses_options;
+  poses_options.estimate = estimate;
   std::map<storage::JobType, jobs::JobHandler> handlers;
   handlers[storage::JobType::kPoses] = [&codec, &poses_options](jobs::JobContext& context) {
     return jobs::RunPosesJob(context, codec, poses_options);

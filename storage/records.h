@@ -38,7 +38,10 @@ struct ModelRecord {
 struct PoseRecord {
   std::string model_id;
   int index = 0;
-  double probability = 0;
+  double probability = 0;  // the landing estimate, or quasi-static (the model's options say)
+  double probability_quasi_static = 0;
+  double probability_ci95_lo = 0;
+  double probability_ci95_hi = 0;
   double normal[3] = {0, 0, 0};
   double transform[16] = {};  // row-major 4x4
   double com_height_mm = 0;

@@ -152,6 +152,16 @@ CREATE TABLE api_keys (
 );
 ALTER TABLE models ADD COLUMN owner_key_id TEXT NOT NULL DEFAULT '';
 )sql",
+      // 5: a pose's probability is the landing estimate under the model's protocol; the
+      // quasi-static capture region and the estimate's 95% interval are kept beside it. Poses
+      // stored before were quasi-static: their interval is the point itself.
+      R"sql(
+ALTER TABLE poses ADD COLUMN probability_quasi_static REAL NOT NULL DEFAULT 0;
+ALTER TABLE poses ADD COLUMN probability_ci_low REAL NOT NULL DEFAULT 0;
+ALTER TABLE poses ADD COLUMN probability_ci_high REAL NOT NULL DEFAULT 0;
+UPDATE poses SET probability_quasi_static = probability, probability_ci_low = probability,
+  probability_ci_high = probability;
+)sql",
   };
   return migrations;
 }

@@ -30,7 +30,8 @@ constexpr std::string_view kJobColumns =
 constexpr std::string_view kPoseColumns =
     "model_id, idx, probability, normal_x, normal_y, normal_z, t00, t01, t02, t03, t10, t11, "
     "t12, t13, t20, t21, t22, t23, t30, t31, t32, t33, com_height_mm, tilt_deg, "
-    "support_area_mm2, symmetry_class, family_size, json";
+    "support_area_mm2, symmetry_class, family_size, json, probability_quasi_static, "
+    "probability_ci_low, probability_ci_high";
 constexpr std::string_view kDropColumns =
     "id, model_id, job_id, drops, type_i, type_ii, tv_distance, seconds, params_json, "
     "result_json, created_ms";
@@ -105,6 +106,9 @@ PoseRecord ReadPose(const Statement& s) {
   p.symmetry_class = static_cast<int>(s.Int(25));
   p.family_size = static_cast<int>(s.Int(26));
   p.json = s.Text(27);
+  p.probability_quasi_static = s.Double(28);
+  p.probability_ci95_lo = s.Double(29);
+  p.probability_ci95_hi = s.Double(30);
   return p;
 }
 
@@ -928,12 +932,15 @@ class SqliteStore final : public Store {
         Statement s,
         db.Prepare(Sql("INSERT INTO poses (", kPoseColumns,
                        ") VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, "
-                       "?15, ?16, ?17, ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28)")));
+                       "?15, ?16, ?17, ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, "
+                       "?29, ?30, ?31)")));
     s.Bind(1, p.model_id).Bind(2, p.index).Bind(3, p.probability);
     for (int k = 0; k < 3; ++k) s.Bind(4 + k, p.normal[k]);
     for (int k = 0; k < 16; ++k) s.Bind(7 + k, p.transform[k]);
     s.Bind(23, p.com_height_mm).Bind(24, p.tilt_deg).Bind(25, p.support_area_mm2);
-    return s.Bind(26, p.symmetry_class).Bind(27, p.family_size).Bind(28, p.json).Run();
+    s.Bind(26, p.symmetry_class).Bind(27, p.family_size).Bind(28, p.json);
+    s.Bind(29, p.probability_quasi_static).Bind(30, p.probability_ci95_lo);
+    return s.Bind(31, p.probability_ci95_hi).Run();
   }
 
   // Replaces the model's match index; no row changes when the model is gone.

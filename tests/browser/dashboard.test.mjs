@@ -34,7 +34,9 @@ let queuedBase;  // a server with no workers: its jobs stay queued
 const dbOf = (name) => join(scratch, `${name}.sqlite`);
 
 async function startServer(name, workers, extra = []) {
-  const args = ['serve', '--db', dbOf(name), '--port', '0', ...extra];
+  // The landing estimate stops at 1,000 drops, never by the clock (quick, deterministic).
+  const args = ['serve', '--db', dbOf(name), '--port', '0', '--estimate-budget-s', '0',
+    '--estimate-max-drops', '1000', ...extra];
   if (workers !== undefined) args.push('--workers', String(workers));
   const log = openSync(join(artifacts, `server-${name}.log`), 'w');
   const server = spawn(binary, args, { stdio: ['ignore', 'pipe', log] });

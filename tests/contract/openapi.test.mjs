@@ -62,7 +62,9 @@ let base;
 const dir = mkdtempSync(join(tmpdir(), 'posedb-contract-'));
 
 async function startServer() {
-  server = spawn(binary, ['serve', '--db', join(dir, 'db.sqlite'), '--port', '0'], {
+  // The landing estimate stops at 1,000 drops, never by the clock (quick, deterministic).
+  server = spawn(binary, ['serve', '--db', join(dir, 'db.sqlite'), '--port', '0',
+    '--estimate-budget-s', '0', '--estimate-max-drops', '1000'], {
     stdio: ['ignore', 'pipe', 'ignore'],
   });
   const line = await new Promise((resolve, reject) => {

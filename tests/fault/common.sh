@@ -12,7 +12,9 @@ start_server() {
   local out log
   log="${SERVER_LOG:-$db.log}"
   out="$(mktemp)"
-  "$POSEDB_BINARY" serve --db "$db" --port 0 "$@" > "$out" 2>> "$log" &
+  # The landing estimate stops at 1,000 drops, never by the clock (quick, deterministic).
+  "$POSEDB_BINARY" serve --db "$db" --port 0 --estimate-budget-s 0 --estimate-max-drops 1000 \
+    "$@" > "$out" 2>> "$log" &
   pid=$!
   for _ in $(seq 200); do
     grep -q listening "$out" 2>/dev/null && break

@@ -52,8 +52,9 @@ TEST(CliPosesTest, JsonHasTheDocumentedShape) {
   double sum = 0, previous = 1;
   for (const auto& pose : doc["poses"]) {
     for (const char* key :
-         {"index", "normal", "transform", "probability", "com_height_mm", "tilt_deg",
-          "support_area_mm2", "support_polygon_mm", "family_size", "family_normals"}) {
+         {"index", "normal", "transform", "probability", "probability_quasi_static",
+          "probability_ci95", "com_height_mm", "tilt_deg", "support_area_mm2", "support_polygon_mm",
+          "family_size", "family_normals"}) {
       EXPECT_TRUE(pose.contains(key)) << key;
     }
     ASSERT_EQ(pose["transform"].size(), 4u);
@@ -64,6 +65,45 @@ TEST(CliPosesTest, JsonHasTheDocumentedShape) {
   }
   EXPECT_NEAR(sum, 1.0, 1e-9);
   EXPECT_NEAR(doc["poses"][0]["support_area_mm2"].get<double>(), 600, 1e-6);
+}
+
+// The default: the landing estimate under the documented protocol, the capture regions beside
+// it; --probability quasi-static: the capture regions alone, as before the estimate.
+TEST(CliPosesTest, ProbabilityIsTheLandingEstimateOrOnRequestQuasiStatic) {
+  testing::TempDir dir;
+  const std::string path = dir.File("box.stl");
+  testing::WriteBinaryStl(path, testing::Box(30, 20, 10));
+  const auto drop = RunCommand({PosedbBinary(), "poses", path, "--json", "--estimate-budget-s", "0",
+                                "--protocol", "drop,seed=3"});
+  ASSERT_EQ(drop.exit_code, 0) << drop.err;
+  const nlohmann::json d = nlohmann::json::parse(drop.out);
+  EXPECT_EQ(d["probability"], "drop");
+  EXPECT_EQ(d["protocol"]["seed"], 3);
+  EXPECT_EQ(d["protocol"]["height_mm"], 500);
+  EXPECT_EQ(d["landing_estimate"]["stop"], "half_width");
+  EXPECT_LE(d["landing_estimate"]["max_half_width"].get<double>(), 0.01);
+  const auto quasi =
+      RunCommand({PosedbBinary(), "poses", path, "--json", "--probability", "quasi-static"});
+  ASSERT_EQ(quasi.exit_code, 0) << quasi.err;
+  const nlohmann::json q = nlohmann::json::parse(quasi.out);
+  EXPECT_EQ(q["probability"], "quasi-static");
+  EXPECT_TRUE(q["protocol"].is_null());
+  EXPECT_TRUE(q["landing_estimate"].is_null());
+  ASSERT_EQ(d["poses"].size(), q["poses"].size());
+  for (std::size_t i = 0; i < q["poses"].size(); ++i) {
+    const nlohmann::json& qp = q["poses"][i];
+    EXPECT_EQ(qp["probability"], qp["probability_quasi_static"]);
+    EXPECT_EQ(qp["probability_ci95"],
+              nlohmann::json::array({qp["probability"], qp["probability"]}));
+    const nlohmann::json& dp = d["poses"][i];
+    const auto ci = dp["probability_ci95"];
+    EXPECT_LE(ci[0].get<double>(), dp["probability"].get<double>());
+    EXPECT_GE(ci[1].get<double>(), dp["probability"].get<double>());
+    EXPECT_LE(ci[1].get<double>() - ci[0].get<double>(), 0.02 + 1e-12);
+  }
+  // The flat box lands on its 30 x 20 faces more often than their capture regions say.
+  EXPECT_GT(d["poses"][0]["probability"].get<double>(),
+            d["poses"][0]["probability_quasi_static"].get<double>() + 0.05);
 }
 
 TEST(CliPosesTest, TableNamesEveryPose) {
@@ -103,6 +143,11 @@ TEST(CliPosesTest, BadInputsGiveOneReadableLineAndANonZeroExit) {
       {{"poses", dir.File("empty.stl"), "--max-poses", "many"}, 2, "max-poses"},
       {{"poses", dir.File("empty.stl"), "--normal-tol-deg", "-4"}, 2, "normal_tol_deg"},
       {{"poses", dir.File("empty.stl"), "--frobnicate"}, 2, "unknown option"},
+      {{"poses", dir.File("empty.stl"), "--probability", "guess"}, 2, "drop or quasi-static"},
+      {{"poses", dir.File("empty.stl"), "--protocol", "throw"}, 2, "must start with 'drop'"},
+      {{"poses", dir.File("empty.stl"), "--protocol", "drop,height_mm=-1"}, 2, "height_mm"},
+      {{"poses", dir.File("empty.stl"), "--protocol", "drop,wind=3"}, 2, "unknown key 'wind'"},
+      {{"poses", dir.File("empty.stl"), "--estimate-budget-s", "-1"}, 2, "budget_s"},
       {{"poses"}, 2, "exactly one"},
       {{"teleport"}, 2, "unknown command"},
   };

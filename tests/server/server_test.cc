@@ -80,6 +80,49 @@ class ServerTest : public ::testing::Test {
   std::unique_ptr<httplib::Client> client_;
 };
 
+// The upload's probability and protocol are the model's options; quasi-static gives the
+// capture regions alone.
+TEST_F(ServerTest, UploadChoosesTheProtocolOrQuasiStaticProbabilities) {
+  auto res = client_->Post("/v1/models?name=box&probability=quasi-static", BoxStl(),
+                           "application/octet-stream");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 202) << res->body;
+  const json quasi = json::parse(res->body);
+  ASSERT_EQ(WaitForJob(*client_, quasi["job"]["id"])["state"], "succeeded");
+  res = client_->Post("/v1/models?name=box&protocol=drop,height_mm:300,seed:2", BoxStl(),
+                      "application/octet-stream");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 202) << res->body;  // other options: another model
+  const json drop = json::parse(res->body);
+  ASSERT_EQ(WaitForJob(*client_, drop["job"]["id"])["state"], "succeeded");
+
+  const std::string q_id = quasi["model"]["id"], d_id = drop["model"]["id"];
+  const json q_model = Body(client_->Get("/v1/models/" + q_id));
+  EXPECT_EQ(q_model["probability"], "quasi-static");
+  EXPECT_TRUE(q_model["protocol"].is_null());
+  EXPECT_TRUE(q_model["landing_estimate"].is_null());
+  const json d_model = Body(client_->Get("/v1/models/" + d_id));
+  EXPECT_EQ(d_model["probability"], "drop");
+  EXPECT_EQ(d_model["protocol"]["height_mm"], 300);
+  EXPECT_EQ(d_model["protocol"]["seed"], 2);
+  EXPECT_EQ(d_model["options"]["protocol"], d_model["protocol"]);
+  EXPECT_EQ(d_model["landing_estimate"]["drops"], 1000);  // the test server's cap
+  const json q_poses = Body(client_->Get("/v1/models/" + q_id + "/poses"))["poses"];
+  const json d_poses = Body(client_->Get("/v1/models/" + d_id + "/poses"))["poses"];
+  ASSERT_EQ(q_poses.size(), 6u);
+  ASSERT_EQ(d_poses.size(), 6u);
+  double sum = 0;
+  for (std::size_t i = 0; i < 6; ++i) {
+    EXPECT_EQ(q_poses[i]["probability"], q_poses[i]["probability_quasi_static"]);
+    sum += d_poses[i]["probability"].get<double>();
+    if (i > 0) {
+      EXPECT_GE(d_poses[i - 1]["probability"].get<double>(),
+                d_poses[i]["probability"].get<double>());
+    }
+  }
+  EXPECT_NEAR(sum, 1.0, 1e-9);
+}
+
 TEST_F(ServerTest, RawUploadIsComputedAndItsPosesEqualTheCli) {
   const std::string stl = BoxStl();
   auto res = client_->Post("/v1/models?name=box&unit=mm", stl, "application/octet-stream");
@@ -104,10 +147,13 @@ TEST_F(ServerTest, RawUploadIsComputedAndItsPosesEqualTheCli) {
 
   const json poses = Body(client_->Get("/v1/models/" + model_id + "/poses"));
   ASSERT_EQ(poses["poses"].size(), 6u);
-  // The same file through the CLI gives the same poses.
+  // The same file through the CLI gives the same poses (and the same landing estimate, under
+  // the test server's deterministic stop: ServerProcess).
   const std::string path = dir_.File("box.stl");
   testing::WriteFileBytes(path, stl);
-  const auto cli = testing::RunCommand({testing::PosedbBinary(), "poses", path, "--json"});
+  const auto cli =
+      testing::RunCommand({testing::PosedbBinary(), "poses", path, "--json", "--estimate-budget-s",
+                           "0", "--estimate-max-drops", "1000"});
   ASSERT_EQ(cli.exit_code, 0) << cli.err;
   const json cli_poses = json::parse(cli.out)["poses"];
   ASSERT_EQ(cli_poses.size(), 6u);
@@ -115,6 +161,8 @@ TEST_F(ServerTest, RawUploadIsComputedAndItsPosesEqualTheCli) {
     const json& api = poses["poses"][i];
     EXPECT_EQ(api["index"], cli_poses[i]["index"]);
     EXPECT_EQ(api["probability"], cli_poses[i]["probability"]);
+    EXPECT_EQ(api["probability_quasi_static"], cli_poses[i]["probability_quasi_static"]);
+    EXPECT_EQ(api["probability_ci95"], cli_poses[i]["probability_ci95"]);
     EXPECT_EQ(api["transform"], cli_poses[i]["transform"]);
     EXPECT_EQ(api["normal"], cli_poses[i]["normal"]);
     EXPECT_EQ(api["id"], model_id + "-p" + std::to_string(i));
@@ -246,6 +294,11 @@ TEST_F(ServerTest, BadInputsGetTheirStatusAndLoseNothing) {
                 400, "'max_poses'");
   ExpectProblem(client_->Post("/v1/models?format=docx", BoxStl(), "application/octet-stream"), 415,
                 "docx");
+  ExpectProblem(client_->Post("/v1/models?probability=maybe", BoxStl(), "application/octet-stream"),
+                400, "'probability'");
+  ExpectProblem(
+      client_->Post("/v1/models?protocol=drop,friction:-2", BoxStl(), "application/octet-stream"),
+      400, "'protocol'");
   ExpectProblem(client_->Get("/v1/models?limit=0"), 400, "'limit'");
   ExpectProblem(client_->Get("/v1/models/m_0123456789abcdef"), 404, "not found");
   ExpectProblem(client_->Get("/v1/jobs/j_0123456789abcdef"), 404, "not found");

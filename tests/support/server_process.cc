@@ -27,7 +27,12 @@ ServerProcess::ServerProcess(const std::string& db_path,
   log_path_ = db_path + ".log";
   int out[2];
   if (::pipe2(out, O_CLOEXEC) != 0) throw std::runtime_error("pipe failed");
-  std::vector<std::string> argv = {PosedbBinary(), "serve", "--db", db_path, "--port", "0"};
+  // The landing estimate of each uploaded part stops at 1,000 drops and never by the clock:
+  // quick (well under a second for the tests' parts) and the same on a loaded machine. The
+  // default budget is tested where it matters (tests/physics/landing_estimate_test.cc).
+  std::vector<std::string> argv = {
+      PosedbBinary(),         "serve", "--db", db_path, "--port", "0", "--estimate-budget-s", "0",
+      "--estimate-max-drops", "1000"};
   argv.insert(argv.end(), extra_args.begin(), extra_args.end());
   std::vector<char*> args;
   for (std::string& arg : argv) args.push_back(arg.data());
