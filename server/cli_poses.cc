@@ -1,5 +1,6 @@
 #include "server/cli_poses.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <optional>
 #include <string>
@@ -37,7 +38,9 @@ std::vector<OptionSpec> Specs() {
                    "drop[,height_mm=H][,restitution=E][,friction=MU][,max_spin_rad_s=W]"
                    "[,horizontal_speed_mm_s=V][,seed=S] (default: drop,height_mm=500,"
                    "restitution=0,friction=0.5,max_spin_rad_s=1)"});
-  specs.push_back({"estimate-budget-s", true, "seconds the landing estimate may take (default 3)"});
+  specs.push_back({"estimate-budget-s", true,
+                   "seconds the command may take, the landing estimate included (default 3; 0: "
+                   "no limit)"});
   specs.push_back(
       {"estimate-max-drops", true, "drops the landing estimate may simulate (default 40000)"});
   specs.push_back({"threads", true, "simulation threads (default 2)"});
@@ -128,6 +131,11 @@ int RunPosesCommand(const std::vector<std::string>& raw_args) {
   if (!analysis.ok()) return Failure(analysis.status().WithContext(path));
   std::optional<physics::LandingEstimate> estimate;
   if (probability->method == physics::ProbabilityMethod::kDrop) {
+    // The budget is the whole command's: the estimate gets what loading and analysis left.
+    if (estimate_options.budget_s > 0) {
+      estimate_options.budget_s =
+          std::max(1e-3, estimate_options.budget_s - total.ElapsedMs() / 1000.0);
+    }
     auto landed =
         physics::EstimateLandingFrequencies(analysis->hull, analysis->mass, analysis->poses.poses,
                                             probability->protocol, estimate_options);

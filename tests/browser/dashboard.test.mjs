@@ -222,13 +222,16 @@ test('upload with the file picker ends with the pose cards and their images load
   await imagesLoaded(page, 'figure img');
   assert.equal(await page.locator('figure img').count(), 2, 'overview and contact sheet');
 
-  // The most probable pose first: the slanted hull face, 23.1 %, with its tipping angle and area.
+  // The most probable pose first: by the landing estimate (1,000 drops on the test server) a
+  // leg's flat face, with its interval beside the quasi-static 19.75 %, its tipping angle and
+  // area (quasi-static, the slanted hull face came first, 23.1 %).
   const first = page.locator('.pose').first();
   assert.match(await first.locator('h3').innerText(), /^Pose 0$/);
   const text = await first.innerText();
-  assert.match(text, /23\.1\s%/);
-  assert.match(text, /tipping angle\s+42\.15°/);
-  assert.match(text, /support area\s+318\.2\smm²/);
+  assert.match(text, /probability\s+\d+\.\d\d\s%\s\(95%\s\d+\.\d\s%\s–\s\d+\.\d\s%\)/);
+  assert.match(text, /quasi-static\s+19\.75\s%/);
+  assert.match(text, /tipping angle\s+40\.35°/);
+  assert.match(text, /support area\s+285\.0\smm²/);
 
   // Mass properties and the mesh report.
   const part = await page.locator('section[aria-labelledby="facts-title"]').innerText();

@@ -12,8 +12,9 @@ start_server() {
   local out log
   log="${SERVER_LOG:-$db.log}"
   out="$(mktemp)"
-  # The landing estimate stops at 1,000 drops, never by the clock (quick, deterministic).
-  "$POSEDB_BINARY" serve --db "$db" --port 0 --estimate-budget-s 0 --estimate-max-drops 1000 \
+  # The landing estimate stops at 1,000 drops or after 0.3 s: the fault tests upload large
+  # scans (a 1,223-vertex hull drops slowly) and check jobs, not probabilities.
+  "$POSEDB_BINARY" serve --db "$db" --port 0 --estimate-budget-s 0.3 --estimate-max-drops 1000 \
     "$@" > "$out" 2>> "$log" &
   pid=$!
   for _ in $(seq 200); do

@@ -19,11 +19,14 @@ std::string FullBinary() {
 }
 
 TEST(LauncherTest, LinksTheGeometryStackOnly) {
-  // What it does not load is why it starts in 3 ms instead of 13 (bench/RESULTS.md).
+  // What it does not load is why it starts in 3 ms instead of 13 (bench/RESULTS.md). Bullet
+  // it does: `poses` runs the landing estimate (physics/landing_estimate.h); its three
+  // libraries are 2 MB of the geometry stack's kind, not OpenCV's hundreds.
   const auto launcher = RunCommand({"/usr/bin/readelf", "-d", PosedbBinary()});
   ASSERT_EQ(launcher.exit_code, 0) << launcher.err;
   EXPECT_NE(launcher.out.find("libassimp"), std::string::npos);
-  for (const char* heavy : {"libopencv", "libBullet", "libsqlite3", "libcpp-httplib", "libssl"}) {
+  EXPECT_NE(launcher.out.find("libBullet"), std::string::npos);
+  for (const char* heavy : {"libopencv", "libsqlite3", "libcpp-httplib", "libssl"}) {
     EXPECT_EQ(launcher.out.find(heavy), std::string::npos) << heavy;
   }
   const auto full = RunCommand({"/usr/bin/readelf", "-d", FullBinary()});

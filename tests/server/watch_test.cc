@@ -112,7 +112,9 @@ class WatchTest : public ::testing::Test {
     if (pki != nullptr) client.set_ca_cert_path(pki->ca);
     client.set_read_timeout(60, 0);
     if (!key.empty()) client.set_default_headers({{"Authorization", "Bearer " + key}});
-    auto res = client.Post("/v1/models?name=bracket&unit=mm",
+    // Quasi-static probabilities: the pose indices are then those of the test's own analysis
+    // (part_), which a landing estimate would re-sort.
+    auto res = client.Post("/v1/models?name=bracket&unit=mm&probability=quasi-static",
                            testing::EncodeBinaryStl(testing::LBracket(50, 30, 5, 20)),
                            "application/octet-stream");
     ASSERT_TRUE(res);

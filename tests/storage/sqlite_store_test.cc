@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "core/sha256.h"
+#include "storage/schema.h"
 #include "tests/support/test_paths.h"
 
 namespace posedb::storage {
@@ -98,6 +99,37 @@ TEST_F(SqliteStoreTest, FreshDatabaseIsMigratedAndReopens) {
   EXPECT_EQ(sqlite3_column_int(stmt, 0), LatestSchemaVersion());
   sqlite3_finalize(stmt);
   sqlite3_close(db);
+}
+
+// Migration 5: poses stored before the landing estimate were quasi-static; they read back
+// with that number as probability_quasi_static and as both ends of their interval.
+TEST(SqliteMigrationTest, PosesOfAVersion4DatabaseKeepTheirProbabilityAsQuasiStatic) {
+  testing::TempDir dir;
+  const std::string path = dir.File("old.sqlite");
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+  for (int v = 0; v < 4; ++v) {
+    const std::string sql(Migrations()[v]);
+    ASSERT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK) << v;
+  }
+  const char* rows =
+      "PRAGMA user_version = 4;"
+      "INSERT INTO models (id, name, status, format, unit, options_json, sha256, size_bytes, "
+      "original, pose_count, created_ms, updated_ms) VALUES ('m_old', 'old', 'ready', 'stl', "
+      "'mm', '{}', 'abc', 3, x'010203', 1, 1, 1);"
+      "INSERT INTO poses VALUES ('m_old', 0, 0.25, 0, 0, -1, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, "
+      "0, 0, 0, 1, 5, 30, 600, 0, 1, '{}');";
+  ASSERT_EQ(sqlite3_exec(db, rows, nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
+  sqlite3_close(db);
+  auto store = OpenSqliteStore(path);
+  ASSERT_TRUE(store.ok()) << store.status();
+  auto poses = (*store)->ListPoses("m_old");
+  ASSERT_TRUE(poses.ok()) << poses.status();
+  ASSERT_EQ(poses->size(), 1u);
+  EXPECT_EQ((*poses)[0].probability, 0.25);
+  EXPECT_EQ((*poses)[0].probability_quasi_static, 0.25);
+  EXPECT_EQ((*poses)[0].probability_ci95_lo, 0.25);
+  EXPECT_EQ((*poses)[0].probability_ci95_hi, 0.25);
 }
 
 TEST_F(SqliteStoreTest, DatabaseFromANewerBinaryRefusesToOpen) {

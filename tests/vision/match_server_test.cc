@@ -76,7 +76,9 @@ class MatchServerTest : public ::testing::Test {
   void SetUp() override { db_ = dir_.File("posedb.sqlite"); }
 
   std::string UploadBracket() {
-    auto res = client_->Post("/v1/models?name=bracket&unit=mm",
+    // Quasi-static probabilities: the pose indices are then those of the test's own analysis
+    // (part_), which a landing estimate would re-sort.
+    auto res = client_->Post("/v1/models?name=bracket&unit=mm&probability=quasi-static",
                              testing::EncodeBinaryStl(testing::LBracket(50, 30, 5, 20)),
                              "application/octet-stream");
     EXPECT_TRUE(res);
