@@ -31,10 +31,17 @@ core::Result<std::optional<physics::LandingEstimate>> EstimateLanding(
   StoppableStep step(context, fraction);
   physics::EstimateOptions options = estimate_options;
   options.cancelled = step.Cancelled();
-  POSEDB_ASSIGN_OR_RETURN(physics::LandingEstimate estimate,
-                          step.Finish(physics::EstimateLandingFrequencies(
-                              analysis.hull, analysis.mass, analysis.poses.poses,
-                              model_options.probability.protocol, options)));
+  core::Result<physics::LandingEstimate> landed = step.Finish(
+      physics::EstimateLandingFrequencies(analysis.hull, analysis.mass, analysis.poses.poses,
+                                          model_options.probability.protocol, options));
+  // A part no drop of which came to rest in a computed pose (within the budget) keeps its
+  // quasi-static probabilities, with a warning, rather than failing the model.
+  if (!landed.ok() && landed.status().reason() == "no_landings") {
+    analysis.warnings.push_back("landing estimate: " + landed.status().message() +
+                                "; probabilities are quasi-static");
+    return std::optional<physics::LandingEstimate>();
+  }
+  POSEDB_ASSIGN_OR_RETURN(physics::LandingEstimate estimate, std::move(landed));
   physics::ApplyLandingEstimate(estimate, analysis.poses.poses);
   return std::optional<physics::LandingEstimate>(std::move(estimate));
 }

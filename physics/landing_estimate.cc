@@ -14,6 +14,7 @@ namespace posedb::physics {
 namespace {
 
 constexpr double kZ95 = 1.959964;
+constexpr int kFirstBatchDrops = 8;
 
 bool InRange(double value, double lo, double hi) {
   return std::isfinite(value) && value >= lo && value <= hi;
@@ -136,15 +137,22 @@ core::Result<LandingEstimate> EstimateLandingFrequencies(const geometry::ConvexH
   RunControl control;
   control.threads = options.threads;
   control.cancelled = options.cancelled;
-  double batch_s = 0;  // the last batch's wall-clock time: the next one's forecast
+  double batch_s = 0;  // the last batch's wall-clock time, and its size: the next one's forecast
+  int last_drops = 0;
+  // Batches of 8, 16, 32, ... up to batch_drops: a fixed schedule (so the drop count at a
+  // deterministic stop does not depend on timing) whose small first batches let a slow part
+  // (a large hull) stop near its budget instead of after a whole batch.
+  int next_drops = std::min(options.batch_drops, kFirstBatchDrops);
   while (true) {
     DropParams batch = protocol;
-    batch.drops = std::min(options.batch_drops, options.max_drops - estimate.drops);
+    batch.drops = std::min(next_drops, options.max_drops - estimate.drops);
     control.first_drop = estimate.drops;
     core::Stopwatch batch_watch;
     POSEDB_ASSIGN_OR_RETURN(const std::vector<DropOutcome> outcomes,
                             SimulateDrops(body, batch, control, settings));
     batch_s = batch_watch.ElapsedMs() / 1000.0;
+    last_drops = batch.drops;
+    next_drops = std::min(options.batch_drops, 2 * next_drops);
     Count(outcomes, poses, protocol.match_tol_deg, tally);
     estimate.drops += batch.drops;
     estimate.poses = EstimatesOf(tally, poses);
@@ -159,7 +167,10 @@ core::Result<LandingEstimate> EstimateLandingFrequencies(const geometry::ConvexH
       break;
     }
     const double elapsed_s = watch.ElapsedMs() / 1000.0;
-    if (options.budget_s > 0 && elapsed_s + batch_s > options.budget_s) {
+    // 1.3: drops of one part vary in cost, and a loaded machine in speed; better stop a
+    // batch early than end past the budget.
+    const double forecast_s = 1.3 * batch_s * next_drops / std::max(1, last_drops);
+    if (options.budget_s > 0 && elapsed_s + forecast_s > options.budget_s) {
       estimate.stop = EstimateStop::kBudget;
       break;
     }

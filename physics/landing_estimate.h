@@ -47,8 +47,8 @@ struct EstimateOptions {
   // Only this stop depends on the machine: a run stopped by the two above is the same on any
   // machine and any number of threads; EstimateStop says which stop it was.
   double budget_s = 3.0;
-  // Drops per batch; the stops are decided between batches, so the drop count is always a
-  // multiple of this (or max_drops).
+  // The largest batch: batches of 8, 16, 32, ... drops up to this; the stops are decided
+  // between batches, on a schedule that depends on nothing but these options.
   int batch_drops = 500;
   int threads = 2;
   // Polled as often as the simulation reports progress; returning true stops the estimate

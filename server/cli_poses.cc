@@ -139,9 +139,15 @@ int RunPosesCommand(const std::vector<std::string>& raw_args) {
     auto landed =
         physics::EstimateLandingFrequencies(analysis->hull, analysis->mass, analysis->poses.poses,
                                             probability->protocol, estimate_options);
-    if (!landed.ok()) return Failure(landed.status().WithContext(path));
-    physics::ApplyLandingEstimate(*landed, analysis->poses.poses);
-    estimate = std::move(*landed);
+    if (!landed.ok() && landed.status().reason() == "no_landings") {
+      // As the poses job does: quasi-static probabilities, with a warning.
+      analysis->warnings.push_back("landing estimate: " + landed.status().message() +
+                                   "; probabilities are quasi-static");
+    } else {
+      if (!landed.ok()) return Failure(landed.status().WithContext(path));
+      physics::ApplyLandingEstimate(*landed, analysis->poses.poses);
+      estimate = std::move(*landed);
+    }
   }
 
   if (!args->Has("json")) {

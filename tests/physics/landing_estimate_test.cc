@@ -65,7 +65,13 @@ TEST(LandingEstimate, StopsAtTheHalfWidthDeterministicallyWithSymmetricNumbers) 
   ASSERT_TRUE(b.ok()) << b.status();
   EXPECT_EQ(a->stop, EstimateStop::kHalfWidth);
   EXPECT_LE(a->max_half_width, 0.02);
-  EXPECT_EQ(a->drops % options.batch_drops, 0);
+  // Stops fall between batches of 8, 16, 32, ... up to batch_drops (500) drops.
+  bool on_schedule = false;
+  for (int done = 0, batch = 8; done <= a->drops; batch = std::min(2 * batch, 500)) {
+    done += batch;
+    on_schedule = on_schedule || done == a->drops;
+  }
+  EXPECT_TRUE(on_schedule) << a->drops;
   EXPECT_EQ(a->drops, b->drops);
   double sum = 0;
   for (std::size_t i = 0; i < a->poses.size(); ++i) {
