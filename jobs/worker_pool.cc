@@ -152,6 +152,7 @@ void WorkerPool::WorkerLoop(int index) {
       POSEDB_LOG(Warning) << "worker " << index << " keeps the server's priority";
     }
   }
+  if (options_.on_worker_start) options_.on_worker_start();
   for (;;) {
     {
       core::MutexLock lock(mu_);

@@ -36,6 +36,10 @@ struct WorkerPoolOptions {
   // milliseconds, so on a busy machine the CPU goes to requests first. Added to the server's
   // own niceness (at most 19); 0 keeps it.
   int nice = 10;
+  // Called on each worker thread before it claims its first job: per-thread set-up that is
+  // slow and cannot be interrupted (an OpenGL context compiles its shaders for seconds on a
+  // loaded machine) belongs here, not inside a job, where a drain would wait for it.
+  std::function<void()> on_worker_start;
 };
 
 // What the pool tells the outside about job transitions (logging, metrics).

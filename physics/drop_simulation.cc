@@ -91,7 +91,10 @@ class DropWorld {
   DropWorld(const DropWorld&) = delete;
   DropWorld& operator=(const DropWorld&) = delete;
 
-  DropOutcome Drop(int drop_index) {
+  // `abandon`, when given and set, ends the drop within a few steps (its outcome is then
+  // meaningless): a run that is stopped must not wait for a drop in flight, which for a body
+  // that settles slowly can take seconds.
+  DropOutcome Drop(int drop_index, const std::atomic<bool>* abandon = nullptr) {
     const DropStart start = DropStartOf(params_.seed, drop_index, params_.max_spin_rad_s);
     const Eigen::Matrix3d R_WB0 = start.q_WB.toRotationMatrix();
 
@@ -141,6 +144,8 @@ class DropWorld {
       world_.stepSimulation(dt, 0, dt);
       t += dt;
       ++outcome.steps;
+      constexpr int kAbandonPollSteps = 64;
+      if (abandon != nullptr && outcome.steps % kAbandonPollSteps == 0 && abandon->load()) break;
 
       if (watch.Update(rigid, dt, Clearance(rigid) <= 0 && InContact())) {
         outcome.end = DropEnd::kAtRest;
@@ -448,7 +453,7 @@ core::Result<std::vector<DropOutcome>> SimulateDrops(const RigidBodyModel& body,
     try {
       DropWorld world(body, params, settings);
       for (int i = next++; i < n && !stop.load(); i = next++) {
-        outcomes[i] = world.Drop(first + i);
+        outcomes[i] = world.Drop(first + i, &stop);
         std::lock_guard<std::mutex> lock(mu);
         ++done;
       }

@@ -13,6 +13,7 @@
 #include "api/tls.h"
 #include "core/logging.h"
 #include "jobs/drops_job.h"
+#include "jobs/job_renders.h"
 #include "jobs/poses_job.h"
 #include "jobs/worker_pool.h"
 #include "physics/landing_estimate.h"
@@ -166,6 +167,9 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   jobs::WorkerPoolOptions pool_options;
   pool_options.workers = *workers;
   pool_options.instance_id = InstanceId();
+  // Each worker's renderer is made before its first job, so that a drain never waits for one
+  // being made (jobs/job_renders.h ThreadRenderer). A failure here is the job's to report.
+  pool_options.on_worker_start = [] { (void)jobs::ThreadRenderer(); };
   pool_options.lease_ms = *lease_s * 1000LL;
   // Renew several times per lease, so one slow renewal does not lose a healthy job.
   pool_options.heartbeat = std::chrono::milliseconds(pool_options.lease_ms / 5);
