@@ -340,9 +340,10 @@ TEST_F(WatchTest, RefusedAndUnreadableFramesGetErrorLinesAndTheClientGoesOn) {
   ExpectMatched(lines[3], 3, 0.05);
   EXPECT_NE(run.err.find("4 frames (2 matched, 2 failed"), std::string::npos) << run.err;
 
-  // Too many failures in a row end the run.
+  // Too many failures in a row end the run. No periodic frames/s line: on a loaded machine the
+  // run can outlast its 5 s interval, and the one line asserted is the reason.
   const auto strict = Watch({"--server", Url(), "--camera", "cell-1", "--source", folder,
-                             "--format", "gray", "--max-errors", "2"});
+                             "--format", "gray", "--max-errors", "2", "--stats-every-s", "0"});
   EXPECT_EQ(strict.exit_code, 1);
   EXPECT_EQ(LineCount(strict.out), 3);
   EXPECT_EQ(LineCount(strict.err), 1) << strict.err;
