@@ -20,7 +20,9 @@ meshes="$root/tests/data/meshes"
 bracket="$root/tests/data/lbracket.stl"
 # Past the grace period a job stops at its next progress point (every picture, analysis step
 # and 20 ms of parsing), and index builds in flight finish: 0.3-0.5 s idle with --grace-s 0.
-exit_slack_s=6
+# Making and destroying a worker's OSMesa context cannot be interrupted and took 3 to 4 s of
+# the exit on a loaded 2-core machine (stack dumps, stop 17): 8 s of slack.
+exit_slack_s=8
 
 running_jobs() {
   sqlite3 -cmd '.timeout 5000' "$db" "SELECT COUNT(*) FROM jobs WHERE state = 'running'"
