@@ -1468,7 +1468,15 @@ components:
             properties:
               bbox_px: {type: array, items: {type: integer}}
               area_mm2: {type: number}
-              reason: {type: string, enum: [touches_border, touching, unknown_shape, no_candidate, low_score, low_contrast]}
+              reason:
+                type: string
+                enum: [touches_border, touching, unknown_shape, no_candidate, low_score, low_contrast]
+                description: >-
+                  touching: the blob holds more than one part (it splits at a neck, or the best
+                  fit leaves a part-sized area unexplained) and its pieces are not each
+                  explained as one part; a pair the models explain is reported as two parts
+                  instead. low_score: no model fits well enough, or the best fit predicts much
+                  table where the frame shows none.
               best_score: {type: number}
         timing_ms:
           type: object

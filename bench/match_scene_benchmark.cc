@@ -10,11 +10,12 @@
 // footprints are at least 5 mm apart; each touching frame two parts whose footprints touch.
 //
 // usage: match_scene_benchmark [--frames N] [--touching N] [--seed S] [--repeat N]
-//                              [--write-failures DIR]
+//                              [--camera 0|1] [--write-failures DIR]
 //   --frames: isolated frames per camera (default 36, about 160 parts);
 //   --repeat: matches of each isolated frame (default 1); its time is their median (for a
 //     profiler: with --repeat 10 the matcher, not the frame renderer, dominates the run);
 //   --touching: touching frames per camera (default 20);
+//   --camera: only the first (tilt 2.5 degrees) or the second (tilt 10) camera;
 //   --write-failures: the frames with a missed, wrong or imprecise part as PNG, with a note.
 #include <algorithm>
 #include <chrono>
@@ -58,6 +59,7 @@ constexpr double kConfidentComMm = 2;
 struct Options {
   int frames = 36;
   int touching = 20;
+  int camera = -1;  // both
   std::uint64_t seed = 1;
   int repeat = 1;
   std::string failures_dir;
@@ -220,6 +222,27 @@ std::string Note(const std::vector<SceneModel>& models, const CellSetup& setup, 
   return line;
 }
 
+// What a touching frame holds and what the matcher answered, for --write-failures.
+std::string TouchingNote(const std::vector<SceneModel>& models, const CellSetup& setup,
+                         const std::vector<TruePart>& parts, const vision::MatchResult& result) {
+  std::string note;
+  const auto outcomes = testing::Evaluate(models, setup, parts, result);
+  for (size_t k = 0; k < parts.size(); ++k)
+    note += "true: " + Note(models, setup, parts[k], outcomes[k]);
+  for (const vision::PartMatch& m : result.parts) {
+    char line[256];
+    std::snprintf(line, sizeof line,
+                  "answer: %s pose %d at (%.1f, %.1f) mm, score %.3f, margin %.3f, scale %.3f%s\n",
+                  m.model_id.c_str(), m.pose_index, m.x_mm, m.y_mm, m.score, m.margin, m.scale,
+                  m.ambiguous ? " (ambiguous)" : "");
+    note += line;
+  }
+  for (const vision::UnmatchedBlob& u : result.unmatched) {
+    note += "unmatched: " + u.reason + ", best score " + std::to_string(u.best_score) + "\n";
+  }
+  return note;
+}
+
 bool Failed(const PartOutcome& o) {
   return !o.match || !o.pose_right || o.com_error_mm > 0.3 || o.angle_error_deg > 0.5;
 }
@@ -310,8 +333,9 @@ void TouchingFrames(const std::vector<SceneModel>& models, const vision::IndexSn
     const int wrong = testing::ConfidentWrong(models, parts, *result, kConfidentComMm);
     stats.touching_wrong += wrong;
     if (wrong > 0 && !options.failures_dir.empty()) {
-      WritePng(options.failures_dir + "/" + name + "_touching_" + std::to_string(f) + ".png",
-               frame.image);
+      const std::string base = options.failures_dir + "/" + name + "_touching_" + std::to_string(f);
+      WritePng(base + ".png", frame.image);
+      std::ofstream(base + ".txt") << TouchingNote(models, setup, parts, *result);
     }
     std::fprintf(stderr, "%s touching frame %d/%d: %zu reported, %d confidently wrong\n",
                  name.c_str(), f + 1, options.touching, result->parts.size(), wrong);
@@ -403,6 +427,7 @@ Options Parse(int argc, char** argv) {
     if (flag == "--touching") o.touching = std::atoi(argv[i + 1]);
     if (flag == "--seed") o.seed = std::strtoull(argv[i + 1], nullptr, 10);
     if (flag == "--repeat") o.repeat = std::atoi(argv[i + 1]);
+    if (flag == "--camera") o.camera = std::atoi(argv[i + 1]);
     if (flag == "--write-failures") o.failures_dir = argv[i + 1];
   }
   return o;
@@ -427,6 +452,7 @@ int main(int argc, char** argv) {
     double k1;
   } cameras[] = {{"tilt 2.5 deg, k1 -0.15", 2.5, -0.15}, {"tilt 10 deg, k1 -0.25", 10, -0.25}};
   for (const auto& c : cameras) {
+    if (options.camera >= 0 && &c != &cameras[options.camera]) continue;
     const CellSetup setup = testing::CellSetupOf(500, c.tilt_deg, c.k1);
     const std::string tag = "tilt" + std::to_string(static_cast<int>(c.tilt_deg * 10));
     Stats stats;

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <functional>
 #include <limits>
 #include <numbers>
@@ -32,6 +34,18 @@ constexpr int kScored = 4;          // (pose, angle) hypotheses scored by placem
 // parts measured 6.5 to 58 px per outline px).
 constexpr double kWholeTouchingScore = 0.9;
 constexpr double kWholeTouchingMisfitPx = 2.5;
+// Any blob, split or not, is one part only when the best fit leaves no part-sized area of the
+// frame's coverage unexplained, and predicts no more table than kOnePartDeficitPx per outline
+// px; otherwise a confident answer would be a guess. Two touching parts without a neck between
+// them fitted the bigger look-alike at IoU 0.6 to 0.9, and left 2.7 to 14 px of coverage
+// unexplained per outline px (the excess), or predicted 12 px of table per outline px where
+// one look-alike spanned both. A right part alone leaves 0.27 px of excess and 0.5 px of
+// deficit at the median, at most 0.6 and 4.6 px (a cover's grille), over 179 parts of
+// bench/match_scene_benchmark at both tilts. Above kOnePartExcessPx the excess is looked at:
+// a part-sized piece of it (LeftoverOf, at least half the smallest candidate's area) is a
+// neighbour, a band or strips are a fit a little off.
+constexpr double kOnePartExcessPx = 1.5;
+constexpr double kOnePartDeficitPx = 7.5;
 constexpr int kRefinements = 3;  // projected placements per hypothesis (position, angle)
 
 // One measured part in table coordinates.
@@ -55,6 +69,10 @@ struct Hypothesis {
   double scale = 1;
   Eigen::Vector2d origin_T = Eigen::Vector2d::Zero();
   double difference_px2 = std::numeric_limits<double>::infinity();  // soft XOR
+  // The part of it that is coverage the placed silhouette leaves unexplained (the frame shows
+  // more than the model): a thin band along the outline for the right part, a whole area
+  // where a second part touches it.
+  double excess_px2 = std::numeric_limits<double>::infinity();
   double iou = 0;
   bool projected = false;  // origin_T and theta refined through the camera (Scorer)
   // Projected: the silhouette's centroid from straight above (the footprint's), about which
@@ -120,6 +138,7 @@ void ScorePlacement(const TablePart& part, Hypothesis* h, int stride) {
   double diff = 0;
   double uni = 0;
   double inside = 0;
+  double excess = 0;
   for (int j = 0; j < cov.height; j += stride) {
     const double y = j + 0.5;
     double u = M(0, 1) * y + M(0, 2) + M(0, 0) * 0.5;
@@ -131,6 +150,7 @@ void ScorePlacement(const TablePart& part, Hypothesis* h, int stride) {
       const double c = std::clamp(static_cast<double>(row[i]), 0.0, 1.0);
       const double m = t.MaskAt(u, v) ? 1.0 : 0.0;
       diff += std::abs(c - m);
+      excess += std::max(0.0, c - m);
       uni += std::max(c, m);
       inside += m;
     }
@@ -140,6 +160,7 @@ void ScorePlacement(const TablePart& part, Hypothesis* h, int stride) {
   const double expected = t.area_mm2 * h->scale * h->scale / px_area;
   const double spill = std::max(0.0, expected - inside * cell);
   h->difference_px2 = diff * cell + spill;
+  h->excess_px2 = excess * cell;
   const double union_px2 = uni * cell + spill;
   h->iou = union_px2 > 0 ? std::clamp(1.0 - h->difference_px2 / union_px2, 0.0, 1.0) : 0.0;
 }
@@ -453,6 +474,7 @@ class Scorer {
     // In the part's own pixels whatever this scorer's resolution, so passes compare.
     const double cell_px2 = std::abs(part_.A.determinant() / full_det_);
     h->difference_px2 = (diff + projection_.outside_px) * cell_px2;
+    h->excess_px2 = (coverage_sum_ - under) * cell_px2;
     const double union_px2 = (uni + projection_.outside_px) * cell_px2;
     h->iou = union_px2 > 0 ? std::clamp(1.0 - h->difference_px2 / union_px2, 0.0, 1.0) : 0.0;
     const double predicted = (inside + projection_.outside_px) * cell_px2;
@@ -842,6 +864,140 @@ void ResolveByInnerEdges(const TablePart& part, const Region& region, const Cove
   options = std::move(kept);
 }
 
+// h's predicted silhouette over part's coverage grid: 1 where the part is seen.
+std::vector<std::uint8_t> PredictedMask(const TablePart& part, const Hypothesis& h,
+                                        const std::optional<Eigen::Vector3d>& centre_T) {
+  const Coverage& cov = *part.coverage;
+  if (centre_T) {
+    RegionGeometry region;
+    region.A = part.A;
+    region.b = part.b;
+    region.width = cov.width;
+    region.height = cov.height;
+    ProjectedSilhouette projection;
+    ProjectSilhouette(*h.pose, {h.origin_T, h.theta}, &*centre_T, region, &projection,
+                      h.model != nullptr ? h.model->lattices.get() : nullptr);
+    return std::move(projection.mask);
+  }
+  std::vector<std::uint8_t> mask(cov.c.size(), 0);
+  const Eigen::Matrix<double, 2, 3> M = RegionToTemplate(part, h);
+  for (int j = 0; j < cov.height; ++j) {
+    for (int i = 0; i < cov.width; ++i) {
+      const Eigen::Vector2d t = M * Eigen::Vector3d(i + 0.5, j + 0.5, 1);
+      mask[static_cast<size_t>(j) * cov.width + i] = h.pose->MaskAt(t.x(), t.y()) ? 1 : 0;
+    }
+  }
+  return mask;
+}
+
+// The frame pixels' bounding box (u, v, width, height) of a coverage's part (above half).
+std::array<int, 4> FrameBox(const Coverage& coverage, const Region& region,
+                            const CameraModel& camera) {
+  int x0 = coverage.width, y0 = coverage.height, x1 = -1, y1 = -1;
+  for (int j = 0; j < coverage.height; ++j) {
+    for (int i = 0; i < coverage.width; ++i) {
+      if (coverage.c[static_cast<size_t>(j) * coverage.width + i] < 0.5f) continue;
+      x0 = std::min(x0, i), x1 = std::max(x1, i), y0 = std::min(y0, j), y1 = std::max(y1, j);
+    }
+  }
+  if (x1 < 0) return {0, 0, 0, 0};
+  if (!region.rectified) return {region.x0 + x0, region.y0 + y0, x1 - x0 + 1, y1 - y0 + 1};
+  double u0 = 1e9, v0 = 1e9, u1 = -1e9, v1 = -1e9;
+  for (const auto& [i, j] : {std::pair{x0, y0}, {x1 + 1, y0}, {x0, y1 + 1}, {x1 + 1, y1 + 1}}) {
+    const Eigen::Vector2d table = region.grid_origin_T + region.grid_mm * Eigen::Vector2d(i, -j);
+    const Eigen::Vector2d px = camera.PixelOfTable(table);
+    u0 = std::min(u0, px.x()), u1 = std::max(u1, px.x());
+    v0 = std::min(v0, px.y()), v1 = std::max(v1, px.y());
+  }
+  return {static_cast<int>(std::floor(u0)), static_cast<int>(std::floor(v0)),
+          static_cast<int>(std::ceil(u1 - u0)), static_cast<int>(std::ceil(v1 - v0))};
+}
+
+// The largest part of a coverage that `prediction` leaves unexplained, once the band along
+// its outline and strips up to 4 px wide (a wall predicted a little off) are opened away: a
+// touching neighbour's share of the blob, or nothing.
+struct Leftover {
+  cv::Mat mask;     // coverage-sized, 255 in the part grown by 2 px (its soft edge), else 0
+  int area_px = 0;  // thresholded, before growing
+};
+
+Leftover LeftoverOf(const Coverage& cov, const std::vector<std::uint8_t>& prediction) {
+  const cv::Mat predicted(cov.height, cov.width, CV_8U,
+                          const_cast<std::uint8_t*>(prediction.data()));
+  cv::Mat grown;
+  cv::dilate(predicted, grown, cv::Mat::ones(3, 3, CV_8U));
+  cv::Mat left(cov.height, cov.width, CV_8U);
+  for (size_t i = 0; i < cov.c.size(); ++i) {
+    left.data[i] = cov.c[i] >= 0.5f && grown.data[i] == 0 ? 255 : 0;
+  }
+  const cv::Mat disc = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5));
+  cv::morphologyEx(left, left, cv::MORPH_OPEN, disc);
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(left, labels, stats, centroids, 8, CV_32S);
+  Leftover out;
+  int largest = 0;
+  for (int k = 1; k < n; ++k) {
+    if (stats.at<int>(k, cv::CC_STAT_AREA) > out.area_px) {
+      out.area_px = stats.at<int>(k, cv::CC_STAT_AREA);
+      largest = k;
+    }
+  }
+  if (largest == 0) return out;
+  cv::compare(labels, largest, out.mask, cv::CMP_EQ);
+  cv::dilate(out.mask, out.mask, disc);
+  out.mask.setTo(0, grown);
+  return out;
+}
+
+// The coverage where `mask` is set, and its moments: one part of a blob taken on its own.
+Coverage Within(const Coverage& coverage, const cv::Mat& mask, int max_order) {
+  Coverage part = coverage;
+  for (size_t i = 0; i < part.c.size(); ++i) {
+    if (mask.data[i] != 0) continue;
+    part.c[i] = 0;
+    if (!part.inside.empty()) part.inside[i] = 0;
+  }
+  part.moments = MomentsOf(part.c.data(), part.width, part.height, part.width, {0, 0}, max_order);
+  return part;
+}
+
+// The blob's pieces (Blob::labels) over its coverage's grid, each grown by 2 px (its soft
+// edge) without taking its neighbours' pixels.
+std::vector<cv::Mat> PieceMasks(const Blob& blob, const Region& region, const CameraModel& camera,
+                                const Coverage& cov) {
+  std::vector<cv::Mat> masks(blob.pieces.size());
+  for (cv::Mat& m : masks) m = cv::Mat::zeros(cov.height, cov.width, CV_8U);
+  cv::Mat any = cv::Mat::zeros(cov.height, cov.width, CV_8U);
+  for (int j = 0; j < cov.height; ++j) {
+    for (int i = 0; i < cov.width; ++i) {
+      Eigen::Vector2d px(region.x0 + i, region.y0 + j);
+      if (region.rectified) {
+        px = camera.PixelOfTable(region.grid_origin_T +
+                                 region.grid_mm * Eigen::Vector2d(i + 0.5, -(j + 0.5))) -
+             Eigen::Vector2d(0.5, 0.5);
+      }
+      const int u = static_cast<int>(std::lround(px.x())) - blob.x;
+      const int v = static_cast<int>(std::lround(px.y())) - blob.y;
+      if (u < 0 || v < 0 || u >= blob.width || v >= blob.height) continue;
+      const int label = blob.labels[static_cast<size_t>(v) * blob.width + u];
+      if (label < 1 || label > static_cast<int>(masks.size())) continue;
+      masks[static_cast<size_t>(label - 1)].at<std::uint8_t>(j, i) = 255;
+      any.at<std::uint8_t>(j, i) = 255;
+    }
+  }
+  const cv::Mat disc = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5));
+  for (cv::Mat& m : masks) {
+    cv::Mat grown;
+    cv::dilate(m, grown, disc);
+    grown.setTo(0, any - m);  // not into another piece
+    m = grown;
+  }
+  return masks;
+}
+
+// What explaining a blob's coverage as one part found (MatchFrame).
+enum class Verdict { kOnePart, kUnexplained, kMoreThanOne };
+
 }  // namespace
 
 core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraModel& camera,
@@ -883,6 +1039,14 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
   const std::optional<Eigen::Vector3d> centre_T = camera.CameraCentre_T();
   const double camera_height = camera.calibration().height_mm;
   const int blob_limit = std::max(4 * options.max_parts, options.max_parts + 8);
+  // Half the smallest silhouette any candidate shows from above: what a touching neighbour
+  // leaves of a blob at least, beside a fitted part.
+  double min_part_mm2 = std::numeric_limits<double>::infinity();
+  for (const ModelIndex* model : models) {
+    for (const PoseTemplate& t : model->poses) {
+      min_part_mm2 = std::min(min_part_mm2, 0.5 * t.area_mm2);
+    }
+  }
   auto match_blob = [&](Blob& blob, BlobOutcome& result) {
     core::Stopwatch lap;
     const std::array<int, 4> bbox = {blob.x, blob.y, blob.width, blob.height};
@@ -920,253 +1084,350 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     CoverageOptions cov_options;
     cov_options.band_px = options.band_px;
     cov_options.contrast = seg.contrast;
-    auto coverage = reuse ? MeasuredCoverage(measured, max_order)
-                          : MeasureCoverage(region.canonical.data(), region.width, region.height,
-                                            region.threshold, cov_options, max_order);
-    if (!coverage.ok()) {
+    auto blob_coverage = reuse
+                             ? MeasuredCoverage(measured, max_order)
+                             : MeasureCoverage(region.canonical.data(), region.width, region.height,
+                                               region.threshold, cov_options, max_order);
+    if (!blob_coverage.ok()) {
       result.timing.measure_ms += lap.Lap();
       result.unmatched.push_back({bbox, blob_mm2,
-                                  coverage.status().reason() == kReasonLowContrast
+                                  blob_coverage.status().reason() == kReasonLowContrast
                                       ? std::string(kReasonLowContrast)
                                       : unexplained("no_candidate"),
                                   0});
       return;
     }
-    TablePart part;
-    part.coverage = &*coverage;
-    const Eigen::Vector2d centroid_region = coverage->moments.centroid;
-    Eigen::Vector2d centroid_px;
-    if (region.rectified) {
-      part.A << region.grid_mm, 0, 0, -region.grid_mm;
-      part.b = region.grid_origin_T;
-      part.centroid_T = part.A * centroid_region + part.b;
-      centroid_px = camera.PixelOfTable(part.centroid_T);
-    } else {
-      centroid_px = centroid_region + Eigen::Vector2d(region.x0, region.y0);
-      part.centroid_T = camera.TableOfPixel(centroid_px);
-      part.A = camera.Jacobian(centroid_px);
-      part.b = part.centroid_T - part.A * centroid_region;
-    }
-    ToTable(coverage->moments, part.A, &part);
-    result.timing.measure_ms += lap.Lap();
-    Scorer scorer(part, centre_T, centre_T ? FactorFor(*coverage, kFineCells) : 1);
+    // Explains `coverage` (the blob's, or what one part's fit leaves of it) as one part:
+    // appends its match to `result` (kOnePart) or why not (kUnexplained). With `may_split`,
+    // a fit that leaves a part-sized area unexplained while its own silhouette is covered
+    // appends nothing (kMoreThanOne). `prediction`, when given, receives the fitted part's
+    // silhouette (coverage-sized, 1 where it is seen) for kOnePart and kMoreThanOne.
+    auto explain = [&](const Coverage* coverage, bool may_split, BlobOutcome& result,
+                       std::vector<std::uint8_t>* prediction) -> Verdict {
+      TablePart part;
+      part.coverage = &*coverage;
+      const Eigen::Vector2d centroid_region = coverage->moments.centroid;
+      Eigen::Vector2d centroid_px;
+      if (region.rectified) {
+        part.A << region.grid_mm, 0, 0, -region.grid_mm;
+        part.b = region.grid_origin_T;
+        part.centroid_T = part.A * centroid_region + part.b;
+        centroid_px = camera.PixelOfTable(part.centroid_T);
+      } else {
+        centroid_px = centroid_region + Eigen::Vector2d(region.x0, region.y0);
+        part.centroid_T = camera.TableOfPixel(centroid_px);
+        part.A = camera.Jacobian(centroid_px);
+        part.b = part.centroid_T - part.A * centroid_region;
+      }
+      ToTable(coverage->moments, part.A, &part);
+      result.timing.measure_ms += lap.Lap();
+      Scorer scorer(part, centre_T, centre_T ? FactorFor(*coverage, kFineCells) : 1);
 
-    // Classify: invariants, then angles, then placement scores.
-    std::vector<Hypothesis> poses;
-    for (const ModelIndex* model : models) {
-      for (const PoseTemplate& t : model->poses) {
-        const auto [low, high] = scorer.AreaRange(t);
-        if (part.area_mm2 < 0.7 * low || part.area_mm2 > 1.45 * high) continue;
-        Hypothesis h;
-        h.model = model;
-        h.pose = &t;
-        h.invariant_distance = InvariantDistance(part, t, std::sqrt(low * high) / t.area_mm2);
-        poses.push_back(h);
-      }
-    }
-    if (poses.empty()) {
-      result.timing.classify_ms += lap.Lap();
-      result.unmatched.push_back({bbox, part.area_mm2, unexplained("no_candidate"), 0});
-      return;
-    }
-    std::sort(poses.begin(), poses.end(), [](const Hypothesis& a, const Hypothesis& b) {
-      return a.invariant_distance < b.invariant_distance;
-    });
-    // Through the camera the silhouette of a tall part is not its top view, so its invariants
-    // rank it poorly: there every candidate is ranked by a coarse projected score instead.
-    if (!scorer.projects() && poses.size() > static_cast<size_t>(kCandidates)) {
-      poses.resize(kCandidates);
-    }
-    std::vector<Hypothesis> hypotheses;
-    for (const Hypothesis& pose : poses) {
-      for (const auto& [residual, theta] : AngleHypotheses(part, *pose.pose, 2)) {
-        Hypothesis h = pose;
-        h.theta = theta;
-        h.residual = residual;
-        hypotheses.push_back(h);
-      }
-    }
-    std::sort(hypotheses.begin(), hypotheses.end(), [](const Hypothesis& a, const Hypothesis& b) {
-      return a.residual + a.invariant_distance < b.residual + b.invariant_distance;
-    });
-    const int stride = !scorer.projects() && coverage->width * coverage->height > 40'000 ? 2 : 1;
-    const size_t scored = std::min(
-        hypotheses.size(), static_cast<size_t>(scorer.projects() ? kScoredProjected : kScored));
-    if (scorer.projects()) {
-      hypotheses = CoarseCandidates(part, centre_T, poses, *coverage);
-      for (size_t k = 0; k < std::min(hypotheses.size(), scored); ++k) {
-        scorer.Polish(&hypotheses[k], 1);
-      }
-    } else {
-      for (size_t k = 0; k < scored; ++k) scorer.Evaluate(&hypotheses[k], stride);
-    }
-    hypotheses.resize(scored);
-    std::sort(hypotheses.begin(), hypotheses.end(), [](const Hypothesis& a, const Hypothesis& b) {
-      return a.difference_px2 < b.difference_px2;
-    });
-    Hypothesis best = hypotheses.front();
-    if (stride != 1) ScorePlacement(part, &best, 1);
-    const double outline_px = best.pose->perimeter_mm * best.scale / part.mm_per_px;
-    const bool whole = blob.reason != BlobReason::kTouching || best.iou >= kWholeTouchingScore ||
-                       best.difference_px2 <= kWholeTouchingMisfitPx * outline_px;
-    if (best.iou < options.min_score || !whole) {
-      result.timing.classify_ms += lap.Lap();
-      result.unmatched.push_back({bbox, part.area_mm2, unexplained("low_score"), best.iou});
-      return;
-    }
-
-    // Ambiguity: the same model's poses that differ by less than the camera resolves, and any
-    // hypothesis that scores within the noise of the best.
-    const double resolution_mm = TwinResolutionMm(part);
-    // Through the camera the prediction carries the columns' and the rasterisation's own
-    // error (half a pixel along the outline): a wider tie, so that placements it cannot
-    // separate stay alternatives rather than a confident guess.
-    const double tie_px2 = ((scorer.projects() ? 0.3 : 0.1) * outline_px + 4) * stride * stride;
-    std::vector<Hypothesis> tied;
-    for (int twin : best.model->TwinsOf(best.pose->pose_index, resolution_mm)) {
-      const PoseTemplate* t = best.model->Pose(twin);
-      if (t == nullptr) continue;
-      Hypothesis h;
-      h.model = best.model;
-      h.pose = t;
-      Hypothesis chosen;
-      if (scorer.projects()) {
-        // A twin looks from above as the best does: its moment angles suffice.
-        std::vector<Hypothesis> trials = CoarseCandidates(part, centre_T, {h}, *coverage, 0, 1);
-        if (!trials.empty()) {
-          scorer.Polish(&trials.front(), 1);
-          tied.push_back(trials.front());
+      // Classify: invariants, then angles, then placement scores.
+      std::vector<Hypothesis> poses;
+      for (const ModelIndex* model : models) {
+        for (const PoseTemplate& t : model->poses) {
+          const auto [low, high] = scorer.AreaRange(t);
+          if (part.area_mm2 < 0.7 * low || part.area_mm2 > 1.45 * high) continue;
+          Hypothesis h;
+          h.model = model;
+          h.pose = &t;
+          h.invariant_distance = InvariantDistance(part, t, std::sqrt(low * high) / t.area_mm2);
+          poses.push_back(h);
         }
-        continue;
       }
-      const auto angles = AngleHypotheses(part, *t, 3);
-      for (const auto& [residual, theta] : angles) {
-        Hypothesis trial = h;
-        trial.theta = theta;
-        trial.residual = residual;
-        scorer.Evaluate(&trial, stride);
-        if (trial.difference_px2 < chosen.difference_px2) chosen = trial;
+      if (poses.empty()) {
+        result.timing.classify_ms += lap.Lap();
+        result.unmatched.push_back({bbox, part.area_mm2, unexplained("no_candidate"), 0});
+        return Verdict::kUnexplained;
       }
-      if (chosen.pose != nullptr) tied.push_back(chosen);
-    }
-    for (size_t k = 1; k < hypotheses.size(); ++k) {
-      const Hypothesis& h = hypotheses[k];
-      if (h.model == best.model && h.pose == best.pose) continue;
-      const bool already = std::any_of(tied.begin(), tied.end(), [&](const Hypothesis& t) {
-        return t.model == h.model && t.pose == h.pose;
+      std::sort(poses.begin(), poses.end(), [](const Hypothesis& a, const Hypothesis& b) {
+        return a.invariant_distance < b.invariant_distance;
       });
-      if (!already && h.difference_px2 - hypotheses.front().difference_px2 < tie_px2) {
-        tied.push_back(h);
+      // Through the camera the silhouette of a tall part is not its top view, so its invariants
+      // rank it poorly: there every candidate is ranked by a coarse projected score instead.
+      if (!scorer.projects() && poses.size() > static_cast<size_t>(kCandidates)) {
+        poses.resize(kCandidates);
       }
-    }
-    // Among exact twins of the same model the lowest pose index is reported (the scores
-    // between them are noise); the others become alternatives. Through the camera the walls
-    // tell twins apart, and the best projected score stays first (KeepTiedProjections).
-    for (Hypothesis& t : tied) {
-      if (!scorer.projects() && t.model == best.model &&
-          t.pose->pose_index < best.pose->pose_index &&
-          t.difference_px2 - best.difference_px2 < tie_px2) {
-        if (stride != 1) ScorePlacement(part, &t, 1);
-        std::swap(t, best);
+      std::vector<Hypothesis> hypotheses;
+      for (const Hypothesis& pose : poses) {
+        for (const auto& [residual, theta] : AngleHypotheses(part, *pose.pose, 2)) {
+          Hypothesis h = pose;
+          h.theta = theta;
+          h.residual = residual;
+          hypotheses.push_back(h);
+        }
       }
-    }
-    double next_iou = 0;
-    for (const Hypothesis& h : hypotheses) {
-      if (h.model == best.model && h.pose == best.pose) continue;
-      const bool is_tied = std::any_of(tied.begin(), tied.end(), [&](const Hypothesis& t) {
-        return t.model == h.model && t.pose == h.pose;
+      std::sort(hypotheses.begin(), hypotheses.end(), [](const Hypothesis& a, const Hypothesis& b) {
+        return a.residual + a.invariant_distance < b.residual + b.invariant_distance;
       });
-      if (!is_tied) next_iou = std::max(next_iou, h.iou);
-    }
+      const int stride = !scorer.projects() && coverage->width * coverage->height > 40'000 ? 2 : 1;
+      const size_t scored = std::min(
+          hypotheses.size(), static_cast<size_t>(scorer.projects() ? kScoredProjected : kScored));
+      if (scorer.projects()) {
+        hypotheses = CoarseCandidates(part, centre_T, poses, *coverage);
+        for (size_t k = 0; k < std::min(hypotheses.size(), scored); ++k) {
+          scorer.Polish(&hypotheses[k], 1);
+        }
+      } else {
+        for (size_t k = 0; k < scored; ++k) scorer.Evaluate(&hypotheses[k], stride);
+      }
+      hypotheses.resize(scored);
+      std::sort(hypotheses.begin(), hypotheses.end(), [](const Hypothesis& a, const Hypothesis& b) {
+        return a.difference_px2 < b.difference_px2;
+      });
+      Hypothesis best = hypotheses.front();
+      if (stride != 1) ScorePlacement(part, &best, 1);
+      const double outline_px = best.pose->perimeter_mm * best.scale / part.mm_per_px;
+      const bool whole = blob.reason != BlobReason::kTouching || best.iou >= kWholeTouchingScore ||
+                         best.difference_px2 <= kWholeTouchingMisfitPx * outline_px;
+      const double excess_px = best.excess_px2 / outline_px;
+      const double deficit_px = (best.difference_px2 - best.excess_px2) / outline_px;
+      // A fit that leaves more than a band unexplained may leave a part-sized area: a
+      // neighbour that touches it.
+      std::vector<std::uint8_t> fitted;
+      double leftover_mm2 = 0;
+      if (excess_px > kOnePartExcessPx || !whole) {
+        fitted = PredictedMask(part, best, centre_T);
+        leftover_mm2 = LeftoverOf(*coverage, fitted).area_px * std::abs(part.A.determinant());
+      }
+      const bool another_part = leftover_mm2 >= min_part_mm2;
+      if (may_split && deficit_px <= kOnePartDeficitPx && another_part) {
+        if (prediction != nullptr) *prediction = std::move(fitted);
+        result.timing.classify_ms += lap.Lap();
+        return Verdict::kMoreThanOne;
+      }
+      if (best.iou < options.min_score || !whole) {
+        result.timing.classify_ms += lap.Lap();
+        result.unmatched.push_back({bbox, part.area_mm2, unexplained("low_score"), best.iou});
+        return Verdict::kUnexplained;
+      }
+      if (another_part || deficit_px > kOnePartDeficitPx) {
+        result.timing.classify_ms += lap.Lap();
+        const std::string reason = another_part ? std::string(BlobReasonName(BlobReason::kTouching))
+                                                : unexplained("low_score");
+        result.unmatched.push_back({bbox, part.area_mm2, reason, best.iou});
+        return Verdict::kUnexplained;
+      }
+      if (prediction != nullptr) {
+        *prediction = fitted.empty() ? PredictedMask(part, best, centre_T) : std::move(fitted);
+      }
 
-    // Every placement the silhouette cannot tell apart: the best hypothesis, the other
-    // rotations its silhouette allows where the part's visible shape does not repeat, and the
-    // tied poses with theirs. Inner edges of the shaded renders may still decide.
-    struct Option {
-      Hypothesis h;
-      double extra = 0;  // further rotation (rad)
-      double support = 0;
-    };
-    std::vector<Option> placements;
-    auto add_placements = [&](const Hypothesis& h) {
-      const int ns = h.pose->silhouette_order;
-      const int nh = std::max(1, h.pose->symmetry_order);
-      placements.push_back({h, 0, 0});
-      if (ns <= 1 || ns == nh) return;
-      for (int k = 1; k < ns / nh; ++k) placements.push_back({h, 2 * kPi * k / ns, 0});
-    };
-    // A projected placement keeps its angle: turning it by the silhouette's symmetry would
-    // move its walls (a standing bracket's leg to the other end); `placed` reduces the angle
-    // by the part's own symmetry only.
-    if (!best.projected) best.theta = ReducedAngle(best.theta, best.pose->silhouette_order);
-    add_placements(best);
-    for (const Hypothesis& t : tied) {
-      if (!(t.model == best.model && t.pose == best.pose)) add_placements(t);
-    }
-    if (placements.size() > 1 && scorer.projects()) {
-      KeepTiedProjections(scorer, tie_px2, placements);
-    }
-    if (placements.size() > 1) {
-      ResolveByInnerEdges(part, region, *coverage, placements, match_options.band_px);
-    }
-    // The rest frame placement of an option, with the angle reduced by the part's symmetry.
-    auto placed = [&](const Option& o, double* theta_out) {
-      Hypothesis moved = o.h;
-      moved.theta = o.h.theta + o.extra;
-      if (o.h.projected) {
+      // Ambiguity: the same model's poses that differ by less than the camera resolves, and any
+      // hypothesis that scores within the noise of the best.
+      const double resolution_mm = TwinResolutionMm(part);
+      // Through the camera the prediction carries the columns' and the rasterisation's own
+      // error (half a pixel along the outline): a wider tie, so that placements it cannot
+      // separate stay alternatives rather than a confident guess.
+      const double tie_px2 = ((scorer.projects() ? 0.3 : 0.1) * outline_px + 4) * stride * stride;
+      std::vector<Hypothesis> tied;
+      for (int twin : best.model->TwinsOf(best.pose->pose_index, resolution_mm)) {
+        const PoseTemplate* t = best.model->Pose(twin);
+        if (t == nullptr) continue;
+        Hypothesis h;
+        h.model = best.model;
+        h.pose = t;
+        Hypothesis chosen;
+        if (scorer.projects()) {
+          // A twin looks from above as the best does: its moment angles suffice.
+          std::vector<Hypothesis> trials = CoarseCandidates(part, centre_T, {h}, *coverage, 0, 1);
+          if (!trials.empty()) {
+            scorer.Polish(&trials.front(), 1);
+            tied.push_back(trials.front());
+          }
+          continue;
+        }
+        const auto angles = AngleHypotheses(part, *t, 3);
+        for (const auto& [residual, theta] : angles) {
+          Hypothesis trial = h;
+          trial.theta = theta;
+          trial.residual = residual;
+          scorer.Evaluate(&trial, stride);
+          if (trial.difference_px2 < chosen.difference_px2) chosen = trial;
+        }
+        if (chosen.pose != nullptr) tied.push_back(chosen);
+      }
+      for (size_t k = 1; k < hypotheses.size(); ++k) {
+        const Hypothesis& h = hypotheses[k];
+        if (h.model == best.model && h.pose == best.pose) continue;
+        const bool already = std::any_of(tied.begin(), tied.end(), [&](const Hypothesis& t) {
+          return t.model == h.model && t.pose == h.pose;
+        });
+        if (!already && h.difference_px2 - hypotheses.front().difference_px2 < tie_px2) {
+          tied.push_back(h);
+        }
+      }
+      // Among exact twins of the same model the lowest pose index is reported (the scores
+      // between them are noise); the others become alternatives. Through the camera the walls
+      // tell twins apart, and the best projected score stays first (KeepTiedProjections).
+      for (Hypothesis& t : tied) {
+        if (!scorer.projects() && t.model == best.model &&
+            t.pose->pose_index < best.pose->pose_index &&
+            t.difference_px2 - best.difference_px2 < tie_px2) {
+          if (stride != 1) ScorePlacement(part, &t, 1);
+          std::swap(t, best);
+        }
+      }
+      double next_iou = 0;
+      for (const Hypothesis& h : hypotheses) {
+        if (h.model == best.model && h.pose == best.pose) continue;
+        const bool is_tied = std::any_of(tied.begin(), tied.end(), [&](const Hypothesis& t) {
+          return t.model == h.model && t.pose == h.pose;
+        });
+        if (!is_tied) next_iou = std::max(next_iou, h.iou);
+      }
+
+      // Every placement the silhouette cannot tell apart: the best hypothesis, the other
+      // rotations its silhouette allows where the part's visible shape does not repeat, and the
+      // tied poses with theirs. Inner edges of the shaded renders may still decide.
+      struct Option {
+        Hypothesis h;
+        double extra = 0;  // further rotation (rad)
+        double support = 0;
+      };
+      std::vector<Option> placements;
+      auto add_placements = [&](const Hypothesis& h) {
+        const int ns = h.pose->silhouette_order;
+        const int nh = std::max(1, h.pose->symmetry_order);
+        placements.push_back({h, 0, 0});
+        if (ns <= 1 || ns == nh) return;
+        for (int k = 1; k < ns / nh; ++k) placements.push_back({h, 2 * kPi * k / ns, 0});
+      };
+      // A projected placement keeps its angle: turning it by the silhouette's symmetry would
+      // move its walls (a standing bracket's leg to the other end); `placed` reduces the angle
+      // by the part's own symmetry only.
+      if (!best.projected) best.theta = ReducedAngle(best.theta, best.pose->silhouette_order);
+      add_placements(best);
+      for (const Hypothesis& t : tied) {
+        if (!(t.model == best.model && t.pose == best.pose)) add_placements(t);
+      }
+      if (placements.size() > 1 && scorer.projects()) {
+        KeepTiedProjections(scorer, tie_px2, placements);
+      }
+      if (placements.size() > 1) {
+        ResolveByInnerEdges(part, region, *coverage, placements, match_options.band_px);
+      }
+      // The rest frame placement of an option, with the angle reduced by the part's symmetry.
+      auto placed = [&](const Option& o, double* theta_out) {
+        Hypothesis moved = o.h;
+        moved.theta = o.h.theta + o.extra;
+        if (o.h.projected) {
+          *theta_out = ReducedAngle(moved.theta, o.h.pose->symmetry_order);
+          return Eigen::Vector2d(o.h.footprint_T -
+                                 Eigen::Rotation2Dd(*theta_out) * o.h.pose->centroid_R);
+        }
+        Place(part, &moved);
+        Eigen::Vector2d origin = moved.origin_T;
+        if (camera_height > 0) {
+          origin = ParallaxCorrected(origin, nadir_T, camera_height, 0.5 * o.h.pose->top_height_mm);
+        }
         *theta_out = ReducedAngle(moved.theta, o.h.pose->symmetry_order);
-        return Eigen::Vector2d(o.h.footprint_T -
-                               Eigen::Rotation2Dd(*theta_out) * o.h.pose->centroid_R);
+        return origin;
+      };
+      const Option& primary = placements.front();
+      PartMatch match;
+      match.model_id = primary.h.model->model_id;
+      match.pose_index = primary.h.pose->pose_index;
+      match.symmetry_order = primary.h.pose->symmetry_order;
+      match.silhouette_order = primary.h.pose->silhouette_order;
+      match.score = primary.h.iou;
+      match.bbox_px = bbox;
+      match.area_mm2 = part.area_mm2;
+      match.scale = primary.h.scale;
+      match.centroid_px = centroid_px;
+      double theta = 0;
+      const Eigen::Vector2d origin = placed(primary, &theta);
+      match.x_mm = origin.x();
+      match.y_mm = origin.y();
+      match.theta_deg = theta * 180 / kPi;
+      match.T_world = WorldOf(camera, origin, theta, *primary.h.pose);
+      for (size_t k = 1; k < placements.size(); ++k) {
+        const Option& o = placements[k];
+        PoseAlternative alt;
+        alt.model_id = o.h.model->model_id;
+        alt.pose_index = o.h.pose->pose_index;
+        double alt_theta = 0;
+        const Eigen::Vector2d alt_origin = placed(o, &alt_theta);
+        alt.x_mm = alt_origin.x();
+        alt.y_mm = alt_origin.y();
+        alt.theta_deg = alt_theta * 180 / kPi;
+        alt.T_world = WorldOf(camera, alt_origin, alt_theta, *o.h.pose);
+        alt.score = o.h.iou;
+        match.alternatives.push_back(alt);
+        if (o.h.model == primary.h.model && o.h.pose != primary.h.pose &&
+            std::find(match.ambiguous_with.begin(), match.ambiguous_with.end(), alt.pose_index) ==
+                match.ambiguous_with.end()) {
+          match.ambiguous_with.push_back(alt.pose_index);
+        }
       }
-      Place(part, &moved);
-      Eigen::Vector2d origin = moved.origin_T;
-      if (camera_height > 0) {
-        origin = ParallaxCorrected(origin, nadir_T, camera_height, 0.5 * o.h.pose->top_height_mm);
-      }
-      *theta_out = ReducedAngle(moved.theta, o.h.pose->symmetry_order);
-      return origin;
+      match.ambiguous = !match.alternatives.empty() || (primary.h.pose->silhouette_order == 0 &&
+                                                        primary.h.pose->symmetry_order != 0);
+      match.margin = match.ambiguous ? 0.0 : best.iou - next_iou;
+      result.parts.push_back(std::move(match));
+      result.timing.classify_ms += lap.Lap();
+      return Verdict::kOnePart;
     };
-    const Option& primary = placements.front();
-    PartMatch match;
-    match.model_id = primary.h.model->model_id;
-    match.pose_index = primary.h.pose->pose_index;
-    match.symmetry_order = primary.h.pose->symmetry_order;
-    match.silhouette_order = primary.h.pose->silhouette_order;
-    match.score = primary.h.iou;
-    match.bbox_px = bbox;
-    match.area_mm2 = part.area_mm2;
-    match.scale = primary.h.scale;
-    match.centroid_px = centroid_px;
-    double theta = 0;
-    const Eigen::Vector2d origin = placed(primary, &theta);
-    match.x_mm = origin.x();
-    match.y_mm = origin.y();
-    match.theta_deg = theta * 180 / kPi;
-    match.T_world = WorldOf(camera, origin, theta, *primary.h.pose);
-    for (size_t k = 1; k < placements.size(); ++k) {
-      const Option& o = placements[k];
-      PoseAlternative alt;
-      alt.model_id = o.h.model->model_id;
-      alt.pose_index = o.h.pose->pose_index;
-      double alt_theta = 0;
-      const Eigen::Vector2d alt_origin = placed(o, &alt_theta);
-      alt.x_mm = alt_origin.x();
-      alt.y_mm = alt_origin.y();
-      alt.theta_deg = alt_theta * 180 / kPi;
-      alt.T_world = WorldOf(camera, alt_origin, alt_theta, *o.h.pose);
-      alt.score = o.h.iou;
-      match.alternatives.push_back(alt);
-      if (o.h.model == primary.h.model && o.h.pose != primary.h.pose &&
-          std::find(match.ambiguous_with.begin(), match.ambiguous_with.end(), alt.pose_index) ==
-              match.ambiguous_with.end()) {
-        match.ambiguous_with.push_back(alt.pose_index);
+    // Explains each of `parts` (coverage-sized masks) as one part, or nothing.
+    auto explain_each = [&](const std::vector<cv::Mat>& parts) {
+      std::vector<PartMatch> found;
+      for (const cv::Mat& mask : parts) {
+        const Coverage piece = Within(*blob_coverage, mask, max_order);
+        BlobOutcome outcome;
+        const Verdict v = piece.moments.area > 0 ? explain(&piece, false, outcome, nullptr)
+                                                 : Verdict::kUnexplained;
+        result.timing.classify_ms += outcome.timing.classify_ms;
+        if (v != Verdict::kOnePart) return false;
+        outcome.parts.front().bbox_px = FrameBox(piece, region, camera);
+        found.push_back(std::move(outcome.parts.front()));
+      }
+      for (PartMatch& m : found) result.parts.push_back(std::move(m));
+      return true;
+    };
+    BlobOutcome whole;
+    std::vector<std::uint8_t> first_prediction;
+    const Verdict verdict = explain(&*blob_coverage, true, whole, &first_prediction);
+    result.timing.measure_ms += whole.timing.measure_ms;
+    result.timing.classify_ms += whole.timing.classify_ms;
+    if (verdict == Verdict::kOnePart) {
+      for (PartMatch& m : whole.parts) result.parts.push_back(std::move(m));
+      return;
+    }
+    // The segmentation's pieces where it split the blob at a neck, each explained on its own.
+    if (blob.pieces.size() >= 2 && explain_each(PieceMasks(blob, region, camera, *blob_coverage))) {
+      return;
+    }
+    if (verdict == Verdict::kUnexplained) {
+      for (UnmatchedBlob& u : whole.unmatched) result.unmatched.push_back(std::move(u));
+      return;
+    }
+    // Two touching parts: the second is what the first's fit leaves, explained on its own; the
+    // first is then explained again without the second. Either fails: the blob is touching.
+    const Coverage second_coverage =
+        Within(*blob_coverage, LeftoverOf(*blob_coverage, first_prediction).mask, max_order);
+    BlobOutcome second;
+    std::vector<std::uint8_t> second_prediction;
+    const Verdict second_verdict =
+        second_coverage.moments.area > 0
+            ? explain(&second_coverage, false, second, &second_prediction)
+            : Verdict::kUnexplained;
+    result.timing.classify_ms += second.timing.classify_ms;
+    if (second_verdict == Verdict::kOnePart) {
+      const Coverage first_coverage =
+          Within(*blob_coverage, LeftoverOf(*blob_coverage, second_prediction).mask, max_order);
+      BlobOutcome first;
+      const bool explained = first_coverage.moments.area > 0 &&
+                             explain(&first_coverage, false, first, nullptr) == Verdict::kOnePart;
+      result.timing.classify_ms += first.timing.classify_ms;
+      if (explained) {
+        first.parts.front().bbox_px = FrameBox(first_coverage, region, camera);
+        second.parts.front().bbox_px = FrameBox(second_coverage, region, camera);
+        for (BlobOutcome* o : {&first, &second})
+          result.parts.push_back(std::move(o->parts.front()));
+        return;
       }
     }
-    match.ambiguous = !match.alternatives.empty() || (primary.h.pose->silhouette_order == 0 &&
-                                                      primary.h.pose->symmetry_order != 0);
-    match.margin = match.ambiguous ? 0.0 : best.iou - next_iou;
-    result.parts.push_back(std::move(match));
-    result.timing.classify_ms += lap.Lap();
+    result.unmatched.push_back(
+        {bbox, blob_mm2, std::string(BlobReasonName(BlobReason::kTouching)), 0});
   };
   // Each blob is matched on its own (they share nothing but the snapshot), on several threads;
   // the answer is assembled in the blobs' order, so it does not depend on the threads.

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <utility>
 #include <vector>
 
@@ -161,6 +162,47 @@ TEST(MatchSceneTest, MatchedPartsOutlinesCoverTheirTrueSilhouettes) {
     }
   }
   EXPECT_EQ(parts_seen, 6);
+}
+
+// Two parts whose footprints touch, through the 10 degree camera, with the tall L bracket in
+// the database: two boxes standing side by side without a neck between them (a frame of
+// bench/match_scene_benchmark), which the bracket fitted at IoU 0.72 and was answered
+// confidently, 9 to 13 mm off, before every blob's fit was checked for what it leaves
+// unexplained or predicts over the table; and random pairs. Every answer is a right part or
+// declared ambiguous; the rest is reported unmatched.
+TEST(MatchSceneTest, TouchingPairsAreSplitOrReportedNeverConfidentlyWrong) {
+  std::vector<SceneModel> models;
+  models.push_back(SceneModelOf("box_30x20x10", RenderMesh(Box(30, 20, 10))));
+  models.push_back(SceneModelOf("lbracket_50x30", RenderMesh(LBracket(50, 30, 5, 20))));
+  const vision::IndexSnapshot snapshot = SnapshotOf(models);
+  const CellSetup setup = CellSetupOf(500, 10, -0.25);
+  int standing = -1;  // the box on its 20 x 10 end, 30 mm tall
+  for (size_t p = 0; p < models[0].height_mm.size(); ++p) {
+    if (std::abs(models[0].height_mm[p] - 30) < 0.01) standing = static_cast<int>(p);
+  }
+  ASSERT_GE(standing, 0);
+  std::vector<std::vector<TruePart>> scenes = {
+      {Placed(models, 0, standing, 82.2, -41.4, 111.7 * M_PI / 180),
+       Placed(models, 0, standing, 65.6, -27.1, 120.1 * M_PI / 180)}};
+  SceneRandom random(17);
+  for (int k = 0; k < 2; ++k) scenes.push_back(TouchingPair(models, setup, {}, random));
+  for (size_t f = 0; f < scenes.size(); ++f) {
+    SCOPED_TRACE("frame " + std::to_string(f));
+    ASSERT_EQ(scenes[f].size(), 2u);
+    const SceneLook look = RandomLook(random);
+    const CellFrame frame = SceneFrame(models, setup, scenes[f], look, 500 + f);
+    vision::MatchOptions options;
+    options.background = EmptyTable(setup, look, 600 + f);
+    const auto result = vision::MatchFrame(snapshot, setup.model, frame.image, options);
+    ASSERT_TRUE(result.ok()) << result.status();
+    EXPECT_EQ(ConfidentWrong(models, scenes[f], *result, 2), 0);
+    EXPECT_EQ(result->parts.size() + result->unmatched.size(), result->parts.size() == 2 ? 2u : 1u)
+        << "a split pair is two parts, else one unmatched blob";
+    std::printf(
+        "frame %zu: %zu parts, %zu unmatched%s\n", f, result->parts.size(),
+        result->unmatched.size(),
+        result->unmatched.empty() ? "" : (" (" + result->unmatched[0].reason + ")").c_str());
+  }
 }
 
 }  // namespace

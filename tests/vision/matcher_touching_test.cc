@@ -1,5 +1,6 @@
-// Matching frames where parts touch: the matcher gets the segmentation's split and reason and
-// never reports a touching pair as one confident part.
+// Matching frames where parts touch: the matcher gets the segmentation's split and reason,
+// explains each piece as a part where it can, and never reports a touching pair as one
+// confident part.
 #include <cmath>
 #include <memory>
 #include <numbers>
@@ -48,7 +49,7 @@ int FlatPose(const ModelIndex& index) {
   return -1;
 }
 
-TEST(MatcherTouchingTest, BoxesCornerToCornerAreReportedTouching) {
+TEST(MatcherTouchingTest, BoxesCornerToCornerAreSplitIntoTheirBoxes) {
   const RenderedPart part = testing::RenderMesh(testing::Box(30, 20, 10));
   const ModelIndex index = testing::IndexOf(part, "m_box");
   const int flat = FlatPose(index);
@@ -79,9 +80,22 @@ TEST(MatcherTouchingTest, BoxesCornerToCornerAreReportedTouching) {
     if (background) options.background = table;
     const auto result = MatchFrame(*snapshot, camera, frame, options);
     ASSERT_TRUE(result.ok()) << result.status();
-    EXPECT_TRUE(result->parts.empty()) << "a pair is never one confident part";
-    ASSERT_EQ(result->unmatched.size(), 1u);
-    EXPECT_EQ(result->unmatched[0].reason, "touching");
+    // Split at the segmentation's neck, never one part: each piece is its box, where it lies
+    // (a pixel of the pair's overlap goes to either piece: a quarter pixel on the centroid at
+    // most).
+    ASSERT_EQ(result->parts.size(), 2u);
+    EXPECT_TRUE(result->unmatched.empty());
+    for (const Placement& p : pair) {
+      const PartMatch* found = nullptr;
+      for (const PartMatch& m : result->parts) {
+        if (std::hypot(m.x_mm - p.x_mm, m.y_mm - p.y_mm) < 2) found = &m;
+      }
+      ASSERT_NE(found, nullptr) << "no box at (" << p.x_mm << ", " << p.y_mm << ")";
+      EXPECT_EQ(found->pose_index, index.poses[static_cast<size_t>(flat)].pose_index);
+      EXPECT_LT(std::hypot(found->x_mm - p.x_mm, found->y_mm - p.y_mm), 0.25 * kMmPerPx);
+      EXPECT_LT(std::abs(std::remainder(found->theta_deg * kDeg - p.theta_rad, std::numbers::pi)),
+                1 * kDeg);
+    }
   }
   // Apart, both are matched.
   const std::vector<Placement> apart = {{flat, -25, 0, 30 * kDeg, 1}, {flat, 25, 0, -30 * kDeg, 1}};
