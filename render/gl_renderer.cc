@@ -8,7 +8,9 @@
 #include <cstdint>
 #include <cstring>
 #include <map>
+#include <memory>
 #include <numbers>
+#include <span>
 #include <string>
 #include <thread>
 #include <utility>
@@ -63,6 +65,7 @@ namespace {
   X(PFNGLUNIFORMMATRIX3FVPROC, UniformMatrix3fv)                             \
   X(PFNGLUNIFORM4FVPROC, Uniform4fv)                                         \
   X(PFNGLUNIFORM3FVPROC, Uniform3fv)                                         \
+  X(PFNGLUNIFORM2FVPROC, Uniform2fv)                                         \
   X(PFNGLUNIFORM1FVPROC, Uniform1fv)                                         \
   X(PFNGLUNIFORM1FPROC, Uniform1f)                                           \
   X(PFNGLUNIFORM1IPROC, Uniform1i)                                           \
@@ -197,6 +200,131 @@ void main() {
   frag_color = vec4(min(item_color.rgb * diffuse, vec3(1.0)), item_color.a);
 }
 )";
+
+// Exact depth, for the draws whose depth is read back (top views' heights). The rasterizer
+// tests coverage on vertices snapped to its sub-pixel grid (1/256 px in llvmpipe) but
+// interpolates depth on the plane through the exact vertices. A triangle seen nearly edge-on (a
+// wall standing vertical in the pose) has a plane as steep as its projection is thin, so at a
+// pixel centre that the snapped triangle covers and the exact one misses by a fraction of a
+// sub-pixel step, the depth was extrapolated far outside the triangle, up to the ends of the
+// depth range: heights millimetres above the part's top or below the table (issue 18,
+// docs/ALGORITHMS.md section 7). So a geometry shader hands each triangle's own depths to the
+// fragment shader, which
+//   - for a triangle thinner than kSliverWidthPx (seen edge-on): takes the depth the camera
+//     sees of it along the line through the pixel, the nearest point of its cross-section at
+//     the pixel's position along its longest side (computed from gl_FragCoord, with nothing
+//     interpolated across the triangle);
+//   - for any triangle: keeps the depth inside the triangle's depth range.
+constexpr char kSliverWidthPx[] = "0.0625";  // 1/16 px: 16 llvmpipe sub-pixel steps
+
+struct Varying {
+  const char* type;
+  const char* name;
+};
+
+// The geometry shader passing `varyings` through (renamed NAME_g) with the triangle's depths.
+std::string ExactDepthGeometryShader(std::span<const Varying> varyings) {
+  std::string source =
+      "#version 330 core\n"
+      "layout(triangles) in;\n"
+      "layout(triangle_strip, max_vertices = 3) out;\n"
+      "uniform vec2 viewport_px;\n"
+      "flat out vec2 depth_range;\n"
+      "flat out vec4 sliver_axis;\n"    // window origin xy, unit direction zw (0: no sliver)
+      "flat out vec3 sliver_t;\n"       // corners' positions along the axis, ascending
+      "flat out vec3 sliver_depth;\n";  // their window depths
+  for (const Varying& v : varyings) {
+    source +=
+        std::string("in ") + v.type + " " + v.name + "[];\nout " + v.type + " " + v.name + "_g;\n";
+  }
+  source += std::string(
+                "void main() {\n"
+                "  vec2 w[3];\n"
+                "  float d[3];\n"
+                "  for (int i = 0; i < 3; ++i) {\n"
+                "    vec3 ndc = gl_in[i].gl_Position.xyz / gl_in[i].gl_Position.w;\n"
+                "    w[i] = (ndc.xy * 0.5 + 0.5) * viewport_px;\n"
+                "    d[i] = ndc.z * 0.5 + 0.5;\n"
+                "  }\n"
+                "  vec2 range = vec2(min(min(d[0], d[1]), d[2]), max(max(d[0], d[1]), d[2]));\n"
+                "  int k = 0;\n"  // the longest side runs from corner k to corner k + 1
+                "  float longest = 0.0;\n"
+                "  for (int i = 0; i < 3; ++i) {\n"
+                "    float len = length(w[(i + 1) % 3] - w[i]);\n"
+                "    if (len > longest) { longest = len; k = i; }\n"
+                "  }\n"
+                "  vec2 a = w[1] - w[0], b = w[2] - w[0];\n"
+                "  vec4 axis = vec4(0.0);\n"
+                "  vec3 t = vec3(0.0), depth = vec3(0.0);\n"
+                "  if (longest > 0.0 && abs(a.x * b.y - a.y * b.x) < ") +
+            kSliverWidthPx +
+            " * longest) {\n"
+            "    vec2 dir = (w[(k + 1) % 3] - w[k]) / longest;\n"
+            "    axis = vec4(w[k], dir);\n"
+            "    for (int i = 0; i < 3; ++i) { t[i] = dot(w[i] - w[k], dir); depth[i] = d[i]; }\n"
+            "    for (int i = 0; i < 2; ++i) {\n"
+            "      for (int j = 0; j < 2 - i; ++j) {\n"
+            "        if (t[j] > t[j + 1]) {\n"
+            "          float s = t[j]; t[j] = t[j + 1]; t[j + 1] = s;\n"
+            "          s = depth[j]; depth[j] = depth[j + 1]; depth[j + 1] = s;\n"
+            "        }\n"
+            "      }\n"
+            "    }\n"
+            "  }\n"
+            "  for (int i = 0; i < 3; ++i) {\n"
+            "    gl_Position = gl_in[i].gl_Position;\n"
+            "    depth_range = range;\n"
+            "    sliver_axis = axis;\n"
+            "    sliver_t = t;\n"
+            "    sliver_depth = depth;\n";
+  for (const Varying& v : varyings) {
+    source += std::string("    ") + v.name + "_g = " + v.name + "[i];\n";
+  }
+  source +=
+      "    EmitVertex();\n"
+      "  }\n"
+      "  EndPrimitive();\n"
+      "}\n";
+  return source;
+}
+
+// The depth of a fragment of a sliver: along the axis, the nearer of its long side and the
+// path over its third corner; elsewhere the interpolated depth kept in the triangle's range.
+constexpr char kExactDepthFunction[] = R"(flat in vec2 depth_range;
+flat in vec4 sliver_axis;
+flat in vec3 sliver_t;
+flat in vec3 sliver_depth;
+float Along(float t, float t0, float t1, float d0, float d1) {
+  return t1 > t0 ? mix(d0, d1, clamp((t - t0) / (t1 - t0), 0.0, 1.0)) : min(d0, d1);
+}
+float ExactDepth() {
+  if (sliver_axis.zw == vec2(0.0)) return clamp(gl_FragCoord.z, depth_range.x, depth_range.y);
+  float t = dot(gl_FragCoord.xy - sliver_axis.xy, sliver_axis.zw);
+  float whole = Along(t, sliver_t.x, sliver_t.z, sliver_depth.x, sliver_depth.z);
+  float part = t < sliver_t.y ? Along(t, sliver_t.x, sliver_t.y, sliver_depth.x, sliver_depth.y)
+                              : Along(t, sliver_t.y, sliver_t.z, sliver_depth.y, sliver_depth.z);
+  return min(whole, part);
+}
+)";
+
+// `fragment_source` reading the geometry shader's NAME_g varyings, writing ExactDepth().
+std::string ExactDepthFragmentShader(const char* fragment_source,
+                                     std::span<const Varying> varyings) {
+  std::string source = fragment_source;
+  std::string defines;
+  for (const Varying& v : varyings) {
+    defines += std::string("#define ") + v.name + " " + v.name + "_g\n";
+  }
+  const std::string version = "#version 330 core\n";
+  const std::string main = "void main() {\n";
+  source.insert(source.find(main) + main.size(), "  gl_FragDepth = ExactDepth();\n");
+  source.insert(source.find(main), kExactDepthFunction);
+  source.insert(version.size(), defines);
+  return source;
+}
+
+constexpr Varying kFullVaryings[] = {{"vec3", "normal_W"}, {"vec4", "base_color"}};
+constexpr Varying kLambertVaryings[] = {{"float", "diffuse_front"}, {"float", "diffuse_back"}};
 
 core::Status GlErrorStatus(GLenum error, const char* where) {
   if (error == GL_OUT_OF_MEMORY) {
@@ -426,11 +554,12 @@ class GlRenderer final : public Renderer {
   core::Status Prepare();
   core::Status CheckGl(const char* where) const;
   core::Result<GLuint> CompileShader(GLenum type, const char* source) const;
-  core::Result<Program> LinkProgram(const char* vertex_source, const char* fragment_source) const;
+  core::Result<Program> LinkProgram(const char* vertex_source, const char* fragment_source,
+                                    const char* geometry_source = nullptr) const;
   core::Status EnsureTarget(Target& target, int width, int height, int samples);
   void SetLighting(const Scene& scene, const Program& program) const;
-  const Program& ProgramFor(const Scene& scene, const DrawItem& item) const;
-  core::Status DrawItems(const Scene& scene, Blend pass) const;
+  const Program& ProgramFor(const Scene& scene, const DrawItem& item, Readback readback) const;
+  core::Status DrawItems(const Scene& scene, Blend pass, Readback readback) const;
   void ReadBack(int width, int height, Readback readback, Frame& frame);
 
   std::unique_ptr<GlContext> context_;
@@ -445,8 +574,10 @@ class GlRenderer final : public Renderer {
   std::thread::id owner_;
   std::uint64_t serial_;
   std::string description_;
-  Program full_;     // per-pixel lighting, highlights, per-triangle colours
-  Program lambert_;  // per-vertex Lambert in one colour: see kLambertVertexShader
+  Program full_;              // per-pixel lighting, highlights, per-triangle colours
+  Program lambert_;           // per-vertex Lambert in one colour: see kLambertVertexShader
+  Program full_exact_depth_;  // the same two with exact depth: see kSliverWidthPx
+  Program lambert_exact_depth_;
   std::map<int, GpuMesh> meshes_;
   int next_mesh_id_ = 0;
   Target single_;  // exact coverage; also the resolve target of `multi_`
@@ -490,16 +621,23 @@ core::Result<GLuint> GlRenderer::CompileShader(GLenum type, const char* source) 
 }
 
 core::Result<Program> GlRenderer::LinkProgram(const char* vertex_source,
-                                              const char* fragment_source) const {
+                                              const char* fragment_source,
+                                              const char* geometry_source) const {
   POSEDB_ASSIGN_OR_RETURN(const GLuint vs, CompileShader(GL_VERTEX_SHADER, vertex_source));
   POSEDB_ASSIGN_OR_RETURN(const GLuint fs, CompileShader(GL_FRAGMENT_SHADER, fragment_source));
+  GLuint gs = 0;
+  if (geometry_source != nullptr) {
+    POSEDB_ASSIGN_OR_RETURN(gs, CompileShader(GL_GEOMETRY_SHADER, geometry_source));
+  }
   Program program;
   program.id = gl_.CreateProgram();
   gl_.AttachShader(program.id, vs);
   gl_.AttachShader(program.id, fs);
+  if (gs != 0) gl_.AttachShader(program.id, gs);
   gl_.LinkProgram(program.id);
   gl_.DeleteShader(vs);
   gl_.DeleteShader(fs);
+  if (gs != 0) gl_.DeleteShader(gs);
   GLint ok = GL_FALSE;
   gl_.GetProgramiv(program.id, GL_LINK_STATUS, &ok);
   if (ok != GL_TRUE) {
@@ -507,9 +645,9 @@ core::Result<Program> GlRenderer::LinkProgram(const char* vertex_source,
     gl_.GetProgramInfoLog(program.id, sizeof(log), nullptr, log);
     return core::UnavailableError("no_gl_context", std::string("shaders do not link: ") + log);
   }
-  for (const char* name :
-       {"clip_from_model", "R_WM", "item_color", "use_vertex_color", "ambient", "light_count",
-        "toward_light", "light_intensity", "toward_viewer", "specular", "shininess"}) {
+  for (const char* name : {"clip_from_model", "R_WM", "item_color", "use_vertex_color", "ambient",
+                           "light_count", "toward_light", "light_intensity", "toward_viewer",
+                           "specular", "shininess", "viewport_px"}) {
     program.uniforms[name] = gl_.GetUniformLocation(program.id, name);
   }
   return program;
@@ -522,6 +660,15 @@ core::Status GlRenderer::Init() {
                  (version ? version : "?");
   POSEDB_ASSIGN_OR_RETURN(full_, LinkProgram(kVertexShader, kFragmentShader));
   POSEDB_ASSIGN_OR_RETURN(lambert_, LinkProgram(kLambertVertexShader, kLambertFragmentShader));
+  POSEDB_ASSIGN_OR_RETURN(
+      full_exact_depth_,
+      LinkProgram(kVertexShader, ExactDepthFragmentShader(kFragmentShader, kFullVaryings).c_str(),
+                  ExactDepthGeometryShader(kFullVaryings).c_str()));
+  POSEDB_ASSIGN_OR_RETURN(
+      lambert_exact_depth_,
+      LinkProgram(kLambertVertexShader,
+                  ExactDepthFragmentShader(kLambertFragmentShader, kLambertVaryings).c_str(),
+                  ExactDepthGeometryShader(kLambertVaryings).c_str()));
   gl_.PixelStorei(GL_PACK_ALIGNMENT, 1);
   return CheckGl("initialisation");
 }
@@ -543,6 +690,7 @@ core::Result<MeshHandle> GlRenderer::AddMesh(const geometry::TriangleMesh& mesh_
   for (const Eigen::Vector3d& p : mesh_M.vertices) {
     handle.radius_mm = std::max(handle.radius_mm, (p - handle.center_M).norm());
   }
+  handle.vertices_M = std::make_shared<const std::vector<Eigen::Vector3d>>(mesh_M.vertices);
   const MeshTopology topo = TopologyOf(mesh_M);
   const Geometry geometry =
       GeometryOf(mesh_M, topo, triangle_colors, handle.center_M, options.crease_angle_deg);
@@ -643,12 +791,16 @@ void GlRenderer::SetLighting(const Scene& scene, const Program& program) const {
   gl_.Uniform1f(uniforms.at("shininess"), static_cast<float>(lighting.shininess));
 }
 
-const Program& GlRenderer::ProgramFor(const Scene& scene, const DrawItem& item) const {
+const Program& GlRenderer::ProgramFor(const Scene& scene, const DrawItem& item,
+                                      Readback readback) const {
   const bool plain = item.coloring == Coloring::kUniform && scene.lighting.specular == 0;
+  if (readback == Readback::kColorAndDepth) return plain ? lambert_exact_depth_ : full_exact_depth_;
   return plain ? lambert_ : full_;
 }
 
-core::Status GlRenderer::DrawItems(const Scene& scene, Blend pass) const {
+core::Status GlRenderer::DrawItems(const Scene& scene, Blend pass, Readback readback) const {
+  const float viewport_px[2] = {static_cast<float>(scene.camera.width_px),
+                                static_cast<float>(scene.camera.height_px)};
   for (const DrawItem& item : scene.items) {
     if (item.blend != pass) continue;
     const GpuMesh* found = Find(item.mesh);
@@ -664,13 +816,14 @@ core::Status GlRenderer::DrawItems(const Scene& scene, Blend pass) const {
     const float alpha = item.blend == Blend::kTranslucent ? static_cast<float>(item.opacity) : 1.f;
     const float color[4] = {item.color.r / 255.f, item.color.g / 255.f, item.color.b / 255.f,
                             alpha};
-    const Program& program = ProgramFor(scene, item);
+    const Program& program = ProgramFor(scene, item, readback);
     const auto& uniforms = program.uniforms;
     gl_.UseProgram(program.id);
     gl_.UniformMatrix4fv(uniforms.at("clip_from_model"), 1, GL_FALSE, m.data());
     gl_.UniformMatrix3fv(uniforms.at("R_WM"), 1, GL_FALSE, r.data());
     gl_.Uniform4fv(uniforms.at("item_color"), 1, color);
     gl_.Uniform1i(uniforms.at("use_vertex_color"), item.coloring == Coloring::kPerTriangle);
+    gl_.Uniform2fv(uniforms.at("viewport_px"), 1, viewport_px);
     // A closed outward mesh hides its back faces: skipping them halves the rasterizing.
     if (mesh.closed_outward) {
       gl_.Enable(GL_CULL_FACE);
@@ -740,15 +893,16 @@ core::Status GlRenderer::DrawInto(const Scene& scene, Readback readback, Frame& 
   gl_.CullFace(GL_BACK);
   gl_.FrontFace(GL_CCW);
   gl_.Disable(GL_BLEND);
-  SetLighting(scene, full_);
-  SetLighting(scene, lambert_);
-  POSEDB_RETURN_IF_ERROR(DrawItems(scene, Blend::kOpaque));
+  for (const Program* program : {&full_, &lambert_, &full_exact_depth_, &lambert_exact_depth_}) {
+    SetLighting(scene, *program);
+  }
+  POSEDB_RETURN_IF_ERROR(DrawItems(scene, Blend::kOpaque, readback));
 
   // Translucent items blend over the opaque picture without hiding each other.
   gl_.Enable(GL_BLEND);
   gl_.BlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
   gl_.DepthMask(GL_FALSE);
-  POSEDB_RETURN_IF_ERROR(DrawItems(scene, Blend::kTranslucent));
+  POSEDB_RETURN_IF_ERROR(DrawItems(scene, Blend::kTranslucent, readback));
   gl_.DepthMask(GL_TRUE);
   gl_.Disable(GL_BLEND);
 

@@ -25,12 +25,14 @@ inline constexpr int kMaxImageSide = 8192;
 inline constexpr int kMaxLights = 2;
 
 // A mesh held by a renderer, valid there until RemoveMesh or the renderer's end. The bounding
-// sphere (model frame M, mm) lets callers place cameras and depth ranges.
+// sphere (model frame M, mm) lets callers place cameras and depth ranges; the vertices give a
+// pose's exact extent (top views clamp their heights to it).
 struct MeshHandle {
   int id = -1;
   std::uint64_t renderer = 0;  // which renderer holds it (a handle of another is refused)
   Eigen::Vector3d center_M = Eigen::Vector3d::Zero();
   double radius_mm = 0;
+  std::shared_ptr<const std::vector<Eigen::Vector3d>> vertices_M;  // shared, read-only
 };
 
 struct MeshUploadOptions {

@@ -192,13 +192,20 @@ core::Result<TopView> RenderTopView(Renderer& renderer, const MeshHandle& mesh,
   view.mask = GrayImage(info.width_px, info.height_px);
   view.height = HeightImage(info.width_px, info.height_px);
   view.bottom = HeightImage(info.width_px, info.height_px);
+  // The part's top in this pose: no pixel reads above it, nor below the table (exact depth in
+  // the renderer keeps them there already; this holds whatever the backend).
+  double top_mm = z_max;
+  if (mesh.vertices_M != nullptr && !mesh.vertices_M->empty()) {
+    top_mm = -INFINITY;
+    for (const Eigen::Vector3d& p_M : *mesh.vertices_M) top_mm = std::max(top_mm, (X_RM * p_M).z());
+  }
   const double range = z_max - z_min;
   for (size_t i = 0; i < frame.depth.size(); ++i) {
     const float d = frame.depth[i];
     if (d >= 1.0f) continue;
     view.shaded.pixels[i] = frame.color.pixels[3 * i];
     view.mask.pixels[i] = 255;
-    view.height.pixels[i] = HeightCode(z_max - d * range);
+    view.height.pixels[i] = HeightCode(std::clamp(z_max - d * range, 0.0, top_mm));
   }
   scene.camera = BottomViewCamera(info, z_min, z_max);
   POSEDB_RETURN_IF_ERROR(renderer.DrawInto(scene, Readback::kColorAndDepth, frame));
@@ -209,7 +216,7 @@ core::Result<TopView> RenderTopView(Renderer& renderer, const MeshHandle& mesh,
     for (size_t i = 0; i < width; ++i) {
       if (d[i] >= 1.0f || !view.mask.pixels[row + i]) continue;
       // Below the table plane (the face it rests on) is on it; never above the top.
-      const double z = std::max(0.0, z_min + d[i] * range);
+      const double z = std::clamp(z_min + d[i] * range, 0.0, top_mm);
       view.bottom.pixels[row + i] = std::min(view.height.pixels[row + i], BottomCode(z));
     }
   }

@@ -42,7 +42,12 @@ void ForEachCoveredPixel(const std::array<Eigen::Vector3d, 3>& tri, int width, i
       const double wa = Cross(b, c, p) / area, wb = Cross(c, a, p) / area,
                    wc = Cross(a, b, p) / area;
       if (wa < 0 || wb < 0 || wc < 0) continue;
-      visit(u, v, wa * tri[0].z() + wb * tri[1].z() + wc * tri[2].z());
+      // Inside a triangle the height is a mean of its corners'; on a sliver the weights'
+      // rounding alone would carry it outside them.
+      const double z = wa * tri[0].z() + wb * tri[1].z() + wc * tri[2].z();
+      visit(u, v,
+            std::clamp(z, std::min({tri[0].z(), tri[1].z(), tri[2].z()}),
+                       std::max({tri[0].z(), tri[1].z(), tri[2].z()})));
     }
   }
 }

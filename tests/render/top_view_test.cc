@@ -2,18 +2,22 @@
 // and where the rest-frame origin falls (docs/DESIGN.md section 3).
 #include "render/top_view.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
 #include <memory>
 #include <numbers>
 #include <set>
+#include <tuple>
 
 #include <gtest/gtest.h>
 
+#include "geometry/mesh_io.h"
 #include "geometry/part_analysis.h"
 #include "tests/render/picture_checks.h"
 #include "tests/support/shapes.h"
+#include "tests/support/test_paths.h"
 
 namespace posedb::render {
 namespace {
@@ -216,6 +220,72 @@ TEST_F(BoxTopViewTest, UndersideIsOnTheTableInEveryPose) {
     ASSERT_GT(covered, 10'000);
     EXPECT_EQ(on_table, covered) << "pose " << i;
   }
+}
+
+// Every pose of every closed corpus part up to 6,000 triangles, at the default size: no pixel
+// reads above the part's top (its highest vertex in the pose, X_RM * p_M) or above the surface
+// around it (the CPU's ProjectedHeights over its 3 x 3 pixel centres), and the highest pixel
+// is the highest point of the surface over any pixel centre, which is the top itself wherever
+// a face or an edge at the top covers a centre. Before exact depth (render/gl_renderer.cc),
+// walls seen edge-on read up to the depth range's end, mm above the part (issue 18). 0.02 mm:
+// the heights' 0.01 mm rounding and float depth over the range. Against the pixels around,
+// 0.05 mm: a centre on an edge that the CPU's own rounding misses takes its neighbours', one
+// pixel away on a slope.
+TEST(TopViewCorpusTest, HeightsStayWithinThePartInEveryPose) {
+  constexpr int kSpikeTol = 5;  // 0.01 mm units
+  auto renderer = testing::NewRenderer();
+  ASSERT_NE(renderer, nullptr);
+  int parts = 0, poses = 0, at_top = 0;
+  std::set<std::tuple<int, int, double>> seen;  // one of the copies of a part in other formats
+  for (const auto& row : posedb::testing::ReadManifest()) {
+    if (row.closed != "yes" || row.oriented != "yes" || row.status != "OK" ||
+        row.triangles > 6000 || row.assimp != "ok" ||
+        !seen.insert({row.vertices, row.triangles, row.volume}).second) {
+      continue;
+    }
+    SCOPED_TRACE(row.path);
+    auto loaded = geometry::ReadMeshFile(posedb::testing::TestDataFile(row.path), {});
+    if (!loaded.ok()) continue;  // the loader tests say which files load
+    auto analysis = geometry::AnalyzePart(std::move(*loaded), geometry::PartOptions{});
+    if (!analysis.ok()) continue;
+    ++parts;
+    const std::vector<TopView> views = RenderAll(*renderer, *analysis, {});
+    ASSERT_EQ(views.size(), analysis->poses.poses.size());
+    for (size_t i = 0; i < views.size(); ++i) {
+      const Eigen::Isometry3d& X_RM = analysis->poses.poses[i].X_RM;
+      double top_mm = -INFINITY;
+      for (const Eigen::Vector3d& p_M : analysis->loaded.mesh.vertices) {
+        top_mm = std::max(top_mm, (X_RM * p_M).z());
+      }
+      const HeightImage expected =
+          testing::ProjectedHeights(analysis->loaded.mesh, X_RM, views[i].info);
+      const HeightImage& h = views[i].height;
+      int highest = 0, expected_highest = 0, spikes = 0;
+      for (int v = 0; v < h.height; ++v) {
+        for (int u = 0; u < h.width; ++u) {
+          expected_highest = std::max<int>(expected_highest, expected.at(u, v));
+          if (!views[i].mask.at(u, v)) continue;
+          highest = std::max<int>(highest, h.at(u, v));
+          int around = 0;
+          for (int dv = -1; dv <= 1; ++dv) {
+            for (int du = -1; du <= 1; ++du) {
+              around = std::max<int>(around, expected.at(std::clamp(u + du, 0, h.width - 1),
+                                                         std::clamp(v + dv, 0, h.height - 1)));
+            }
+          }
+          spikes += h.at(u, v) > around + kSpikeTol;
+        }
+      }
+      ++poses;
+      at_top += std::abs(0.01 * highest - top_mm) <= 0.02;
+      EXPECT_LE(0.01 * highest, top_mm + 0.02) << "pose " << i << " of " << views.size();
+      EXPECT_LE(0.01 * expected_highest, top_mm + 0.005) << "pose " << i;
+      EXPECT_NEAR(highest, expected_highest, 2) << "pose " << i << " top " << top_mm;
+      EXPECT_EQ(spikes, 0) << "pose " << i;
+    }
+  }
+  std::printf("%d parts, %d poses, %d with a pixel at the top\n", parts, poses, at_top);
+  EXPECT_GT(parts, 30);
 }
 
 // A cylinder lying on a side of its 64-gon: seen from below, its underside rises from the line
