@@ -1,5 +1,6 @@
 #include "geometry/stable_poses.h"
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -69,8 +70,48 @@ int FindRoot(std::vector<int>& parent, int i) {
   return i;
 }
 
+// A neutral family is at least this many faces ...
+constexpr size_t kMinFamilyFaces = 3;
+// ... whose normals turn at least this far about their common axis: the roll that
+// physics/drop_simulation.cc also calls a neutral family (kMinRollRad).
+constexpr double kMinRollDeg = 30;
+
+// Whether the faces `run` (joined by small tilts at a level COM height) form a rolling
+// surface (docs/ALGORITHMS.md section 4): their normals lie on one circle of the sphere, n . a
+// = const for an axis a (a cylinder's side: 0; a cone's mantle: the sine of its half angle),
+// and turn at least kMinRollDeg about a. With the level heights, every face then touches one
+// cylinder or cone about an axis through the COM. The axis is the direction in which the
+// normals spread least (the smallest eigenvector of their covariance).
+bool IsRollingSurface(const ConvexPolyhedron& poly, const std::vector<int>& run,
+                      double spread_rad) {
+  if (run.size() < kMinFamilyFaces) return false;
+  Vector3d mean = Vector3d::Zero();
+  for (int f : run) mean += poly.normals[f];
+  mean /= static_cast<double>(run.size());
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (int f : run) covariance += (poly.normals[f] - mean) * (poly.normals[f] - mean).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
+  const Vector3d axis = solver.eigenvectors().col(0);
+  // On the circle: the normals' elevations above the plane normal to the axis agree.
+  std::vector<double> elevation;
+  for (int f : run)
+    elevation.push_back(std::asin(std::clamp(axis.dot(poly.normals[f]), -1.0, 1.0)));
+  const auto [lowest, highest] = std::minmax_element(elevation.begin(), elevation.end());
+  if (*highest - *lowest > spread_rad) return false;
+  // The turn about the axis: the full circle less the largest gap between the normals' angles.
+  const Vector3d e1 = axis.unitOrthogonal(), e2 = axis.cross(e1);
+  std::vector<double> angles;
+  for (int f : run) angles.push_back(std::atan2(poly.normals[f].dot(e2), poly.normals[f].dot(e1)));
+  std::sort(angles.begin(), angles.end());
+  double largest_gap = angles.front() + 2 * std::numbers::pi - angles.back();
+  for (size_t i = 1; i < angles.size(); ++i) {
+    largest_gap = std::max(largest_gap, angles[i] - angles[i - 1]);
+  }
+  return 2 * std::numbers::pi - largest_gap >= kMinRollDeg * kDeg;
+}
+
 // Neutral families (docs/ALGORITHMS.md section 4): adjacent stable faces of equal COM height with
-// a small tilt from one to the other are one pose.
+// a small tilt from one to the other are one pose when together they are a rolling surface.
 std::vector<Candidate> GroupFamilies(const ConvexPolyhedron& poly, const PolyhedronTopology& topo,
                                      const std::vector<FaceStability>& stability,
                                      const PoseOptions& options, double size) {
@@ -110,6 +151,21 @@ std::vector<Candidate> GroupFamilies(const ConvexPolyhedron& poly, const Polyhed
     parent[a] = b;
     lowest[b] = lo;
     highest[b] = hi;
+  }
+  // A joined set is a family only when it is a rolling surface; otherwise each face is a pose.
+  std::vector<std::vector<int>> members(nf);
+  for (size_t f = 0; f < nf; ++f) {
+    if (stability[f].stable)
+      members[FindRoot(parent, static_cast<int>(f))].push_back(static_cast<int>(f));
+  }
+  // On one circle within the family tilt: the facets of the threaded tip of
+  // tests/data/cad/screw.step spread 4 degrees.
+  const double circle_spread_rad = options.family_tilt_deg * kDeg;
+  for (size_t root = 0; root < nf; ++root) {
+    if (members[root].size() < 2 || IsRollingSurface(poly, members[root], circle_spread_rad)) {
+      continue;
+    }
+    for (int f : members[root]) parent[f] = f;
   }
   std::vector<int> candidate_of(nf, -1);
   std::vector<Candidate> candidates;

@@ -135,6 +135,48 @@ TEST(StablePosesTest, CylinderSideIsOneFamilyWhateverTheTessellation) {
   EXPECT_NEAR(coarse.poses[0].probability, fine.poses[0].probability, 0.005);
 }
 
+// A cone's mantle rolls about the cone's axis at a level COM height: its 128 facets are one
+// family, every normal at the half angle from the plane normal to the axis.
+TEST(StablePosesTest, ConeMantleIsOneFamily) {
+  // A cone of radius 12 and height 40 (a 1 mm bore along its axis, which the hull ignores).
+  const PoseAnalysis cone = Analyze(testing::RevolvedProfile({{1, 0}, {12, 0}, {1, 40}}, 128));
+  // The mantle's outward normals: a facet's mid-line runs at the apothem, cos(pi / 128) r.
+  const double elevation = std::atan2(11.0 * std::cos(std::numbers::pi / 128), 40.0);
+  int mantles = 0;
+  for (const Pose& pose : cone.poses) {
+    if (pose.family_normals_M.size() == 1) continue;
+    ++mantles;
+    EXPECT_EQ(pose.family_normals_M.size(), 128u);
+    for (const Vector3d& n : pose.family_normals_M) EXPECT_NEAR(n.z(), std::sin(elevation), 1e-9);
+  }
+  EXPECT_EQ(mantles, 1);
+  EXPECT_NEAR(SumOfProbabilities(cone), 1.0, 1e-12);
+}
+
+// Two faces meeting at a shallow ridge under a symmetric prism, `apart_deg` apart: both are
+// stable, with equal COM heights, and the tilt from one to the other (half the angle) is below
+// family_tilt_deg. Two faces are no rolling surface: they are two poses, each with its own top
+// view, mirror images with one probability.
+TEST(StablePosesTest, TwoLevelFacesAFewDegreesApartAreTwoPoses) {
+  for (const double apart_deg : {10.0, 15.0}) {
+    SCOPED_TRACE(apart_deg);
+    const double half = apart_deg / 2 * std::numbers::pi / 180, w = 20, h = 40;
+    const PoseAnalysis ridge = Analyze(testing::ExtrudedProfile(
+        {{0, 0}, {w, w * std::tan(half)}, {w, h}, {-w, h}, {-w, w * std::tan(half)}}, 30));
+    const Pose* right = PoseWithNormal(ridge, Vector3d(0, std::sin(half), -std::cos(half)));
+    const Pose* left = PoseWithNormal(ridge, Vector3d(0, -std::sin(half), -std::cos(half)));
+    ASSERT_NE(right, nullptr);
+    ASSERT_NE(left, nullptr);
+    EXPECT_NE(right, left);
+    EXPECT_EQ(right->family_normals_M.size(), 1u);
+    EXPECT_EQ(left->family_normals_M.size(), 1u);
+    EXPECT_NEAR(right->com_height_mm, left->com_height_mm, 1e-9);
+    EXPECT_NEAR(right->tilt_deg, apart_deg / 2, 0.01);
+    EXPECT_NEAR(right->probability, left->probability, 1e-12);
+    EXPECT_NEAR(SumOfProbabilities(ridge), 1.0, 1e-12);
+  }
+}
+
 TEST(StablePosesTest, ScannedBoxStillHasSixPosesWithTheBoxProbabilities) {
   const PoseAnalysis clean = Analyze(testing::Box(30, 20, 10));
   const PoseAnalysis scan = Analyze(testing::ScannedBox(30, 20, 10, 1.0, 0.02, 42));
