@@ -127,6 +127,31 @@ void BM_TopViewHammerOnePose(benchmark::State& state) {
 }
 BENCHMARK(BM_TopViewHammerOnePose)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// One draw of a hammer pose as a top view draws it, colour only (the plain program) or with
+// depth (the exact-depth program: geometry shader, gl_FragDepth; render/gl_renderer.cc), so
+// the ratio is what exact depth costs.
+void BM_DrawHammerPose(benchmark::State& state, Readback readback) {
+  const HammerScene& h = HammerViews();
+  const geometry::Pose& pose = Hammer().poses.poses[0];
+  const double z = (pose.X_RM * h.mesh.center_M).z();
+  Scene scene;
+  scene.camera = TopViewCamera(h.infos[0], z - h.mesh.radius_mm - 1, z + h.mesh.radius_mm + 1);
+  scene.lighting.lights = {{Eigen::Vector3d::UnitZ(), 0.75}};
+  scene.items.push_back({.mesh = h.mesh, .X_WM = pose.X_RM});
+  Frame frame;
+  for (auto _ : state) {
+    const core::Status status = TheRenderer().DrawInto(scene, readback, frame);
+    if (!status.ok()) state.SkipWithError(status.ToString().c_str());
+    benchmark::DoNotOptimize(frame.color.pixels.data());
+  }
+}
+BENCHMARK_CAPTURE(BM_DrawHammerPose, color, Readback::kColor)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_DrawHammerPose, color_and_depth, Readback::kColorAndDepth)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
 void BM_TopViewHammerAllPoses(benchmark::State& state) {
   const HammerScene& h = HammerViews();
   for (auto _ : state) {
