@@ -94,7 +94,10 @@ class ApiServer::Impl {
       // that the client can read the 503 rather than lose it to a reset.
       if (ShedThisConnection() && !BodyPending(req)) return Shed(res);
       const bool pass = Screen(req, res) && Admit(req, res);
-      if (!pass && BodyPending(req)) res.set_header("Connection", "close");
+      if (!pass && BodyPending(req)) {
+        res.set_header("Connection", "close");
+        BodyLeftUnread();
+      }
       return pass ? httplib::Server::HandlerResponse::Unhandled
                   : httplib::Server::HandlerResponse::Handled;
     });

@@ -111,6 +111,35 @@ void RefuseRaw(int fd, int status, std::string_view reason, std::string detail,
   }
 }
 
+// Reads and drops what a refused client goes on sending (the body of a request answered from
+// its head) until it closes, pauses for kLingerSilence, or kLingerTime or kLingerBytes have
+// passed; plain connections are half-closed first, so that the answer is followed by the end.
+// Closing a socket with unread bytes resets the connection, and a client still writing its
+// body then fails with EPIPE or ECONNRESET, the answer lost in its buffers (nginx calls this a
+// lingering close). Bounded, so that a refused client cannot hold the thread.
+constexpr std::chrono::milliseconds kLingerTime{2000};
+constexpr std::chrono::milliseconds kLingerSilence{1000};
+constexpr std::size_t kLingerBytes = std::size_t{32} << 20;
+
+void Linger(int fd, TlsSession* tls) {
+  if (tls == nullptr) ::shutdown(fd, SHUT_WR);
+  const Deadline until = Clock::now() + kLingerTime;
+  static thread_local char sink[64 << 10];
+  std::size_t drained = 0;
+  while (drained < kLingerBytes) {
+    const Deadline deadline = std::min(until, Clock::now() + kLingerSilence);
+    long n = -1;
+    if (tls != nullptr) {
+      n = tls->Read(sink, sizeof sink, deadline);
+    } else if (WaitFor(fd, POLLIN, deadline)) {
+      n = ::recv(fd, sink, sizeof sink, MSG_DONTWAIT);
+      if (n < 0 && (errno == EAGAIN || errno == EINTR)) continue;
+    }
+    if (n <= 0) return;
+    drained += static_cast<std::size_t>(n);
+  }
+}
+
 // One connection's byte stream for cpp-httplib: plain or TLS, with the request's deadlines.
 class ConnectionStream final : public httplib::Stream {
  public:
@@ -124,6 +153,8 @@ class ConnectionStream final : public httplib::Stream {
   }
   void Close() { close_ = true; }
   bool closing() const { return close_; }
+  void LeaveBodyUnread() { body_unread_ = true; }
+  bool body_unread() const { return body_unread_; }
   void StartBody() {
     body_ = true;
     body_start_ = Clock::now();
@@ -218,6 +249,7 @@ class ConnectionStream final : public httplib::Stream {
   Deadline body_start_;
   std::size_t body_bytes_ = 0;
   bool close_ = false;
+  bool body_unread_ = false;
 };
 
 thread_local ConnectionStream* t_stream = nullptr;
@@ -305,6 +337,10 @@ void CloseAfterResponse() {
   if (t_stream != nullptr) t_stream->Close();
 }
 
+void BodyLeftUnread() {
+  if (t_stream != nullptr) t_stream->LeaveBodyUnread();
+}
+
 bool HttpServer::process_and_close_socket(socket_t sock) {
   ::fcntl(sock, F_SETFL, ::fcntl(sock, F_GETFL) | O_NONBLOCK);
   bool ret = false;
@@ -344,6 +380,7 @@ bool HttpServer::process_and_close_socket(socket_t sock) {
     ConnectionStream stream(sock, session.get(), limits_);
     t_stream = &stream;
     std::size_t count = limits_.keep_alive_max_requests;
+    bool linger = false;
     bool first = true;
     while (count > 0 && svr_sock_ != INVALID_SOCKET) {
       // A new connection's first request has the head deadline to begin; a kept-alive one
@@ -358,10 +395,14 @@ bool HttpServer::process_and_close_socket(socket_t sock) {
       bool connection_closed = false;
       ret = process_request(stream, count == 1, connection_closed, nullptr);
       // A refusal that closes (a request smuggled behind it must not be read) ends here too.
-      if (!ret || connection_closed || stream.closing()) break;
+      if (!ret || connection_closed || stream.closing()) {
+        linger = ret && stream.body_unread();
+        break;
+      }
       --count;
     }
     t_stream = nullptr;
+    if (linger) Linger(sock, session.get());
   }
   if (session && ret) session->Shutdown();
   session.reset();

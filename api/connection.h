@@ -84,4 +84,9 @@ void BodyStarts();
 // connection of this thread reads no further request, even one already received.
 void CloseAfterResponse();
 
+// Called when a request is answered without reading its body (a refusal from its head): before
+// the connection closes, what the client still sends is read and dropped for a bounded time,
+// so that the client, still writing, reads the answer instead of a reset (connection.cc Linger).
+void BodyLeftUnread();
+
 }  // namespace posedb::api

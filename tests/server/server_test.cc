@@ -9,6 +9,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
+#include <cstring>
 #include <set>
 #include <string>
 #include <thread>
@@ -477,6 +478,54 @@ TEST(ServerLimitsTest, UploadsOverTheLimitGet413AlsoWhenChunked) {
   EXPECT_EQ(chunked->status, 413);
   EXPECT_EQ(chunked->get_header_value("Content-Type"), "application/problem+json");
   auto health = httplib::Client("127.0.0.1", server.port()).Get("/healthz");
+  ASSERT_TRUE(health);
+  EXPECT_EQ(health->status, 200);
+}
+
+// A body refused from its Content-Length is read and dropped before the connection closes
+// (a lingering close): a client that writes it all before it reads, as cpp-httplib's and
+// `posedb watch` do, gets the 413, not EPIPE or a reset. In CI the watch client met the reset
+// (WatchTest.RefusedAndUnreadableFrames...). Sending the body only after the whole answer has
+// come is the order in which a close without lingering always resets the connection.
+TEST(ServerLimitsTest, ABodyRefusedFromItsHeadIsDrainedSoTheClientReadsThe413) {
+  testing::TempDir dir;
+  ServerProcess server(dir.File("db.sqlite"), {"--max-upload-mb", "1"});
+  const std::string body(3 << 20, 'x');
+  const int fd = testing::ConnectLoopback(server.port(), 10);
+  ASSERT_GE(fd, 0);
+  const std::string head =
+      "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: " + std::to_string(body.size()) +
+      "\r\n\r\n";
+  ASSERT_EQ(::send(fd, head.data(), head.size(), MSG_NOSIGNAL), static_cast<ssize_t>(head.size()));
+  std::string answer;
+  char buffer[4096];
+  while (answer.find("}") == std::string::npos) {
+    const ssize_t n = ::recv(fd, buffer, sizeof buffer, 0);
+    ASSERT_GT(n, 0) << "the answer ended early: " << answer;
+    answer.append(buffer, static_cast<std::size_t>(n));
+  }
+  EXPECT_EQ(answer.rfind("HTTP/1.1 413", 0), 0u) << answer;
+  EXPECT_NE(answer.find("Connection: close"), std::string::npos) << answer;
+  std::size_t sent = 0;
+  while (sent < body.size()) {
+    const ssize_t n = ::send(fd, body.data() + sent, body.size() - sent, MSG_NOSIGNAL);
+    ASSERT_GT(n, 0) << "the server reset the connection after " << sent
+                    << " bytes: " << std::strerror(errno);
+    sent += static_cast<std::size_t>(n);
+  }
+  // The server half-closed after its answer: the end comes, not a reset.
+  EXPECT_EQ(::recv(fd, buffer, sizeof buffer, 0), 0) << std::strerror(errno);
+  ::close(fd);
+
+  // cpp-httplib's client, writing the whole body before it reads, hears the 413 every time.
+  httplib::Client client("127.0.0.1", server.port());
+  for (int i = 0; i < 5; ++i) {
+    const auto res = client.Post("/v1/models", body, "application/octet-stream");
+    ASSERT_TRUE(res) << httplib::to_string(res.error());
+    EXPECT_EQ(res->status, 413);
+    EXPECT_NE(res->body.find("urn:posedb:problem:body_too_large"), std::string::npos) << res->body;
+  }
+  auto health = client.Get("/healthz");
   ASSERT_TRUE(health);
   EXPECT_EQ(health->status, 200);
 }
