@@ -1,5 +1,6 @@
 #include "jobs/job_renders.h"
 
+#include <atomic>
 #include <memory>
 #include <utility>
 
@@ -23,12 +24,28 @@ storage::RenderRecord RenderRecordOf(const std::string& model_id, int pose_index
   return record;
 }
 
-core::Result<render::Renderer*> ThreadRenderer() {
-  thread_local std::unique_ptr<render::Renderer> renderer;
-  if (!renderer) {
-    POSEDB_ASSIGN_OR_RETURN(renderer, render::CreateOsMesaRenderer());
+namespace {
+
+std::atomic<bool> g_leave_renderers{false};
+
+// A thread's renderer, destroyed when the thread ends unless LeaveRenderersToExit() ran.
+struct ThreadRendererSlot {
+  ~ThreadRendererSlot() {
+    if (g_leave_renderers.load()) (void)renderer.release();
   }
-  return renderer.get();
+  std::unique_ptr<render::Renderer> renderer;
+};
+
+}  // namespace
+
+core::Result<render::Renderer*> ThreadRenderer() {
+  thread_local ThreadRendererSlot slot;
+  if (!slot.renderer) {
+    POSEDB_ASSIGN_OR_RETURN(slot.renderer, render::CreateOsMesaRenderer());
+  }
+  return slot.renderer.get();
 }
+
+void LeaveRenderersToExit() { g_leave_renderers.store(true); }
 
 }  // namespace posedb::jobs

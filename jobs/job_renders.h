@@ -19,4 +19,10 @@ storage::RenderRecord RenderRecordOf(const std::string& model_id, int pose_index
 // job.
 core::Result<render::Renderer*> ThreadRenderer();
 
+// From now on a thread that ends leaves its renderer to the process's exit instead of
+// destroying it. For a process about to exit: destroying an OSMesa context took 1 to 3.6 s on
+// a loaded 2-core machine (the lifecycle lock serialises them), none of it interruptible.
+// Thread-safe.
+void LeaveRenderersToExit();
+
 }  // namespace posedb::jobs

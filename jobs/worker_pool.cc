@@ -129,6 +129,10 @@ void WorkerPool::Drain(std::chrono::milliseconds grace) {
     // Running jobs may finish within the grace period.
     wake_.WaitFor(mu_, grace, [&]() REQUIRES(mu_) { return active_.empty(); });
     for (auto& [id, context] : active_) context->MarkInterrupted();
+    // The rest of the drain is the jobs' way to their next progress point and the workers'
+    // teardown: at the server's priority, where it may raise it again.
+    for (const auto& [tid, own] : reniced_)
+      ::setpriority(PRIO_PROCESS, static_cast<id_t>(tid), own);
   }
   wake_.NotifyAll();
   for (std::thread& t : threads_) t.join();
@@ -145,13 +149,31 @@ void WorkerPool::Drain(std::chrono::milliseconds grace) {
 
 void WorkerPool::WorkerLoop(int index) {
   const std::string owner = options_.instance_id + "/" + std::to_string(index);
+  const pid_t tid = ::gettid();
   if (options_.nice != 0) {
-    const auto thread = static_cast<id_t>(::gettid());
-    const int nice = std::min(19, ::getpriority(PRIO_PROCESS, thread) + options_.nice);
+    const auto thread = static_cast<id_t>(tid);
+    const int own = ::getpriority(PRIO_PROCESS, thread);
+    const int nice = std::min(19, own + options_.nice);
     if (::setpriority(PRIO_PROCESS, thread, nice) != 0) {
       POSEDB_LOG(Warning) << "worker " << index << " keeps the server's priority";
+    } else {
+      core::MutexLock lock(mu_);
+      reniced_[tid] = own;
     }
   }
+  // Leaving the loop (the pool stops), the thread takes the server's niceness back for its
+  // teardown, and drops out of reniced_: its id may be reused once it has ended.
+  struct LeaveLoop {
+    WorkerPool* pool;
+    pid_t tid;
+    ~LeaveLoop() {
+      core::MutexLock lock(pool->mu_);
+      const auto it = pool->reniced_.find(tid);
+      if (it == pool->reniced_.end()) return;
+      ::setpriority(PRIO_PROCESS, static_cast<id_t>(tid), it->second);
+      pool->reniced_.erase(it);
+    }
+  } leave{this, tid};
   if (options_.on_worker_start) options_.on_worker_start();
   for (;;) {
     {

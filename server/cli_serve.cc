@@ -253,6 +253,8 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
     // Serve() also returns when Stop() ran; only a failure without a signal is an error.
     POSEDB_LOG(Warning) << "the listener stopped";
   }
+  // The process exits after the drain: its workers' GL contexts need not be destroyed.
+  jobs::LeaveRenderersToExit();
   pool.Drain(std::chrono::seconds(*grace_s));
   if (const core::Status checkpoint = (*store)->Checkpoint(); !checkpoint.ok()) {
     POSEDB_LOG(Warning) << "WAL checkpoint: " << checkpoint;
