@@ -49,6 +49,18 @@ std::string ErrorJson(const core::Status& status) {
   return error.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
 }
 
+// Sets every thread of this process that runs at a niceness above `nice` back to it (where
+// the process may raise priority; otherwise nothing changes).
+void RestoreThreadPriorities(int nice) {
+  std::error_code error;
+  for (const auto& task : std::filesystem::directory_iterator("/proc/self/task", error)) {
+    const auto thread = static_cast<id_t>(std::strtol(task.path().filename().c_str(), nullptr, 10));
+    errno = 0;
+    const int now = ::getpriority(PRIO_PROCESS, thread);
+    if (errno == 0 && now > nice) ::setpriority(PRIO_PROCESS, thread, nice);
+  }
+}
+
 }  // namespace
 
 bool Retryable(const core::Status& status, int failures_before) {
@@ -100,6 +112,7 @@ WorkerPool::WorkerPool(storage::Store& store, std::map<storage::JobType, JobHand
 WorkerPool::~WorkerPool() { Drain(std::chrono::milliseconds(0)); }
 
 core::Status WorkerPool::Start() {
+  server_nice_ = ::getpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()));
   POSEDB_ASSIGN_OR_RETURN(const int requeued, store_.RequeueExpired(options_.clock()));
   if (requeued > 0) POSEDB_LOG(Info) << "requeued " << requeued << " jobs with expired leases";
   {
@@ -129,10 +142,9 @@ void WorkerPool::Drain(std::chrono::milliseconds grace) {
     // Running jobs may finish within the grace period.
     wake_.WaitFor(mu_, grace, [&]() REQUIRES(mu_) { return active_.empty(); });
     for (auto& [id, context] : active_) context->MarkInterrupted();
-    // The rest of the drain is the jobs' way to their next progress point and the workers'
-    // teardown: at the server's priority, where it may raise it again.
-    for (const auto& [tid, own] : reniced_)
-      ::setpriority(PRIO_PROCESS, static_cast<id_t>(tid), own);
+    // The rest of the drain (the jobs' way to their next progress point, on their threads and
+    // the renderers', and the teardown) and the exit run at the server's priority.
+    if (options_.nice != 0) RestoreThreadPriorities(server_nice_.load());
   }
   wake_.NotifyAll();
   for (std::thread& t : threads_) t.join();
@@ -149,31 +161,22 @@ void WorkerPool::Drain(std::chrono::milliseconds grace) {
 
 void WorkerPool::WorkerLoop(int index) {
   const std::string owner = options_.instance_id + "/" + std::to_string(index);
-  const pid_t tid = ::gettid();
+  const auto thread = static_cast<id_t>(::gettid());
   if (options_.nice != 0) {
-    const auto thread = static_cast<id_t>(tid);
-    const int own = ::getpriority(PRIO_PROCESS, thread);
-    const int nice = std::min(19, own + options_.nice);
+    const int nice = std::min(19, server_nice_.load() + options_.nice);
     if (::setpriority(PRIO_PROCESS, thread, nice) != 0) {
       POSEDB_LOG(Warning) << "worker " << index << " keeps the server's priority";
-    } else {
-      core::MutexLock lock(mu_);
-      reniced_[tid] = own;
     }
   }
   // Leaving the loop (the pool stops), the thread takes the server's niceness back for its
-  // teardown, and drops out of reniced_: its id may be reused once it has ended.
+  // teardown.
   struct LeaveLoop {
-    WorkerPool* pool;
-    pid_t tid;
+    id_t thread;
+    int nice;
     ~LeaveLoop() {
-      core::MutexLock lock(pool->mu_);
-      const auto it = pool->reniced_.find(tid);
-      if (it == pool->reniced_.end()) return;
-      ::setpriority(PRIO_PROCESS, static_cast<id_t>(tid), it->second);
-      pool->reniced_.erase(it);
+      if (nice >= 0) ::setpriority(PRIO_PROCESS, thread, nice);
     }
-  } leave{this, tid};
+  } leave{thread, options_.nice != 0 ? server_nice_.load() : -1};
   if (options_.on_worker_start) options_.on_worker_start();
   for (;;) {
     {

@@ -35,9 +35,10 @@ struct WorkerPoolOptions {
   // inherit it): jobs run for seconds to minutes, a camera waits for its match in
   // milliseconds, so on a busy machine the CPU goes to requests first. Added to the server's
   // own niceness (at most 19); 0 keeps it. Once the pool stops, a worker leaving its loop, and
-  // past a drain's grace period one still in a job, get the server's niceness back where the
-  // process may raise priority (root, CAP_SYS_NICE or RLIMIT_NICE): at nice 10 under a CPU
-  // hog a worker's teardown took 1 to 4.5 s of the exit (docs/RELIABILITY.md).
+  // past a drain's grace period every thread of the process, get the server's niceness back
+  // where the process may raise priority (root, CAP_SYS_NICE or RLIMIT_NICE): at nice 10
+  // behind a CPU hog, a worker's teardown took 1 to 4.5 s and the process's exit 3 to 6 s
+  // (docs/RELIABILITY.md).
   int nice = 10;
   // Called on each worker thread before it claims its first job: per-thread set-up that is
   // slow and cannot be interrupted (an OpenGL context compiles its shaders for seconds on a
@@ -110,9 +111,9 @@ class WorkerPool {
   std::atomic<int> running_{0};
   bool started_ GUARDED_BY(mu_) = false;
   bool drained_ GUARDED_BY(mu_) = false;
-  // The Linux thread ids of the workers still in their loops, with the niceness each had
-  // before it lowered its priority.
-  std::map<pid_t, int> reniced_ GUARDED_BY(mu_);
+  // The niceness of the thread that started the pool (the server's), which the workers add
+  // options_.nice to.
+  std::atomic<int> server_nice_{0};
   // Written by Start, joined by the one Drain that drains.
   std::vector<std::thread> threads_;
   std::thread heartbeat_;

@@ -45,8 +45,11 @@ if(SQLITE3_EXECUTABLE AND CURL_EXECUTABLE)
   add_test(NAME FaultDiskFull COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/disk_full.sh)
   add_test(NAME FaultStaleWorker COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/stale_worker.sh)
   add_test(NAME FaultDrain COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/drain.sh)
-  set_tests_properties(FaultDiskFull FaultStaleWorker FaultDrain PROPERTIES
+  set_tests_properties(FaultDiskFull FaultStaleWorker PROPERTIES
     ENVIRONMENT "POSEDB_BINARY=$<TARGET_FILE:posedb>" LABELS fault TIMEOUT 180)
+  # Three server lives, the last under a CPU hog.
+  set_tests_properties(FaultDrain PROPERTIES
+    ENVIRONMENT "POSEDB_BINARY=$<TARGET_FILE:posedb>" LABELS fault TIMEOUT 420)
   set_tests_properties(FaultDiskFull PROPERTIES SKIP_RETURN_CODE 77)
 endif()
 

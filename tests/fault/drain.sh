@@ -1,18 +1,20 @@
 #!/usr/bin/env bash
 # SIGTERM under load: 8 clients issue GETs and uploads in a loop while pose jobs run, and the
-# server is sent SIGTERM. It must exit 0 within its grace period plus a few seconds, serve no
-# request sent after the signal, and leave no job running in the file; no request that got an
-# answer may get a 5xx other than 503 (a refused connection is fair while draining). Twice: with
-# --grace-s 10 (running jobs finish) and with --grace-s 0 (running jobs are interrupted and
-# handed back to the queue). A last start on the same file must then show every acknowledged
-# upload, end every job succeeded, and pass PRAGMA integrity_check.
+# server is sent SIGTERM. It must exit 0 within its grace period plus 5 s, serve no request
+# sent after the signal, and leave no job running in the file; no request that got an answer
+# may get a 5xx other than 503 (a refused connection is fair while draining). Three times:
+# with --grace-s 10 (running jobs finish), with --grace-s 0 (running jobs are interrupted and
+# handed back to the queue), and with --grace-s 5 under a busy loop on every core. A last
+# start on the same file must then show every acknowledged upload, end every job succeeded,
+# and pass PRAGMA integrity_check.
 # Usage: POSEDB_BINARY=... tests/fault/drain.sh [clients]   (default 8)
 source "$(dirname "$0")/common.sh"
 clients="${1:-8}"
 dir="$(mktemp -d)"
 pid=""
 client_pids=()
-trap 'touch "$dir/stop"; for p in "${client_pids[@]}"; do kill "$p" 2>/dev/null || true; done
+hog_pids=()
+trap 'touch "$dir/stop"; for p in "${client_pids[@]}" "${hog_pids[@]}"; do kill "$p" 2>/dev/null || true; done
       [[ -z "$pid" ]] || kill -9 "$pid" 2>/dev/null || true
       [[ -n "${KEEP:-}" ]] || rm -rf "$dir"' EXIT
 db="$dir/posedb.sqlite"
@@ -20,9 +22,9 @@ meshes="$root/tests/data/meshes"
 bracket="$root/tests/data/lbracket.stl"
 # Past the grace period a job stops at its next progress point (every picture, analysis step
 # and 20 ms of parsing), and index builds in flight finish: 0.3-0.5 s idle with --grace-s 0.
-# Making and destroying a worker's OSMesa context cannot be interrupted and took 3 to 4 s of
-# the exit on a loaded 2-core machine (stack dumps, stop 17): 8 s of slack.
-exit_slack_s=8
+# Issue 19's bound: grace + 5 s, also under a CPU hog. (The workers' teardown once took 3 to
+# 4 s of it: at nice 10 behind the hog; they now take the server's niceness back to stop.)
+exit_slack_s=5
 
 running_jobs() {
   sqlite3 -cmd '.timeout 5000' "$db" "SELECT COUNT(*) FROM jobs WHERE state = 'running'"
@@ -60,11 +62,27 @@ client() {
   done
 }
 
-# drain_under_load PHASE GRACE_S: one server life under load, ended by SIGTERM. Adds the
-# phase's figures to $summary and returns non-zero when a check failed.
+# hog_start / hog_stop: a busy loop on every core, at the server's priority.
+hog_start() {
+  local i
+  for ((i = 0; i < $(nproc); ++i)); do
+    (while :; do :; done) &
+    hog_pids+=($!)
+  done
+}
+hog_stop() {
+  local p
+  for p in "${hog_pids[@]}"; do kill "$p" 2>/dev/null || true; done
+  hog_pids=()
+}
+
+# drain_under_load PHASE GRACE_S [hog]: one server life under load (and a CPU hog on every
+# core), ended by SIGTERM. Adds the phase's figures to $summary and returns non-zero when a
+# check failed.
 drain_under_load() {
-  local phase="$1" grace="$2"
+  local phase="$1" grace="$2" hog="${3:-}"
   SERVER_LOG="$dir/phase$phase.log" start_server "$db" --workers 2 --grace-s "$grace"
+  [[ -z "$hog" ]] || hog_start
   rm -f "$dir/stop"
   client_pids=()
   for ((c = 1; c <= clients; ++c)); do
@@ -89,6 +107,7 @@ drain_under_load() {
   local exit_s
   exit_s="$(awk -v a="$signaled_at" -v b="$EPOCHREALTIME" 'BEGIN { printf "%.1f", b - a }')"
   kill -9 "$pid" 2>/dev/null || true
+  hog_stop
   local exit_code=0
   wait "$pid" || exit_code=$?
   pid=""
@@ -151,10 +170,13 @@ ok=1
 summary="clients=$clients"
 drain_under_load 1 10 || ok=0
 drain_under_load 2 0 || ok=0
+# Issue 19: the bound holds with every core busy (the jobs' uploads queue behind the hog too).
+drain_under_load 3 5 hog || ok=0
 
 # The last start finishes everything.
 SERVER_LOG="$dir/final.log" start_server "$db" --workers 2
-wait_all_jobs_final 60 || { echo "jobs did not finish"; ok=0; }
+# Under load (and after the hog phase's uploads) some 40 jobs take their time.
+wait_all_jobs_final 150 || { echo "jobs did not finish"; ok=0; }
 acked=$(sort -u "$dir/acked" | wc -l)
 lost=0
 not_ready=0
