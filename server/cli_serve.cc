@@ -4,8 +4,6 @@
 #include <signal.h>
 #include <unistd.h>
 
-#include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -234,11 +232,7 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   std::printf("listening on %s:%d\n", api_options.bind.c_str(), api_server->port());
   std::fflush(stdout);
 
-  // The grace period counts from the signal: the listener's wind-down (uploads in flight,
-  // parsed under load) must not lengthen it.
-  std::atomic<std::chrono::steady_clock::time_point> signaled_at{
-      std::chrono::steady_clock::time_point::max()};
-  std::thread signal_thread([&signals, &api_server, &pool, &tls, &signaled_at] {
+  std::thread signal_thread([&signals, &api_server, &pool, &tls, &grace_s] {
     int signal_number = 0;
     // SIGHUP reloads the certificate: new connections get it, open ones keep theirs.
     while (sigwait(&signals, &signal_number) == 0 && signal_number == SIGHUP) {
@@ -251,36 +245,34 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
                           << reloaded;
       }
     }
-    signaled_at = std::chrono::steady_clock::now();
     POSEDB_LOG(Info) << "signal " << signal_number << ": draining";
     pool.StopClaiming();
     api_server->Stop();
+    // The grace period runs from the signal, while the listener winds down (uploads in
+    // flight took seconds of it under load). The process exits after the drain: its
+    // workers' GL contexts need not be destroyed.
+    jobs::LeaveRenderersToExit();
+    pool.Drain(std::chrono::seconds(*grace_s));
   });
   const bool served = api_server->Serve();
   if (!served) {
     // Serve() also returns when Stop() ran; only a failure without a signal is an error.
     POSEDB_LOG(Warning) << "the listener stopped";
   }
-  // The process exits after the drain: its workers' GL contexts need not be destroyed.
-  jobs::LeaveRenderersToExit();
-  const auto grace_end = std::min(std::chrono::steady_clock::now(), signaled_at.load()) +
-                         std::chrono::seconds(*grace_s);
-  pool.Drain(std::max(
-      std::chrono::milliseconds(0),
-      std::chrono::ceil<std::chrono::milliseconds>(grace_end - std::chrono::steady_clock::now())));
+  // The signal thread drains the pool: after the signal, or woken here when the listener
+  // stopped without one.
+  pthread_kill(signal_thread.native_handle(), SIGTERM);
+  signal_thread.join();
   if (const core::Status checkpoint = (*store)->Checkpoint(); !checkpoint.ok()) {
     POSEDB_LOG(Warning) << "WAL checkpoint: " << checkpoint;
   }
-  // The signal thread has returned when Serve() ended by Stop(); otherwise wake it.
-  pthread_kill(signal_thread.native_handle(), SIGTERM);
-  signal_thread.join();
   api_server.reset();
   store->reset();
   POSEDB_LOG(Info) << "posedb stopped";
   // All that needs an orderly end has had it: jobs finished or handed back, the database
   // checkpointed and closed. The exit's own teardown (the libraries' atexit handlers and
-  // static destructors: Mesa, LLVM, TBB, whose threads the workers started at nice 10) took
-  // 2 to 4 s more in the drain test under load (docs/RELIABILITY.md), so it is skipped.
+  // static destructors: Mesa, LLVM, TBB, with threads the workers started) is skipped: under
+  // load the process took 2 to 6 s past this line to end (docs/RELIABILITY.md).
   std::fflush(nullptr);
   std::_Exit(0);
 }
