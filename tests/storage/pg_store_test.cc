@@ -1,0 +1,112 @@
+#include "storage/pg_store.h"
+
+#include <libpq-fe.h>
+
+#include <cstdlib>
+
+#include <gtest/gtest.h>
+
+#include "storage/open_store.h"
+
+// What only the PostgreSQL store has: its schema_version table, its URLs. The store and queue
+// behaviour both backends share is tests/storage/store_test.cc.
+namespace posedb::storage {
+namespace {
+
+class PgStoreTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const char* url = std::getenv("POSEDB_TEST_POSTGRES_URL");
+    if (url == nullptr) {
+      if (std::getenv("POSEDB_REQUIRE_POSTGRES") != nullptr) {
+        FAIL() << "POSEDB_REQUIRE_POSTGRES is set but POSEDB_TEST_POSTGRES_URL is not";
+      }
+      GTEST_SKIP() << "POSEDB_TEST_POSTGRES_URL is not set (scripts/test starts a cluster)";
+    }
+    url_ = url;
+    schema_ = NewId("t");
+  }
+  void TearDown() override {
+    if (!schema_.empty()) {
+      EXPECT_TRUE(DropPostgresSchema(url_, schema_).ok());
+    }
+  }
+
+  // Runs SQL in the test's schema with libpq itself; returns the first value, or "".
+  std::string Sql(const std::string& sql) {
+    PGconn* conn = PQconnectdb(url_.c_str());
+    EXPECT_EQ(PQstatus(conn), CONNECTION_OK) << PQerrorMessage(conn);
+    PQclear(PQexec(conn, ("SET search_path TO " + schema_).c_str()));
+    PGresult* result = PQexec(conn, sql.c_str());
+    EXPECT_TRUE(PQresultStatus(result) == PGRES_TUPLES_OK ||
+                PQresultStatus(result) == PGRES_COMMAND_OK)
+        << PQresultErrorMessage(result);
+    std::string value = PQntuples(result) > 0 ? PQgetvalue(result, 0, 0) : "";
+    PQclear(result);
+    PQfinish(conn);
+    return value;
+  }
+
+  core::Result<std::unique_ptr<Store>> Open() {
+    PgOptions options;
+    options.schema = schema_;
+    return OpenPostgresStore(url_, options);
+  }
+
+  std::string url_;
+  std::string schema_;
+};
+
+TEST_F(PgStoreTest, AFreshSchemaIsMigratedToTheLatestVersionWithThePartialClaimIndex) {
+  ASSERT_TRUE(Open().ok());
+  EXPECT_EQ(Sql("SELECT version FROM schema_version"), std::to_string(PgLatestSchemaVersion()));
+  EXPECT_EQ(Sql("SELECT COUNT(*) FROM schema_version"), "1");
+  EXPECT_EQ(Sql("SELECT indexdef LIKE '%WHERE (state = ''queued''::text)' FROM pg_indexes WHERE "
+                "indexname = 'jobs_queued' AND schemaname = current_schema()"),
+            "t");
+  // Opening again migrates nothing and keeps one version row.
+  ASSERT_TRUE(Open().ok());
+  EXPECT_EQ(Sql("SELECT COUNT(*) FROM schema_version"), "1");
+}
+
+TEST_F(PgStoreTest, ADatabaseFromANewerBinaryRefusesToOpen) {
+  ASSERT_TRUE(Open().ok());
+  Sql("UPDATE schema_version SET version = " + std::to_string(PgLatestSchemaVersion() + 1));
+  auto store = Open();
+  ASSERT_FALSE(store.ok());
+  EXPECT_EQ(store.status().reason(), "schema_too_new");
+}
+
+TEST_F(PgStoreTest, BlobsRoundTripByteForByte) {
+  auto store = Open();
+  ASSERT_TRUE(store.ok()) << store.status();
+  std::string bytes;
+  for (int i = 0; i < 3 << 20; ++i) bytes.push_back(static_cast<char>((i * 131) & 0xff));
+  NewModel in;
+  in.model.id = NewId("m");
+  in.model.name = "big";
+  in.model.format = "stl";
+  in.model.unit = "mm";
+  in.model.options_json = "{}";
+  in.model.sha256 = "sha";
+  in.original = bytes;
+  in.job.id = NewId("j");
+  in.job.model_id = in.model.id;
+  ASSERT_TRUE((*store)->CreateModel(in).ok());
+  EXPECT_EQ(*(*store)->GetOriginal(in.model.id), bytes);
+  EXPECT_EQ(Sql("SELECT length(original) FROM models"), std::to_string(bytes.size()));
+}
+
+TEST_F(PgStoreTest, AnUnreachableServerIsBusyAndItsPasswordIsNotShown) {
+  schema_.clear();
+  auto store = OpenStore("postgresql://posedb:secret@/postgres?host=/nonexistent");
+  ASSERT_FALSE(store.ok());
+  EXPECT_EQ(store.status().code(), core::StatusCode::kUnavailable);
+  EXPECT_EQ(store.status().message().find("secret"), std::string::npos) << store.status();
+  EXPECT_TRUE(IsPostgresUrl("postgres://u@h/db"));
+  EXPECT_FALSE(IsPostgresUrl("./posedb.sqlite"));
+  EXPECT_EQ(DisplayName("postgresql://u:pw@h/db"), "postgresql://u:***@h/db");
+}
+
+}  // namespace
+}  // namespace posedb::storage
