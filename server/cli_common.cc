@@ -110,6 +110,12 @@ core::Result<int> ParsedArgs::GetInt(std::string_view name, int fallback) const 
   return static_cast<int>(value);
 }
 
+std::string DatabaseFrom(const ParsedArgs& args) {
+  if (auto db = args.Get("db")) return *db;
+  const char* env = std::getenv("POSEDB_DATABASE");
+  return env != nullptr && *env != '\0' ? env : "posedb.sqlite";
+}
+
 std::string OptionsHelp(const std::vector<OptionSpec>& specs) {
   std::string text;
   for (const OptionSpec& spec : specs) {

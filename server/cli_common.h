@@ -49,6 +49,15 @@ class ParsedArgs {
   std::map<std::string, std::string, std::less<>> values_;
 };
 
+// The database a command works on: --db, else the environment's POSEDB_DATABASE, else
+// ./posedb.sqlite. A SQLite file's path or a PostgreSQL URL (postgresql://user@host/db);
+// storage::OpenStore opens either.
+std::string DatabaseFrom(const ParsedArgs& args);
+// The --db option's help line, alike for every command.
+inline constexpr const char* kDatabaseHelp =
+    "SQLite file or postgresql://user@host/db URL (default $POSEDB_DATABASE, else "
+    "./posedb.sqlite)";
+
 // "  --name VALUE  help" lines for a command's --help.
 std::string OptionsHelp(const std::vector<OptionSpec>& specs);
 

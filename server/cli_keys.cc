@@ -5,7 +5,7 @@
 #include "api/auth.h"
 #include "jobs/job_context.h"
 #include "server/cli_common.h"
-#include "storage/sqlite_store.h"
+#include "storage/open_store.h"
 
 namespace posedb::server {
 namespace {
@@ -24,7 +24,7 @@ constexpr char kHelp[] =
 
 int RunKeysCommand(const std::vector<std::string>& raw_args) {
   const std::vector<OptionSpec> specs = {
-      {"db", true, "the database (default ./posedb.sqlite)"},
+      {"db", true, kDatabaseHelp},
       {"role", true, "admin, engineer or camera (add)"},
       {"name", true, "who or what the key is for (add)"},
       {"help", false, "show this help"},
@@ -36,8 +36,9 @@ int RunKeysCommand(const std::vector<std::string>& raw_args) {
     return args->Has("help") ? 0 : kExitUsage;
   }
   const std::string action = args->positional()[0];
-  auto store = storage::OpenSqliteStore(args->Get("db").value_or("posedb.sqlite"));
-  if (!store.ok()) return Failure(store.status());
+  const std::string db = DatabaseFrom(*args);
+  auto store = storage::OpenStore(db);
+  if (!store.ok()) return Failure(store.status().WithContext(storage::DisplayName(db)));
   if (action == "add") {
     if (!args->Has("role")) return UsageError("keys add needs --role admin|engineer|camera");
     const auto role = api::ParseRole(*args->Get("role"));

@@ -10,7 +10,7 @@
 #include "core/stopwatch.h"
 #include "matching/match_service.h"
 #include "server/cli_common.h"
-#include "storage/sqlite_store.h"
+#include "storage/open_store.h"
 #include "vision/frame_io.h"
 
 namespace posedb::server {
@@ -30,7 +30,7 @@ constexpr char kHelp[] =
 
 std::vector<OptionSpec> Specs() {
   return {
-      {"db", true, "SQLite database file (default ./posedb.sqlite)"},
+      {"db", true, kDatabaseHelp},
       {"camera", true, "camera id (required)"},
       {"model", true, "match only these models (comma-separated ids; default: all ready ones)"},
       {"max-parts", true, "report at most N parts (default 16)"},
@@ -83,14 +83,16 @@ int RunMatchCommand(const std::vector<std::string>& raw_args) {
   }
 
   core::Stopwatch total;
-  const std::string db_path = args->Get("db").value_or("posedb.sqlite");
-  if (std::FILE* probe = std::fopen(db_path.c_str(), "rb")) {
-    std::fclose(probe);
-  } else {
-    return Failure(core::NotFoundError("db", db_path + ": no such database"));
+  const std::string db_path = DatabaseFrom(*args);
+  if (!storage::IsPostgresUrl(db_path)) {
+    if (std::FILE* probe = std::fopen(db_path.c_str(), "rb")) {
+      std::fclose(probe);
+    } else {
+      return Failure(core::NotFoundError("db", db_path + ": no such database"));
+    }
   }
-  auto store = storage::OpenSqliteStore(db_path);
-  if (!store.ok()) return Failure(store.status().WithContext(db_path));
+  auto store = storage::OpenStore(db_path);
+  if (!store.ok()) return Failure(store.status().WithContext(storage::DisplayName(db_path)));
   matching::MatchServiceOptions service_options;
   service_options.persist = false;
   matching::MatchService service(**store, service_options);

@@ -19,7 +19,7 @@
 #include "physics/landing_estimate.h"
 #include "server/cli_common.h"
 #include "server/launcher.h"
-#include "storage/sqlite_store.h"
+#include "storage/open_store.h"
 #include "storage/store.h"
 
 namespace posedb::server {
@@ -28,7 +28,9 @@ namespace {
 constexpr char kHelp[] =
     "usage: posedb serve [options]\n"
     "\n"
-    "Serves the HTTP API and runs the job workers on one SQLite database. SIGTERM or SIGINT\n"
+    "Serves the HTTP API and runs the job workers on one database: a SQLite file (the default)\n"
+    "or a PostgreSQL database (--db postgresql://user@host/db), which any number of posedb\n"
+    "processes on any hosts may share; --workers 0 makes a pure API node. SIGTERM or SIGINT\n"
     "drains: no new requests or jobs, running jobs get a grace period, then exit 0. With\n"
     "--tls-cert and --tls-key every connection speaks TLS 1.2 or 1.3 (plain HTTP on the port\n"
     "gets 400 https_required); SIGHUP reloads the certificate files, open connections stay.\n"
@@ -37,7 +39,7 @@ constexpr char kHelp[] =
 
 std::vector<OptionSpec> Specs() {
   return {
-      {"db", true, "SQLite database file (default ./posedb.sqlite)"},
+      {"db", true, kDatabaseHelp},
       {"port", true, "TCP port (default 8080; 0 picks a free one)"},
       {"bind", true, "address to listen on (default 127.0.0.1)"},
       {"workers", true, "job worker threads (default: the number of cores)"},
@@ -128,7 +130,8 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
     return UsageError("--http-threads must be from 2 to 4096");
   }
   if (*max_client_connections < 0) return UsageError("--max-client-connections must be >= 0");
-  const std::string db_path = args->Get("db").value_or("posedb.sqlite");
+  const std::string db_path = DatabaseFrom(*args);
+  const std::string db_name = storage::DisplayName(db_path);
   api::TlsFiles tls_files;
   tls_files.cert_file = args->Get("tls-cert").value_or("");
   tls_files.key_file = args->Get("tls-key").value_or("");
@@ -147,8 +150,8 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   }
 
   const sigset_t signals = BlockServerSignals();
-  auto store = storage::OpenSqliteStore(db_path);
-  if (!store.ok()) return Failure(store.status().WithContext(db_path));
+  auto store = storage::OpenStore(db_path);
+  if (!store.ok()) return Failure(store.status().WithContext(db_name));
 
   const api::JsonResultCodec codec;
   jobs::PosesJobOptions poses_options;
@@ -218,7 +221,7 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   if (const core::Status bound = api_server->Bind(); !bound.ok()) return Failure(bound);
   if (const core::Status started = pool.Start(); !started.ok()) return Failure(started);
   POSEDB_LOG(Info) << "posedb serving " << (tls ? "https" : "http") << "://" << api_options.bind
-                   << ":" << api_server->port() << " on " << db_path << " with " << *workers
+                   << ":" << api_server->port() << " on " << db_name << " with " << *workers
                    << " workers, API keys " << (api_options.auth.enabled ? "required" : "off")
                    << (tls ? ", certificate " + tls->Subject() : "")
                    << (tls_files.client_ca_file.empty() ? "" : ", client certificates required");
