@@ -86,7 +86,123 @@ std::string InstanceId() {
          storage::NewId("w").substr(2, 6);
 }
 
+// The job handlers of serve and worker, with the options they refer to.
+class JobHandlers {
+ public:
+  JobHandlers(const physics::EstimateOptions& estimate, int drop_threads,
+              const std::string& parse_helper) {
+    poses_.estimate = estimate;
+    drops_.threads = drop_threads;
+    poses_.sandbox.helper_binary = drops_.sandbox.helper_binary = parse_helper;
+  }
+  JobHandlers(const JobHandlers&) = delete;
+  JobHandlers& operator=(const JobHandlers&) = delete;
+
+  std::map<storage::JobType, jobs::JobHandler> handlers() const {
+    std::map<storage::JobType, jobs::JobHandler> handlers;
+    handlers[storage::JobType::kPoses] = [this](jobs::JobContext& context) {
+      return jobs::RunPosesJob(context, codec_, poses_);
+    };
+    handlers[storage::JobType::kDrops] = [this](jobs::JobContext& context) {
+      return jobs::RunDropsJob(context, codec_, drops_);
+    };
+    return handlers;
+  }
+
+ private:
+  const api::JsonResultCodec codec_;
+  jobs::PosesJobOptions poses_;
+  jobs::DropsJobOptions drops_;
+};
+
+jobs::WorkerPoolOptions PoolOptions(int workers, int lease_s) {
+  jobs::WorkerPoolOptions pool_options;
+  pool_options.workers = workers;
+  pool_options.instance_id = InstanceId();
+  // Each worker's renderer is made before its first job, so that a drain never waits for one
+  // being made (jobs/job_renders.h ThreadRenderer). A failure here is the job's to report.
+  pool_options.on_worker_start = [] { (void)jobs::ThreadRenderer(); };
+  pool_options.lease_ms = lease_s * 1000LL;
+  // Renew several times per lease, so one slow renewal does not lose a healthy job.
+  pool_options.heartbeat = std::chrono::milliseconds(pool_options.lease_ms / 5);
+  return pool_options;
+}
+
+constexpr char kWorkerHelp[] =
+    "usage: posedb worker [options]\n"
+    "\n"
+    "Runs jobs from the database's queue, and serves nothing: any number of workers on any\n"
+    "hosts share one PostgreSQL database (--db postgresql://user@host/db) with the API nodes\n"
+    "(posedb serve, --workers 0 for one that runs no jobs). SIGTERM or SIGINT drains: no new\n"
+    "jobs, running jobs get a grace period, unfinished ones go back to the queue, then exit 0.\n"
+    "\n"
+    "options:\n";
+
+std::vector<OptionSpec> WorkerSpecs() {
+  return {
+      {"db", true, kDatabaseHelp},
+      {"workers", true, "job worker threads (default: the number of cores)"},
+      {"drop-threads", true,
+       "simulation threads of each drop job and landing estimate (default: the number of cores)"},
+      {"estimate-budget-s", true,
+       "seconds a poses job's landing estimate may take (default 3; 0: no limit)"},
+      {"estimate-max-drops", true,
+       "drops a poses job's landing estimate may simulate (default 40000)"},
+      {"grace-s", true, "seconds running jobs get to finish on shutdown (default 20)"},
+      {"lease-s", true,
+       "job lease in seconds; a worker silent this long loses its job (default 15)"},
+      {"help", false, "show this help"},
+  };
+}
+
 }  // namespace
+
+int RunWorkerCommand(const std::vector<std::string>& raw_args) {
+  const CommandArgs parsed = ParseCommandArgs(raw_args, WorkerSpecs(), kWorkerHelp);
+  if (!parsed.args) return parsed.exit_code;
+  const ParsedArgs* args = &*parsed.args;
+  if (!args->positional().empty()) return UsageError("worker takes no positional arguments");
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const auto workers = args->GetInt("workers", cores);
+  const auto grace_s = args->GetInt("grace-s", 20);
+  const auto lease_s = args->GetInt("lease-s", 15);
+  const auto drop_threads = args->GetInt("drop-threads", cores);
+  physics::EstimateOptions estimate;
+  const auto estimate_budget_s = args->GetDouble("estimate-budget-s", estimate.budget_s);
+  const auto estimate_max_drops = args->GetInt("estimate-max-drops", estimate.max_drops);
+  if (!estimate_budget_s.ok()) return UsageError(estimate_budget_s.status().message());
+  for (const auto* value : {&workers, &grace_s, &lease_s, &drop_threads, &estimate_max_drops}) {
+    if (!value->ok()) return UsageError(value->status().message());
+  }
+  if (*workers < 1 || *workers > 256) return UsageError("--workers must be from 1 to 256");
+  if (*lease_s < 1 || *lease_s > 3600) return UsageError("--lease-s must be from 1 to 3600");
+  if (*drop_threads < 1 || *drop_threads > 256) {
+    return UsageError("--drop-threads must be from 1 to 256");
+  }
+  estimate.budget_s = *estimate_budget_s;
+  estimate.max_drops = *estimate_max_drops;
+  const std::string db = DatabaseFrom(*args);
+
+  const sigset_t signals = BlockServerSignals();
+  auto store = storage::OpenStore(db);
+  if (!store.ok()) return Failure(store.status().WithContext(storage::DisplayName(db)));
+  const JobHandlers handlers(estimate, *drop_threads, ParseHelperBinary());
+  jobs::WorkerPool pool(**store, handlers.handlers(), PoolOptions(*workers, *lease_s));
+  if (const core::Status started = pool.Start(); !started.ok()) return Failure(started);
+  POSEDB_LOG(Info) << "posedb worker on " << storage::DisplayName(db) << " with " << *workers
+                   << " workers";
+  // Tests and scripts wait for this line.
+  std::printf("worker running\n");
+  std::fflush(stdout);
+  int signal_number = 0;
+  while (sigwait(&signals, &signal_number) == 0 && signal_number == SIGHUP) {
+  }
+  POSEDB_LOG(Info) << "signal " << signal_number << ": draining";
+  pool.StopClaiming();
+  pool.Drain(std::chrono::seconds(*grace_s));
+  POSEDB_LOG(Info) << "posedb worker stopped";
+  return 0;
+}
 
 int RunServeCommand(const std::vector<std::string>& raw_args) {
   const CommandArgs parsed = ParseCommandArgs(raw_args, Specs(), kHelp);
@@ -153,44 +269,24 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   auto store = storage::OpenStore(db_path);
   if (!store.ok()) return Failure(store.status().WithContext(db_name));
 
-  const api::JsonResultCodec codec;
-  jobs::PosesJobOptions poses_options;
-  poses_options.estimate = estimate;
-  std::map<storage::JobType, jobs::JobHandler> handlers;
-  handlers[storage::JobType::kPoses] = [&codec, &poses_options](jobs::JobContext& context) {
-    return jobs::RunPosesJob(context, codec, poses_options);
-  };
-  jobs::DropsJobOptions drops_options;
-  drops_options.threads = *drop_threads;
   const std::string parse_helper = ParseHelperBinary();
-  poses_options.sandbox.helper_binary = drops_options.sandbox.helper_binary = parse_helper;
-  handlers[storage::JobType::kDrops] = [&codec, &drops_options](jobs::JobContext& context) {
-    return jobs::RunDropsJob(context, codec, drops_options);
-  };
-  jobs::WorkerPoolOptions pool_options;
-  pool_options.workers = *workers;
-  pool_options.instance_id = InstanceId();
-  // Each worker's renderer is made before its first job, so that a drain never waits for one
-  // being made (jobs/job_renders.h ThreadRenderer). A failure here is the job's to report.
-  pool_options.on_worker_start = [] { (void)jobs::ThreadRenderer(); };
-  pool_options.lease_ms = *lease_s * 1000LL;
-  // Renew several times per lease, so one slow renewal does not lose a healthy job.
-  pool_options.heartbeat = std::chrono::milliseconds(pool_options.lease_ms / 5);
+  const JobHandlers handlers(estimate, *drop_threads, parse_helper);
   std::unique_ptr<api::ApiServer> api_server;
-  jobs::WorkerPool pool(
-      **store, std::move(handlers), pool_options, [&api_server](const jobs::JobEvent& event) {
-        if (api_server) {
-          api_server->metrics().CountJob(std::string(storage::JobTypeName(event.job->type)),
-                                         event.transition);
-          // A poses job that ended changed its model (ready, or failed): the match service
-          // loads or drops its index now, not at its next poll.
-          if (event.job->type == storage::JobType::kPoses &&
-              (event.transition == "succeeded" || event.transition == "failed" ||
-               event.transition == "canceled")) {
-            api_server->changes().ModelChanged(event.job->model_id);
-          }
-        }
-      });
+  jobs::WorkerPool pool(**store, handlers.handlers(), PoolOptions(*workers, *lease_s),
+                        [&api_server](const jobs::JobEvent& event) {
+                          if (api_server) {
+                            api_server->metrics().CountJob(
+                                std::string(storage::JobTypeName(event.job->type)),
+                                event.transition);
+                            // A poses job that ended changed its model (ready, or failed): the
+                            // match service loads or drops its index now, not at its next poll.
+                            if (event.job->type == storage::JobType::kPoses &&
+                                (event.transition == "succeeded" || event.transition == "failed" ||
+                                 event.transition == "canceled")) {
+                              api_server->changes().ModelChanged(event.job->model_id);
+                            }
+                          }
+                        });
 
   api::ApiOptions api_options;
   api_options.bind = args->Get("bind").value_or("127.0.0.1");

@@ -23,7 +23,8 @@ constexpr std::string_view kUsage =
     "usage: posedb <command> [options]\n"
     "\n"
     "commands:\n"
-    "  serve          the HTTP API and job workers (--db FILE --port N)\n"
+    "  serve          the HTTP API and job workers (--db FILE|URL --port N)\n"
+    "  worker         job workers only, no HTTP (--db postgresql://... --workers N)\n"
     "  poses MESH     stable poses of a part (--json for the JSON document)\n"
     "  render MESH    top-view images of every pose (--out DIR)\n"
     "  drop MESH      validate the poses with a simulated drop test\n"
@@ -52,6 +53,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (command == "serve") return posedb::server::RunServeCommand(args);
+  if (command == "worker") return posedb::server::RunWorkerCommand(args);
   if (command == "poses") return posedb::server::RunPosesCommand(args);
   if (command == "backup") return posedb::server::RunBackupCommand(args);
   if (command == "keys") return posedb::server::RunKeysCommand(args);

@@ -30,3 +30,10 @@ posedb_test(NAME slow_client_tests
   SRCS slow_clients_test.cc
   DEPS posedb_vision_synthetic posedb::test_support nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
   LABELS integration slow)
+
+# Two API nodes and a `posedb worker` process on one PostgreSQL database (issue 17), on the
+# cluster scripts/test starts.
+posedb_test(NAME scale_out_tests
+  SRCS scale_out_test.cc
+  DEPS posedb::test_support posedb::storage nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
+  LABELS integration)
