@@ -65,3 +65,8 @@ if(TARGET posedb_physics)
   target_link_libraries(landing_cuboids PRIVATE posedb::physics posedb::geometry
                         posedb::test_support)
 endif()
+
+# The job queue's capacity on SQLite or PostgreSQL (issue 17): claims per second and claim
+# latency with 1, 2 and 4 claimers, each claim completed (bench/RESULTS.md).
+add_executable(queue_benchmark queue_benchmark.cc)
+target_link_libraries(queue_benchmark PRIVATE posedb::storage posedb::core)

@@ -5,7 +5,7 @@ ENV DEBIAN_FRONTEND=noninteractive
 RUN apt-get update \
  && apt-get install -y --no-install-recommends \
       build-essential cmake ninja-build pkg-config ca-certificates \
-      libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev libassimp-dev libcgal-dev \
+      libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev libpq-dev libassimp-dev libcgal-dev \
       libgmp-dev libmpfr-dev libeigen3-dev libosmesa6-dev libopencv-dev libbullet-dev \
       libpng-dev libjpeg-dev libdeflate-dev libssl-dev \
       libocct-data-exchange-dev libocct-modeling-algorithms-dev libocct-modeling-data-dev \
@@ -23,7 +23,7 @@ FROM debian:12-slim
 ENV DEBIAN_FRONTEND=noninteractive
 RUN apt-get update \
  && apt-get install -y --no-install-recommends \
-      libcpp-httplib0.11 libsqlite3-0 libassimp5 libgmp10 libmpfr6 libosmesa6 \
+      libcpp-httplib0.11 libsqlite3-0 libpq5 libassimp5 libgmp10 libmpfr6 libosmesa6 \
       libopencv-core406 libopencv-imgproc406 libopencv-calib3d406 \
       libbullet3.24 libpng16-16 libdeflate0 libjpeg62-turbo libssl3 curl \
       libocct-data-exchange-7.6 libocct-modeling-algorithms-7.6 libocct-modeling-data-7.6 \
