@@ -314,6 +314,17 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   hooks.busy_workers = [&pool] { return pool.running_jobs(); };
   hooks.workers = *workers;
   api_server = std::make_unique<api::ApiServer>(**store, api_options, hooks);
+  // Models and cameras other processes change (on PostgreSQL, by NOTIFY): the match cache
+  // reloads them at once, as for this process's own. SQLite has no notices (its poll stays).
+  // Declared after api_server, so it stops listening before the server goes.
+  std::unique_ptr<storage::ChangeFollower> follower;
+  if (auto followed = (*store)->FollowChanges(
+          [&api_server](const storage::Change& change) { api_server->changes().Publish(change); });
+      followed.ok()) {
+    follower = std::move(*followed);
+  } else if (followed.status().code() != core::StatusCode::kUnimplemented) {
+    POSEDB_LOG(Warning) << "no change notices from other processes: " << followed.status();
+  }
   if (const core::Status bound = api_server->Bind(); !bound.ok()) return Failure(bound);
   if (const core::Status started = pool.Start(); !started.ok()) return Failure(started);
   POSEDB_LOG(Info) << "posedb serving " << (tls ? "https" : "http") << "://" << api_options.bind

@@ -11,8 +11,9 @@
 // "The front door"): whoever changes a camera or a model in the store (the API's routes, the
 // server's job observer) publishes it here after the write, and the caches of that data (the
 // match service's cameras and pose indexes, matching/match_service.h) reload it at once instead
-// of waiting for their poll. Changes other processes make to the same database file are not
-// seen here; the caches keep a slow poll for them.
+// of waiting for their poll. Changes other processes make to the same SQLite file are not
+// seen here; on PostgreSQL, `posedb serve` publishes here what Store::FollowChanges hears of
+// other processes' changes. The caches keep a slow poll for what neither reaches.
 namespace posedb::storage {
 
 enum class ChangeKind {

@@ -1,6 +1,7 @@
 #include "storage/pg_db.h"
 
 #include <libpq-fe.h>
+#include <poll.h>
 
 #include <bit>
 #include <charconv>
@@ -220,6 +221,36 @@ core::Result<Rows> Connection::Run(std::string_view name, std::string_view sql,
                                      params.formats_.data(), /*resultFormat=*/1);
   POSEDB_RETURN_IF_ERROR(Check(result, key));
   return Rows(result);
+}
+
+core::Status Connection::Listen(const std::string& channel) {
+  char* quoted = PQescapeIdentifier(conn_, channel.data(), channel.size());
+  if (quoted == nullptr) return core::InvalidArgumentError("channel", "bad channel " + channel);
+  const std::string sql = std::string("LISTEN ") + quoted;
+  PQfreemem(quoted);
+  return Execute(sql);
+}
+
+core::Result<std::vector<std::string>> Connection::Notifications(int timeout_ms) {
+  std::vector<std::string> payloads;
+  const auto drain = [&] {
+    while (PGnotify* notify = PQnotifies(conn_)) {
+      payloads.emplace_back(notify->extra != nullptr ? notify->extra : "");
+      PQfreemem(notify);
+    }
+  };
+  drain();
+  if (!payloads.empty()) return payloads;
+  pollfd fd{PQsocket(conn_), POLLIN, 0};
+  if (fd.fd < 0) return core::UnavailableError("busy", "the connection is closed");
+  if (poll(&fd, 1, timeout_ms) > 0 && PQconsumeInput(conn_) == 0) {
+    return core::UnavailableError("busy", "listen: " + Trimmed(PQerrorMessage(conn_)));
+  }
+  if (PQstatus(conn_) != CONNECTION_OK) {
+    return core::UnavailableError("busy", "listen: the server went away");
+  }
+  drain();
+  return payloads;
 }
 
 bool Connection::Reusable() const {

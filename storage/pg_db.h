@@ -78,6 +78,12 @@ class Connection {
   // Runs the named statement, preparing it on this connection at its first use.
   core::Result<Rows> Run(std::string_view name, std::string_view sql, const Params& params);
 
+  // LISTENs on `channel` (any text; quoted as an identifier).
+  core::Status Listen(const std::string& channel);
+  // Waits up to `timeout_ms` for notifications on the channels listened to and returns their
+  // payloads (none after the timeout); an error when the connection broke.
+  core::Result<std::vector<std::string>> Notifications(int timeout_ms);
+
   // False once the server went away or the connection is inside a transaction: such a
   // connection goes back to no pool.
   bool Reusable() const;

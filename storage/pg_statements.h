@@ -268,6 +268,12 @@ inline constexpr Statement kKeysList{
 inline constexpr Statement kKeyRevoke{
     "key_revoke", "UPDATE api_keys SET revoked_ms = $1 WHERE id = $2 AND revoked_ms = 0"};
 
+// Change notices to the other processes on this schema (Store::FollowChanges), delivered when
+// the transaction commits. payload: "<store instance> <m|c> <model or camera id>".
+inline constexpr Statement kNotifyChange{"notify_change",
+                                         "SELECT pg_notify('posedb:' || current_schema(), $1)"};
+inline constexpr Statement kCurrentSchema{"current_schema", "SELECT current_schema()::text"};
+
 #undef POSEDB_RETURN_LEASES
 #undef POSEDB_EXHAUSTED
 #undef POSEDB_CAMERA_COLUMNS

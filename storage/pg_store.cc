@@ -1,7 +1,10 @@
 #include "storage/pg_store.h"
 
+#include <atomic>
 #include <cctype>
+#include <chrono>
 #include <string_view>
+#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -199,9 +202,91 @@ class ConnectionPool {
   int open_ GUARDED_BY(mu_) = 0;
 };
 
+// The channel of a schema's change notices, and the listening connection's own.
+std::string ChangeChannel(const std::string& schema) { return "posedb:" + schema; }
+
+// Listens on one connection for the change notices of other stores (kNotifyChange) and hands
+// them to its listener, on its own thread; reconnects after a lost connection (the notices
+// sent meanwhile are missed: the readers' poll catches up).
+class PgChangeFollower final : public ChangeFollower {
+ public:
+  PgChangeFollower(std::unique_ptr<Connection> db, std::string url, std::string schema,
+                   std::string instance, std::function<void(const Change&)> listener)
+      : url_(std::move(url)),
+        schema_(std::move(schema)),
+        instance_(std::move(instance)),
+        listener_(std::move(listener)) {
+    thread_ = std::thread([this, first = std::move(db)]() mutable { Run(std::move(first)); });
+  }
+  ~PgChangeFollower() override {
+    stop_ = true;
+    thread_.join();
+  }
+
+  // A connection listening on the channel of `schema` (the search path's when empty).
+  static core::Result<std::unique_ptr<Connection>> Connect(const std::string& url,
+                                                           const std::string& schema) {
+    POSEDB_ASSIGN_OR_RETURN(auto db, Connection::Open(url, schema));
+    POSEDB_ASSIGN_OR_RETURN(Rows current, Run(*db, pg::kCurrentSchema, Params()));
+    POSEDB_RETURN_IF_ERROR(db->Listen(ChangeChannel(current.Text(0, 0))));
+    return db;
+  }
+
+ private:
+  static core::Result<Rows> Run(Connection& db, const pg::Statement& statement,
+                                const Params& params) {
+    return db.Run(statement.name, statement.sql, params);
+  }
+
+  void Run(std::unique_ptr<Connection> db) {
+    while (!stop_) {
+      if (!db) {
+        for (int i = 0; i < 10 && !stop_; ++i) {
+          std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        }
+        auto again = Connect(url_, schema_);
+        if (!again.ok()) continue;
+        db = std::move(*again);
+      }
+      auto payloads = db->Notifications(200);
+      if (!payloads.ok()) {
+        db.reset();
+        continue;
+      }
+      for (const std::string& payload : *payloads) Deliver(payload);
+    }
+  }
+
+  // "<instance> <m|c> <id>"; this store's own are not delivered.
+  void Deliver(const std::string& payload) {
+    const std::size_t a = payload.find(' ');
+    if (a == std::string::npos || a + 3 > payload.size() || payload[a + 2] != ' ') return;
+    if (payload.compare(0, a, instance_) == 0) return;
+    Change change;
+    change.kind = payload[a + 1] == 'c' ? ChangeKind::kCamera : ChangeKind::kModel;
+    change.id = payload.substr(a + 3);
+    listener_(change);
+  }
+
+  const std::string url_;
+  const std::string schema_;
+  const std::string instance_;
+  const std::function<void(const Change&)> listener_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
 class PgStore final : public Store {
  public:
-  PgStore(std::string url, PgOptions options) : pool_(std::move(url), std::move(options)) {}
+  PgStore(std::string url, PgOptions options)
+      : url_(url), schema_(options.schema), pool_(std::move(url), std::move(options)) {}
+
+  core::Result<std::unique_ptr<ChangeFollower>> FollowChanges(
+      std::function<void(const Change&)> listener) override {
+    POSEDB_ASSIGN_OR_RETURN(auto db, PgChangeFollower::Connect(url_, schema_));
+    return std::unique_ptr<ChangeFollower>(std::make_unique<PgChangeFollower>(
+        std::move(db), url_, schema_, instance_, std::move(listener)));
+  }
 
   // Under an advisory lock, so that processes starting together migrate one after another.
   core::Status Migrate() {
@@ -299,6 +384,7 @@ class PgStore final : public Store {
             .status());
     POSEDB_ASSIGN_OR_RETURN(Rows removed, Run(*db, pg::kModelDelete, Params().Add(id)));
     if (removed.Affected() == 0) return NotFound("model", id);
+    POSEDB_RETURN_IF_ERROR(Notify(*db, 'm', id));
     return tx.Commit();
   }
 
@@ -478,6 +564,7 @@ class PgStore final : public Store {
                                .status());
     POSEDB_RETURN_IF_ERROR(
         FinishJob(*db, lease, JobState::kSucceeded, results.job_result_json, "", now_ms));
+    POSEDB_RETURN_IF_ERROR(Notify(*db, 'm', model_id));
     return tx.Commit();
   }
 
@@ -541,6 +628,7 @@ class PgStore final : public Store {
       if (lease.job.type == JobType::kPoses) {
         POSEDB_RETURN_IF_ERROR(
             SetModelStatus(*db, lease.job.model_id, ModelStatus::kFailed, error_json, now_ms));
+        POSEDB_RETURN_IF_ERROR(Notify(*db, 'm', lease.job.model_id));
       }
     }
     return tx.Commit();
@@ -557,6 +645,7 @@ class PgStore final : public Store {
       POSEDB_RETURN_IF_ERROR(SetModelStatus(*db, lease.job.model_id, ModelStatus::kFailed,
                                             ErrorJson("Canceled", "the poses job was canceled"),
                                             now_ms));
+      POSEDB_RETURN_IF_ERROR(Notify(*db, 'm', lease.job.model_id));
     }
     return tx.Commit();
   }
@@ -581,6 +670,7 @@ class PgStore final : public Store {
         POSEDB_RETURN_IF_ERROR(SetModelStatus(*db, job.model_id, ModelStatus::kFailed,
                                               ErrorJson("Canceled", "the poses job was canceled"),
                                               now_ms));
+        POSEDB_RETURN_IF_ERROR(Notify(*db, 'm', job.model_id));
       }
     } else {
       POSEDB_RETURN_IF_ERROR(Run(*db, pg::kJobCancelRequest, Params().Add(id)).status());
@@ -644,6 +734,7 @@ class PgStore final : public Store {
                                    .Add(camera.calibration_json)
                                    .Add(camera.created_ms))
                                .status());
+    POSEDB_RETURN_IF_ERROR(Notify(*db, 'c', camera.id));
     return CameraById(*db, camera.id);
   }
 
@@ -669,6 +760,7 @@ class PgStore final : public Store {
                                             .Add(camera.updated_ms)
                                             .Add(camera.id)));
     if (r.Affected() == 0) return NotFound("camera", camera.id);
+    POSEDB_RETURN_IF_ERROR(Notify(*db, 'c', camera.id));
     return CameraById(*db, camera.id);
   }
 
@@ -676,7 +768,7 @@ class PgStore final : public Store {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
     POSEDB_ASSIGN_OR_RETURN(Rows r, Run(*db, pg::kCameraDelete, Params().Add(id)));
     if (r.Affected() == 0) return NotFound("camera", id);
-    return core::OkStatus();
+    return Notify(*db, 'c', id);
   }
 
   // Match indexes and camera backgrounds.
@@ -714,7 +806,7 @@ class PgStore final : public Store {
                                             .Add(record.sha256)
                                             .Add(record.updated_ms)));
     if (r.Affected() == 0) return NotFound("camera", record.camera_id);
-    return core::OkStatus();
+    return Notify(*db, 'c', record.camera_id);
   }
 
   core::Result<CameraBackgroundRecord> GetCameraBackground(const std::string& camera_id) override {
@@ -739,7 +831,7 @@ class PgStore final : public Store {
     if (r.Affected() == 0) {
       return core::NotFoundError("background", "camera " + camera_id + " has no background frame");
     }
-    return core::OkStatus();
+    return Notify(*db, 'c', camera_id);
   }
 
   // API keys.
@@ -783,6 +875,14 @@ class PgStore final : public Store {
   core::Status Checkpoint() override { return core::OkStatus(); }
 
  private:
+  // Tells the other processes' followers that a model or camera changed; inside a
+  // transaction, at its commit.
+  core::Status Notify(Connection& db, char kind, const std::string& id) {
+    std::string payload = instance_;
+    payload.append(1, ' ').append(1, kind).append(1, ' ').append(id);
+    return Run(db, pg::kNotifyChange, Params().Add(payload)).status();
+  }
+
   core::Result<ModelRecord> ModelById(Connection& db, const std::string& id) {
     POSEDB_ASSIGN_OR_RETURN(Rows r, Run(db, pg::kModelById, Params().Add(id)));
     if (r.empty()) return NotFound("model", id);
@@ -890,6 +990,10 @@ class PgStore final : public Store {
         .status();
   }
 
+  const std::string url_;
+  const std::string schema_;
+  // Marks this store's own change notices, which its follower skips.
+  const std::string instance_ = NewId("s");
   ConnectionPool pool_;
 };
 

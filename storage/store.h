@@ -1,11 +1,13 @@
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "core/result.h"
+#include "storage/change_events.h"
 #include "storage/records.h"
 
 // The persistence interface of posedb (docs/DESIGN.md section 6). SQLite implements it today
@@ -57,6 +59,13 @@ struct CameraBackgroundRecord {
   int height = 0;
   std::string sha256;
   TimestampMs updated_ms = 0;
+};
+
+// The changes other processes make to a shared database, as they commit; its destruction
+// stops the listening (Store::FollowChanges).
+class ChangeFollower {
+ public:
+  virtual ~ChangeFollower() = default;
 };
 
 class Store {
@@ -150,6 +159,16 @@ class Store {
   virtual core::Result<ApiKeyRecord> FindApiKey(const std::string& key_sha256) = 0;
   virtual core::Result<std::vector<ApiKeyRecord>> ListApiKeys() = 0;
   virtual core::Status RevokeApiKey(const std::string& id, TimestampMs now_ms) = 0;
+
+  // Cross-process change notices: `listener` is called on a thread of the store's for every
+  // change (ChangeKind) another process commits to the database, until the returned follower
+  // is destroyed; not for this store's own. kUnimplemented where the backend has none (SQLite:
+  // its readers poll).
+  virtual core::Result<std::unique_ptr<ChangeFollower>> FollowChanges(
+      std::function<void(const Change&)> listener) {
+    (void)listener;
+    return Unimplemented("change notices", "follow");
+  }
 
   // Maintenance: flush the write-ahead log into the main file (on shutdown).
   virtual core::Status Checkpoint() = 0;

@@ -2,7 +2,11 @@
 
 #include <libpq-fe.h>
 
+#include <chrono>
+#include <condition_variable>
 #include <cstdlib>
+#include <mutex>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -95,6 +99,58 @@ TEST_F(PgStoreTest, BlobsRoundTripByteForByte) {
   ASSERT_TRUE((*store)->CreateModel(in).ok());
   EXPECT_EQ(*(*store)->GetOriginal(in.model.id), bytes);
   EXPECT_EQ(Sql("SELECT length(original) FROM models"), std::to_string(bytes.size()));
+}
+
+// Changes seen by another process's follower: every change a store commits reaches the
+// other store's follower (a camera created, a model's poses job finished), in commit order,
+// and none reaches its own.
+TEST_F(PgStoreTest, ChangeNoticesReachTheOtherStoresFollowersButNotTheirOwn) {
+  auto a = Open();
+  auto b = Open();
+  ASSERT_TRUE(a.ok() && b.ok());
+  std::mutex mu;
+  std::condition_variable cv;
+  std::vector<std::string> seen_by_a;
+  std::vector<std::string> seen_by_b;
+  const auto recorder = [&](std::vector<std::string>* seen) {
+    return [&, seen](const Change& change) {
+      std::lock_guard<std::mutex> lock(mu);
+      seen->push_back((change.kind == ChangeKind::kCamera ? "camera " : "model ") + change.id);
+      cv.notify_all();
+    };
+  };
+  auto follow_a = (*a)->FollowChanges(recorder(&seen_by_a));
+  auto follow_b = (*b)->FollowChanges(recorder(&seen_by_b));
+  ASSERT_TRUE(follow_a.ok() && follow_b.ok()) << follow_a.status() << follow_b.status();
+
+  // A: a camera, then a model whose poses job it completes.
+  ASSERT_TRUE((*a)->CreateCamera({"c_1", "cell", "{}", 1, 1}).ok());
+  NewModel in;
+  in.model.id = "m_1";
+  in.model.name = "part";
+  in.model.format = "stl";
+  in.model.unit = "mm";
+  in.model.options_json = "{}";
+  in.model.sha256 = "sha";
+  in.original = "solid";
+  in.job.id = "j_1";
+  in.job.model_id = "m_1";
+  ASSERT_TRUE((*a)->CreateModel(in).ok());
+  auto lease = (*a)->ClaimJob("w", 1, 10'000);
+  ASSERT_TRUE(lease.ok() && lease->has_value());
+  PosesJobResults results;
+  results.job_result_json = "{}";
+  ASSERT_TRUE((*a)->CompletePosesJob(**lease, results, 2).ok());
+  // B: a camera changed, the marker that A's follower has seen all it will see of B.
+  CameraRecord renamed{"c_1", "cell-2", "{}", 1, 3};
+  ASSERT_TRUE((*b)->UpdateCamera(renamed).ok());
+
+  std::unique_lock<std::mutex> lock(mu);
+  const bool arrived = cv.wait_for(lock, std::chrono::seconds(30),
+                                   [&] { return seen_by_b.size() >= 2 && !seen_by_a.empty(); });
+  ASSERT_TRUE(arrived) << seen_by_a.size() << " " << seen_by_b.size();
+  EXPECT_EQ(seen_by_b, (std::vector<std::string>{"camera c_1", "model m_1"}));
+  EXPECT_EQ(seen_by_a, (std::vector<std::string>{"camera c_1"}));
 }
 
 TEST_F(PgStoreTest, AnUnreachableServerIsBusyAndItsPasswordIsNotShown) {
