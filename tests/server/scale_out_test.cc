@@ -31,7 +31,7 @@ using json = nlohmann::json;
 // `posedb worker --db url extra...`, its output in `log`; stopped by Stop().
 class WorkerProcess {
  public:
-  WorkerProcess(const std::string& url, const std::string& log) {
+  WorkerProcess(const std::string& url, const std::string& log, const char* lease_s = "15") {
     pid_ = fork();
     if (pid_ == 0) {
       const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
@@ -39,16 +39,16 @@ class WorkerProcess {
       dup2(fd, 2);
       const std::string binary = testing::PosedbBinary();
       execl(binary.c_str(), binary.c_str(), "worker", "--db", url.c_str(), "--workers", "1",
-            "--drop-threads", "1", static_cast<char*>(nullptr));
+            "--drop-threads", "1", "--lease-s", lease_s, static_cast<char*>(nullptr));
       _exit(127);
     }
   }
   ~WorkerProcess() {
     if (pid_ > 0) Stop();
   }
-  // SIGTERM, then the exit code (128 + signal when killed by one).
-  int Stop() {
-    kill(pid_, SIGTERM);
+  // `signal` (SIGTERM: a drain), then the exit code (128 + signal when killed by one).
+  int Stop(int signal = SIGTERM) {
+    kill(pid_, signal);
     int status = 0;
     waitpid(pid_, &status, 0);
     pid_ = -1;
@@ -131,6 +131,44 @@ TEST_F(ScaleOutTest, AWorkerProcessRunsWhatOneApiNodeQueuedAndAnotherServesIt) {
   EXPECT_NE(testing::ReadFileBytes(dir_.File("worker.log")).find("succeeded"), std::string::npos);
   EXPECT_EQ(node_a.Log().find("succeeded"), std::string::npos);
   EXPECT_EQ(node_b.Log().find("succeeded"), std::string::npos);
+}
+
+// A worker process killed with SIGKILL in the middle of a poses job: its lease runs out, a
+// second worker process requeues the job and runs it again (attempt 2), and the job ends
+// succeeded once, its poses stored as its model counts them.
+TEST_F(ScaleOutTest, AJobOfAWorkerKilledMidwayIsRunAgainByAnotherWorker) {
+  testing::ServerProcess api(url_, {"--workers", "0"});
+  httplib::Client client("127.0.0.1", api.port());
+  client.set_read_timeout(60, 0);
+  const std::string slow =
+      testing::ReadFileBytes(testing::CorpusMesh("odedstein-meshes/hammer.obj"));
+  auto res = client.Post("/v1/models?name=hammer&format=obj", slow, "application/octet-stream");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 202) << res->body;
+  const json created = json::parse(res->body);
+  const std::string job_id = created["job"]["id"];
+  const std::string model_id = created["model"]["id"];
+
+  WorkerProcess first(url_, dir_.File("first.log"), "2");
+  const json running = testing::WaitForJob(client, job_id, {"running", "succeeded", "failed"});
+  ASSERT_EQ(running["state"], "running") << running.dump();
+  EXPECT_EQ(first.Stop(SIGKILL), 128 + SIGKILL);
+
+  WorkerProcess second(url_, dir_.File("second.log"), "2");
+  const json done = testing::WaitForJob(client, job_id);
+  ASSERT_EQ(done["state"], "succeeded")
+      << done.dump() << testing::ReadFileBytes(dir_.File("second.log"));
+  EXPECT_EQ(done["attempts"], 2);
+  EXPECT_EQ(done["failures"], 0);
+  res = client.Get("/v1/models/" + model_id);
+  ASSERT_TRUE(res);
+  const json model = json::parse(res->body);
+  EXPECT_EQ(model["status"], "ready");
+  res = client.Get("/v1/models/" + model_id + "/poses");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(json::parse(res->body)["poses"].size(), model["pose_count"].get<std::size_t>());
+  EXPECT_GT(model["pose_count"].get<int>(), 0);
+  EXPECT_EQ(second.Stop(), 0);
 }
 
 }  // namespace
