@@ -200,6 +200,7 @@ int RunWorkerCommand(const std::vector<std::string>& raw_args) {
   }
   POSEDB_LOG(Info) << "signal " << signal_number << ": draining";
   pool.StopClaiming();
+  jobs::LeaveRenderersToExit();  // as serve: destroying GL contexts under load takes seconds
   pool.Drain(std::chrono::seconds(*grace_s));
   POSEDB_LOG(Info) << "posedb worker stopped";
   return 0;
@@ -376,6 +377,7 @@ int RunServeCommand(const std::vector<std::string>& raw_args) {
   if (const core::Status checkpoint = (*store)->Checkpoint(); !checkpoint.ok()) {
     POSEDB_LOG(Warning) << "WAL checkpoint: " << checkpoint;
   }
+  follower.reset();  // its notices go to api_server
   api_server.reset();
   store->reset();
   POSEDB_LOG(Info) << "posedb stopped";
