@@ -35,5 +35,6 @@ posedb_test(NAME slow_client_tests
 # cluster scripts/test starts.
 posedb_test(NAME scale_out_tests
   SRCS scale_out_test.cc
-  DEPS posedb::test_support posedb::storage nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
+  DEPS posedb::test_support posedb::storage posedb_vision_synthetic nlohmann_json::nlohmann_json
+       PkgConfig::HTTPLIB
   LABELS integration)

@@ -7,6 +7,8 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <string>
 #include <thread>
@@ -16,12 +18,14 @@
 
 #include <nlohmann/json.hpp>
 #include "api/httplib_include.h"
+#include "core/png.h"
 #include "storage/pg_store.h"
 #include "tests/support/job_wait.h"
 #include "tests/support/server_process.h"
 #include "tests/support/shapes.h"
 #include "tests/support/stl_writer.h"
 #include "tests/support/test_paths.h"
+#include "tests/vision/synthetic.h"
 
 namespace posedb {
 namespace {
@@ -169,6 +173,95 @@ TEST_F(ScaleOutTest, AJobOfAWorkerKilledMidwayIsRunAgainByAnotherWorker) {
   EXPECT_EQ(json::parse(res->body)["poses"].size(), model["pose_count"].get<std::size_t>());
   EXPECT_GT(model["pose_count"].get<int>(), 0);
   EXPECT_EQ(second.Stop(), 0);
+}
+
+// A camera's frame of the 50 x 30 L bracket lying on an L-shaped face, 640 x 480 at 0.25 mm per
+// px, its rest origin at (x_mm, y_mm).
+std::string BracketFramePng(double x_mm, double y_mm) {
+  const testing::RenderedPart part = testing::RenderMesh(testing::LBracket(50, 30, 5, 20));
+  int flat = -1;
+  for (size_t i = 0; i < part.pose_renders.size() && flat < 0; ++i) {
+    const auto& render = part.pose_renders[i];
+    int covered = 0;
+    for (auto v : render.mask.pixels) covered += v != 0;
+    if (std::abs(covered / (render.px_per_mm * render.px_per_mm) - 375) < 5) {
+      flat = static_cast<int>(i);
+    }
+  }
+  EXPECT_GE(flat, 0) << "no flat pose";
+  testing::FrameStyle style;
+  style.noise_sigma = 2;
+  const auto camera = testing::ScaleCamera(0.25, 640, 480);
+  const auto frame = testing::SynthesizeFrame(640, 480, camera, part,
+                                              {{std::max(flat, 0), x_mm, y_mm, 0.6, 1}}, style, 7);
+  return *core::EncodePng(frame);
+}
+
+// Seconds until node's match of `png` on cell-1 answers one part whose x lies within 0.5 mm of
+// `x_mm`, asking every 20 ms for at most 20 s; the answer's x in *x_out.
+double SecondsUntilMatched(httplib::Client& node, const std::string& png, double x_mm,
+                           double* x_out) {
+  const auto start = std::chrono::steady_clock::now();
+  const auto elapsed = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+  while (elapsed() < 20) {
+    auto res = node.Post("/v1/match?camera=cell-1", png, "image/png");
+    if (res && res->status == 200) {
+      const json answer = json::parse(res->body);
+      if (answer["parts"].size() == 1) {
+        *x_out = answer["parts"][0]["x_mm"].get<double>();
+        if (std::abs(*x_out - x_mm) < 0.5) return elapsed();
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return elapsed();
+}
+
+// Issue 17: a model uploaded through one API node, and a camera recalibrated there, reach the
+// matches of another node that has its match cache open already, by NOTIFY, without a restart,
+// within the issue's 1 s (measured: 13 to 15 ms), where the poll that stays as the fallback
+// takes up to 5 s.
+TEST_F(ScaleOutTest, AModelAndACameraChangedOnOneNodeAreMatchedOnAnotherAtOnce) {
+  testing::ServerProcess node_a(url_, {"--workers", "0"});
+  testing::ServerProcess node_b(url_, {"--workers", "0"});
+  httplib::Client a("127.0.0.1", node_a.port());
+  httplib::Client b("127.0.0.1", node_b.port());
+  for (httplib::Client* client : {&a, &b}) client->set_read_timeout(60, 0);
+  const json camera = {{"id", "cell-1"}, {"mm_per_px", 0.25}, {"origin_px", {320.0, 240.0}}};
+  auto res = a.Post("/v1/cameras", camera.dump(), "application/json");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 201) << res->body;
+  const std::string png = BracketFramePng(12.5, -7.25);
+  // Node B matches before the model exists: its cache is open and finds nothing.
+  res = b.Post("/v1/match?camera=cell-1", png, "image/png");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 200) << res->body;
+  EXPECT_TRUE(json::parse(res->body)["parts"].empty()) << res->body;
+
+  WorkerProcess worker(url_, dir_.File("worker.log"));
+  res = a.Post("/v1/models?name=bracket&unit=mm&probability=quasi-static",
+               testing::EncodeBinaryStl(testing::LBracket(50, 30, 5, 20)),
+               "application/octet-stream");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 202) << res->body;
+  const json done = testing::WaitForJob(a, json::parse(res->body)["job"]["id"]);
+  ASSERT_EQ(done["state"], "succeeded") << done.dump();
+  double x = 0;
+  const double model_s = SecondsUntilMatched(b, png, 12.5, &x);
+  std::printf("model ready on A: matched on B after %.3f s\n", model_s);
+  EXPECT_LT(model_s, 1.0) << "x " << x << "\n" << node_b.Log();
+
+  // Recalibrated on A: the origin 40 px to the right moves the part 10 mm to the left on B.
+  const json moved = {{"mm_per_px", 0.25}, {"origin_px", {360.0, 240.0}}};
+  res = a.Put("/v1/cameras/cell-1", moved.dump(), "application/json");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 200) << res->body;
+  const double camera_s = SecondsUntilMatched(b, png, 2.5, &x);
+  std::printf("camera changed on A: B's match moved after %.3f s\n", camera_s);
+  EXPECT_LT(camera_s, 1.0) << "x " << x << "\n" << node_b.Log();
+  EXPECT_EQ(worker.Stop(), 0);
 }
 
 }  // namespace
