@@ -2,21 +2,15 @@
 
 #include <sqlite3.h>
 
-#include <atomic>
 #include <set>
-#include <thread>
 
 #include <gtest/gtest.h>
 
-#include "core/sha256.h"
 #include "storage/schema.h"
 #include "tests/support/test_paths.h"
 
 namespace posedb::storage {
 namespace {
-
-constexpr TimestampMs kNow = 1'800'000'000'000;
-constexpr TimestampMs kLease = 10'000;
 
 class SqliteStoreTest : public ::testing::Test {
  protected:
@@ -25,61 +19,6 @@ class SqliteStoreTest : public ::testing::Test {
     auto store = OpenSqliteStore(path_);
     ASSERT_TRUE(store.ok()) << store.status();
     store_ = std::move(*store);
-  }
-
-  NewModel Upload(const std::string& bytes, const std::string& options = R"({"a":1})") {
-    NewModel in;
-    in.model.id = NewId("m");
-    in.model.name = "bracket";
-    in.model.format = "stl";
-    in.model.unit = "mm";
-    in.model.options_json = options;
-    in.model.sha256 = "sha-of-" + bytes;
-    in.model.size_bytes = static_cast<std::int64_t>(bytes.size());
-    in.model.created_ms = kNow;
-    in.original = bytes;
-    in.job.id = NewId("j");
-    in.job.type = JobType::kPoses;
-    in.job.model_id = in.model.id;
-    in.job.created_ms = kNow;
-    in.job.max_attempts = 2;
-    return in;
-  }
-
-  Lease Claim(const std::string& owner, TimestampMs now = kNow) {
-    auto lease = store_->ClaimJob(owner, now, kLease);
-    EXPECT_TRUE(lease.ok()) << lease.status();
-    EXPECT_TRUE(lease->has_value());
-    return lease->value();
-  }
-
-  PosesJobResults Results(const std::string& model_id, int poses) {
-    PosesJobResults results;
-    results.summary_json = R"({"mesh":{}})";
-    for (int i = 0; i < poses; ++i) {
-      PoseRecord pose;
-      pose.model_id = model_id;
-      pose.index = i;
-      pose.probability = 1.0 / poses;
-      pose.transform[0] = pose.transform[5] = pose.transform[10] = pose.transform[15] = 1;
-      pose.transform[3] = 0.5 * i;
-      pose.json = "{\"index\":" + std::to_string(i) + "}";
-      results.poses.push_back(pose);
-      RenderRecord render;
-      render.model_id = model_id;
-      render.pose_index = i;
-      render.kind = "mask";
-      render.png = std::string("\x89PNG\0\1", 6) + std::to_string(i);
-      render.sha256 = "h" + std::to_string(i);
-      render.width = 64;
-      render.height = 48;
-      render.px_per_mm = 4;
-      render.origin_u = 32;
-      render.origin_v = 24;
-      results.renders.push_back(render);
-    }
-    results.job_result_json = R"({"poses":2})";
-    return results;
   }
 
   testing::TempDir dir_;
