@@ -11,6 +11,7 @@
 
 #include "core/mutex.h"
 #include "core/thread_annotations.h"
+#include "storage/connection_pool.h"
 #include "storage/pg_db.h"
 #include "storage/pg_schema.h"
 #include "storage/pg_statements.h"
@@ -136,72 +137,6 @@ CameraRecord ReadCamera(const Rows& r, int i) {
   return CameraRecord{r.Text(i, 0), r.Text(i, 1), r.Text(i, 2), r.Int(i, 3), r.Int(i, 4)};
 }
 
-// Connections for concurrent callers; each is used by one thread at a time. One that broke
-// (the server restarted) or was left inside a transaction is closed, not returned.
-class ConnectionPool {
- public:
-  ConnectionPool(std::string url, PgOptions options)
-      : url_(std::move(url)), options_(std::move(options)) {}
-
-  class Handle {
-   public:
-    Handle(ConnectionPool* pool, std::unique_ptr<Connection> db)
-        : pool_(pool), db_(std::move(db)) {}
-    Handle(Handle&&) = default;
-    ~Handle() {
-      if (db_) pool_->Return(std::move(db_));
-    }
-    Connection& operator*() { return *db_; }
-    Connection* operator->() { return db_.get(); }
-
-   private:
-    ConnectionPool* pool_;
-    std::unique_ptr<Connection> db_;
-  };
-
-  core::Result<Handle> Acquire() EXCLUDES(mu_) {
-    core::MutexLock lock(mu_);
-    cv_.Wait(mu_,
-             [&]() REQUIRES(mu_) { return !idle_.empty() || open_ < options_.max_connections; });
-    if (!idle_.empty()) {
-      std::unique_ptr<Connection> db = std::move(idle_.back());
-      idle_.pop_back();
-      return Handle(this, std::move(db));
-    }
-    ++open_;
-    // Connecting is network I/O: not under the lock.
-    lock.Unlock();
-    auto db = Connection::Open(url_, options_.schema);
-    if (!db.ok()) {
-      lock.Lock();
-      --open_;
-      cv_.NotifyOne();
-      return db.status();
-    }
-    return Handle(this, std::move(*db));
-  }
-
- private:
-  void Return(std::unique_ptr<Connection> db) EXCLUDES(mu_) {
-    const bool reusable = db->Reusable();
-    if (!reusable) db.reset();
-    core::MutexLock lock(mu_);
-    if (reusable) {
-      idle_.push_back(std::move(db));
-    } else {
-      --open_;
-    }
-    cv_.NotifyOne();
-  }
-
-  const std::string url_;
-  const PgOptions options_;
-  core::Mutex mu_;
-  core::CondVar cv_;
-  std::vector<std::unique_ptr<Connection>> idle_ GUARDED_BY(mu_);
-  int open_ GUARDED_BY(mu_) = 0;
-};
-
 // The channel of a schema's change notices, and the listening connection's own.
 std::string ChangeChannel(const std::string& schema) { return "posedb:" + schema; }
 
@@ -279,7 +214,12 @@ class PgChangeFollower final : public ChangeFollower {
 class PgStore final : public Store {
  public:
   PgStore(std::string url, PgOptions options)
-      : url_(url), schema_(options.schema), pool_(std::move(url), std::move(options)) {}
+      : url_(url),
+        schema_(options.schema),
+        pool_(
+            options.max_connections,
+            [url, schema = options.schema] { return Connection::Open(url, schema); },
+            [](const Connection& db) { return db.Reusable(); }) {}
 
   core::Result<std::unique_ptr<ChangeFollower>> FollowChanges(
       std::function<void(const Change&)> listener) override {
@@ -994,7 +934,7 @@ class PgStore final : public Store {
   const std::string schema_;
   // Marks this store's own change notices, which its follower skips.
   const std::string instance_ = NewId("s");
-  ConnectionPool pool_;
+  ConnectionPool<Connection> pool_;
 };
 
 }  // namespace

@@ -8,6 +8,7 @@
 
 #include "core/mutex.h"
 #include "core/thread_annotations.h"
+#include "storage/connection_pool.h"
 #include "storage/schema.h"
 #include "storage/sqlite_db.h"
 
@@ -151,68 +152,12 @@ core::Status LeaseLost(const Lease& lease) {
                                               " no longer holds its lease");
 }
 
-// Connections for concurrent readers; each is used by one thread at a time.
-class ConnectionPool {
- public:
-  ConnectionPool(std::string path, SqliteOptions options)
-      : path_(std::move(path)), options_(options) {}
-
-  class Handle {
-   public:
-    Handle(ConnectionPool* pool, std::unique_ptr<Connection> db)
-        : pool_(pool), db_(std::move(db)) {}
-    Handle(Handle&&) = default;
-    ~Handle() {
-      if (db_) pool_->Return(std::move(db_));
-    }
-    Connection& operator*() { return *db_; }
-    Connection* operator->() { return db_.get(); }
-
-   private:
-    ConnectionPool* pool_;
-    std::unique_ptr<Connection> db_;
-  };
-
-  core::Result<Handle> Acquire() EXCLUDES(mu_) {
-    core::MutexLock lock(mu_);
-    cv_.Wait(mu_,
-             [&]() REQUIRES(mu_) { return !idle_.empty() || open_ < options_.max_connections; });
-    if (!idle_.empty()) {
-      std::unique_ptr<Connection> db = std::move(idle_.back());
-      idle_.pop_back();
-      return Handle(this, std::move(db));
-    }
-    ++open_;
-    // Opening a connection is file I/O: not under the lock.
-    lock.Unlock();
-    auto db = Connection::Open(path_, options_.busy_timeout_ms);
-    if (!db.ok()) {
-      lock.Lock();
-      --open_;
-      cv_.NotifyOne();
-      return db.status();
-    }
-    return Handle(this, std::move(*db));
-  }
-
- private:
-  void Return(std::unique_ptr<Connection> db) EXCLUDES(mu_) {
-    core::MutexLock lock(mu_);
-    idle_.push_back(std::move(db));
-    cv_.NotifyOne();
-  }
-
-  const std::string path_;
-  const SqliteOptions options_;
-  core::Mutex mu_;
-  core::CondVar cv_;
-  std::vector<std::unique_ptr<Connection>> idle_ GUARDED_BY(mu_);
-  int open_ GUARDED_BY(mu_) = 0;
-};
-
 class SqliteStore final : public Store {
  public:
-  SqliteStore(std::string path, SqliteOptions options) : pool_(std::move(path), options) {}
+  SqliteStore(std::string path, SqliteOptions options)
+      : pool_(options.max_connections, [path = std::move(path), busy_ms = options.busy_timeout_ms] {
+          return Connection::Open(path, busy_ms);
+        }) {}
 
   core::Status Migrate() {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
@@ -1035,7 +980,7 @@ class SqliteStore final : public Store {
     return count;
   }
 
-  ConnectionPool pool_;
+  ConnectionPool<Connection> pool_;
 };
 
 }  // namespace
