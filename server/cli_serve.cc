@@ -38,11 +38,9 @@ constexpr char kHelp[] =
     "\n"
     "options:\n";
 
-std::vector<OptionSpec> Specs() {
+// The options of the job workers, for serve and worker alike.
+std::vector<OptionSpec> JobSpecs() {
   return {
-      {"db", true, kDatabaseHelp},
-      {"port", true, "TCP port (default 8080; 0 picks a free one)"},
-      {"bind", true, "address to listen on (default 127.0.0.1)"},
       {"workers", true, "job worker threads (default: the number of cores)"},
       {"drop-threads", true,
        "simulation threads of each drop job and landing estimate (default: the number of cores)"},
@@ -50,11 +48,22 @@ std::vector<OptionSpec> Specs() {
        "seconds a poses job's landing estimate may take (default 3; 0: no limit)"},
       {"estimate-max-drops", true,
        "drops a poses job's landing estimate may simulate (default 40000)"},
-      {"max-upload-mb", true, "largest accepted upload in MiB (default 256)"},
-      {"http-threads", true, "connections served at once; more wait or get 503 (default 256)"},
       {"grace-s", true, "seconds running jobs get to finish on shutdown (default 20)"},
       {"lease-s", true,
        "job lease in seconds; a worker silent this long loses its job (default 15)"},
+  };
+}
+
+std::vector<OptionSpec> Specs() {
+  std::vector<OptionSpec> specs = {
+      {"db", true, kDatabaseHelp},
+      {"port", true, "TCP port (default 8080; 0 picks a free one)"},
+      {"bind", true, "address to listen on (default 127.0.0.1)"},
+  };
+  for (OptionSpec& spec : JobSpecs()) specs.push_back(std::move(spec));
+  std::vector<OptionSpec> http = {
+      {"max-upload-mb", true, "largest accepted upload in MiB (default 256)"},
+      {"http-threads", true, "connections served at once; more wait or get 503 (default 256)"},
       {"auth", true, "API keys: on, off, or auto (default: on unless bound to loopback)"},
       {"rate-camera", true, "requests per second per camera key (default 500)"},
       {"rate-engineer", true, "requests per second per engineer or admin key (default 50)"},
@@ -66,6 +75,8 @@ std::vector<OptionSpec> Specs() {
        "open connections one client address may hold; 0: any number (default 64)"},
       {"help", false, "show this help"},
   };
+  for (OptionSpec& spec : http) specs.push_back(std::move(spec));
+  return specs;
 }
 
 // Blocks SIGTERM, SIGINT and SIGHUP in every thread (threads inherit the mask) so one thread
@@ -140,20 +151,10 @@ constexpr char kWorkerHelp[] =
     "options:\n";
 
 std::vector<OptionSpec> WorkerSpecs() {
-  return {
-      {"db", true, kDatabaseHelp},
-      {"workers", true, "job worker threads (default: the number of cores)"},
-      {"drop-threads", true,
-       "simulation threads of each drop job and landing estimate (default: the number of cores)"},
-      {"estimate-budget-s", true,
-       "seconds a poses job's landing estimate may take (default 3; 0: no limit)"},
-      {"estimate-max-drops", true,
-       "drops a poses job's landing estimate may simulate (default 40000)"},
-      {"grace-s", true, "seconds running jobs get to finish on shutdown (default 20)"},
-      {"lease-s", true,
-       "job lease in seconds; a worker silent this long loses its job (default 15)"},
-      {"help", false, "show this help"},
-  };
+  std::vector<OptionSpec> specs = {{"db", true, kDatabaseHelp}};
+  for (OptionSpec& spec : JobSpecs()) specs.push_back(std::move(spec));
+  specs.push_back({"help", false, "show this help"});
+  return specs;
 }
 
 }  // namespace
