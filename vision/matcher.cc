@@ -1101,7 +1101,9 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
     // appends its match to `result` (kOnePart) or why not (kUnexplained). With `may_split`,
     // a fit that leaves a part-sized area unexplained while its own silhouette is covered
     // appends nothing (kMoreThanOne). `prediction`, when given, receives the fitted part's
-    // silhouette (coverage-sized, 1 where it is seen) for kOnePart and kMoreThanOne.
+    // silhouette (coverage-sized, 1 where it is seen) for kMoreThanOne, and for kOnePart of a
+    // piece (not `may_split`), which the split needs: a whole blob explained as one part
+    // projects nothing more.
     auto explain = [&](const Coverage* coverage, bool may_split, BlobOutcome& result,
                        std::vector<std::uint8_t>* prediction) -> Verdict {
       TablePart part;
@@ -1209,7 +1211,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
         result.unmatched.push_back({bbox, part.area_mm2, reason, best.iou});
         return Verdict::kUnexplained;
       }
-      if (prediction != nullptr) {
+      if (prediction != nullptr && !may_split) {
         *prediction = fitted.empty() ? PredictedMask(part, best, centre_T) : std::move(fitted);
       }
 
