@@ -55,7 +55,8 @@ endif()
 if(TARGET posedb_vision_cell_scenes)
   add_executable(match_scene_benchmark match_scene_benchmark.cc)
   target_link_libraries(match_scene_benchmark PRIVATE posedb_vision_cell_scenes posedb::vision
-                        posedb::test_support)
+                        posedb::test_support opencv_imgcodecs opencv_core)
+  target_include_directories(match_scene_benchmark PRIVATE ${OpenCV_INCLUDE_DIRS})
 endif()
 
 # The measured cuboid series against the quasi-static probabilities and the landing estimate

@@ -17,7 +17,10 @@
 //   --touching: touching frames per camera (default 20);
 //   --camera: only the first (tilt 2.5 degrees) or the second (tilt 10) camera;
 //   --write-failures: the frames with a missed, wrong or imprecise part as PNG, with a note;
-//   --save DIR: also the model indexes and each isolated frame with its empty table, raw;
+//   --save DIR: also the model indexes and each isolated frame with its empty table, raw; and
+//     for bench/match_cell_server.sh, which sends them through a real server: each model as
+//     binary STL, each frame as PNG, JPEG and raw gray with its camera (JSON), its empty table
+//     (PNG) and its true parts;
 //   --replay DIR: only matches the saved frames (once to warm up, then --repeat times each)
 //     against the saved indexes, without rendering anything: a run short enough for valgrind
 //     --tool=callgrind --toggle-collect='*MeasuredMatch*', whose instruction counts are the
@@ -37,6 +40,8 @@
 #include <vector>
 
 #include <sys/resource.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include <linux/perf_event.h>
 #include <sys/syscall.h>
@@ -44,6 +49,7 @@
 
 #include "core/png.h"
 #include "tests/support/shapes.h"
+#include "tests/support/stl_writer.h"
 #include "tests/support/test_paths.h"
 #include "tests/vision/cell_scenes.h"
 #include "vision/matcher.h"
@@ -89,6 +95,46 @@ void SaveRaw(const std::string& path, const vision::GrayImage& image) {
   out.write(reinterpret_cast<const char*>(size), sizeof size);
   out.write(reinterpret_cast<const char*>(image.pixels.data()),
             static_cast<std::streamsize>(image.pixels.size()));
+}
+
+void WritePng(const std::string& path, const vision::GrayImage& image) {
+  const auto png = core::EncodePng(image);
+  std::ofstream(path, std::ios::binary) << (png.ok() ? *png : std::string());
+}
+
+// What bench/match_cell_server.sh needs of a frame: the camera as the API takes it
+// (openapi.yaml, CameraInput: X_CT with intrinsics and distortion), the frame as a camera
+// would send it (PNG, JPEG at quality 95, and raw gray), the empty table as PNG, and the true
+// parts (model number, rest origin on the table in mm), one per line.
+void SaveForServer(const std::string& base, const CellSetup& setup, const vision::GrayImage& frame,
+                   const vision::GrayImage& table, const std::vector<TruePart>& parts) {
+  const auto& c = setup.camera;
+  const Eigen::Matrix4d X_CT = c.X_CT.matrix();
+  std::string json = "{\"intrinsics\":{\"fx\":" + std::to_string(c.intrinsics.fx) +
+                     ",\"fy\":" + std::to_string(c.intrinsics.fy) +
+                     ",\"cx\":" + std::to_string(c.intrinsics.cx) +
+                     ",\"cy\":" + std::to_string(c.intrinsics.cy) + "},\"distortion\":[";
+  for (size_t k = 0; k < c.distortion.size(); ++k) {
+    json += (k ? "," : "") + std::to_string(c.distortion[k]);
+  }
+  json += "],\"X_CT\":[";
+  for (int r = 0; r < 4; ++r) {
+    char row[160];
+    std::snprintf(row, sizeof row, "%s[%.12g,%.12g,%.12g,%.12g]", r ? "," : "", X_CT(r, 0),
+                  X_CT(r, 1), X_CT(r, 2), X_CT(r, 3));
+    json += row;
+  }
+  std::ofstream(base + ".camera.json") << json << "]}\n";
+  WritePng(base + ".png", frame);
+  WritePng(base + ".table.png", table);
+  const cv::Mat pixels(frame.height, frame.width, CV_8UC1,
+                       const_cast<std::uint8_t*>(frame.pixels.data()));
+  cv::imwrite(base + ".jpg", pixels, {cv::IMWRITE_JPEG_QUALITY, 95});
+  std::ofstream(base + ".gray", std::ios::binary)
+      .write(reinterpret_cast<const char*>(frame.pixels.data()),
+             static_cast<std::streamsize>(frame.pixels.size()));
+  std::ofstream truth(base + ".truth");
+  for (const TruePart& t : parts) truth << t.model << " " << t.x_mm << " " << t.y_mm << "\n";
 }
 
 std::optional<vision::GrayImage> LoadRaw(const std::string& path) {
@@ -246,11 +292,6 @@ void PrintModels(const std::vector<SceneModel>& models) {
   }
 }
 
-void WritePng(const std::string& path, const vision::GrayImage& image) {
-  const auto png = core::EncodePng(image);
-  std::ofstream(path, std::ios::binary) << (png.ok() ? *png : std::string());
-}
-
 // One part's line for the failure notes.
 std::string Note(const std::vector<SceneModel>& models, const CellSetup& setup, const TruePart& t,
                  const PartOutcome& o) {
@@ -311,6 +352,7 @@ void IsolatedFrames(const std::vector<SceneModel>& models, const vision::IndexSn
       const std::string base = options.save_dir + "/" + name + "_" + std::to_string(f);
       SaveRaw(base + ".frame", frame.image);
       SaveRaw(base + ".table", table);
+      SaveForServer(base, setup, frame.image, table, parts);
     }
     if (f == 0) (void)vision::MatchFrame(snapshot, setup.model, frame.image, match);  // warm
     std::vector<double> repeats;
@@ -557,8 +599,10 @@ int main(int argc, char** argv) {
   const std::vector<SceneModel> models = Models();
   if (!options.save_dir.empty()) {
     for (size_t k = 0; k < models.size(); ++k) {
-      std::ofstream(options.save_dir + "/model_" + std::to_string(k) + ".index", std::ios::binary)
+      const std::string base = options.save_dir + "/model_" + std::to_string(k);
+      std::ofstream(base + ".index", std::ios::binary)
           << vision::SerializeModelIndex(models[k].index);
+      testing::WriteBinaryStl(base + ".stl", models[k].rendered.analysis.loaded.mesh);
     }
   }
   const vision::IndexSnapshot snapshot = testing::SnapshotOf(models);
