@@ -16,6 +16,7 @@
 //     profiler: with --repeat 10 the matcher, not the frame renderer, dominates the run);
 //   --touching: touching frames per camera (default 20);
 //   --camera: only the first (tilt 2.5 degrees) or the second (tilt 10) camera;
+//   --only F: of the isolated frames only the F-th (0-based; the scenes are drawn as without);
 //   --write-failures: the frames with a missed, wrong or imprecise part as PNG, with a note;
 //   --save DIR: also the model indexes and each isolated frame with its empty table, raw; and
 //     for bench/match_cell_server.sh, which sends them through a real server: each model as
@@ -83,6 +84,7 @@ struct Options {
   int camera = -1;  // both
   std::uint64_t seed = 1;
   int repeat = 1;
+  int only = -1;  // every isolated frame
   std::string failures_dir;
   std::string save_dir;
   std::string replay_dir;
@@ -308,9 +310,9 @@ std::string Note(const std::vector<SceneModel>& models, const CellSetup& setup, 
   return line;
 }
 
-// What a touching frame holds and what the matcher answered, for --write-failures.
-std::string TouchingNote(const std::vector<SceneModel>& models, const CellSetup& setup,
-                         const std::vector<TruePart>& parts, const vision::MatchResult& result) {
+// What a frame holds and what the matcher answered, for --write-failures.
+std::string FrameNote(const std::vector<SceneModel>& models, const CellSetup& setup,
+                      const std::vector<TruePart>& parts, const vision::MatchResult& result) {
   std::string note;
   const auto outcomes = testing::Evaluate(models, setup, parts, result);
   for (size_t k = 0; k < parts.size(); ++k)
@@ -342,6 +344,7 @@ void IsolatedFrames(const std::vector<SceneModel>& models, const vision::IndexSn
     const auto parts = testing::IsolatedParts(models, setup, {}, count, 5, random);
     const testing::SceneLook look = testing::RandomLook(random);
     const auto seed = static_cast<std::uint32_t>(random.Next());
+    if (options.only >= 0 && f != options.only) continue;
     const testing::CellFrame frame = testing::SceneFrame(models, setup, parts, look, seed);
     const vision::GrayImage table = testing::EmptyTable(setup, look, seed + 1);
     vision::MatchOptions match;
@@ -395,7 +398,7 @@ void IsolatedFrames(const std::vector<SceneModel>& models, const vision::IndexSn
     if (!notes.empty() && !options.failures_dir.empty()) {
       const std::string base = options.failures_dir + "/" + name + "_" + std::to_string(f);
       WritePng(base + ".png", frame.image);
-      std::ofstream(base + ".txt") << notes;
+      std::ofstream(base + ".txt") << notes << "\n" << FrameNote(models, setup, parts, *result);
     }
     std::fprintf(stderr, "%s isolated frame %d/%d: %zu parts, %.1f ms\n%s", name.c_str(), f + 1,
                  options.frames, parts.size(), stats.total_ms.back(), notes.c_str());
@@ -429,7 +432,7 @@ void TouchingFrames(const std::vector<SceneModel>& models, const vision::IndexSn
     if (wrong > 0 && !options.failures_dir.empty()) {
       const std::string base = options.failures_dir + "/" + name + "_touching_" + std::to_string(f);
       WritePng(base + ".png", frame.image);
-      std::ofstream(base + ".txt") << TouchingNote(models, setup, parts, *result);
+      std::ofstream(base + ".txt") << FrameNote(models, setup, parts, *result);
     }
     std::fprintf(stderr, "%s touching frame %d/%d: %zu reported, %d confidently wrong\n",
                  name.c_str(), f + 1, options.touching, result->parts.size(), wrong);
@@ -580,6 +583,7 @@ Options Parse(int argc, char** argv) {
     if (flag == "--seed") o.seed = std::strtoull(argv[i + 1], nullptr, 10);
     if (flag == "--repeat") o.repeat = std::atoi(argv[i + 1]);
     if (flag == "--camera") o.camera = std::atoi(argv[i + 1]);
+    if (flag == "--only") o.only = std::atoi(argv[i + 1]);
     if (flag == "--write-failures") o.failures_dir = argv[i + 1];
     if (flag == "--save") o.save_dir = argv[i + 1];
     if (flag == "--replay") o.replay_dir = argv[i + 1];
