@@ -50,6 +50,8 @@ struct GrayView {
   GrayView(const std::uint8_t* d, int w, int h, int s) : data(d), width(w), height(h), stride(s) {}
   GrayView(const GrayImage& image)  // NOLINT(google-explicit-constructor): a view of it
       : data(image.pixels.data()), width(image.width), height(image.height), stride(image.width) {}
+  // Not of a temporary: kept past the full expression (a view stored in options), it dangles.
+  GrayView(GrayImage&&) = delete;
   std::uint8_t at(int u, int v) const { return data[static_cast<size_t>(v) * stride + u]; }
   bool empty() const { return data == nullptr || width <= 0 || height <= 0; }
 };

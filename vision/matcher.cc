@@ -45,6 +45,10 @@ constexpr double kWholeTouchingMisfitPx = 2.5;
 // a part-sized piece of it (LeftoverOf, at least half the smallest candidate's area) is a
 // neighbour, a band or strips are a fit a little off.
 constexpr double kOnePartExcessPx = 1.5;
+// A part-sized leftover of a fit at least this close that no model explains is the fit's own
+// error (the columns' along a 37 mm tall part's walls: IoU 0.97 with a 12 mm^2 piece left),
+// and the fit is the answer; touching look-alikes fitted at IoU 0.6 to 0.9.
+constexpr double kLeftoverIsErrorScore = 0.95;
 constexpr double kOnePartDeficitPx = 7.5;
 constexpr int kRefinements = 3;  // projected placements per hypothesis (position, angle)
 
@@ -85,6 +89,10 @@ struct Hypothesis {
   // the angle is then searched on the score itself (Scorer::SearchAngle).
   bool weak_angle = false;
 };
+
+bool ByMisfit(const Hypothesis& a, const Hypothesis& b) {
+  return a.difference_px2 < b.difference_px2;
+}
 
 double NormalizedPower(double area, int k) { return std::pow(area, 0.5 * (k + 2)); }
 
@@ -537,6 +545,12 @@ constexpr double kCoarseCells = 40;  // the best kPolished of those, refined
 constexpr double kFineCells = 60;    // the best kScoredProjected of those, refined and scored
 constexpr int kScoredProjected = 2;
 constexpr size_t kPolished = 3;
+// Up to kPolishedClose more are refined where their glance misfit is within kGlanceClose times
+// the best's: one centroid step on the glance's grid leaves a tall part's walls off by up to
+// half their sweep, and the glance misranks poses that close (a 37 mm tall printer part's
+// true pose came fourth at 1.5 times the best's misfit, and won once refined).
+constexpr size_t kPolishedClose = 2;
+constexpr double kGlanceClose = 1.6;
 
 // The finest difference between two poses' silhouettes that the camera resolves here: poses
 // closer than that are twins (ModelIndex::TwinsOf).
@@ -582,40 +596,56 @@ std::vector<Hypothesis> CoarseCandidates(const TablePart& part,
                                          const Coverage& coverage, size_t kScanPoses = 4,
                                          size_t polished = kPolished) {
   constexpr int kScanAnglesPerTurn = 16;
-  const auto by_difference = [](const Hypothesis& a, const Hypothesis& b) {
-    return a.difference_px2 < b.difference_px2;
-  };
+  // Besides the glance's best, the best poses by their invariants are scanned: a tall part's
+  // walls turn its silhouette away from its top view's moment angles, and unscanned its true
+  // pose can glance worse than look-alikes (a 21 mm tall corner bracket at the frame's edge,
+  // first by its invariants, was not among the glance's best dozen).
+  constexpr size_t kScanByInvariants = 2;
   Scorer glance(part, centre_T, FactorFor(coverage, kGlanceCells));
   std::vector<Hypothesis> out = std::move(at_angles);
   for (Hypothesis& h : out) glance.Glance(&h);
-  std::sort(out.begin(), out.end(), by_difference);
+  std::vector<Hypothesis> by_invariants = kScanPoses > 0 ? out : std::vector<Hypothesis>();
+  std::sort(out.begin(), out.end(), ByMisfit);
   const double resolution_mm = TwinResolutionMm(part);
   std::vector<Hypothesis> scanned;
-  for (size_t k = 0, n = out.size(); k < n && scanned.size() < kScanPoses; ++k) {
-    const PoseTemplate& t = *out[k].pose;
-    if (std::any_of(scanned.begin(), scanned.end(), [&](const Hypothesis& s) {
-          return SamePoseOrTwin(s, out[k], resolution_mm);
-        })) {
-      continue;
+  // Adds h's pose at angles over its symmetry period unless it or a twin is scanned already
+  // (h by value: it may be an element of `out`, which grows).
+  const auto scan = [&](Hypothesis h) {
+    if (std::any_of(scanned.begin(), scanned.end(),
+                    [&](const Hypothesis& s) { return SamePoseOrTwin(s, h, resolution_mm); })) {
+      return;
     }
-    scanned.push_back(out[k]);
+    scanned.push_back(h);
     // The walls break the top view's symmetry down to the part's own (a standing L bracket's
     // rectangle from above is two placements): scan over the part's period.
-    if (!glance.ShowsWalls(t) || t.symmetry_order == 0) continue;
+    const PoseTemplate& t = *h.pose;
+    if (!glance.ShowsWalls(t) || t.symmetry_order == 0) return;
     const double period = 2 * kPi / std::max(1, t.symmetry_order);
     const int angles = std::max(4, kScanAnglesPerTurn / std::max(1, t.symmetry_order));
     for (int j = 1; j < angles; ++j) {
-      Hypothesis h = out[k];
-      h.theta += period * j / angles;
-      glance.Glance(&h);
-      out.push_back(h);
+      Hypothesis turned = h;
+      turned.theta += period * j / angles;
+      glance.Glance(&turned);
+      out.push_back(turned);
+    }
+  };
+  for (size_t k = 0, n = out.size(); k < n && scanned.size() < kScanPoses; ++k) scan(out[k]);
+  const size_t by_glance = scanned.size();
+  for (size_t k = 0; k < by_invariants.size() && scanned.size() < by_glance + kScanByInvariants;
+       ++k) {
+    scan(by_invariants[k]);
+  }
+  std::sort(out.begin(), out.end(), ByMisfit);
+  out = Distinct(std::move(out), polished + kPolishedClose, resolution_mm);
+  for (size_t k = polished; k < out.size(); ++k) {
+    if (out[k].difference_px2 > kGlanceClose * out.front().difference_px2) {
+      out.resize(k);
+      break;
     }
   }
-  std::sort(out.begin(), out.end(), by_difference);
-  out = Distinct(std::move(out), polished, resolution_mm);
   Scorer coarse(part, centre_T, FactorFor(coverage, kCoarseCells));
   for (Hypothesis& h : out) coarse.Polish(&h, 2);
-  std::sort(out.begin(), out.end(), by_difference);
+  std::sort(out.begin(), out.end(), ByMisfit);
   // The best only: a search of its angle on the score costs up to 16 projections per
   // resolution. Its large turns are told apart on the glance's grid already, at a sixth of the
   // cost; the small ones need the finer grid.
@@ -812,9 +842,13 @@ int NeededOrder(const std::vector<const ModelIndex*>& models) {
 // contrast) along the option's inner edges (crease lines of the shaded render) placed there.
 // When one option is clearly best supported, the options it beats are dropped and it comes
 // first; options are reordered but never invented. `OptionT` has h, extra and support.
+// Through the camera only options whose projected misfit is within `tie_px2` of the best may
+// win: the edges decide what the silhouette cannot, never against what it shows (a screw
+// standing on its head, at IoU 0.90, lost to its twin on its tip at 0.69, whose socket's edges
+// happened to fall on the frame's).
 template <typename OptionT>
 void ResolveByInnerEdges(const TablePart& part, const Region& region, const Coverage& cov,
-                         std::vector<OptionT>& options, int band_px) {
+                         std::vector<OptionT>& options, int band_px, double tie_px2) {
   bool any_edges = false;
   for (const OptionT& o : options) any_edges = any_edges || !o.h.pose->inner_edges_R.empty();
   if (!any_edges) return;
@@ -862,9 +896,16 @@ void ResolveByInnerEdges(const TablePart& part, const Region& region, const Cove
     }
     o.support = count >= 8 ? sum / count / cov.contrast : baseline / cov.contrast;
   }
+  double best_difference = std::numeric_limits<double>::infinity();
+  for (const OptionT& o : options) {
+    if (o.h.projected) best_difference = std::min(best_difference, o.h.difference_px2);
+  }
+  const auto may_win = [&](const OptionT& o) {
+    return !o.h.projected || o.h.difference_px2 - best_difference <= tie_px2;
+  };
   size_t winner = 0;
   for (size_t k = 1; k < options.size(); ++k) {
-    if (options[k].support > options[winner].support) winner = k;
+    if (may_win(options[k]) && options[k].support > options[winner].support) winner = k;
   }
   const double floor = baseline / cov.contrast;
   const double top = options[winner].support;
@@ -1189,6 +1230,46 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
       });
       Hypothesis best = hypotheses.front();
       if (stride != 1) ScorePlacement(part, &best, 1);
+      const double resolution_mm = TwinResolutionMm(part);
+      // Through the camera the walls may fit a twin where they do not fit the best from above
+      // (a corner bracket and its mirror image): each twin is placed before the fit is judged,
+      // so that the wrong twin's leftover is not taken for a neighbour.
+      // Where the walls dominate, the middle grid's angle search lands a degree or two off
+      // (a 58 mm tall printer part 2.1 degrees, 0.9 mm at its ends); on the fine grid the true
+      // angle scores better, so the best and its twins are searched there, in steps down to
+      // the turn that moves the part's ends by half a pixel. A small part is left alone: a
+      // turn it cannot show would follow the noise; so is a piece of a split blob, whose
+      // coverage is only what the other piece's fit leaves (searched, an L bracket came to
+      // span a corner bracket and a box at IoU 0.86).
+      const auto search_fine_angle = [&](Hypothesis* h) {
+        const double extent_mm = 2 * std::sqrt(h->pose->area_mm2 / kPi);
+        const double last_step_deg = 0.5 * part.mm_per_px / extent_mm * 180 / kPi;
+        if (may_split && last_step_deg <= 0.5) {
+          scorer.SearchAngle(h, 1, std::max(0.25, last_step_deg));
+        }
+      };
+      std::vector<Hypothesis> twins;
+      if (scorer.projects()) {
+        for (int twin : best.model->TwinsOf(best.pose->pose_index, resolution_mm)) {
+          const PoseTemplate* t = best.model->Pose(twin);
+          if (t == nullptr) continue;
+          Hypothesis h;
+          h.model = best.model;
+          h.pose = t;
+          // A twin looks from above as the best does: its moment angles suffice.
+          std::vector<Hypothesis> trials =
+              CoarseCandidates(part, centre_T, AtMomentAngles(part, {h}), *coverage, 0, 1);
+          if (trials.empty()) continue;
+          scorer.Polish(&trials.front(), 1);
+          search_fine_angle(&trials.front());
+          twins.push_back(trials.front());
+        }
+        const auto better = std::min_element(twins.begin(), twins.end(), ByMisfit);
+        if (better != twins.end() && better->difference_px2 < best.difference_px2) {
+          std::swap(*better, best);
+        }
+        search_fine_angle(&best);
+      }
       const double outline_px = best.pose->perimeter_mm * best.scale / part.mm_per_px;
       const bool whole = blob.reason != BlobReason::kTouching || best.iou >= kWholeTouchingScore ||
                          best.difference_px2 <= kWholeTouchingMisfitPx * outline_px;
@@ -1203,17 +1284,28 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
         leftover_mm2 = LeftoverOf(*coverage, fitted).area_px * std::abs(part.A.determinant());
       }
       const bool another_part = leftover_mm2 >= min_part_mm2;
-      if (may_split && deficit_px <= kOnePartDeficitPx && another_part) {
+      std::fprintf(
+          stderr,
+          "DBG %s/%d iou %.4f excess %.2f deficit %.2f leftover %.1f min %.1f may_split %d\n",
+          best.model->model_id.c_str(), best.pose->pose_index, best.iou, excess_px, deficit_px,
+          leftover_mm2, min_part_mm2, may_split);
+      const bool split_first = may_split && deficit_px <= kOnePartDeficitPx && another_part;
+      // A fit this close is the part's own answer should its leftover explain nothing: it is
+      // then the columns' error along a tall part's walls, not a neighbour. The answer is built
+      // as a fallback while the leftover is tried as a second part.
+      const bool fallback = split_first && best.iou >= kLeftoverIsErrorScore;
+      if (split_first && !fallback) {
         if (prediction != nullptr) *prediction = std::move(fitted);
         result.timing.classify_ms += lap.Lap();
         return Verdict::kMoreThanOne;
       }
+      if (fallback && prediction != nullptr) *prediction = fitted;
       if (best.iou < options.min_score || !whole) {
         result.timing.classify_ms += lap.Lap();
         result.unmatched.push_back({bbox, part.area_mm2, unexplained("low_score"), best.iou});
         return Verdict::kUnexplained;
       }
-      if (another_part || deficit_px > kOnePartDeficitPx) {
+      if (!fallback && (another_part || deficit_px > kOnePartDeficitPx)) {
         result.timing.classify_ms += lap.Lap();
         const std::string reason = another_part ? std::string(BlobReasonName(BlobReason::kTouching))
                                                 : unexplained("low_score");
@@ -1226,29 +1318,19 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
 
       // Ambiguity: the same model's poses that differ by less than the camera resolves, and any
       // hypothesis that scores within the noise of the best.
-      const double resolution_mm = TwinResolutionMm(part);
       // Through the camera the prediction carries the columns' and the rasterisation's own
       // error (half a pixel along the outline): a wider tie, so that placements it cannot
       // separate stay alternatives rather than a confident guess.
       const double tie_px2 = ((scorer.projects() ? 0.3 : 0.1) * outline_px + 4) * stride * stride;
-      std::vector<Hypothesis> tied;
+      std::vector<Hypothesis> tied = std::move(twins);
       for (int twin : best.model->TwinsOf(best.pose->pose_index, resolution_mm)) {
+        if (scorer.projects()) break;  // placed above
         const PoseTemplate* t = best.model->Pose(twin);
         if (t == nullptr) continue;
         Hypothesis h;
         h.model = best.model;
         h.pose = t;
         Hypothesis chosen;
-        if (scorer.projects()) {
-          // A twin looks from above as the best does: its moment angles suffice.
-          std::vector<Hypothesis> trials =
-              CoarseCandidates(part, centre_T, AtMomentAngles(part, {h}), *coverage, 0, 1);
-          if (!trials.empty()) {
-            scorer.Polish(&trials.front(), 1);
-            tied.push_back(trials.front());
-          }
-          continue;
-        }
         const auto angles = AngleHypotheses(part, *t, 3);
         for (const auto& [residual, theta] : angles) {
           Hypothesis trial = h;
@@ -1317,7 +1399,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
         KeepTiedProjections(scorer, tie_px2, placements);
       }
       if (placements.size() > 1) {
-        ResolveByInnerEdges(part, region, *coverage, placements, match_options.band_px);
+        ResolveByInnerEdges(part, region, *coverage, placements, match_options.band_px, tie_px2);
       }
       // The rest frame placement of an option, with the angle reduced by the part's symmetry.
       auto placed = [&](const Option& o, double* theta_out) {
@@ -1377,7 +1459,7 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
       match.margin = match.ambiguous ? 0.0 : best.iou - next_iou;
       result.parts.push_back(std::move(match));
       result.timing.classify_ms += lap.Lap();
-      return Verdict::kOnePart;
+      return fallback ? Verdict::kMoreThanOne : Verdict::kOnePart;
     };
     // Explains each of `parts` (coverage-sized masks) as one part, or nothing.
     auto explain_each = [&](const std::vector<cv::Mat>& parts) {
@@ -1437,6 +1519,10 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
           result.parts.push_back(std::move(o->parts.front()));
         return;
       }
+    }
+    if (!whole.parts.empty()) {  // one part after all: its fit was close (kLeftoverIsErrorScore)
+      for (PartMatch& m : whole.parts) result.parts.push_back(std::move(m));
+      return;
     }
     result.unmatched.push_back(
         {bbox, blob_mm2, std::string(BlobReasonName(BlobReason::kTouching)), 0});

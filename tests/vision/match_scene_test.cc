@@ -14,8 +14,10 @@
 #include <gtest/gtest.h>
 
 #include "tests/support/shapes.h"
+#include "tests/support/test_paths.h"
 #include "tests/vision/cell_scenes.h"
 #include "vision/matcher.h"
+#include "vision/opencv_threads.h"
 #include "vision/outline.h"
 
 namespace posedb::testing {
@@ -111,7 +113,8 @@ TEST(MatchSceneTest, MatchedPartsOutlinesCoverTheirTrueSilhouettes) {
     const SceneLook look = RandomLook(random);
     const CellFrame frame = SceneFrame(models, setup, parts, look, 300 + f);
     vision::MatchOptions options;
-    options.background = EmptyTable(setup, look, 400 + f);
+    const vision::GrayImage table = EmptyTable(setup, look, 400 + f);
+    options.background = table;
     const auto result = vision::MatchFrame(snapshot, setup.model, frame.image, options);
     ASSERT_TRUE(result.ok()) << result.status();
     for (const vision::PartMatch& part : result->parts) {
@@ -192,7 +195,8 @@ TEST(MatchSceneTest, TouchingPairsAreSplitOrReportedNeverConfidentlyWrong) {
     const SceneLook look = RandomLook(random);
     const CellFrame frame = SceneFrame(models, setup, scenes[f], look, 500 + f);
     vision::MatchOptions options;
-    options.background = EmptyTable(setup, look, 600 + f);
+    const vision::GrayImage table = EmptyTable(setup, look, 600 + f);
+    options.background = table;
     const auto result = vision::MatchFrame(snapshot, setup.model, frame.image, options);
     ASSERT_TRUE(result.ok()) << result.status();
     EXPECT_EQ(ConfidentWrong(models, scenes[f], *result, 2), 0);
@@ -202,6 +206,47 @@ TEST(MatchSceneTest, TouchingPairsAreSplitOrReportedNeverConfidentlyWrong) {
         "frame %zu: %zu parts, %zu unmatched%s\n", f, result->parts.size(),
         result->unmatched.size(),
         result->unmatched.empty() ? "" : (" (" + result->unmatched[0].reason + ")").c_str());
+  }
+}
+
+// Tall parts far off the axis of the 10-degree camera, where the walls decide the pose: each
+// was answered in another pose or refused by match_scene_benchmark (stop 19), for three causes
+// that are now fixed in vision/matcher.cc. The screw standing on its head, 13 mm tall in the
+// frame's corner, lost to its twin on its tip (inner edges outvoted the projection); the
+// printer part's true pose glanced fourth and was not refined; the corner bracket's true pose,
+// first by its invariants, was never scanned over angles and its wrong look-alike's leftover
+// read as a neighbour.
+TEST(MatchSceneTest, TallPartsFarOffAxisAreAnsweredInTheirOwnPose) {
+  vision::RunOpenCvOnCallerThreads();  // as the server runs
+  std::vector<SceneModel> models;
+  models.push_back(SceneModelOf(
+      "m3x10_screw", RenderMeshFile(CorpusMesh("debian-prusaslicer-shapes/M3x10_screw.stl"))));
+  models.push_back(
+      SceneModelOf("x_end_idler", RenderMeshFile(CorpusMesh("prusa-i3-mk3s/x-end-idler.stl"))));
+  models.push_back(SceneModelOf(
+      "corner_bracket", RenderMeshFile(CorpusMesh("openbuilds-generated/corner_bracket.stl"))));
+  models.push_back(SceneModelOf("openbeam_brace", RenderMeshFile(TestDataFile("lbracket.stl"))));
+  const vision::IndexSnapshot snapshot = SnapshotOf(models);
+  const CellSetup setup = CellSetupOf(500, 10, -0.25);
+  const double deg = M_PI / 180;
+  const std::vector<TruePart> parts = {Placed(models, 0, 1, 105.9, 69.7, 12.1 * deg),
+                                       Placed(models, 1, 3, 60.1, 1.8, -59.4 * deg),
+                                       Placed(models, 2, 2, 89.6, 17.8, 88.8 * deg)};
+  for (size_t k = 0; k < parts.size(); ++k) {
+    const TruePart& part = parts[k];
+    SCOPED_TRACE(models[part.model].name + " pose " + std::to_string(part.pose));
+    const SceneLook look;
+    const CellFrame frame = SceneFrame(models, setup, {part}, look, 700 + k);
+    vision::MatchOptions options;
+    const vision::GrayImage table = EmptyTable(setup, look, 800 + k);
+    options.background = table;
+    const auto result = vision::MatchFrame(snapshot, setup.model, frame.image, options);
+    ASSERT_TRUE(result.ok()) << result.status();
+    const auto outcomes = Evaluate(models, setup, {part}, *result);
+    ASSERT_NE(outcomes[0].match, nullptr) << outcomes[0].unmatched_reason;
+    EXPECT_TRUE(outcomes[0].right_model);
+    EXPECT_TRUE(outcomes[0].pose_right) << "answered pose " << outcomes[0].match->pose_index;
+    EXPECT_EQ(ConfidentWrong(models, {part}, *result, 2), 0);
   }
 }
 
