@@ -5,7 +5,10 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <numeric>
+#include <optional>
+#include <span>
 #include <utility>
 
 #include <Eigen/Geometry>
@@ -44,8 +47,9 @@ bool SameBits(const Vector3d& a, const Vector3d& b) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Edges: every triangle side, bucketed by its lower vertex and sorted by the higher one, so
-// that the uses of one undirected edge are adjacent. Counting sort: O(n) plus tiny sorts.
+// Edges: every triangle side, bucketed by its lower vertex (counting sort, O(n)); ForEachEdge
+// sorts each bucket by the higher vertex as it visits it, so that the uses of one undirected
+// edge are adjacent.
 
 struct EdgeUse {
   int hi;       // the edge's higher vertex index
@@ -81,32 +85,34 @@ EdgeBuckets BucketEdges(const TriangleMesh& mesh) {
       buckets.uses[--buckets.start[lo]] = EdgeUse{a < b ? b : a, 2 * ti + (a < b ? 1 : 0)};
     }
   }
-  // Buckets hold a handful of uses each: insertion sort by the higher vertex.
-  for (int v = 0; v < n; ++v) {
-    EdgeUse* first = buckets.uses.data() + buckets.start[v];
-    EdgeUse* last = buckets.uses.data() + buckets.start[v + 1];
-    if (last - first > 32) {
-      std::sort(first, last, [](const EdgeUse& x, const EdgeUse& y) { return x.hi < y.hi; });
-      continue;
-    }
-    for (EdgeUse* i = first + 1; i < last; ++i) {
-      const EdgeUse key = *i;
-      EdgeUse* j = i;
-      for (; j > first && (j - 1)->hi > key.hi; --j) *j = *(j - 1);
-      *j = key;
-    }
-  }
   return buckets;
 }
 
+// Sorts one bucket by the higher vertex, so that the uses of one edge are adjacent. Buckets
+// hold a handful of uses each: insertion sort, std::sort for the rare large fan.
+void SortBucket(EdgeUse* first, EdgeUse* last) {
+  if (last - first > 32) {
+    std::sort(first, last, [](const EdgeUse& x, const EdgeUse& y) { return x.hi < y.hi; });
+    return;
+  }
+  for (EdgeUse* i = first + 1; i < last; ++i) {
+    const EdgeUse key = *i;
+    EdgeUse* j = i;
+    for (; j > first && (j - 1)->hi > key.hi; --j) *j = *(j - 1);
+    *j = key;
+  }
+}
+
 // Calls visit(first, count) once per undirected edge with the `count` uses starting at `first`.
+// Each bucket is sorted just before its visit, while it is in the cache (one pass, not two).
 template <typename Visit>
-void ForEachEdge(const EdgeBuckets& buckets, Visit visit) {
+void ForEachEdge(EdgeBuckets buckets, Visit visit) {
   const int n = static_cast<int>(buckets.start.size()) - 1;
-  const EdgeUse* uses = buckets.uses.data();
+  EdgeUse* uses = buckets.uses.data();
   for (int v = 0; v < n; ++v) {
     int i = buckets.start[v];
     const int end = buckets.start[v + 1];
+    SortBucket(uses + i, uses + end);
     while (i < end) {
       int j = i + 1;
       while (j < end && uses[j].hi == uses[i].hi) ++j;
@@ -209,21 +215,16 @@ bool RayCrosses(const Vector3d& p, const Vector3d& d, const Vector3d& a, const V
 // ---------------------------------------------------------------------------------------------
 // Shells for OrientOutward.
 
-struct Shell {
-  std::vector<int> triangles;
-  bool closed = true;      // every edge of its triangles is used exactly twice
-  bool orientable = true;  // the BFS found no contradiction
-  Box3 box;
-  Vector3d probe = Vector3d::Zero();  // a point on the shell (centroid of its largest triangle)
-};
-
-// Per triangle, its neighbours across manifold edges and whether the two traverse the shared
-// edge in the same direction (so one of them must flip). -1: no manifold neighbour.
+// Per triangle, its neighbours across manifold edges, each as u * 2 + 1 when the two traverse
+// the shared edge in the same direction (so one of them must flip), u * 2 otherwise; -1: no
+// manifold neighbour. One packed array rather than two: the BFS reads both together.
 struct Adjacency {
-  std::vector<std::array<int, 3>> neighbour;
-  std::vector<std::array<bool, 3>> same_direction;
+  std::vector<std::array<int, 3>> link;
   std::vector<char> has_bad_edge;  // the triangle touches a boundary or non-manifold edge
 };
+
+int LinkedTriangle(int link) { return link >> 1; }
+bool SameDirection(int link) { return (link & 1) != 0; }
 
 // Edges by use: once (boundary), more than twice (non-manifold), twice in the same direction.
 struct EdgeCounts {
@@ -233,28 +234,26 @@ struct EdgeCounts {
 };
 
 // The adjacency, and the edge counts on the way (one pass over the edges).
-Adjacency ManifoldAdjacency(const TriangleMesh& mesh, const EdgeBuckets& buckets,
-                            EdgeCounts& counts) {
+Adjacency ManifoldAdjacency(const TriangleMesh& mesh, EdgeBuckets buckets, EdgeCounts& counts) {
   const std::size_t m = mesh.triangles.size();
   Adjacency adj;
-  adj.neighbour.assign(m, {-1, -1, -1});
-  adj.same_direction.assign(m, {false, false, false});
+  // All bits set is -1 in every slot: a memset, not a loop of three stores per triangle.
+  adj.link.resize(m);
+  std::memset(adj.link.data(), 0xFF, m * sizeof(adj.link[0]));
   adj.has_bad_edge.assign(m, 0);
   std::vector<std::uint8_t> filled(m, 0);
-  ForEachEdge(buckets, [&](const EdgeUse* uses, int count) {
+  ForEachEdge(std::move(buckets), [&](const EdgeUse* uses, int count) {
     if (count != 2) {
       ++(count == 1 ? counts.boundary : counts.nonmanifold);
       for (int i = 0; i < count; ++i) adj.has_bad_edge[uses[i].triangle()] = 1;
       return;
     }
     const int a = uses[0].triangle(), b = uses[1].triangle();
-    const bool same = uses[0].forward() == uses[1].forward();
-    if (same) ++counts.misoriented;
+    const int same = uses[0].forward() == uses[1].forward() ? 1 : 0;
+    counts.misoriented += same;
     if (filled[a] == 3 || filled[b] == 3) return;  // only with repeated edges in one triangle
-    adj.neighbour[a][filled[a]] = b;
-    adj.same_direction[a][filled[a]++] = same;
-    adj.neighbour[b][filled[b]] = a;
-    adj.same_direction[b][filled[b]++] = same;
+    adj.link[a][filled[a]++] = 2 * b + same;
+    adj.link[b][filled[b]++] = 2 * a + same;
   });
   return adj;
 }
@@ -262,54 +261,96 @@ Adjacency ManifoldAdjacency(const TriangleMesh& mesh, const EdgeBuckets& buckets
 // Misoriented edges once the triangles marked in `flip` are reversed.
 int MisorientedAfter(const Adjacency& adj, const std::vector<char>& flip) {
   int misoriented = 0;
-  for (std::size_t t = 0; t < adj.neighbour.size(); ++t) {
-    for (int k = 0; k < 3; ++k) {
-      const int u = adj.neighbour[t][k];
-      if (u <= static_cast<int>(t)) continue;  // each pair once
-      if (adj.same_direction[t][k] != (flip[t] != flip[u])) ++misoriented;
+  for (std::size_t t = 0; t < adj.link.size(); ++t) {
+    for (const int link : adj.link[t]) {
+      const int u = LinkedTriangle(link);
+      if (u <= static_cast<int>(t)) continue;  // each pair once (and -1, no neighbour)
+      if (SameDirection(link) != (flip[t] != flip[u])) ++misoriented;
     }
   }
   return misoriented;
 }
 
+// Edge-connected patches of triangles, each a range of one breadth-first order (no vector
+// per shell: the queue of the search is that order).
+struct Shell {
+  int begin = 0, end = 0;  // its triangles: order[begin, end)
+  bool closed = true;      // every edge of its triangles is used exactly twice
+  bool orientable = true;  // the BFS found no contradiction
+  Box3 box;
+};
+
+struct Shells {
+  std::vector<Shell> shells;
+  std::vector<int> order;     // triangles, shell by shell, each in breadth-first order
+  std::vector<int> shell_of;  // per triangle
+  int bodies = 0;             // triangles sharing a vertex, as AnalyzeTopology counts them
+  std::span<const int> TrianglesOf(const Shell& shell) const {
+    return std::span<const int>(order).subspan(shell.begin, shell.end - shell.begin);
+  }
+};
+
 // Breadth-first search over manifold edges: one shell per edge-connected patch, with the flips
 // that make it consistent (relative to its first triangle).
-std::vector<Shell> ConsistentShells(const TriangleMesh& mesh, const Adjacency& adj,
-                                    std::vector<char>& flip) {
+Shells ConsistentShells(const TriangleMesh& mesh, const Adjacency& adj, std::vector<char>& flip) {
   const int m = static_cast<int>(mesh.triangles.size());
-  std::vector<int> shell_of(m, -1);
-  std::vector<Shell> shells;
-  std::vector<int> queue;
+  Shells out;
+  out.shell_of.assign(m, -1);
+  out.order.resize(m);
+  int tail = 0;  // order[0, tail): triangles reached so far
   for (int seed = 0; seed < m; ++seed) {
-    if (shell_of[seed] >= 0) continue;
-    const int id = static_cast<int>(shells.size());
-    Shell& shell = shells.emplace_back();
-    shell_of[seed] = id;
+    if (out.shell_of[seed] >= 0) continue;
+    const int id = static_cast<int>(out.shells.size());
+    Shell& shell = out.shells.emplace_back();
+    shell.begin = tail;
+    out.shell_of[seed] = id;
     flip[seed] = 0;
-    queue.assign(1, seed);
-    for (std::size_t head = 0; head < queue.size(); ++head) {
-      const int t = queue[head];
-      shell.triangles.push_back(t);
+    out.order[tail++] = seed;
+    for (int head = shell.begin; head < tail; ++head) {
+      const int t = out.order[head];
       if (adj.has_bad_edge[t]) shell.closed = false;
-      for (int k = 0; k < 3; ++k) {
-        const int u = adj.neighbour[t][k];
-        if (u < 0) continue;
-        const char want = static_cast<char>(flip[t] ^ (adj.same_direction[t][k] ? 1 : 0));
-        if (shell_of[u] < 0) {
-          shell_of[u] = id;
+      for (const int link : adj.link[t]) {
+        if (link < 0) continue;
+        const int u = LinkedTriangle(link);
+        const char want = static_cast<char>(flip[t] ^ (SameDirection(link) ? 1 : 0));
+        if (out.shell_of[u] < 0) {
+          out.shell_of[u] = id;
           flip[u] = want;
-          queue.push_back(u);
+          out.order[tail++] = u;
         } else if (flip[u] != want) {
           shell.orientable = false;
         }
       }
     }
+    shell.end = tail;
   }
-  return shells;
+  return out;
+}
+
+// Each shell's bounding box, and the bodies: shells that share a vertex are one body. One
+// pass over the corners, a vertex's box update only where the shell changes (most corners
+// repeat a vertex of the same shell), a union-find over shells rather than over vertices.
+void BoxesAndBodies(const TriangleMesh& mesh, Shells& out) {
+  DisjointSets bodies(static_cast<int>(out.shells.size()));
+  std::vector<int> last_shell(mesh.vertices.size(), -1);
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const int s = out.shell_of[t];
+    for (const int v : mesh.triangles[t]) {
+      const int previous = last_shell[v];
+      if (previous == s) continue;
+      if (previous >= 0) bodies.Union(previous, s);
+      last_shell[v] = s;
+      out.shells[s].box.Extend(mesh.vertices[v]);
+    }
+  }
+  out.bodies = 0;
+  for (int s = 0; s < static_cast<int>(out.shells.size()); ++s) {
+    if (bodies.Find(s) == s) ++out.bodies;
+  }
 }
 
 // Whether point p lies inside the closed shell (ray parity, majority of three skew rays).
-bool InsideShell(const TriangleMesh& mesh, const Shell& shell, const Vector3d& p) {
+bool InsideShell(const TriangleMesh& mesh, std::span<const int> shell, const Vector3d& p) {
   static const std::array<Vector3d, 3> kDirections = {
       Vector3d(0.5773502691896257, 0.5780125657512463, 0.5766876081437651).normalized(),
       Vector3d(-0.7071067811865476, 0.0003141592653589, 0.7071067811865475).normalized(),
@@ -317,7 +358,7 @@ bool InsideShell(const TriangleMesh& mesh, const Shell& shell, const Vector3d& p
   int inside_votes = 0;
   for (const Vector3d& d : kDirections) {
     int crossings = 0;
-    for (int t : shell.triangles) {
+    for (int t : shell) {
       const Triangle& tri = mesh.triangles[t];
       if (RayCrosses(p, d, mesh.vertices[tri[0]], mesh.vertices[tri[1]], mesh.vertices[tri[2]])) {
         ++crossings;
@@ -328,21 +369,21 @@ bool InsideShell(const TriangleMesh& mesh, const Shell& shell, const Vector3d& p
   return inside_votes >= 2;
 }
 
-void DescribeShell(const TriangleMesh& mesh, Shell& shell) {
+// A point on the shell: the centroid of its largest triangle (the first of equal ones).
+Vector3d ProbeOf(const TriangleMesh& mesh, std::span<const int> shell) {
   double largest = -1;
-  for (int t : shell.triangles) {
+  Vector3d probe = Vector3d::Zero();
+  for (int t : shell) {
     const Triangle& tri = mesh.triangles[t];
     const Vector3d &a = mesh.vertices[tri[0]], &b = mesh.vertices[tri[1]],
                    &c = mesh.vertices[tri[2]];
-    shell.box.Extend(a);
-    shell.box.Extend(b);
-    shell.box.Extend(c);
     const double area2 = (b - a).cross(c - a).squaredNorm();
     if (area2 > largest) {
       largest = area2;
-      shell.probe = (a + b + c) / 3.0;
+      probe = (a + b + c) / 3.0;
     }
   }
+  return probe;
 }
 
 }  // namespace
@@ -451,56 +492,82 @@ double SignedVolume(const TriangleMesh& mesh) {
 
 namespace {
 
-// Orients closed shells (OrientOutward's work) and returns the flips per triangle.
-std::vector<char> OutwardFlips(TriangleMesh& mesh, const Adjacency& adj) {
+// The flips per triangle that orient closed shells outward, and the shells they came from.
+struct Orientation {
+  std::vector<char> flip;
+  Shells shells;
+  bool every_shell_oriented = true;  // each shell closed and orientable, so none misoriented
+};
+
+// How many of the larger shells contain this one (an odd count: it bounds a void).
+int NestingDepth(const TriangleMesh& mesh, const Shells& shells, const std::vector<int>& larger,
+                 const Shell& shell) {
+  int depth = 0;
+  std::optional<Vector3d> probe;  // only where some box contains this shell's: rare
+  for (const int j : larger) {
+    const Shell& outer = shells.shells[j];
+    if (!outer.box.Contains(shell.box)) continue;
+    if (!probe) probe = ProbeOf(mesh, shells.TrianglesOf(shell));
+    if (InsideShell(mesh, shells.TrianglesOf(outer), *probe)) ++depth;
+  }
+  return depth;
+}
+
+// Orients closed shells (OrientOutward's work).
+Orientation OutwardFlips(TriangleMesh& mesh, const Adjacency& adj) {
   const int m = static_cast<int>(mesh.triangles.size());
-  std::vector<char> flip(m, 0);
-  if (m == 0) return flip;
-  std::vector<Shell> shells = ConsistentShells(mesh, adj, flip);
+  Orientation out;
+  out.flip.assign(m, 0);
+  if (m == 0) return out;
+  out.shells = ConsistentShells(mesh, adj, out.flip);
+  BoxesAndBodies(mesh, out.shells);
+  std::vector<char>& flip = out.flip;
 
   // Make each orientable closed shell consistent; the others keep the file's winding.
   std::vector<int> candidates;
-  for (int s = 0; s < static_cast<int>(shells.size()); ++s) {
-    Shell& shell = shells[s];
+  for (int s = 0; s < static_cast<int>(out.shells.shells.size()); ++s) {
+    const Shell& shell = out.shells.shells[s];
     if (!shell.closed || !shell.orientable) {
-      for (int t : shell.triangles) flip[t] = 0;
+      for (int t : out.shells.TrianglesOf(shell)) flip[t] = 0;
+      out.every_shell_oriented = false;
       continue;
     }
-    for (int t : shell.triangles) {
+    for (int t : out.shells.TrianglesOf(shell)) {
       if (flip[t]) mesh.triangles[t] = Reversed(mesh.triangles[t]);
     }
-    DescribeShell(mesh, shell);
     candidates.push_back(s);
   }
 
   // Larger boxes first, so that only earlier shells can contain a later one.
+  const auto& shells = out.shells.shells;
   std::sort(candidates.begin(), candidates.end(),
             [&](int a, int b) { return shells[a].box.Diagonal() > shells[b].box.Diagonal(); });
-  for (std::size_t i = 0; i < candidates.size(); ++i) {
-    Shell& shell = shells[candidates[i]];
-    int depth = 0;
-    for (std::size_t j = 0; j < i; ++j) {
-      const Shell& outer = shells[candidates[j]];
-      if (outer.box.Contains(shell.box) && InsideShell(mesh, outer, shell.probe)) ++depth;
-    }
+  std::vector<int> larger;
+  for (const int s : candidates) {
+    const Shell& shell = shells[s];
+    const int depth = NestingDepth(mesh, out.shells, larger, shell);
+    larger.push_back(s);
     const Vector3d origin = shell.box.Centre();
     double volume6 = 0;
-    for (int t : shell.triangles) volume6 += TripleProduct(mesh, mesh.triangles[t], origin);
+    for (int t : out.shells.TrianglesOf(shell)) {
+      volume6 += TripleProduct(mesh, mesh.triangles[t], origin);
+    }
     const double diagonal = shell.box.Diagonal();
     // A shell without volume (a two-sided sheet) has no inside to point away from.
     if (std::abs(volume6) <= 6e-12 * diagonal * diagonal * diagonal) continue;
     const bool want_positive = depth % 2 == 0;
     if ((volume6 > 0) == want_positive) continue;
-    for (int t : shell.triangles) {
+    for (int t : out.shells.TrianglesOf(shell)) {
       mesh.triangles[t] = Reversed(mesh.triangles[t]);
       flip[t] ^= 1;
     }
   }
-  return flip;
+  return out;
 }
 
-// The report from the edge counts: adds zero-area triangles, bodies, volume and the flags.
-MeshReport Summarize(const TriangleMesh& mesh, const EdgeCounts& counts) {
+// The report from the edge counts and the bodies: adds zero-area triangles, volume and the
+// flags.
+MeshReport Summarize(const TriangleMesh& mesh, const EdgeCounts& counts, int bodies) {
   MeshReport report;
   report.vertices = static_cast<int>(mesh.vertices.size());
   report.triangles = static_cast<int>(mesh.triangles.size());
@@ -517,7 +584,7 @@ MeshReport Summarize(const TriangleMesh& mesh, const EdgeCounts& counts) {
     if (n.squaredNorm() == 0) ++report.degenerate_triangles;
     volume6 += (a - origin).dot(n);
   }
-  report.bodies = CountBodies(mesh);
+  report.bodies = bodies;
   report.closed =
       !mesh.triangles.empty() && report.boundary_edges == 0 && report.nonmanifold_edges == 0;
   report.oriented = report.closed && report.misoriented_edges == 0 && volume6 > 0;
@@ -538,23 +605,26 @@ MeshReport AnalyzeTopology(const TriangleMesh& mesh) {
       ++counts.misoriented;
     }
   });
-  return Summarize(mesh, counts);
+  return Summarize(mesh, counts, CountBodies(mesh));
 }
 
 int OrientOutward(TriangleMesh& mesh) {
   EdgeCounts counts;
-  const std::vector<char> flip =
+  const Orientation oriented =
       OutwardFlips(mesh, ManifoldAdjacency(mesh, BucketEdges(mesh), counts));
-  return static_cast<int>(std::count(flip.begin(), flip.end(), 1));
+  return static_cast<int>(std::count(oriented.flip.begin(), oriented.flip.end(), 1));
 }
 
 MeshReport OrientOutwardAndAnalyze(TriangleMesh& mesh) {
   EdgeCounts counts;
   const Adjacency adj = ManifoldAdjacency(mesh, BucketEdges(mesh), counts);
-  const std::vector<char> flip = OutwardFlips(mesh, adj);
-  counts.misoriented = MisorientedAfter(adj, flip);
-  MeshReport report = Summarize(mesh, counts);
-  report.flipped_triangles = static_cast<int>(std::count(flip.begin(), flip.end(), 1));
+  const Orientation oriented = OutwardFlips(mesh, adj);
+  // Within an oriented shell every manifold pair agrees by construction (the search checked
+  // each one), so only shells left as the file had them can keep misoriented edges.
+  counts.misoriented = oriented.every_shell_oriented ? 0 : MisorientedAfter(adj, oriented.flip);
+  MeshReport report = Summarize(mesh, counts, oriented.shells.bodies);
+  report.flipped_triangles =
+      static_cast<int>(std::count(oriented.flip.begin(), oriented.flip.end(), 1));
   return report;
 }
 

@@ -284,5 +284,49 @@ TEST(MeshTopologyTest, OrientOutwardAndAnalyzeMatchesTheTwoCalls) {
   EXPECT_TRUE(combined.watertight);
 }
 
+// The combined call counts bodies through its shells and skips the misoriented recount where
+// every shell was oriented: both must agree with AnalyzeTopology of the oriented mesh.
+TEST(MeshTopologyTest, OrientOutwardAndAnalyzeCountsLikeAnalyzeTopology) {
+  // Two closed boxes meeting at one corner: two shells (no shared edge), one body.
+  const TriangleMesh corner =
+      WeldVertices(Concatenated(Inverted(Box(1, 1, 1)), Moved(Box(1, 1, 1), Vector3d(1, 1, 1))));
+  // An open box (its face x = 1 removed) with one triangle of the face y = 1 flipped, beside a
+  // closed inverted box: the open shell keeps the file's winding, so the flipped triangle's two
+  // edges shared with kept triangles stay misoriented (its third, on the removed face, is a
+  // boundary edge now).
+  TriangleMesh open = Box(1, 1, 1);
+  open.triangles.resize(10);
+  open.triangles[4] = Flipped(open.triangles[4]);
+  const TriangleMesh mixed = Concatenated(open, Inverted(Moved(Box(1, 1, 1), Vector3d(3, 0, 0))));
+  // Two boxes sharing an edge (non-manifold), and three separate bodies with a sliver.
+  const TriangleMesh edge =
+      WeldVertices(Concatenated(Box(1, 1, 1), Moved(Box(1, 1, 1), Vector3d(1, 1, 0))));
+  TriangleMesh sliver = Concatenated(Box(1, 1, 1), Moved(Box(1, 1, 1), Vector3d(5, 0, 0)));
+  const int base = static_cast<int>(sliver.vertices.size());
+  for (double x : {20.0, 21.0, 22.0}) sliver.vertices.push_back({x, 0, 0});
+  sliver.triangles.push_back({base, base + 1, base + 2});
+
+  struct Case {
+    const char* name;
+    TriangleMesh mesh;
+    int bodies;
+    int misoriented;
+  };
+  for (Case c : {Case{"corner", corner, 1, 0}, Case{"mixed", mixed, 2, 2}, Case{"edge", edge, 1, 0},
+                 Case{"sliver", sliver, 3, 0}}) {
+    TriangleMesh oriented = c.mesh;
+    const MeshReport combined = OrientOutwardAndAnalyze(oriented);
+    const MeshReport separate = AnalyzeTopology(oriented);
+    EXPECT_EQ(combined.bodies, c.bodies) << c.name;
+    EXPECT_EQ(separate.bodies, c.bodies) << c.name;
+    EXPECT_EQ(combined.misoriented_edges, c.misoriented) << c.name;
+    EXPECT_EQ(separate.misoriented_edges, c.misoriented) << c.name;
+    EXPECT_EQ(combined.boundary_edges, separate.boundary_edges) << c.name;
+    EXPECT_EQ(combined.nonmanifold_edges, separate.nonmanifold_edges) << c.name;
+    EXPECT_EQ(combined.degenerate_triangles, separate.degenerate_triangles) << c.name;
+    EXPECT_EQ(combined.watertight, separate.watertight) << c.name;
+  }
+}
+
 }  // namespace
 }  // namespace posedb::geometry
