@@ -31,6 +31,59 @@ constexpr std::array<double, 23> kPowersOfTen = {1e0,  1e1,  1e2,  1e3,  1e4,  1
                                                  1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
                                                  1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
 
+// Eight ASCII digits at once (SWAR: SIMD within a register), as in fast_float (D. Lemire,
+// "Number parsing at a gigabyte per second", 2021): the byte at the lowest address is the
+// most significant digit, as a little-endian load puts it. An STL coordinate such as
+// "19.9992592" is then two steps (2 and 7 digits) instead of nine.
+constexpr std::uint64_t kEachByte = 0x0101010101010101ull;
+
+// How many of the eight bytes of `word` (first byte lowest) are digits before the first
+// other byte. A carry out of the + 6 can only start at a byte that is no digit, so it cannot
+// change the answer for the digits before it.
+int LeadingDigits(std::uint64_t word) {
+  const std::uint64_t high = 0xF0 * kEachByte;
+  const std::uint64_t nibbles = (word & high) | (((word + 6 * kEachByte) & high) >> 4);
+  const std::uint64_t other = nibbles ^ (0x33 * kEachByte);  // zero bytes: '0' to '9'
+  return other == 0 ? 8 : std::countr_zero(other) >> 3;
+}
+
+// The value of the first `count` (1 to 8) digit bytes of `word`.
+std::uint64_t DigitsValue(std::uint64_t word, int count) {
+  // Digits minus '0' borrow nothing; the bytes after them are shifted out, and the zeros
+  // shifted in are leading zero digits.
+  std::uint64_t v = (word - 0x30 * kEachByte) << (8 * (8 - count));
+  v = v * 10 + (v >> 8);  // pairs of digits
+  v = ((v & 0x000000FF000000FFull) * 0x000F424000000064ull +
+       ((v >> 16) & 0x000000FF000000FFull) * 0x0000271000000001ull) >>
+      32;
+  return v & 0xFFFFFFFFu;
+}
+
+constexpr std::array<std::uint64_t, 9> kIntegerPowersOfTen = {
+    1, 10, 100, 1000, 10000, 100000, 1000000, 10000000, 100000000};
+
+// Appends the run of digits at q to `significand` (wrapping past 19 digits, where the caller
+// no longer uses it) and moves q past them; returns their count. One word covers the runs of
+// up to seven digits that exporters write; longer runs go on a byte at a time. Inlined: the
+// call would cost more than the digits.
+[[gnu::always_inline]] inline int AccumulateDigits(const char*& q, const char* end,
+                                                   std::uint64_t& significand) {
+  int count = 0;
+  if (std::endian::native == std::endian::little && end - q >= 8) {
+    std::uint64_t word = 0;
+    std::memcpy(&word, q, 8);
+    count = LeadingDigits(word);
+    if (count == 0) return 0;
+    significand = significand * kIntegerPowersOfTen[count] + DigitsValue(word, count);
+    q += count;
+    if (count < 8) return count;
+  }
+  for (; q < end && *q >= '0' && *q <= '9'; ++q, ++count) {
+    significand = significand * 10 + static_cast<unsigned>(*q - '0');
+  }
+  return count;
+}
+
 // The plain decimals exporters write ("-12.5", "3.25e-01"), correctly rounded to float
 // without std::from_chars: Clinger's fast path (W. D. Clinger, "How to read floating point
 // numbers accurately", PLDI 1990): a significand below 2^53 times or over an exact power of
@@ -46,13 +99,11 @@ const char* ParseFloat(const char* p, const char* end, float& out) {
   std::uint64_t significand = 0;
   int digits = 0, exponent = 0;
   const char* q = p;
-  for (; q < end && *q >= '0' && *q <= '9'; ++q, ++digits) {
-    significand = significand * 10 + static_cast<unsigned>(*q - '0');
-  }
+  digits += AccumulateDigits(q, end, significand);
   if (q < end && *q == '.') {
-    for (++q; q < end && *q >= '0' && *q <= '9'; ++q, ++digits, --exponent) {
-      significand = significand * 10 + static_cast<unsigned>(*q - '0');
-    }
+    const int fraction = AccumulateDigits(++q, end, significand);
+    digits += fraction;
+    exponent -= fraction;
   }
   bool fast = digits > 0 && digits <= 15;  // 10^15 < 2^53: no overflow, exact in double
   if (fast && q < end && (*q == 'e' || *q == 'E')) {

@@ -1,6 +1,7 @@
 #include "geometry/mesh_readers.h"
 
 #include <algorithm>
+#include <bit>
 #include <cctype>
 #include <charconv>
 #include <cmath>
@@ -384,6 +385,45 @@ TEST(MeshReadersTest, DecimalsRoundToTheNearestFloat) {
     }
   }
   EXPECT_EQ(wrong, 0);
+}
+
+// The decimal parser takes up to eight digits in one step: runs of every length on both sides
+// of the point, a number that ends the file (fewer than eight bytes left), and a digit run
+// ended by a byte just outside '0' to '9' or above 0xF9 (where the step's + 6 carries).
+TEST(MeshReadersTest, DigitRunsOfEveryLengthAndAtTheFileEnd) {
+  std::mt19937 random(8);
+  std::vector<std::string> numbers;
+  for (int whole = 1; whole <= 18; ++whole) {
+    for (int fraction = 0; fraction <= 12; ++fraction) {
+      std::string n = whole % 3 == 0 ? "-" : "";
+      for (int k = 0; k < whole + fraction; ++k) {
+        if (k == whole) n += '.';
+        n += static_cast<char>('0' + random() % 10);
+      }
+      numbers.push_back(n);
+    }
+  }
+  while (numbers.size() % 3 != 0) numbers.emplace_back("9");
+  // OBJ: the face first, so that the file can end in the last coordinate, without a newline.
+  std::string obj = "f 1 2 3\n";
+  for (std::size_t i = 0; i < numbers.size(); i += 3) {
+    obj += "\nv " + numbers[i] + " " + numbers[i + 1] + " " + numbers[i + 2];
+  }
+  const std::optional<MeshSoup> soup = ReadObjSoup(obj, kNoLimit);
+  ASSERT_TRUE(soup.has_value());
+  ASSERT_EQ(soup->positions.size() * 3, numbers.size());
+  for (std::size_t i = 0; i < numbers.size(); ++i) {
+    float expected = 0;
+    std::from_chars(numbers[i].data(), numbers[i].data() + numbers[i].size(), expected);
+    EXPECT_EQ(std::bit_cast<std::uint32_t>(soup->positions[i / 3][i % 3]),
+              std::bit_cast<std::uint32_t>(expected))
+        << numbers[i];
+  }
+  for (const char* stop : {":", "/", "\xfa", "\xff"}) {
+    const std::string line = std::string("12345") + stop + "6";
+    EXPECT_FALSE(ReadObjSoup("v " + line + " 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", kNoLimit))
+        << "a coordinate " << line;
+  }
 }
 
 TEST(MeshReadersTest, BinaryStlLimitAndSolidHeader) {
