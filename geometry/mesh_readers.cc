@@ -184,6 +184,24 @@ std::optional<MeshSoup> ReadBinaryStl(std::string_view bytes, std::size_t max_tr
   return soup;
 }
 
+// An ASCII STL keyword (at most eight letters) as one word of its lower-case letters, first
+// letter lowest, so that a token is matched in one comparison rather than a letter at a time.
+struct StlKeyword {
+  std::string_view text;
+  std::uint64_t letters = 0;
+  std::uint64_t mask = 0;  // 0xFF for each letter
+  consteval explicit StlKeyword(std::string_view word) : text(word) {
+    for (std::size_t i = 0; i < word.size(); ++i) {
+      letters |= static_cast<std::uint64_t>(static_cast<unsigned char>(word[i])) << (8 * i);
+      mask |= std::uint64_t{0xFF} << (8 * i);
+    }
+  }
+};
+
+constexpr StlKeyword kSolid("solid"), kFacet("facet"), kNormal("normal"), kOuter("outer"),
+    kLoop("loop"), kVertex("vertex"), kEndloop("endloop"), kEndfacet("endfacet"),
+    kEndsolid("endsolid");
+
 // A cursor over whitespace-separated ASCII STL tokens.
 class StlTokens {
  public:
@@ -194,12 +212,19 @@ class StlTokens {
     return p_ == end_;
   }
   // Whether the next token is `word` (lower case here, any case in the file); consumes it.
-  bool Keyword(std::string_view word) {
+  bool Keyword(const StlKeyword& word) {
     SkipSpace();
-    const std::size_t n = word.size();
-    if (static_cast<std::size_t>(end_ - p_) < n) return false;
-    for (std::size_t i = 0; i < n; ++i) {
-      if ((p_[i] | 0x20) != word[i]) return false;
+    const std::size_t n = word.text.size();
+    const auto left = static_cast<std::size_t>(end_ - p_);
+    if (left < n) return false;
+    if (std::endian::native == std::endian::little && left >= 8) {
+      std::uint64_t text = 0;
+      std::memcpy(&text, p_, 8);
+      if (((text | 0x20 * kEachByte) & word.mask) != word.letters) return false;
+    } else {
+      for (std::size_t i = 0; i < n; ++i) {
+        if ((p_[i] | 0x20) != word.text[i]) return false;
+      }
     }
     if (p_ + n < end_ && !IsSpace(p_[n])) return false;
     p_ += n;
@@ -226,7 +251,23 @@ class StlTokens {
 
  private:
   void SkipSpace() {
-    while (p_ < end_ && IsSpace(*p_)) ++p_;
+    while (p_ < end_ && IsSpace(*p_)) {
+      if (*p_++ == '\n') SkipIndentation();
+    }
+  }
+  // The spaces that indent an exporter's lines, a word at a time.
+  void SkipIndentation() {
+    if (std::endian::native != std::endian::little) return;
+    while (end_ - p_ >= 8) {
+      std::uint64_t text = 0;
+      std::memcpy(&text, p_, 8);
+      const std::uint64_t other = text ^ (0x20 * kEachByte);  // zero bytes: spaces
+      if (other != 0) {
+        p_ += std::countr_zero(other) >> 3;
+        return;
+      }
+      p_ += 8;
+    }
   }
 
   const char* p_;
@@ -239,25 +280,25 @@ std::optional<MeshSoup> ReadAsciiStl(std::string_view bytes, std::size_t max_tri
   soup.positions.reserve(3 * (bytes.size() / 200 + 1));
   StlTokens in(bytes);
   do {
-    if (!in.Keyword("solid")) return std::nullopt;
+    if (!in.Keyword(kSolid)) return std::nullopt;
     in.SkipLine();  // the solid's name
-    while (in.Keyword("facet")) {
+    while (in.Keyword(kFacet)) {
       // The normal is not used (nor checked: assimp does not either).
-      if (!in.Keyword("normal") || !in.SkipToken() || !in.SkipToken() || !in.SkipToken()) {
+      if (!in.Keyword(kNormal) || !in.SkipToken() || !in.SkipToken() || !in.SkipToken()) {
         return std::nullopt;
       }
-      if (!in.Keyword("outer") || !in.Keyword("loop")) return std::nullopt;
+      if (!in.Keyword(kOuter) || !in.Keyword(kLoop)) return std::nullopt;
       for (int k = 0; k < 3; ++k) {
         std::array<float, 3>& p = soup.positions.emplace_back();
-        if (!in.Keyword("vertex") || !in.Float(p[0]) || !in.Float(p[1]) || !in.Float(p[2])) {
+        if (!in.Keyword(kVertex) || !in.Float(p[0]) || !in.Float(p[1]) || !in.Float(p[2])) {
           return std::nullopt;
         }
       }
       // A fourth vertex (openscad's toomanyvertices.stl) fails here, as it must.
-      if (!in.Keyword("endloop") || !in.Keyword("endfacet")) return std::nullopt;
+      if (!in.Keyword(kEndloop) || !in.Keyword(kEndfacet)) return std::nullopt;
       if (soup.positions.size() / 3 > max_triangles) return std::nullopt;
     }
-    if (!in.Keyword("endsolid")) return std::nullopt;
+    if (!in.Keyword(kEndsolid)) return std::nullopt;
     in.SkipLine();  // the solid's name again
   } while (!in.AtEnd());
   if (soup.positions.empty()) return std::nullopt;
@@ -574,7 +615,23 @@ class PlyValues {
 
  private:
   void SkipSpace() {
-    while (p_ < end_ && IsSpace(*p_)) ++p_;
+    while (p_ < end_ && IsSpace(*p_)) {
+      if (*p_++ == '\n') SkipIndentation();
+    }
+  }
+  // The spaces that indent an exporter's lines, a word at a time.
+  void SkipIndentation() {
+    if (std::endian::native != std::endian::little) return;
+    while (end_ - p_ >= 8) {
+      std::uint64_t text = 0;
+      std::memcpy(&text, p_, 8);
+      const std::uint64_t other = text ^ (0x20 * kEachByte);  // zero bytes: spaces
+      if (other != 0) {
+        p_ += std::countr_zero(other) >> 3;
+        return;
+      }
+      p_ += 8;
+    }
   }
   bool Advance(const char* next) {
     if (next == nullptr || (next < end_ && !IsSpace(*next))) return false;
