@@ -184,6 +184,28 @@ std::optional<MeshSoup> ReadBinaryStl(std::string_view bytes, std::size_t max_tr
   return soup;
 }
 
+// The spaces that indent an exporter's lines, a word at a time.
+const char* AfterIndentation(const char* p, const char* end) {
+  if (std::endian::native != std::endian::little) return p;
+  while (end - p >= 8) {
+    std::uint64_t text = 0;
+    std::memcpy(&text, p, 8);
+    const std::uint64_t other = text ^ (0x20 * kEachByte);  // zero bytes: spaces
+    if (other != 0) return p + (std::countr_zero(other) >> 3);
+    p += 8;
+  }
+  return p;
+}
+
+// The first byte from p that is no whitespace (or end). Inlined: called between every two
+// tokens, mostly to skip one space.
+[[gnu::always_inline]] inline const char* AfterSpace(const char* p, const char* end) {
+  while (p < end && IsSpace(*p)) {
+    if (*p++ == '\n') p = AfterIndentation(p, end);
+  }
+  return p;
+}
+
 // An ASCII STL keyword (at most eight letters) as one word of its lower-case letters, first
 // letter lowest, so that a token is matched in one comparison rather than a letter at a time.
 struct StlKeyword {
@@ -250,25 +272,7 @@ class StlTokens {
   }
 
  private:
-  void SkipSpace() {
-    while (p_ < end_ && IsSpace(*p_)) {
-      if (*p_++ == '\n') SkipIndentation();
-    }
-  }
-  // The spaces that indent an exporter's lines, a word at a time.
-  void SkipIndentation() {
-    if (std::endian::native != std::endian::little) return;
-    while (end_ - p_ >= 8) {
-      std::uint64_t text = 0;
-      std::memcpy(&text, p_, 8);
-      const std::uint64_t other = text ^ (0x20 * kEachByte);  // zero bytes: spaces
-      if (other != 0) {
-        p_ += std::countr_zero(other) >> 3;
-        return;
-      }
-      p_ += 8;
-    }
-  }
+  void SkipSpace() { p_ = AfterSpace(p_, end_); }
 
   const char* p_;
   const char* end_;
@@ -614,25 +618,7 @@ class PlyValues {
   }
 
  private:
-  void SkipSpace() {
-    while (p_ < end_ && IsSpace(*p_)) {
-      if (*p_++ == '\n') SkipIndentation();
-    }
-  }
-  // The spaces that indent an exporter's lines, a word at a time.
-  void SkipIndentation() {
-    if (std::endian::native != std::endian::little) return;
-    while (end_ - p_ >= 8) {
-      std::uint64_t text = 0;
-      std::memcpy(&text, p_, 8);
-      const std::uint64_t other = text ^ (0x20 * kEachByte);  // zero bytes: spaces
-      if (other != 0) {
-        p_ += std::countr_zero(other) >> 3;
-        return;
-      }
-      p_ += 8;
-    }
-  }
+  void SkipSpace() { p_ = AfterSpace(p_, end_); }
   bool Advance(const char* next) {
     if (next == nullptr || (next < end_ && !IsSpace(*next))) return false;
     p_ = next;
