@@ -31,6 +31,59 @@ constexpr std::array<double, 23> kPowersOfTen = {1e0,  1e1,  1e2,  1e3,  1e4,  1
                                                  1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
                                                  1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
 
+// Eight ASCII digits at once (SWAR: SIMD within a register), as in fast_float (D. Lemire,
+// "Number parsing at a gigabyte per second", 2021): the byte at the lowest address is the
+// most significant digit, as a little-endian load puts it. An STL coordinate such as
+// "19.9992592" is then two steps (2 and 7 digits) instead of nine.
+constexpr std::uint64_t kEachByte = 0x0101010101010101ull;
+
+// How many of the eight bytes of `word` (first byte lowest) are digits before the first
+// other byte. A carry out of the + 6 can only start at a byte that is no digit, so it cannot
+// change the answer for the digits before it.
+int LeadingDigits(std::uint64_t word) {
+  const std::uint64_t high = 0xF0 * kEachByte;
+  const std::uint64_t nibbles = (word & high) | (((word + 6 * kEachByte) & high) >> 4);
+  const std::uint64_t other = nibbles ^ (0x33 * kEachByte);  // zero bytes: '0' to '9'
+  return other == 0 ? 8 : std::countr_zero(other) >> 3;
+}
+
+// The value of the first `count` (1 to 8) digit bytes of `word`.
+std::uint64_t DigitsValue(std::uint64_t word, int count) {
+  // Digits minus '0' borrow nothing; the bytes after them are shifted out, and the zeros
+  // shifted in are leading zero digits.
+  std::uint64_t v = (word - 0x30 * kEachByte) << (8 * (8 - count));
+  v = v * 10 + (v >> 8);  // pairs of digits
+  v = ((v & 0x000000FF000000FFull) * 0x000F424000000064ull +
+       ((v >> 16) & 0x000000FF000000FFull) * 0x0000271000000001ull) >>
+      32;
+  return v & 0xFFFFFFFFu;
+}
+
+constexpr std::array<std::uint64_t, 9> kIntegerPowersOfTen = {
+    1, 10, 100, 1000, 10000, 100000, 1000000, 10000000, 100000000};
+
+// Appends the run of digits at q to `significand` (wrapping past 19 digits, where the caller
+// no longer uses it) and moves q past them; returns their count. One word covers the runs of
+// up to seven digits that exporters write; longer runs go on a byte at a time. Inlined: the
+// call would cost more than the digits.
+[[gnu::always_inline]] inline int AccumulateDigits(const char*& q, const char* end,
+                                                   std::uint64_t& significand) {
+  int count = 0;
+  if (std::endian::native == std::endian::little && end - q >= 8) {
+    std::uint64_t word = 0;
+    std::memcpy(&word, q, 8);
+    count = LeadingDigits(word);
+    if (count == 0) return 0;
+    significand = significand * kIntegerPowersOfTen[count] + DigitsValue(word, count);
+    q += count;
+    if (count < 8) return count;
+  }
+  for (; q < end && *q >= '0' && *q <= '9'; ++q, ++count) {
+    significand = significand * 10 + static_cast<unsigned>(*q - '0');
+  }
+  return count;
+}
+
 // The plain decimals exporters write ("-12.5", "3.25e-01"), correctly rounded to float
 // without std::from_chars: Clinger's fast path (W. D. Clinger, "How to read floating point
 // numbers accurately", PLDI 1990): a significand below 2^53 times or over an exact power of
@@ -46,13 +99,11 @@ const char* ParseFloat(const char* p, const char* end, float& out) {
   std::uint64_t significand = 0;
   int digits = 0, exponent = 0;
   const char* q = p;
-  for (; q < end && *q >= '0' && *q <= '9'; ++q, ++digits) {
-    significand = significand * 10 + static_cast<unsigned>(*q - '0');
-  }
+  digits += AccumulateDigits(q, end, significand);
   if (q < end && *q == '.') {
-    for (++q; q < end && *q >= '0' && *q <= '9'; ++q, ++digits, --exponent) {
-      significand = significand * 10 + static_cast<unsigned>(*q - '0');
-    }
+    const int fraction = AccumulateDigits(++q, end, significand);
+    digits += fraction;
+    exponent -= fraction;
   }
   bool fast = digits > 0 && digits <= 15;  // 10^15 < 2^53: no overflow, exact in double
   if (fast && q < end && (*q == 'e' || *q == 'E')) {
@@ -133,6 +184,46 @@ std::optional<MeshSoup> ReadBinaryStl(std::string_view bytes, std::size_t max_tr
   return soup;
 }
 
+// The spaces that indent an exporter's lines, a word at a time.
+const char* AfterIndentation(const char* p, const char* end) {
+  if (std::endian::native != std::endian::little) return p;
+  while (end - p >= 8) {
+    std::uint64_t text = 0;
+    std::memcpy(&text, p, 8);
+    const std::uint64_t other = text ^ (0x20 * kEachByte);  // zero bytes: spaces
+    if (other != 0) return p + (std::countr_zero(other) >> 3);
+    p += 8;
+  }
+  return p;
+}
+
+// The first byte from p that is no whitespace (or end). Inlined: called between every two
+// tokens, mostly to skip one space.
+[[gnu::always_inline]] inline const char* AfterSpace(const char* p, const char* end) {
+  while (p < end && IsSpace(*p)) {
+    if (*p++ == '\n') p = AfterIndentation(p, end);
+  }
+  return p;
+}
+
+// An ASCII STL keyword (at most eight letters) as one word of its lower-case letters, first
+// letter lowest, so that a token is matched in one comparison rather than a letter at a time.
+struct StlKeyword {
+  std::string_view text;
+  std::uint64_t letters = 0;
+  std::uint64_t mask = 0;  // 0xFF for each letter
+  consteval explicit StlKeyword(std::string_view word) : text(word) {
+    for (std::size_t i = 0; i < word.size(); ++i) {
+      letters |= static_cast<std::uint64_t>(static_cast<unsigned char>(word[i])) << (8 * i);
+      mask |= std::uint64_t{0xFF} << (8 * i);
+    }
+  }
+};
+
+constexpr StlKeyword kSolid("solid"), kFacet("facet"), kNormal("normal"), kOuter("outer"),
+    kLoop("loop"), kVertex("vertex"), kEndloop("endloop"), kEndfacet("endfacet"),
+    kEndsolid("endsolid");
+
 // A cursor over whitespace-separated ASCII STL tokens.
 class StlTokens {
  public:
@@ -143,12 +234,19 @@ class StlTokens {
     return p_ == end_;
   }
   // Whether the next token is `word` (lower case here, any case in the file); consumes it.
-  bool Keyword(std::string_view word) {
+  bool Keyword(const StlKeyword& word) {
     SkipSpace();
-    const std::size_t n = word.size();
-    if (static_cast<std::size_t>(end_ - p_) < n) return false;
-    for (std::size_t i = 0; i < n; ++i) {
-      if ((p_[i] | 0x20) != word[i]) return false;
+    const std::size_t n = word.text.size();
+    const auto left = static_cast<std::size_t>(end_ - p_);
+    if (left < n) return false;
+    if (std::endian::native == std::endian::little && left >= 8) {
+      std::uint64_t text = 0;
+      std::memcpy(&text, p_, 8);
+      if (((text | 0x20 * kEachByte) & word.mask) != word.letters) return false;
+    } else {
+      for (std::size_t i = 0; i < n; ++i) {
+        if ((p_[i] | 0x20) != word.text[i]) return false;
+      }
     }
     if (p_ + n < end_ && !IsSpace(p_[n])) return false;
     p_ += n;
@@ -174,9 +272,7 @@ class StlTokens {
   }
 
  private:
-  void SkipSpace() {
-    while (p_ < end_ && IsSpace(*p_)) ++p_;
-  }
+  void SkipSpace() { p_ = AfterSpace(p_, end_); }
 
   const char* p_;
   const char* end_;
@@ -188,25 +284,25 @@ std::optional<MeshSoup> ReadAsciiStl(std::string_view bytes, std::size_t max_tri
   soup.positions.reserve(3 * (bytes.size() / 200 + 1));
   StlTokens in(bytes);
   do {
-    if (!in.Keyword("solid")) return std::nullopt;
+    if (!in.Keyword(kSolid)) return std::nullopt;
     in.SkipLine();  // the solid's name
-    while (in.Keyword("facet")) {
+    while (in.Keyword(kFacet)) {
       // The normal is not used (nor checked: assimp does not either).
-      if (!in.Keyword("normal") || !in.SkipToken() || !in.SkipToken() || !in.SkipToken()) {
+      if (!in.Keyword(kNormal) || !in.SkipToken() || !in.SkipToken() || !in.SkipToken()) {
         return std::nullopt;
       }
-      if (!in.Keyword("outer") || !in.Keyword("loop")) return std::nullopt;
+      if (!in.Keyword(kOuter) || !in.Keyword(kLoop)) return std::nullopt;
       for (int k = 0; k < 3; ++k) {
         std::array<float, 3>& p = soup.positions.emplace_back();
-        if (!in.Keyword("vertex") || !in.Float(p[0]) || !in.Float(p[1]) || !in.Float(p[2])) {
+        if (!in.Keyword(kVertex) || !in.Float(p[0]) || !in.Float(p[1]) || !in.Float(p[2])) {
           return std::nullopt;
         }
       }
       // A fourth vertex (openscad's toomanyvertices.stl) fails here, as it must.
-      if (!in.Keyword("endloop") || !in.Keyword("endfacet")) return std::nullopt;
+      if (!in.Keyword(kEndloop) || !in.Keyword(kEndfacet)) return std::nullopt;
       if (soup.positions.size() / 3 > max_triangles) return std::nullopt;
     }
-    if (!in.Keyword("endsolid")) return std::nullopt;
+    if (!in.Keyword(kEndsolid)) return std::nullopt;
     in.SkipLine();  // the solid's name again
   } while (!in.AtEnd());
   if (soup.positions.empty()) return std::nullopt;
@@ -522,9 +618,7 @@ class PlyValues {
   }
 
  private:
-  void SkipSpace() {
-    while (p_ < end_ && IsSpace(*p_)) ++p_;
-  }
+  void SkipSpace() { p_ = AfterSpace(p_, end_); }
   bool Advance(const char* next) {
     if (next == nullptr || (next < end_ && !IsSpace(*next))) return false;
     p_ = next;
