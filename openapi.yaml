@@ -258,10 +258,45 @@ paths:
           description: The file.
           headers:
             ETag: {description: 'The sha256 of the bytes, quoted.', schema: {type: string}}
+            Content-Location: {$ref: '#/components/headers/BlobLocation'}
           content:
             application/octet-stream:
               schema: {type: string, format: binary}
         '304': {description: Not modified.}
+        '404': {$ref: '#/components/responses/Problem'}
+  /v1/blobs/{sha256}:
+    parameters:
+      - name: sha256
+        in: path
+        required: true
+        schema: {type: string, pattern: '^[0-9a-f]{64}$'}
+        description: >-
+          The SHA-256 of the bytes, lower-case hex: a model's sha256, a render's sha256, or the
+          Content-Location of its mesh or picture.
+    get:
+      tags: [models]
+      operationId: getBlob
+      summary: Stored bytes by their SHA-256 (an upload, a PNG), immutable
+      description: >-
+        Every upload, picture and match index is stored once under the SHA-256 of its bytes,
+        however many models or poses show it. The bytes at this address never change, so it is
+        served with Cache-Control immutable: a client or proxy may keep it without asking
+        again. The named URLs (a pose's image.png, the mesh) revalidate every time and say
+        which blob they served in Content-Location.
+      responses:
+        '200':
+          description: The bytes (image/png for a PNG, application/octet-stream otherwise).
+          headers:
+            ETag: {description: 'The sha256, quoted.', schema: {type: string}}
+            Cache-Control:
+              description: public, max-age=31536000, immutable
+              schema: {type: string}
+          content:
+            image/png:
+              schema: {type: string, format: binary}
+            application/octet-stream:
+              schema: {type: string, format: binary}
+        '304': {description: Not modified (If-None-Match matched the ETag).}
         '404': {$ref: '#/components/responses/Problem'}
   /v1/models/{id}/drops:
     parameters:
@@ -833,6 +868,11 @@ components:
       name: offset
       in: query
       schema: {type: integer, minimum: 0, default: 0}
+  headers:
+    BlobLocation:
+      description: >-
+        /v1/blobs/{sha256}: the same bytes at their immutable, content-addressed address.
+      schema: {type: string}
   responses:
     Problem:
       description: An error (RFC 9457).
@@ -843,6 +883,7 @@ components:
       description: A PNG.
       headers:
         ETag: {description: 'The sha256 of the PNG, quoted.', schema: {type: string}}
+        Content-Location: {$ref: '#/components/headers/BlobLocation'}
         X-Px-Per-Mm: {description: Scale of the image., schema: {type: number}}
         X-Origin-Px: {description: 'u0,v0: where the rest-frame origin falls.', schema: {type: string}}
       content:

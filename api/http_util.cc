@@ -47,17 +47,33 @@ core::Result<int> IntParam(const Request& req, const std::string& name, int fall
   return static_cast<int>(value);
 }
 
+namespace {
+
 // Strong ETag validation: 304 when the client already has these bytes.
-bool NotModified(const Request& req, Response& res, const std::string& sha256) {
+bool Validated(const Request& req, Response& res, const std::string& sha256,
+               const char* cache_control) {
   const std::string etag = "\"" + sha256 + "\"";
   res.set_header("ETag", etag);
-  res.set_header("Cache-Control", "no-cache");
+  res.set_header("Cache-Control", cache_control);
   const std::string wanted = req.get_header_value("If-None-Match");
   if (!wanted.empty() && (wanted == etag || wanted == "*")) {
     res.status = 304;
     return true;
   }
   return false;
+}
+
+}  // namespace
+
+// A named resource (a pose's picture, a model's mesh) may name other bytes later: clients
+// revalidate every time, and Content-Location points at the bytes' immutable address.
+bool NotModified(const Request& req, Response& res, const std::string& sha256) {
+  res.set_header("Content-Location", "/v1/blobs/" + sha256);
+  return Validated(req, res, sha256, "no-cache");
+}
+
+bool NotModifiedImmutable(const Request& req, Response& res, const std::string& sha256) {
+  return Validated(req, res, sha256, "public, max-age=31536000, immutable");
 }
 
 void ReplyOverloaded(httplib::Response& res) {

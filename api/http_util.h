@@ -42,6 +42,11 @@ core::Result<int> IntParam(const httplib::Request& req, const std::string& name,
 // Sets the strong ETag of `sha256`; true (and a 304) when the client has these bytes.
 bool NotModified(const httplib::Request& req, httplib::Response& res, const std::string& sha256);
 
+// The same for a content-addressed URL (/v1/blobs/{sha256}), whose bytes never change: the
+// client may keep them for a year without asking again (Cache-Control immutable).
+bool NotModifiedImmutable(const httplib::Request& req, httplib::Response& res,
+                          const std::string& sha256);
+
 // A handler that returns a Status; errors become problem+json.
 using StatusHandler = std::function<core::Status(const httplib::Request&, httplib::Response&)>;
 httplib::Server::Handler Wrap(std::string route_label, StatusHandler handler);

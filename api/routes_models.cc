@@ -134,6 +134,16 @@ core::Status Image(RouteContext& ctx, const Request& req, Response& res,
   return core::OkStatus();
 }
 
+// Content-addressed bytes: an upload, a PNG or a match index, by the SHA-256 that models and
+// pictures list. Only PNGs say what they are; the rest is served as octets.
+core::Status Blob(RouteContext& ctx, const Request& req, Response& res, const std::string& sha256) {
+  POSEDB_ASSIGN_OR_RETURN(std::string bytes, ctx.store.GetBlob(sha256));
+  if (NotModifiedImmutable(req, res, sha256)) return core::OkStatus();
+  const bool png = bytes.starts_with("\x89PNG\r\n\x1a\n");
+  res.set_content(std::move(bytes), png ? "image/png" : "application/octet-stream");
+  return core::OkStatus();
+}
+
 core::Status HandleUpload(RouteContext& ctx, const Request& req, Response& res,
                           const httplib::ContentReader& reader) {
   // The body is read before anything is judged, so a rejected upload leaves nothing unread
@@ -289,6 +299,10 @@ void InstallModelRoutes(httplib::Server& http, RouteContext& ctx) {
   http.Get(R"(/v1/models/([A-Za-z0-9_]+)/contact-sheet\.png)",
            Wrap("/v1/models/{id}/contact-sheet.png", [&ctx](const Request& req, Response& res) {
              return Image(ctx, req, res, req.matches[1], -1, "contact-sheet");
+           }));
+  http.Get(R"(/v1/blobs/([0-9a-f]{64}))",
+           Wrap("/v1/blobs/{sha256}", [&ctx](const Request& req, Response& res) {
+             return Blob(ctx, req, res, req.matches[1]);
            }));
   http.Get(R"(/v1/models/([A-Za-z0-9_]+)/mesh)",
            Wrap("/v1/models/{id}/mesh", [&ctx](const Request& req, Response& res) {

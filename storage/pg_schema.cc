@@ -160,6 +160,65 @@ CREATE TABLE api_keys (
   revoked_ms BIGINT NOT NULL DEFAULT 0
 );
 )sql",
+      // 2: uploads, PNGs and match indexes move into one content-addressed table, keyed by
+      // the SHA-256 of their bytes, so that identical content is stored once; rows refer to
+      // it by hash, under foreign keys. A blob goes when its last reference does
+      // (posedb_release_blob). The race of that check against a writer that refers to the
+      // blob anew is closed by the writer's upsert, which locks the blob row until it commits
+      // (pg_statements.h kBlobPut): the delete waits for it, and its foreign-key check then
+      // sees the new reference, fails, and the blob stays.
+      R"sql(
+CREATE TABLE blobs (
+  sha256 TEXT PRIMARY KEY,
+  bytes BYTEA NOT NULL,
+  size_bytes BIGINT NOT NULL
+);
+UPDATE models SET sha256 = encode(sha256(original), 'hex');
+INSERT INTO blobs (sha256, bytes, size_bytes)
+  SELECT sha256, original, length(original) FROM models ON CONFLICT DO NOTHING;
+UPDATE renders SET sha256 = encode(sha256(png), 'hex');
+INSERT INTO blobs (sha256, bytes, size_bytes)
+  SELECT sha256, png, length(png) FROM renders ON CONFLICT DO NOTHING;
+ALTER TABLE match_index ADD COLUMN features_sha256 TEXT NOT NULL DEFAULT '';
+UPDATE match_index SET features_sha256 = encode(sha256(features), 'hex');
+INSERT INTO blobs (sha256, bytes, size_bytes)
+  SELECT features_sha256, features, length(features) FROM match_index ON CONFLICT DO NOTHING;
+ALTER TABLE models DROP COLUMN original;
+ALTER TABLE renders DROP COLUMN png;
+ALTER TABLE match_index DROP COLUMN features;
+ALTER TABLE match_index ALTER COLUMN features_sha256 DROP DEFAULT;
+ALTER TABLE models ADD FOREIGN KEY (sha256) REFERENCES blobs (sha256);
+ALTER TABLE renders ADD FOREIGN KEY (sha256) REFERENCES blobs (sha256);
+ALTER TABLE match_index ADD FOREIGN KEY (features_sha256) REFERENCES blobs (sha256);
+CREATE INDEX renders_sha256 ON renders (sha256);
+CREATE INDEX match_index_sha256 ON match_index (features_sha256);
+
+-- After a row that referred to a blob is deleted or points elsewhere: the blob goes unless
+-- something else refers to it. TG_ARGV[0] names the row's hash column.
+CREATE FUNCTION posedb_release_blob() RETURNS trigger LANGUAGE plpgsql AS $$
+DECLARE
+  released TEXT := to_jsonb(OLD) ->> TG_ARGV[0];
+BEGIN
+  IF TG_OP = 'UPDATE' AND released = to_jsonb(NEW) ->> TG_ARGV[0] THEN
+    RETURN NULL;
+  END IF;
+  BEGIN
+    DELETE FROM blobs WHERE sha256 = released
+      AND NOT EXISTS (SELECT 1 FROM models WHERE sha256 = released)
+      AND NOT EXISTS (SELECT 1 FROM renders WHERE sha256 = released)
+      AND NOT EXISTS (SELECT 1 FROM match_index WHERE features_sha256 = released);
+  EXCEPTION WHEN foreign_key_violation THEN
+    NULL;  -- a concurrent transaction referred to it meanwhile: it stays
+  END;
+  RETURN NULL;
+END $$;
+CREATE TRIGGER models_release_blob AFTER DELETE OR UPDATE OF sha256 ON models
+  FOR EACH ROW EXECUTE FUNCTION posedb_release_blob('sha256');
+CREATE TRIGGER renders_release_blob AFTER DELETE OR UPDATE OF sha256 ON renders
+  FOR EACH ROW EXECUTE FUNCTION posedb_release_blob('sha256');
+CREATE TRIGGER match_index_release_blob AFTER DELETE OR UPDATE OF features_sha256 ON match_index
+  FOR EACH ROW EXECUTE FUNCTION posedb_release_blob('features_sha256');
+)sql",
   };
   return migrations;
 }

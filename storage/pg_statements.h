@@ -37,14 +37,22 @@ struct Statement {
 inline constexpr Statement kVersionGet{"version_get", "SELECT version FROM schema_version"};
 inline constexpr Statement kVersionSet{"version_set", "UPDATE schema_version SET version = $1"};
 
-// models. insert: id, name, format, unit, options_json, sha256, size_bytes, original,
-// created_ms, owner_key_id; nothing when the same content exists (the other is returned).
+// blobs. put: sha256, bytes, size_bytes. An upsert that touches an existing row, not DO
+// NOTHING: the row lock it takes holds off posedb_release_blob's delete (pg_schema.cc,
+// version 2) until this transaction's reference is committed.
+inline constexpr Statement kBlobPut{
+    "blob_put",
+    "INSERT INTO blobs (sha256, bytes, size_bytes) VALUES ($1, $2, $3) ON CONFLICT (sha256) DO "
+    "UPDATE SET size_bytes = EXCLUDED.size_bytes"};
+inline constexpr Statement kBlobGet{"blob_get", "SELECT bytes FROM blobs WHERE sha256 = $1"};
+
+// models. insert: id, name, format, unit, options_json, sha256, size_bytes, created_ms,
+// owner_key_id; nothing when the same content exists (the other is returned).
 inline constexpr Statement kModelInsert{
     "model_insert",
     "INSERT INTO models (id, name, status, format, unit, options_json, sha256, size_bytes, "
-    "original, created_ms, updated_ms, owner_key_id) VALUES ($1, $2, 'queued', $3, $4, $5, $6, "
-    "$7, $8, $9, $9, $10) ON CONFLICT (sha256, unit, format, md5(options_json)) DO NOTHING "
-    "RETURNING id"};
+    "created_ms, updated_ms, owner_key_id) VALUES ($1, $2, 'queued', $3, $4, $5, $6, $7, $8, "
+    "$8, $9) ON CONFLICT (sha256, unit, format, md5(options_json)) DO NOTHING RETURNING id"};
 // sha256, unit, format, options_json.
 inline constexpr Statement kModelByContent{
     "model_by_content", "SELECT " POSEDB_MODEL_COLUMNS
@@ -57,8 +65,9 @@ inline constexpr Statement kModelsPage{
     "models_page",
     "SELECT " POSEDB_MODEL_COLUMNS " FROM models ORDER BY created_ms DESC, id LIMIT $1 OFFSET $2"};
 inline constexpr Statement kModelsCount{"models_count", "SELECT COUNT(*) FROM models"};
-inline constexpr Statement kModelOriginal{"model_original",
-                                          "SELECT original FROM models WHERE id = $1"};
+inline constexpr Statement kModelOriginal{
+    "model_original",
+    "SELECT b.bytes FROM models m JOIN blobs b ON b.sha256 = m.sha256 WHERE m.id = $1"};
 inline constexpr Statement kModelDelete{"model_delete", "DELETE FROM models WHERE id = $1"};
 // status, error_json, updated_ms, id.
 inline constexpr Statement kModelSetStatus{
@@ -82,20 +91,20 @@ inline constexpr Statement kPoseGet{
     "pose_get", "SELECT " POSEDB_POSE_COLUMNS " FROM poses WHERE model_id = $1 AND idx = $2"};
 inline constexpr Statement kPosesDelete{"poses_delete", "DELETE FROM poses WHERE model_id = $1"};
 
-// renders. upsert: model_id, pose_index, kind, png, sha256, width, height, px_per_mm,
-// origin_u, origin_v.
+// renders. upsert: model_id, pose_index, kind, sha256 (of a blob put before), width, height,
+// px_per_mm, origin_u, origin_v.
 inline constexpr Statement kRenderUpsert{
     "render_upsert",
-    "INSERT INTO renders (model_id, pose_index, kind, png, sha256, width, height, px_per_mm, "
-    "origin_u, origin_v) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10) ON CONFLICT "
-    "(model_id, pose_index, kind) DO UPDATE SET png = EXCLUDED.png, sha256 = EXCLUDED.sha256, "
+    "INSERT INTO renders (model_id, pose_index, kind, sha256, width, height, px_per_mm, "
+    "origin_u, origin_v) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9) ON CONFLICT "
+    "(model_id, pose_index, kind) DO UPDATE SET sha256 = EXCLUDED.sha256, "
     "width = EXCLUDED.width, height = EXCLUDED.height, px_per_mm = EXCLUDED.px_per_mm, "
     "origin_u = EXCLUDED.origin_u, origin_v = EXCLUDED.origin_v"};
 // model_id, pose_index, kind.
 inline constexpr Statement kRenderGet{
     "render_get",
-    "SELECT png, sha256, width, height, px_per_mm, origin_u, origin_v FROM renders WHERE "
-    "model_id = $1 AND pose_index = $2 AND kind = $3"};
+    "SELECT b.bytes, r.sha256, width, height, px_per_mm, origin_u, origin_v FROM renders r "
+    "JOIN blobs b ON b.sha256 = r.sha256 WHERE model_id = $1 AND pose_index = $2 AND kind = $3"};
 inline constexpr Statement kRendersOfModel{
     "renders_of_model",
     "SELECT pose_index, kind, sha256, width, height, px_per_mm, origin_u, origin_v FROM renders "
@@ -103,19 +112,19 @@ inline constexpr Statement kRendersOfModel{
 inline constexpr Statement kRendersDelete{"renders_delete",
                                           "DELETE FROM renders WHERE model_id = $1"};
 
-// match_index. upsert: model_id, format_version, source_sha256, features, created_ms; no row
-// when the model is gone.
+// match_index. upsert: model_id, format_version, source_sha256, features_sha256 (of a blob
+// put before), created_ms; no row when the model is gone.
 inline constexpr Statement kMatchIndexUpsert{
     "match_index_upsert",
-    "INSERT INTO match_index (model_id, format_version, source_sha256, features, created_ms) "
-    "SELECT $1::text, $2::bigint, $3::text, $4::bytea, $5::bigint WHERE EXISTS (SELECT 1 FROM "
-    "models WHERE id = $1::text) ON CONFLICT (model_id) DO UPDATE SET format_version = "
-    "EXCLUDED.format_version, source_sha256 = EXCLUDED.source_sha256, features = "
-    "EXCLUDED.features, created_ms = EXCLUDED.created_ms"};
+    "INSERT INTO match_index (model_id, format_version, source_sha256, features_sha256, "
+    "created_ms) SELECT $1::text, $2::bigint, $3::text, $4::text, $5::bigint WHERE EXISTS "
+    "(SELECT 1 FROM models WHERE id = $1::text) ON CONFLICT (model_id) DO UPDATE SET "
+    "format_version = EXCLUDED.format_version, source_sha256 = EXCLUDED.source_sha256, "
+    "features_sha256 = EXCLUDED.features_sha256, created_ms = EXCLUDED.created_ms"};
 inline constexpr Statement kMatchIndexGet{
     "match_index_get",
-    "SELECT format_version, source_sha256, features, created_ms FROM match_index WHERE "
-    "model_id = $1"};
+    "SELECT format_version, source_sha256, b.bytes, created_ms FROM match_index JOIN blobs b ON "
+    "b.sha256 = features_sha256 WHERE model_id = $1"};
 inline constexpr Statement kMatchIndexDelete{"match_index_delete",
                                              "DELETE FROM match_index WHERE model_id = $1"};
 

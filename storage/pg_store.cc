@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/mutex.h"
+#include "core/sha256.h"
 #include "core/thread_annotations.h"
 #include "storage/connection_pool.h"
 #include "storage/pg_db.h"
@@ -298,8 +299,11 @@ class PgStore final : public Store {
   core::Result<CreatedModel> CreateModel(const NewModel& in) override {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
     const ModelRecord& m = in.model;
+    // The content's own hash, whatever the caller says: blobs are addressed by it.
+    const std::string sha256 = core::Sha256Hex(in.original);
     {
       POSEDB_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(*db));
+      POSEDB_RETURN_IF_ERROR(PutBlob(*db, sha256, in.original));
       // The insert waits for a concurrent upload of the same content and then inserts
       // nothing: the model is that upload's.
       POSEDB_ASSIGN_OR_RETURN(Rows inserted,
@@ -310,9 +314,8 @@ class PgStore final : public Store {
                                       .Add(m.format)
                                       .Add(m.unit)
                                       .Add(m.options_json)
-                                      .Add(m.sha256)
+                                      .Add(sha256)
                                       .Add(static_cast<std::int64_t>(in.original.size()))
-                                      .AddBytes(in.original)
                                       .Add(m.created_ms)
                                       .Add(m.owner_key_id)));
       if (!inserted.empty()) {
@@ -327,7 +330,7 @@ class PgStore final : public Store {
     }
     POSEDB_ASSIGN_OR_RETURN(
         Rows existing, Run(*db, pg::kModelByContent,
-                           Params().Add(m.sha256).Add(m.unit).Add(m.format).Add(m.options_json)));
+                           Params().Add(sha256).Add(m.unit).Add(m.format).Add(m.options_json)));
     if (existing.empty()) return core::UnavailableError("busy", "the same model was just deleted");
     CreatedModel out;
     out.model = ReadModel(existing, 0);
@@ -756,9 +759,18 @@ class PgStore final : public Store {
 
   core::Status PutMatchIndex(const MatchIndexRecord& record) override {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
+    POSEDB_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(*db));
     POSEDB_ASSIGN_OR_RETURN(const std::int64_t changed, InsertMatchIndex(*db, record));
+    // Rolled back, the blob put for it too.
     if (changed == 0) return NotFound("model", record.model_id);
-    return core::OkStatus();
+    return tx.Commit();
+  }
+
+  core::Result<std::string> GetBlob(const std::string& sha256) override {
+    POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
+    POSEDB_ASSIGN_OR_RETURN(Rows r, Run(*db, pg::kBlobGet, Params().Add(sha256)));
+    if (r.empty()) return NotFound("blob", sha256);
+    return r.Bytes(0, 0);
   }
 
   core::Result<MatchIndexRecord> GetMatchIndex(const std::string& model_id) override {
@@ -926,25 +938,37 @@ class PgStore final : public Store {
   }
 
   // Replaces the model's match index; returns the rows changed, 0 when the model is gone.
+  // Inside the caller's transaction.
   core::Result<std::int64_t> InsertMatchIndex(Connection& db, const MatchIndexRecord& r) {
+    const std::string sha256 = core::Sha256Hex(r.features);
+    POSEDB_RETURN_IF_ERROR(PutBlob(db, sha256, r.features));
     POSEDB_ASSIGN_OR_RETURN(Rows rows, Run(db, pg::kMatchIndexUpsert,
                                            Params()
                                                .Add(r.model_id)
                                                .Add(r.format_version)
                                                .Add(r.source_sha256)
-                                               .AddBytes(r.features)
+                                               .Add(sha256)
                                                .Add(r.created_ms)));
     return rows.Affected();
   }
 
+  // Stores the bytes once under their SHA-256 (and locks the row until the caller commits).
+  core::Status PutBlob(Connection& db, const std::string& sha256, std::string_view bytes) {
+    return Run(db, pg::kBlobPut,
+               Params().Add(sha256).AddBytes(bytes).Add(static_cast<std::int64_t>(bytes.size())))
+        .status();
+  }
+
+  // The render's sha256 column is its PNG's own hash, whatever the record says.
   core::Status InsertRender(Connection& db, const RenderRecord& r) {
+    const std::string sha256 = core::Sha256Hex(r.png);
+    POSEDB_RETURN_IF_ERROR(PutBlob(db, sha256, r.png));
     return Run(db, pg::kRenderUpsert,
                Params()
                    .Add(r.model_id)
                    .Add(r.pose_index)
                    .Add(r.kind)
-                   .AddBytes(r.png)
-                   .Add(r.sha256)
+                   .Add(sha256)
                    .Add(r.width)
                    .Add(r.height)
                    .Add(r.px_per_mm)

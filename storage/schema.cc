@@ -162,6 +162,48 @@ ALTER TABLE poses ADD COLUMN probability_ci_high REAL NOT NULL DEFAULT 0;
 UPDATE poses SET probability_quasi_static = probability, probability_ci_low = probability,
   probability_ci_high = probability;
 )sql",
+      // 6: uploads, PNGs and match indexes move into one content-addressed table, keyed by
+      // the SHA-256 of their bytes, so that identical content is stored once; rows refer to
+      // it by hash. A blob goes when its last reference does (the triggers; SQLite has one
+      // writer at a time, so the check and the delete cannot race). sha256_hex is
+      // storage/sqlite_db.cc's.
+      R"sql(
+CREATE TABLE blobs (
+  sha256 TEXT PRIMARY KEY,
+  bytes BLOB NOT NULL,
+  size_bytes INTEGER NOT NULL
+);
+INSERT OR IGNORE INTO blobs (sha256, bytes, size_bytes)
+  SELECT sha256_hex(original), original, length(original) FROM models;
+UPDATE models SET sha256 = sha256_hex(original);
+INSERT OR IGNORE INTO blobs (sha256, bytes, size_bytes)
+  SELECT sha256_hex(png), png, length(png) FROM renders;
+UPDATE renders SET sha256 = sha256_hex(png);
+ALTER TABLE match_index ADD COLUMN features_sha256 TEXT NOT NULL DEFAULT '';
+UPDATE match_index SET features_sha256 = sha256_hex(features);
+INSERT OR IGNORE INTO blobs (sha256, bytes, size_bytes)
+  SELECT features_sha256, features, length(features) FROM match_index;
+ALTER TABLE models DROP COLUMN original;
+ALTER TABLE renders DROP COLUMN png;
+ALTER TABLE match_index DROP COLUMN features;
+CREATE INDEX renders_sha256 ON renders (sha256);
+CREATE INDEX match_index_sha256 ON match_index (features_sha256);
+CREATE VIEW blob_references AS
+  SELECT sha256 FROM models UNION ALL SELECT sha256 FROM renders
+  UNION ALL SELECT features_sha256 AS sha256 FROM match_index;
+CREATE TRIGGER models_release_blob AFTER DELETE ON models BEGIN
+  DELETE FROM blobs WHERE sha256 = OLD.sha256
+    AND NOT EXISTS (SELECT 1 FROM blob_references WHERE sha256 = OLD.sha256);
+END;
+CREATE TRIGGER renders_release_blob AFTER DELETE ON renders BEGIN
+  DELETE FROM blobs WHERE sha256 = OLD.sha256
+    AND NOT EXISTS (SELECT 1 FROM blob_references WHERE sha256 = OLD.sha256);
+END;
+CREATE TRIGGER match_index_release_blob AFTER DELETE ON match_index BEGIN
+  DELETE FROM blobs WHERE sha256 = OLD.features_sha256
+    AND NOT EXISTS (SELECT 1 FROM blob_references WHERE sha256 = OLD.features_sha256);
+END;
+)sql",
   };
   return migrations;
 }

@@ -2,8 +2,19 @@
 
 #include <sqlite3.h>
 
+#include "core/sha256.h"
+
 namespace posedb::storage::sqlite {
 namespace {
+
+// sha256_hex(blob): the SHA-256 of a value's bytes as lower-case hex, for the migration that
+// moves stored bytes into the content-addressed blob table (storage/schema.cc, version 6).
+void Sha256HexFunction(sqlite3_context* context, int, sqlite3_value** argv) {
+  const auto* bytes = static_cast<const char*>(sqlite3_value_blob(argv[0]));
+  const int size = sqlite3_value_bytes(argv[0]);
+  const std::string hex = core::Sha256Hex(std::string_view(bytes, static_cast<std::size_t>(size)));
+  sqlite3_result_text(context, hex.data(), static_cast<int>(hex.size()), SQLITE_TRANSIENT);
+}
 
 // SQLite's result codes in canonical terms (docs/STYLE.md rule 13).
 core::Status StatusFor(int code, std::string message) {
@@ -49,6 +60,8 @@ core::Result<std::unique_ptr<Connection>> Connection::Open(const std::string& pa
   POSEDB_RETURN_IF_ERROR(db->Execute("PRAGMA journal_mode=WAL"));
   POSEDB_RETURN_IF_ERROR(db->Execute("PRAGMA synchronous=NORMAL"));
   POSEDB_RETURN_IF_ERROR(db->Execute("PRAGMA foreign_keys=ON"));
+  sqlite3_create_function_v2(raw, "sha256_hex", 1, SQLITE_UTF8 | SQLITE_DETERMINISTIC, nullptr,
+                             Sha256HexFunction, nullptr, nullptr, nullptr);
   return db;
 }
 

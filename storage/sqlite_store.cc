@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/mutex.h"
+#include "core/sha256.h"
 #include "core/thread_annotations.h"
 #include "storage/connection_pool.h"
 #include "storage/schema.h"
@@ -185,13 +186,15 @@ class SqliteStore final : public Store {
   core::Result<CreatedModel> CreateModel(const NewModel& in) override {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
     POSEDB_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(*db));
+    // The content's own hash, whatever the caller says: blobs are addressed by it.
+    const std::string sha256 = core::Sha256Hex(in.original);
     {
       POSEDB_ASSIGN_OR_RETURN(
           Statement existing,
           db->Prepare(Sql("SELECT ", kModelColumns,
                           " FROM models WHERE sha256 = ?1 AND unit = ?2 AND format = ?3 AND "
                           "options_json = ?4")));
-      existing.Bind(1, in.model.sha256).Bind(2, in.model.unit).Bind(3, in.model.format);
+      existing.Bind(1, sha256).Bind(2, in.model.unit).Bind(3, in.model.format);
       existing.Bind(4, in.model.options_json);
       POSEDB_ASSIGN_OR_RETURN(const bool found, existing.Step());
       if (found) {
@@ -202,15 +205,16 @@ class SqliteStore final : public Store {
       }
     }
     const ModelRecord& m = in.model;
+    POSEDB_RETURN_IF_ERROR(PutBlob(*db, sha256, in.original));
     POSEDB_ASSIGN_OR_RETURN(
         Statement insert,
         db->Prepare("INSERT INTO models (id, name, status, format, unit, options_json, sha256, "
-                    "size_bytes, original, created_ms, updated_ms, owner_key_id) VALUES "
-                    "(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?10, ?11)"));
+                    "size_bytes, created_ms, updated_ms, owner_key_id) VALUES "
+                    "(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?9, ?10)"));
     insert.Bind(1, m.id).Bind(2, m.name).Bind(3, ModelStatusName(ModelStatus::kQueued));
-    insert.Bind(4, m.format).Bind(5, m.unit).Bind(6, m.options_json).Bind(7, m.sha256);
-    insert.Bind(8, static_cast<std::int64_t>(in.original.size())).BindBlob(9, in.original);
-    insert.Bind(10, m.created_ms).Bind(11, m.owner_key_id);
+    insert.Bind(4, m.format).Bind(5, m.unit).Bind(6, m.options_json).Bind(7, sha256);
+    insert.Bind(8, static_cast<std::int64_t>(in.original.size()));
+    insert.Bind(9, m.created_ms).Bind(10, m.owner_key_id);
     POSEDB_RETURN_IF_ERROR(insert.Run());
     POSEDB_RETURN_IF_ERROR(InsertJob(*db, in.job));
     POSEDB_RETURN_IF_ERROR(tx.Commit());
@@ -266,7 +270,8 @@ class SqliteStore final : public Store {
 
   core::Result<std::string> GetOriginal(const std::string& model_id) override {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
-    POSEDB_ASSIGN_OR_RETURN(Statement s, db->Prepare("SELECT original FROM models WHERE id = ?1"));
+    POSEDB_ASSIGN_OR_RETURN(Statement s, db->Prepare("SELECT b.bytes FROM models m JOIN blobs b ON "
+                                                     "b.sha256 = m.sha256 WHERE m.id = ?1"));
     s.Bind(1, model_id);
     POSEDB_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) return NotFound("model", model_id);
@@ -306,8 +311,9 @@ class SqliteStore final : public Store {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
     POSEDB_ASSIGN_OR_RETURN(
         Statement s,
-        db->Prepare("SELECT png, sha256, width, height, px_per_mm, origin_u, origin_v FROM "
-                    "renders WHERE model_id = ?1 AND pose_index = ?2 AND kind = ?3"));
+        db->Prepare("SELECT b.bytes, r.sha256, width, height, px_per_mm, origin_u, origin_v "
+                    "FROM renders r JOIN blobs b ON b.sha256 = r.sha256 WHERE model_id = ?1 AND "
+                    "pose_index = ?2 AND kind = ?3"));
     s.Bind(1, model_id).Bind(2, pose_index).Bind(3, kind);
     POSEDB_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) return NotFound("image", model_id + "/" + std::to_string(pose_index) + "/" + kind);
@@ -473,7 +479,7 @@ class SqliteStore final : public Store {
     if (results.match_index) {
       MatchIndexRecord index = *results.match_index;
       index.model_id = model_id;
-      POSEDB_RETURN_IF_ERROR(InsertMatchIndex(*db, index));
+      POSEDB_RETURN_IF_ERROR(InsertMatchIndex(*db, index).status());
     }
     POSEDB_ASSIGN_OR_RETURN(
         Statement model,
@@ -698,16 +704,27 @@ class SqliteStore final : public Store {
 
   core::Status PutMatchIndex(const MatchIndexRecord& r) override {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
-    POSEDB_RETURN_IF_ERROR(InsertMatchIndex(*db, r));
-    if (db->Changes() == 0) return NotFound("model", r.model_id);
-    return core::OkStatus();
+    POSEDB_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(*db));
+    POSEDB_ASSIGN_OR_RETURN(const bool stored, InsertMatchIndex(*db, r));
+    if (!stored) return NotFound("model", r.model_id);
+    return tx.Commit();
+  }
+
+  core::Result<std::string> GetBlob(const std::string& sha256) override {
+    POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
+    POSEDB_ASSIGN_OR_RETURN(Statement s, db->Prepare("SELECT bytes FROM blobs WHERE sha256 = ?1"));
+    s.Bind(1, sha256);
+    POSEDB_ASSIGN_OR_RETURN(const bool row, s.Step());
+    if (!row) return NotFound("blob", sha256);
+    return s.Blob(0);
   }
 
   core::Result<MatchIndexRecord> GetMatchIndex(const std::string& model_id) override {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
     POSEDB_ASSIGN_OR_RETURN(
-        Statement s, db->Prepare("SELECT format_version, source_sha256, features, created_ms FROM "
-                                 "match_index WHERE model_id = ?1"));
+        Statement s,
+        db->Prepare("SELECT format_version, source_sha256, b.bytes, created_ms FROM match_index "
+                    "JOIN blobs b ON b.sha256 = features_sha256 WHERE model_id = ?1"));
     s.Bind(1, model_id);
     POSEDB_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) {
@@ -888,26 +905,53 @@ class SqliteStore final : public Store {
     return s.Bind(31, p.probability_ci95_hi).Run();
   }
 
-  // Replaces the model's match index; no row changes when the model is gone.
-  core::Status InsertMatchIndex(Connection& db, const MatchIndexRecord& r) {
-    POSEDB_ASSIGN_OR_RETURN(
-        Statement s,
-        db.Prepare("INSERT OR REPLACE INTO match_index (model_id, format_version, source_sha256, "
-                   "features, created_ms) SELECT ?1, ?2, ?3, ?4, ?5 WHERE EXISTS (SELECT 1 FROM "
-                   "models WHERE id = ?1)"));
-    s.Bind(1, r.model_id).Bind(2, r.format_version).Bind(3, r.source_sha256);
-    return s.BindBlob(4, r.features).Bind(5, r.created_ms).Run();
+  // Stores the bytes once under their SHA-256; nothing is written when they are there already.
+  core::Status PutBlob(Connection& db, const std::string& sha256, std::string_view bytes) {
+    POSEDB_ASSIGN_OR_RETURN(Statement s,
+                            db.Prepare("INSERT OR IGNORE INTO blobs (sha256, bytes, size_bytes) "
+                                       "VALUES (?1, ?2, ?3)"));
+    s.Bind(1, sha256).BindBlob(2, bytes).Bind(3, static_cast<std::int64_t>(bytes.size()));
+    return s.Run();
   }
 
+  // Replaces the model's match index; false (nothing written) when the model is gone. Runs
+  // inside the caller's transaction.
+  core::Result<bool> InsertMatchIndex(Connection& db, const MatchIndexRecord& r) {
+    POSEDB_ASSIGN_OR_RETURN(Statement model, db.Prepare("SELECT 1 FROM models WHERE id = ?1"));
+    model.Bind(1, r.model_id);
+    POSEDB_ASSIGN_OR_RETURN(const bool exists, model.Step());
+    if (!exists) return false;
+    // Deleted first rather than REPLACEd: REPLACE's implicit delete fires no trigger, and the
+    // old blob's trigger must see its reference go.
+    POSEDB_ASSIGN_OR_RETURN(Statement clear,
+                            db.Prepare("DELETE FROM match_index WHERE model_id = ?1"));
+    POSEDB_RETURN_IF_ERROR(clear.Bind(1, r.model_id).Run());
+    const std::string sha256 = core::Sha256Hex(r.features);
+    POSEDB_RETURN_IF_ERROR(PutBlob(db, sha256, r.features));
+    POSEDB_ASSIGN_OR_RETURN(
+        Statement s, db.Prepare("INSERT INTO match_index (model_id, format_version, source_sha256, "
+                                "features_sha256, created_ms) VALUES (?1, ?2, ?3, ?4, ?5)"));
+    s.Bind(1, r.model_id).Bind(2, r.format_version).Bind(3, r.source_sha256);
+    POSEDB_RETURN_IF_ERROR(s.Bind(4, sha256).Bind(5, r.created_ms).Run());
+    return true;
+  }
+
+  // The render's sha256 column is its PNG's own hash, whatever the record says.
   core::Status InsertRender(Connection& db, const RenderRecord& r) {
+    // Deleted first, as in InsertMatchIndex.
+    POSEDB_ASSIGN_OR_RETURN(
+        Statement clear,
+        db.Prepare("DELETE FROM renders WHERE model_id = ?1 AND pose_index = ?2 AND kind = ?3"));
+    POSEDB_RETURN_IF_ERROR(clear.Bind(1, r.model_id).Bind(2, r.pose_index).Bind(3, r.kind).Run());
+    const std::string sha256 = core::Sha256Hex(r.png);
+    POSEDB_RETURN_IF_ERROR(PutBlob(db, sha256, r.png));
     POSEDB_ASSIGN_OR_RETURN(
         Statement s,
-        db.Prepare("INSERT OR REPLACE INTO renders (model_id, pose_index, kind, png, sha256, "
-                   "width, height, px_per_mm, origin_u, origin_v) VALUES (?1, ?2, ?3, ?4, ?5, "
-                   "?6, ?7, ?8, ?9, ?10)"));
-    s.Bind(1, r.model_id).Bind(2, r.pose_index).Bind(3, r.kind).BindBlob(4, r.png);
-    s.Bind(5, r.sha256).Bind(6, r.width).Bind(7, r.height).Bind(8, r.px_per_mm);
-    return s.Bind(9, r.origin_u).Bind(10, r.origin_v).Run();
+        db.Prepare("INSERT INTO renders (model_id, pose_index, kind, sha256, width, height, "
+                   "px_per_mm, origin_u, origin_v) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)"));
+    s.Bind(1, r.model_id).Bind(2, r.pose_index).Bind(3, r.kind).Bind(4, sha256);
+    s.Bind(5, r.width).Bind(6, r.height).Bind(7, r.px_per_mm);
+    return s.Bind(8, r.origin_u).Bind(9, r.origin_v).Run();
   }
 
   core::Status SetModelStatus(Connection& db, const std::string& id, ModelStatus status,

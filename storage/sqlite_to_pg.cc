@@ -24,6 +24,7 @@ struct Table {
   std::string_view pg_order;
 };
 constexpr Table kTables[] = {
+    {"blobs", "sha256", "sha256 COLLATE \"C\""},
     {"models", "id", "id COLLATE \"C\""},
     {"jobs", "id", "id COLLATE \"C\""},
     {"poses", "model_id, idx", "model_id COLLATE \"C\", idx"},
@@ -192,6 +193,19 @@ core::Result<TableCopy> Compare(sqlite::Connection& from, pg::Connection& to, co
   return copy;
 }
 
+// Every blob's bytes hash to its key on the target (the copy compared equal to the source, so
+// this checks the source's too): kDataLoss "blob_hash_mismatch" otherwise.
+core::Status CheckBlobHashes(pg::Connection& to) {
+  POSEDB_ASSIGN_OR_RETURN(
+      pg::Rows wrong,
+      to.Run("copy_blob_hashes",
+             "SELECT sha256 FROM blobs WHERE encode(sha256(bytes), 'hex') <> sha256 LIMIT 1",
+             pg::Params()));
+  if (wrong.empty()) return core::OkStatus();
+  return core::DataLossError("blob_hash_mismatch",
+                             "blob " + wrong.Text(0, 0) + " holds bytes of another hash");
+}
+
 // Refuses a target with rows, or empties it when told to.
 core::Status PrepareTarget(pg::Connection& to, const std::string& pg_url, bool replace) {
   std::int64_t rows = 0;
@@ -244,6 +258,7 @@ core::Result<std::vector<TableCopy>> CopySqliteToPostgres(const std::string& sql
   for (std::size_t i = 0; i < std::size(kTables); ++i) {
     POSEDB_ASSIGN_OR_RETURN(copies.emplace_back(), Compare(*from, *to, kTables[i], columns[i]));
   }
+  POSEDB_RETURN_IF_ERROR(CheckBlobHashes(*to));
   POSEDB_RETURN_IF_ERROR(from->Execute("COMMIT"));
   return copies;
 }

@@ -27,8 +27,9 @@ struct TableCopy {
 // Copies `sqlite_path` (migrated to the latest schema first, as a server would) into `pg_url`
 // (its schema created or migrated). Errors: kNotFound "no_database" when the file does not
 // exist; kFailedPrecondition "target_not_empty"; kDataLoss "copy_mismatch" when the read-back
-// differs (nothing is left half-copied: the copy committed only if it was whole, and a
-// mismatch names its table); the stores' own errors otherwise.
+// differs, "blob_hash_mismatch" when a blob's bytes do not hash to its key (nothing is left
+// half-copied: the copy committed only if it was whole, and a mismatch names its table); the
+// stores' own errors otherwise.
 core::Result<std::vector<TableCopy>> CopySqliteToPostgres(const std::string& sqlite_path,
                                                           const std::string& pg_url,
                                                           const CopyOptions& options = {});

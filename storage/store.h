@@ -83,6 +83,11 @@ class Store {
   virtual core::Status DeleteModel(const std::string& id) = 0;
   virtual core::Result<std::string> GetOriginal(const std::string& model_id) = 0;
 
+  // Blobs: uploads, PNGs and match indexes, each stored once under the SHA-256 (hex) of its
+  // bytes, which is what models, renders and indexes refer to them by (ModelRecord::sha256,
+  // RenderRecord::sha256). kNotFound "blob_not_found" for a hash nothing refers to.
+  virtual core::Result<std::string> GetBlob(const std::string& sha256) = 0;
+
   // Poses and pictures.
   virtual core::Result<std::vector<PoseRecord>> ListPoses(const std::string& model_id) = 0;
   virtual core::Result<PoseRecord> GetPose(const std::string& model_id, int index) = 0;

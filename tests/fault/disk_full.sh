@@ -30,9 +30,12 @@ export SERVER_LOG="$dir/server.log"
 part="$root/tests/data/lbracket.stl"
 
 # upload_part N: one upload with its own density, so each is a new model; prints the status.
+# Its bytes are its own too (N spaces after the last line): identical content is stored once,
+# and uploads of the same bytes would not fill the disk.
 upload_part() {
   local body
-  body="$(call "$answers" --data-binary @"$part" \
+  { cat "$part"; printf '%*s' "$1" ''; } > "$dir/upload.stl"
+  body="$(call "$answers" --data-binary @"$dir/upload.stl" \
           "$base/v1/models?name=full$1&density=$((7000 + $1))")"
   local code
   code="$(tail -1 "$answers" | cut -d' ' -f1)"

@@ -351,7 +351,7 @@ TEST(WorkerPoolTest, AFailedJobsErrorParsesWhateverCharactersItsMessageHas) {
   std::vector<storage::NewModel> models;
   for (int padding = 0; padding <= 4; ++padding) {
     models.push_back(QueuedModel());
-    models.back().model.sha256 = "sha" + std::to_string(padding);  // not the same upload
+    models.back().original += std::to_string(padding);  // not the same upload
     meshes[models.back().model.id] = padding < 4 ? GltfWithAWildBufferName(padding) : "";
     ASSERT_TRUE((*store)->CreateModel(models.back()).ok());
   }

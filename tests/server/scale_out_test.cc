@@ -325,6 +325,12 @@ std::vector<std::string> Responses(httplib::Client& client, const std::string& m
                                     "/v1/jobs?model_id=" + model_id,
                                     "/v1/cameras",
                                     "/v1/keys"};
+  // The upload at its content address too (the blob table copied, PostgreSQL serving it).
+  auto model = client.Get("/v1/models/" + model_id);
+  EXPECT_TRUE(model && model->status == 200);
+  if (model && model->status == 200) {
+    paths.push_back("/v1/blobs/" + json::parse(model->body)["sha256"].get<std::string>());
+  }
   auto poses = client.Get("/v1/models/" + model_id + "/poses");
   EXPECT_TRUE(poses && poses->status == 200);
   if (poses && poses->status == 200) {
@@ -377,6 +383,7 @@ TEST_F(ScaleOutTest, ASqliteDatabaseMigratedToPostgresIsServedByteForByte) {
   EXPECT_NE(migrated.out.find("counts and hashes match"), std::string::npos) << migrated.out;
   EXPECT_NE(migrated.out.find("api_keys                   1 rows"), std::string::npos)
       << migrated.out;
+  EXPECT_NE(migrated.out.find("blobs "), std::string::npos) << migrated.out;
   const auto refused =
       testing::RunCommand({testing::PosedbBinary(), "migrate", "--from", file, "--to", url_});
   EXPECT_NE(refused.exit_code, 0);

@@ -19,6 +19,7 @@
 
 // Eigen (through shapes.h) before httplib: OpenSSL's headers, which httplib pulls in, define
 // macros that break Eigen's templates when they come first.
+#include "core/sha256.h"
 #include "tests/support/cad_parts.h"
 #include "tests/support/job_wait.h"
 #include "tests/support/pose_share.h"
@@ -290,6 +291,44 @@ TEST_F(ServerTest, OriginalDownloadsByteForByteWithAStrongETag) {
   ASSERT_TRUE(again);
   EXPECT_EQ(again->status, 304);
   EXPECT_TRUE(again->body.empty());
+}
+
+// Every stored byte string has an immutable address, its SHA-256: the mesh and the pictures
+// name it in Content-Location, and it serves the same bytes with a strong ETag, for good.
+TEST_F(ServerTest, BlobsServeUploadsAndPicturesImmutablyByTheirSha256) {
+  const std::string stl = BoxStl(12, 7, 3);
+  const json created = Upload(stl);
+  const std::string id = created["model"]["id"];
+  const std::string sha256 = created["model"]["sha256"];
+  EXPECT_EQ(sha256, core::Sha256Hex(stl));
+  auto mesh = client_->Get("/v1/models/" + id + "/mesh");
+  ASSERT_TRUE(mesh);
+  const std::string blob_url = mesh->get_header_value("Content-Location");
+  EXPECT_EQ(blob_url, "/v1/blobs/" + sha256);
+  auto blob = client_->Get(blob_url);
+  ASSERT_TRUE(blob);
+  ASSERT_EQ(blob->status, 200) << blob->body;
+  EXPECT_EQ(blob->body, stl);
+  EXPECT_EQ(blob->get_header_value("Content-Type"), "application/octet-stream");
+  EXPECT_EQ(blob->get_header_value("Cache-Control"), "public, max-age=31536000, immutable");
+  EXPECT_EQ(blob->get_header_value("ETag"), mesh->get_header_value("ETag"));
+  auto cached = client_->Get(blob_url, {{"If-None-Match", blob->get_header_value("ETag")}});
+  ASSERT_TRUE(cached);
+  EXPECT_EQ(cached->status, 304);
+  EXPECT_TRUE(cached->body.empty());
+  ASSERT_EQ(WaitForJob(*client_, created["job"]["id"])["state"], "succeeded");
+  auto picture = client_->Get("/v1/models/" + id + "/overview.png");
+  ASSERT_TRUE(picture);
+  ASSERT_EQ(picture->status, 200);
+  auto same = client_->Get(picture->get_header_value("Content-Location"));
+  ASSERT_TRUE(same);
+  EXPECT_EQ(same->get_header_value("Content-Type"), "image/png");
+  EXPECT_EQ(same->body, picture->body);
+  EXPECT_EQ(same->get_header_value("ETag"), "\"" + core::Sha256Hex(picture->body) + "\"");
+  auto unknown = client_->Get("/v1/blobs/" + core::Sha256Hex("never stored"));
+  ASSERT_TRUE(unknown);
+  EXPECT_EQ(unknown->status, 404);
+  EXPECT_EQ(unknown->get_header_value("Content-Type"), "application/problem+json");
 }
 
 TEST_F(ServerTest, SameBytesAndOptionsReturnTheExistingModel) {

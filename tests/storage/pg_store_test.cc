@@ -10,6 +10,8 @@
 #include <gtest/gtest.h>
 
 #include "storage/open_store.h"
+#include "storage/pg_schema.h"
+#include "tests/storage/migrated_blobs.h"
 #include "tests/support/pg_sql.h"
 #include "tests/support/test_postgres.h"
 
@@ -81,7 +83,33 @@ TEST_F(PgStoreTest, BlobsRoundTripByteForByte) {
   in.job.model_id = in.model.id;
   ASSERT_TRUE((*store)->CreateModel(in).ok());
   EXPECT_EQ(*(*store)->GetOriginal(in.model.id), bytes);
-  EXPECT_EQ(Sql("SELECT length(original) FROM models"), std::to_string(bytes.size()));
+  EXPECT_EQ(Sql("SELECT length(bytes) FROM blobs"), std::to_string(bytes.size()));
+}
+
+// Migration 2: the bytes of a version-1 schema move into the blob table under their own
+// hashes (a stale stored hash is corrected), identical pictures into one row; foreign keys
+// then refuse a reference to no blob.
+TEST_F(PgStoreTest, BytesOfAVersion1SchemaMoveIntoBlobsUnderTheirOwnHashes) {
+  testing::PgSql(url_, "public", "CREATE SCHEMA " + schema_);
+  Sql(std::string(PgMigrations()[0]) +
+      "CREATE TABLE schema_version (version INTEGER NOT NULL);"
+      "INSERT INTO schema_version VALUES (1);"
+      "INSERT INTO models (id, name, status, format, unit, options_json, sha256, size_bytes, "
+      "original, created_ms, updated_ms) VALUES ('m_old', 'old', 'ready', 'stl', 'mm', '{}', "
+      "'stale', 3, '\\x010203', 1, 1);"
+      "INSERT INTO renders VALUES ('m_old', 0, 'mask', '\\x89504e47', 'h', 4, 4, 1, 0, 0);"
+      "INSERT INTO renders VALUES ('m_old', 1, 'mask', '\\x89504e47', 'h', 4, 4, 1, 0, 0);"
+      "INSERT INTO match_index VALUES ('m_old', 2, 'src', '\\xaabb', 1);");
+  auto store = Open();
+  ASSERT_TRUE(store.ok()) << store.status();
+  testing::ExpectMigratedBlobs(**store);
+  EXPECT_EQ(Sql("SELECT COUNT(*) FROM blobs"), "3");
+  EXPECT_THROW(Sql("INSERT INTO renders (model_id, pose_index, kind, sha256, width, height, "
+                   "px_per_mm, origin_u, origin_v) VALUES ('m_old', 2, 'mask', 'none', 1, 1, 1, "
+                   "0, 0)"),
+               std::runtime_error);
+  ASSERT_TRUE((*store)->DeleteModel("m_old").ok());
+  EXPECT_EQ(Sql("SELECT COUNT(*) FROM blobs"), "0");
 }
 
 // Changes seen by another process's follower: every change a store commits reaches the

@@ -6,7 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include "core/sha256.h"
 #include "storage/schema.h"
+#include "tests/storage/migrated_blobs.h"
 #include "tests/support/test_paths.h"
 
 namespace posedb::storage {
@@ -52,26 +54,33 @@ TEST_F(SqliteStoreTest, FreshDatabaseHasTheLatestUserVersion) {
   sqlite3_close(db);
 }
 
+// A database file at schema `version` (the migrations up to it) holding `rows` (SQL); "" when
+// it could not be made (the failure is recorded).
+std::string DatabaseAtVersion(testing::TempDir& dir, int version, const std::string& rows) {
+  const std::string path = dir.File("old.sqlite");
+  sqlite3* db = nullptr;
+  EXPECT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+  std::string sql;
+  for (int v = 0; v < version; ++v) sql += Migrations()[v];
+  sql += "PRAGMA user_version = " + std::to_string(version) + ";" + rows;
+  const bool made = sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr) == SQLITE_OK;
+  EXPECT_TRUE(made) << sqlite3_errmsg(db);
+  sqlite3_close(db);
+  return made ? path : "";
+}
+
 // Migration 5: poses stored before the landing estimate were quasi-static; they read back
 // with that number as probability_quasi_static and as both ends of their interval.
 TEST(SqliteMigrationTest, PosesOfAVersion4DatabaseKeepTheirProbabilityAsQuasiStatic) {
   testing::TempDir dir;
-  const std::string path = dir.File("old.sqlite");
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
-  for (int v = 0; v < 4; ++v) {
-    const std::string sql(Migrations()[v]);
-    ASSERT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK) << v;
-  }
   const char* rows =
-      "PRAGMA user_version = 4;"
       "INSERT INTO models (id, name, status, format, unit, options_json, sha256, size_bytes, "
       "original, pose_count, created_ms, updated_ms) VALUES ('m_old', 'old', 'ready', 'stl', "
       "'mm', '{}', 'abc', 3, x'010203', 1, 1, 1);"
       "INSERT INTO poses VALUES ('m_old', 0, 0.25, 0, 0, -1, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, "
       "0, 0, 0, 1, 5, 30, 600, 0, 1, '{}');";
-  ASSERT_EQ(sqlite3_exec(db, rows, nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
-  sqlite3_close(db);
+  const std::string path = DatabaseAtVersion(dir, 4, rows);
+  ASSERT_FALSE(path.empty());
   auto store = OpenSqliteStore(path);
   ASSERT_TRUE(store.ok()) << store.status();
   auto poses = (*store)->ListPoses("m_old");
@@ -81,6 +90,27 @@ TEST(SqliteMigrationTest, PosesOfAVersion4DatabaseKeepTheirProbabilityAsQuasiSta
   EXPECT_EQ((*poses)[0].probability_quasi_static, 0.25);
   EXPECT_EQ((*poses)[0].probability_ci95_lo, 0.25);
   EXPECT_EQ((*poses)[0].probability_ci95_hi, 0.25);
+}
+
+// Migration 6: the bytes of a version-5 database move into the blob table under their own
+// hashes (a stale stored hash is corrected), identical pictures into one row.
+TEST(SqliteMigrationTest, BytesOfAVersion5DatabaseMoveIntoBlobsUnderTheirOwnHashes) {
+  testing::TempDir dir;
+  const char* rows =
+      "INSERT INTO models (id, name, status, format, unit, options_json, sha256, size_bytes, "
+      "original, pose_count, created_ms, updated_ms) VALUES ('m_old', 'old', 'ready', 'stl', "
+      "'mm', '{}', 'stale', 3, x'010203', 2, 1, 1);"
+      "INSERT INTO renders VALUES ('m_old', 0, 'mask', x'89504e47', 'h', 4, 4, 1, 0, 0);"
+      "INSERT INTO renders VALUES ('m_old', 1, 'mask', x'89504e47', 'h', 4, 4, 1, 0, 0);"
+      "INSERT INTO match_index VALUES ('m_old', 2, 'src', x'aabb', 1);";
+  const std::string path = DatabaseAtVersion(dir, 5, rows);
+  ASSERT_FALSE(path.empty());
+  auto store = OpenSqliteStore(path);
+  ASSERT_TRUE(store.ok()) << store.status();
+  testing::ExpectMigratedBlobs(**store);
+  ASSERT_TRUE((*store)->DeleteModel("m_old").ok());
+  EXPECT_EQ((*store)->GetBlob(core::Sha256Hex("\x89PNG")).status().code(),
+            core::StatusCode::kNotFound);
 }
 
 TEST_F(SqliteStoreTest, DatabaseFromANewerBinaryRefusesToOpen) {

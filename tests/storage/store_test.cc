@@ -8,10 +8,12 @@
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include "core/sha256.h"
 #include "storage/pg_store.h"
 #include "storage/sqlite_store.h"
+#include "tests/support/pg_sql.h"
 #include "tests/support/test_paths.h"
 #include "tests/support/test_postgres.h"
 
@@ -122,6 +124,20 @@ class StoreTest : public ::testing::TestWithParam<std::string> {
     return results;
   }
 
+  // Rows of the blob table, read behind the store's back.
+  int BlobRows() {
+    if (postgres()) return std::stoi(testing::PgSql(url_, schema_, "SELECT COUNT(*) FROM blobs"));
+    sqlite3* db = nullptr;
+    EXPECT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+    sqlite3_stmt* stmt = nullptr;
+    sqlite3_prepare_v2(db, "SELECT COUNT(*) FROM blobs", -1, &stmt, nullptr);
+    EXPECT_EQ(sqlite3_step(stmt), SQLITE_ROW);
+    const int rows = sqlite3_column_int(stmt, 0);
+    sqlite3_finalize(stmt);
+    sqlite3_close(db);
+    return rows;
+  }
+
   testing::TempDir dir_;
   std::string path_;
   std::string url_;
@@ -230,6 +246,63 @@ TEST_P(StoreTest, APosesJobReplacesTheMatchIndexWithItsOwnOrNone) {
   ASSERT_TRUE(
       store_->CompletePosesJob(Claim("worker-1"), Results(without->model.id, 1), kNow + 6).ok());
   EXPECT_EQ(store_->GetMatchIndex(without->model.id).status().code(), core::StatusCode::kNotFound);
+}
+
+// Blobs are addressed by their own hash, whatever the record said, and read back by it.
+TEST_P(StoreTest, UploadsPicturesAndIndexesAreBlobsUnderTheirOwnSha256) {
+  const std::string bytes("solid\0part", 10);
+  auto created = store_->CreateModel(Upload(bytes));
+  ASSERT_TRUE(created.ok()) << created.status();
+  EXPECT_EQ(created->model.sha256, core::Sha256Hex(bytes));
+  EXPECT_EQ(*store_->GetBlob(created->model.sha256), bytes);
+  PosesJobResults results = Results(created->model.id, 2);
+  MatchIndexRecord index;
+  index.format_version = 2;
+  index.features = std::string("index\0\xff", 7);
+  results.match_index = index;
+  ASSERT_TRUE(store_->CompletePosesJob(Claim("w"), results, kNow + 1).ok());
+  auto render = store_->GetRender(created->model.id, 1, "mask");
+  ASSERT_TRUE(render.ok()) << render.status();
+  EXPECT_EQ(render->sha256, core::Sha256Hex(results.renders[1].png));
+  EXPECT_EQ(*store_->GetBlob(render->sha256), results.renders[1].png);
+  EXPECT_EQ((*store_->ListRenders(created->model.id))[1].sha256, render->sha256);
+  EXPECT_EQ(*store_->GetBlob(core::Sha256Hex(index.features)), index.features);
+  EXPECT_EQ(store_->GetMatchIndex(created->model.id)->features, index.features);
+  EXPECT_EQ(BlobRows(), 4);  // the upload, two PNGs, the index
+  EXPECT_EQ(store_->GetBlob(core::Sha256Hex("nothing")).status().reason(), "blob_not_found");
+}
+
+// Two models of the same bytes (other options) with the same pictures share every blob; a
+// blob goes with the last row that refers to it.
+TEST_P(StoreTest, IdenticalContentIsStoredOnceAndGoesWithItsLastReference) {
+  auto first = store_->CreateModel(Upload("shared"));
+  auto second = store_->CreateModel(Upload("shared", R"({"a":2})"));
+  ASSERT_TRUE(first.ok() && second.ok());
+  ASSERT_TRUE(second->created);
+  for (int job = 0; job < 2; ++job) {
+    const Lease lease = Claim("w");
+    ASSERT_TRUE(store_->CompletePosesJob(lease, Results(lease.job.model_id, 3), kNow + 1).ok());
+  }
+  EXPECT_EQ(BlobRows(), 1 + 3);
+  // A rerun with other pictures releases the old ones no other model shows.
+  PosesJobResults redrawn = Results(second->model.id, 3);
+  redrawn.renders[0].png += "-redrawn";
+  ASSERT_TRUE(store_
+                  ->EnqueueJob([&] {
+                    JobRecord job;
+                    job.id = NewId("j");
+                    job.model_id = second->model.id;
+                    job.created_ms = kNow + 2;
+                    return job;
+                  }())
+                  .ok());
+  ASSERT_TRUE(store_->CompletePosesJob(Claim("w", kNow + 3), redrawn, kNow + 4).ok());
+  EXPECT_EQ(BlobRows(), 1 + 3 + 1);
+  ASSERT_TRUE(store_->DeleteModel(first->model.id).ok());
+  EXPECT_EQ(BlobRows(), 1 + 3);  // the first model's pose-0 picture was its alone
+  EXPECT_EQ(*store_->GetOriginal(second->model.id), "shared");
+  ASSERT_TRUE(store_->DeleteModel(second->model.id).ok());
+  EXPECT_EQ(BlobRows(), 0);
 }
 
 TEST_P(StoreTest, AMatchIndexSourceIsTheHashOfThePoseRendersInTheirOrder) {
