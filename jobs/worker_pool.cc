@@ -147,7 +147,12 @@ void WorkerPool::Notice() {
 }
 
 bool WorkerPool::LeadsMaintenance() {
-  const auto lead = store_.LeadMaintenance();
+  // Asked at every heartbeat: the leadership lapses after three heartbeats without one (a
+  // frozen process), and no sooner than 10 s, so that a slow database write in the heartbeat
+  // does not pass it around.
+  const auto lapse =
+      std::max<std::chrono::milliseconds>(3 * options_.heartbeat, std::chrono::seconds(10));
+  const auto lead = store_.LeadMaintenance(lapse);
   if (!lead.ok()) POSEDB_LOG(Warning) << "asking for the maintenance leadership: " << lead.status();
   const bool leading = lead.ok() && *lead;
   if (leading != leading_) {

@@ -254,10 +254,16 @@ class PgStore final : public Store {
   // The lock lives on a connection of its own, outside the pool: the session holds it for as
   // long as the connection lasts. A broken connection is dropped (the lock went with it), and
   // the next call tries on a new one, where another store may have taken the lock meanwhile.
-  core::Result<bool> LeadMaintenance() override {
+  // The lapse is the connection's idle_session_timeout: the server ends a session that has
+  // sent nothing for that long, and a leader that asks at every heartbeat never idles so
+  // long unless its process stopped running.
+  core::Result<bool> LeadMaintenance(std::chrono::milliseconds lapse) override {
     core::MutexLock lock(leader_mu_);
     if (leader_db_ == nullptr) {
-      POSEDB_ASSIGN_OR_RETURN(leader_db_, Connection::Open(url_, schema_));
+      POSEDB_ASSIGN_OR_RETURN(std::unique_ptr<Connection> db, Connection::Open(url_, schema_));
+      POSEDB_RETURN_IF_ERROR(
+          db->Execute("SET idle_session_timeout = " + std::to_string(lapse.count())));
+      leader_db_ = std::move(db);
       leading_ = false;
     }
     auto answer = Run(*leader_db_, leading_ ? pg::kPing : pg::kMaintenanceTryLock, Params());

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <chrono>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -189,9 +190,14 @@ class Store {
   // Whether this store is the database's one maintenance leader (the rescuer of expired
   // leases), taking the leadership when nobody holds it; asked at every heartbeat. On a
   // shared database exactly one store holds it at a time, and it passes to another when its
-  // holder's connection ends (the process died). The default, for a database one host owns
-  // (SQLite): every store leads, and the rescue is idempotent.
-  virtual core::Result<bool> LeadMaintenance() { return true; }
+  // holder's connection ends (the process died), or when the holder has not asked again for
+  // `lapse` (the process is frozen: SIGSTOP, a paused VM), so that a frozen leader cannot hold
+  // up every rescue. The default, for a database one host owns (SQLite): every store leads,
+  // and the rescue is idempotent.
+  virtual core::Result<bool> LeadMaintenance(std::chrono::milliseconds lapse) {
+    (void)lapse;
+    return true;
+  }
 
   // Maintenance: flush the write-ahead log into the main file (on shutdown).
   virtual core::Status Checkpoint() = 0;

@@ -256,10 +256,10 @@ TEST_F(PgStoreTest, OneStoreLeadsTheMaintenanceAndAnotherTakesOverWhenItsConnect
   auto a = Open();
   auto b = Open();
   ASSERT_TRUE(a.ok() && b.ok());
-  EXPECT_TRUE(*(*a)->LeadMaintenance());
-  EXPECT_FALSE(*(*b)->LeadMaintenance());
-  EXPECT_TRUE(*(*a)->LeadMaintenance());
-  EXPECT_FALSE(*(*b)->LeadMaintenance());
+  EXPECT_TRUE(*(*a)->LeadMaintenance(std::chrono::minutes(1)));
+  EXPECT_FALSE(*(*b)->LeadMaintenance(std::chrono::minutes(1)));
+  EXPECT_TRUE(*(*a)->LeadMaintenance(std::chrono::minutes(1)));
+  EXPECT_FALSE(*(*b)->LeadMaintenance(std::chrono::minutes(1)));
   EXPECT_EQ(Sql("SELECT COUNT(*) FROM pg_locks WHERE locktype = 'advisory' AND granted AND objid "
                 "= hashtext('posedb.maintenance:" +
                 schema_ + "')::oid"),
@@ -271,15 +271,43 @@ TEST_F(PgStoreTest, OneStoreLeadsTheMaintenanceAndAnotherTakesOverWhenItsConnect
             "t");
   bool b_leads = false;
   for (int i = 0; i < 100 && !b_leads; ++i) {
-    auto lead = (*b)->LeadMaintenance();
+    auto lead = (*b)->LeadMaintenance(std::chrono::minutes(1));
     b_leads = lead.ok() && *lead;
     if (!b_leads) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   EXPECT_TRUE(b_leads) << "B did not take over within 5 s";
-  auto a_leads = (*a)->LeadMaintenance();
+  auto a_leads = (*a)->LeadMaintenance(std::chrono::minutes(1));
   EXPECT_FALSE(a_leads.ok() && *a_leads) << "A still leads after its connection ended";
   // A's next question finds the lock taken.
-  a_leads = (*a)->LeadMaintenance();
+  a_leads = (*a)->LeadMaintenance(std::chrono::minutes(1));
+  EXPECT_TRUE(a_leads.ok() && !*a_leads) << a_leads.status();
+}
+
+// A leader that stops asking (its process frozen by SIGSTOP, here: A simply does not ask)
+// loses the leadership once its lapse has passed, and B takes over; A, asking again when it
+// runs again, learns that it does not lead.
+TEST_F(PgStoreTest, ALeaderThatStopsAskingLosesTheLeadershipAfterItsLapse) {
+  const auto lapse = std::chrono::milliseconds(400);
+  auto a = Open();
+  auto b = Open();
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_TRUE(*(*a)->LeadMaintenance(lapse));
+  std::this_thread::sleep_for(lapse / 4);
+  EXPECT_TRUE(*(*a)->LeadMaintenance(lapse)) << "asking within the lapse keeps the leadership";
+  EXPECT_FALSE(*(*b)->LeadMaintenance(lapse));
+  bool b_leads = false;
+  const auto start = std::chrono::steady_clock::now();
+  for (int i = 0; i < 100 && !b_leads; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    auto lead = (*b)->LeadMaintenance(lapse);
+    b_leads = lead.ok() && *lead;
+  }
+  const auto waited = std::chrono::steady_clock::now() - start;
+  EXPECT_TRUE(b_leads) << "B did not take over within 5 s";
+  EXPECT_GE(waited, lapse / 2) << "B took over before A's lapse";
+  auto a_leads = (*a)->LeadMaintenance(lapse);
+  EXPECT_FALSE(a_leads.ok() && *a_leads) << "A still leads after its lapse";
+  a_leads = (*a)->LeadMaintenance(lapse);
   EXPECT_TRUE(a_leads.ok() && !*a_leads) << a_leads.status();
 }
 

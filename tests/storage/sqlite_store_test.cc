@@ -33,8 +33,8 @@ class SqliteStoreTest : public ::testing::Test {
 TEST_F(SqliteStoreTest, EveryStoreLeadsTheMaintenanceAndNoneSendsQueueNotices) {
   auto other = OpenSqliteStore(path_);
   ASSERT_TRUE(other.ok()) << other.status();
-  EXPECT_TRUE(*store_->LeadMaintenance());
-  EXPECT_TRUE(*(*other)->LeadMaintenance());
+  EXPECT_TRUE(*store_->LeadMaintenance(std::chrono::minutes(1)));
+  EXPECT_TRUE(*(*other)->LeadMaintenance(std::chrono::minutes(1)));
   auto follower = store_->FollowQueue([] {});
   ASSERT_FALSE(follower.ok());
   EXPECT_EQ(follower.status().code(), core::StatusCode::kUnimplemented);
