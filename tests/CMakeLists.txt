@@ -58,7 +58,11 @@ endif()
 find_program(PSQL_EXECUTABLE psql)
 if(PSQL_EXECUTABLE AND CURL_EXECUTABLE)
   add_test(NAME FaultPgKillRounds COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/pg_kill_rounds.sh 10)
-  set_tests_properties(FaultPgKillRounds PROPERTIES
+  # A frozen worker, the maintenance leader, past its lease; PostgreSQL crashed and started
+  # again under an API node and a worker (on a cluster of its own, from scripts/pg-cluster).
+  add_test(NAME FaultPgStaleWorker COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/pg_stale_worker.sh)
+  add_test(NAME FaultPgRestart COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/pg_restart.sh 3)
+  set_tests_properties(FaultPgKillRounds FaultPgStaleWorker FaultPgRestart PROPERTIES
     ENVIRONMENT "POSEDB_BINARY=$<TARGET_FILE:posedb>" LABELS fault TIMEOUT 600
     SKIP_RETURN_CODE 77)
 endif()
