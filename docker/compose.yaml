@@ -12,7 +12,11 @@
 #   worker), all on one database (README: "PostgreSQL: more than one machine"). Set POSEDB_PG_PASSWORD
 #   (default "posedb") before the first start; the data lives in volume posedb-pg. Scale the
 #   workers with --scale posedb-worker=N. An existing SQLite volume moves over with
-#   `posedb migrate` (README).
+#   `posedb migrate` (README). The API node binds 0.0.0.0 and so asks for API keys; make the
+#   first one (printed once) with
+#   docker compose -f docker/compose.yaml --profile postgres run --rm --entrypoint posedb \
+#     posedb-worker keys add --db postgresql://posedb:${POSEDB_PG_PASSWORD:-posedb}@postgres/posedb \
+#     --role admin --name ops
 services:
   posedb:
     build:
