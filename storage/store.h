@@ -1,5 +1,6 @@
 #pragma once
 
+#include <chrono>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -82,6 +83,11 @@ class Store {
   // Removes the model and everything derived from it; its unfinished jobs are canceled.
   virtual core::Status DeleteModel(const std::string& id) = 0;
   virtual core::Result<std::string> GetOriginal(const std::string& model_id) = 0;
+
+  // Blobs: uploads, PNGs and match indexes, each stored once under the SHA-256 (hex) of its
+  // bytes, which is what models, renders and indexes refer to them by (ModelRecord::sha256,
+  // RenderRecord::sha256). kNotFound "blob_not_found" for a hash nothing refers to.
+  virtual core::Result<std::string> GetBlob(const std::string& sha256) = 0;
 
   // Poses and pictures.
   virtual core::Result<std::vector<PoseRecord>> ListPoses(const std::string& model_id) = 0;
@@ -184,9 +190,14 @@ class Store {
   // Whether this store is the database's one maintenance leader (the rescuer of expired
   // leases), taking the leadership when nobody holds it; asked at every heartbeat. On a
   // shared database exactly one store holds it at a time, and it passes to another when its
-  // holder's connection ends (the process died). The default, for a database one host owns
-  // (SQLite): every store leads, and the rescue is idempotent.
-  virtual core::Result<bool> LeadMaintenance() { return true; }
+  // holder's connection ends (the process died), or when the holder has not asked again for
+  // `lapse` (the process is frozen: SIGSTOP, a paused VM), so that a frozen leader cannot hold
+  // up every rescue. The default, for a database one host owns (SQLite): every store leads,
+  // and the rescue is idempotent.
+  virtual core::Result<bool> LeadMaintenance(std::chrono::milliseconds lapse) {
+    (void)lapse;
+    return true;
+  }
 
   // Maintenance: flush the write-ahead log into the main file (on shutdown).
   virtual core::Status Checkpoint() = 0;

@@ -10,6 +10,8 @@
 #include <gtest/gtest.h>
 
 #include "storage/open_store.h"
+#include "storage/pg_schema.h"
+#include "tests/storage/migrated_blobs.h"
 #include "tests/support/pg_sql.h"
 #include "tests/support/test_postgres.h"
 
@@ -81,7 +83,33 @@ TEST_F(PgStoreTest, BlobsRoundTripByteForByte) {
   in.job.model_id = in.model.id;
   ASSERT_TRUE((*store)->CreateModel(in).ok());
   EXPECT_EQ(*(*store)->GetOriginal(in.model.id), bytes);
-  EXPECT_EQ(Sql("SELECT length(original) FROM models"), std::to_string(bytes.size()));
+  EXPECT_EQ(Sql("SELECT length(bytes) FROM blobs"), std::to_string(bytes.size()));
+}
+
+// Migration 2: the bytes of a version-1 schema move into the blob table under their own
+// hashes (a stale stored hash is corrected), identical pictures into one row; foreign keys
+// then refuse a reference to no blob.
+TEST_F(PgStoreTest, BytesOfAVersion1SchemaMoveIntoBlobsUnderTheirOwnHashes) {
+  testing::PgSql(url_, "public", "CREATE SCHEMA " + schema_);
+  Sql(std::string(PgMigrations()[0]) +
+      "CREATE TABLE schema_version (version INTEGER NOT NULL);"
+      "INSERT INTO schema_version VALUES (1);"
+      "INSERT INTO models (id, name, status, format, unit, options_json, sha256, size_bytes, "
+      "original, created_ms, updated_ms) VALUES ('m_old', 'old', 'ready', 'stl', 'mm', '{}', "
+      "'stale', 3, '\\x010203', 1, 1);"
+      "INSERT INTO renders VALUES ('m_old', 0, 'mask', '\\x89504e47', 'h', 4, 4, 1, 0, 0);"
+      "INSERT INTO renders VALUES ('m_old', 1, 'mask', '\\x89504e47', 'h', 4, 4, 1, 0, 0);"
+      "INSERT INTO match_index VALUES ('m_old', 2, 'src', '\\xaabb', 1);");
+  auto store = Open();
+  ASSERT_TRUE(store.ok()) << store.status();
+  testing::ExpectMigratedBlobs(**store);
+  EXPECT_EQ(Sql("SELECT COUNT(*) FROM blobs"), "3");
+  EXPECT_THROW(Sql("INSERT INTO renders (model_id, pose_index, kind, sha256, width, height, "
+                   "px_per_mm, origin_u, origin_v) VALUES ('m_old', 2, 'mask', 'none', 1, 1, 1, "
+                   "0, 0)"),
+               std::runtime_error);
+  ASSERT_TRUE((*store)->DeleteModel("m_old").ok());
+  EXPECT_EQ(Sql("SELECT COUNT(*) FROM blobs"), "0");
 }
 
 // Changes seen by another process's follower: every change a store commits reaches the
@@ -228,10 +256,10 @@ TEST_F(PgStoreTest, OneStoreLeadsTheMaintenanceAndAnotherTakesOverWhenItsConnect
   auto a = Open();
   auto b = Open();
   ASSERT_TRUE(a.ok() && b.ok());
-  EXPECT_TRUE(*(*a)->LeadMaintenance());
-  EXPECT_FALSE(*(*b)->LeadMaintenance());
-  EXPECT_TRUE(*(*a)->LeadMaintenance());
-  EXPECT_FALSE(*(*b)->LeadMaintenance());
+  EXPECT_TRUE(*(*a)->LeadMaintenance(std::chrono::minutes(1)));
+  EXPECT_FALSE(*(*b)->LeadMaintenance(std::chrono::minutes(1)));
+  EXPECT_TRUE(*(*a)->LeadMaintenance(std::chrono::minutes(1)));
+  EXPECT_FALSE(*(*b)->LeadMaintenance(std::chrono::minutes(1)));
   EXPECT_EQ(Sql("SELECT COUNT(*) FROM pg_locks WHERE locktype = 'advisory' AND granted AND objid "
                 "= hashtext('posedb.maintenance:" +
                 schema_ + "')::oid"),
@@ -243,15 +271,43 @@ TEST_F(PgStoreTest, OneStoreLeadsTheMaintenanceAndAnotherTakesOverWhenItsConnect
             "t");
   bool b_leads = false;
   for (int i = 0; i < 100 && !b_leads; ++i) {
-    auto lead = (*b)->LeadMaintenance();
+    auto lead = (*b)->LeadMaintenance(std::chrono::minutes(1));
     b_leads = lead.ok() && *lead;
     if (!b_leads) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   EXPECT_TRUE(b_leads) << "B did not take over within 5 s";
-  auto a_leads = (*a)->LeadMaintenance();
+  auto a_leads = (*a)->LeadMaintenance(std::chrono::minutes(1));
   EXPECT_FALSE(a_leads.ok() && *a_leads) << "A still leads after its connection ended";
   // A's next question finds the lock taken.
-  a_leads = (*a)->LeadMaintenance();
+  a_leads = (*a)->LeadMaintenance(std::chrono::minutes(1));
+  EXPECT_TRUE(a_leads.ok() && !*a_leads) << a_leads.status();
+}
+
+// A leader that stops asking (its process frozen by SIGSTOP, here: A simply does not ask)
+// loses the leadership once its lapse has passed, and B takes over; A, asking again when it
+// runs again, learns that it does not lead.
+TEST_F(PgStoreTest, ALeaderThatStopsAskingLosesTheLeadershipAfterItsLapse) {
+  const auto lapse = std::chrono::milliseconds(400);
+  auto a = Open();
+  auto b = Open();
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_TRUE(*(*a)->LeadMaintenance(lapse));
+  std::this_thread::sleep_for(lapse / 4);
+  EXPECT_TRUE(*(*a)->LeadMaintenance(lapse)) << "asking within the lapse keeps the leadership";
+  EXPECT_FALSE(*(*b)->LeadMaintenance(lapse));
+  bool b_leads = false;
+  const auto start = std::chrono::steady_clock::now();
+  for (int i = 0; i < 100 && !b_leads; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    auto lead = (*b)->LeadMaintenance(lapse);
+    b_leads = lead.ok() && *lead;
+  }
+  const auto waited = std::chrono::steady_clock::now() - start;
+  EXPECT_TRUE(b_leads) << "B did not take over within 5 s";
+  EXPECT_GE(waited, lapse / 2) << "B took over before A's lapse";
+  auto a_leads = (*a)->LeadMaintenance(lapse);
+  EXPECT_FALSE(a_leads.ok() && *a_leads) << "A still leads after its lapse";
+  a_leads = (*a)->LeadMaintenance(lapse);
   EXPECT_TRUE(a_leads.ok() && !*a_leads) << a_leads.status();
 }
 
