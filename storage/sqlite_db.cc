@@ -43,9 +43,13 @@ core::Result<std::unique_ptr<Connection>> Connection::Open(const std::string& pa
     sqlite3_close(raw);
     return StatusFor(rc, "cannot open database " + path + ": " + message);
   }
-  std::unique_ptr<Connection> db(new Connection(raw));
+  std::unique_ptr<Connection> db(new Connection(raw, busy_ms));
   sqlite3_extended_result_codes(raw, 1);
   sqlite3_busy_timeout(raw, busy_ms);
+  // Incremental auto-vacuum lets a delete give its pages back to the file system (a full
+  // disk, docs/RELIABILITY.md). It takes only in a new, empty file, so before WAL mode writes
+  // the header; an older database keeps its mode and the statement changes nothing.
+  POSEDB_RETURN_IF_ERROR(db->Execute("PRAGMA auto_vacuum=INCREMENTAL"));
   POSEDB_RETURN_IF_ERROR(db->Execute("PRAGMA journal_mode=WAL"));
   POSEDB_RETURN_IF_ERROR(db->Execute("PRAGMA synchronous=NORMAL"));
   POSEDB_RETURN_IF_ERROR(db->Execute("PRAGMA foreign_keys=ON"));
@@ -72,6 +76,15 @@ core::Result<Statement> Connection::Prepare(std::string_view sql) {
 }
 
 std::int64_t Connection::Changes() const { return sqlite3_changes64(db_); }
+
+core::Status Connection::CheckpointWithoutWaiting() {
+  sqlite3_busy_timeout(db_, 0);
+  const int rc =
+      sqlite3_wal_checkpoint_v2(db_, nullptr, SQLITE_CHECKPOINT_TRUNCATE, nullptr, nullptr);
+  sqlite3_busy_timeout(db_, busy_ms_);
+  if (rc == SQLITE_OK) return core::OkStatus();
+  return LastError("checkpoint");
+}
 
 core::Status Connection::LastError(std::string_view what) const {
   return StatusFor(sqlite3_extended_errcode(db_), std::string(what) + ": " + sqlite3_errmsg(db_));

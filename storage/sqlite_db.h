@@ -18,7 +18,8 @@ class Statement;
 
 class Connection {
  public:
-  // Opens (creating) `path` in WAL mode with foreign keys on and a busy timeout.
+  // Opens (creating) `path` in WAL mode with foreign keys on, a busy timeout and (for a new
+  // file) incremental auto-vacuum.
   static core::Result<std::unique_ptr<Connection>> Open(const std::string& path, int busy_ms);
   ~Connection();
   Connection(const Connection&) = delete;
@@ -27,14 +28,19 @@ class Connection {
   core::Status Execute(std::string_view sql);
   core::Result<Statement> Prepare(std::string_view sql);
   std::int64_t Changes() const;
+  // Copies the WAL into the database and, when nothing reads it, empties the WAL file
+  // (TRUNCATE), without waiting: with another reader or writer it does what it can and says
+  // busy. The waiting modes would hold the write lock while readers finish.
+  core::Status CheckpointWithoutWaiting();
   sqlite3* handle() { return db_; }
 
   // The Status for the last error on this connection, with `what` as context.
   core::Status LastError(std::string_view what) const;
 
  private:
-  explicit Connection(sqlite3* db) : db_(db) {}
+  Connection(sqlite3* db, int busy_ms) : db_(db), busy_ms_(busy_ms) {}
   sqlite3* db_;
+  const int busy_ms_;
 };
 
 class Statement {

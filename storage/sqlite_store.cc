@@ -11,6 +11,7 @@
 #include "storage/connection_pool.h"
 #include "storage/schema.h"
 #include "storage/sqlite_db.h"
+#include "storage/sqlite_reserve.h"
 
 namespace posedb::storage {
 namespace {
@@ -155,9 +156,10 @@ core::Status LeaseLost(const Lease& lease) {
 class SqliteStore final : public Store {
  public:
   SqliteStore(std::string path, SqliteOptions options)
-      : pool_(options.max_connections, [path = std::move(path), busy_ms = options.busy_timeout_ms] {
-          return Connection::Open(path, busy_ms);
-        }) {}
+      : pool_(
+            options.max_connections,
+            [path, busy_ms = options.busy_timeout_ms] { return Connection::Open(path, busy_ms); }),
+        reserve_(path, options.reserve_bytes) {}
 
   core::Status Migrate() {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
@@ -180,9 +182,13 @@ class SqliteStore final : public Store {
     return core::OkStatus();
   }
 
+  void RestoreReserve() { reserve_.RestoreIfRoom(); }
+
   // Models.
 
   core::Result<CreatedModel> CreateModel(const NewModel& in) override {
+    // Uploads are what fills a disk: the reserve, when a delete used it, comes back first.
+    reserve_.RestoreIfRoom();
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
     POSEDB_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(*db));
     {
@@ -247,21 +253,17 @@ class SqliteStore final : public Store {
     return CountOf(*db, "SELECT COUNT(*) FROM models");
   }
 
+  // On a full disk the delete releases the disk reserve and tries again; the pages it frees
+  // then go back to the file system, and the reserve is made again when there is room.
   core::Status DeleteModel(const std::string& id) override {
-    POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
-    POSEDB_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(*db));
-    POSEDB_ASSIGN_OR_RETURN(
-        Statement cancel,
-        db->Prepare("UPDATE jobs SET state = 'canceled', lease_owner = '', finished_ms = "
-                    "(CAST(strftime('%s','now') AS INTEGER) * 1000), error_json = ?2 WHERE "
-                    "model_id = ?1 AND state IN ('queued', 'running')"));
-    cancel.Bind(1, id).Bind(
-        2, ErrorJson("Model deleted", "the model was deleted before the job finished"));
-    POSEDB_RETURN_IF_ERROR(cancel.Run());
-    POSEDB_ASSIGN_OR_RETURN(Statement remove, db->Prepare("DELETE FROM models WHERE id = ?1"));
-    POSEDB_RETURN_IF_ERROR(remove.Bind(1, id).Run());
-    if (db->Changes() == 0) return NotFound("model", id);
-    return tx.Commit();
+    core::Status deleted = RemoveModel(id, /*release_reserve=*/false);
+    if (deleted.code() == core::StatusCode::kDiskFull && reserve_.Held()) {
+      deleted = RemoveModel(id, /*release_reserve=*/true);
+    }
+    if (!deleted.ok()) return deleted;
+    ReclaimFreePages();
+    reserve_.RestoreIfRoom();
+    return core::OkStatus();
   }
 
   core::Result<std::string> GetOriginal(const std::string& model_id) override {
@@ -816,6 +818,50 @@ class SqliteStore final : public Store {
   }
 
  private:
+  // The model's rows go and its unfinished jobs end canceled. `release_reserve`: the disk
+  // reserve is released once this transaction holds the write lock, so that no other writer
+  // takes the room first.
+  core::Status RemoveModel(const std::string& id, bool release_reserve) {
+    POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
+    POSEDB_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(*db));
+    if (release_reserve) reserve_.Release();
+    POSEDB_ASSIGN_OR_RETURN(
+        Statement cancel,
+        db->Prepare("UPDATE jobs SET state = 'canceled', lease_owner = '', finished_ms = "
+                    "(CAST(strftime('%s','now') AS INTEGER) * 1000), error_json = ?2 WHERE "
+                    "model_id = ?1 AND state IN ('queued', 'running')"));
+    cancel.Bind(1, id).Bind(
+        2, ErrorJson("Model deleted", "the model was deleted before the job finished"));
+    POSEDB_RETURN_IF_ERROR(cancel.Run());
+    POSEDB_ASSIGN_OR_RETURN(Statement remove, db->Prepare("DELETE FROM models WHERE id = ?1"));
+    POSEDB_RETURN_IF_ERROR(remove.Bind(1, id).Run());
+    if (db->Changes() == 0) return NotFound("model", id);
+    return tx.Commit();
+  }
+
+  // Hands the database's free pages back to the file system (auto_vacuum is incremental in
+  // databases made since issue 19; in older ones this changes nothing and later writes reuse
+  // the pages). A few pages a step, each step followed by a checkpoint, so that the WAL,
+  // restarting from its beginning after a complete checkpoint, grows little on a full disk.
+  // Passive checkpoints: they never wait for readers or hold the write lock; the file shrinks
+  // when one has copied everything. Best effort: what is left is freed by later deletes and
+  // checkpoints.
+  void ReclaimFreePages() {
+    auto db = pool_.Acquire();
+    if (!db.ok()) return;
+    const std::string step =
+        "PRAGMA incremental_vacuum(" + std::to_string(kReclaimPagesPerStep) + ")";
+    for (int k = 0; k < kMaxReclaimSteps; ++k) {
+      const auto free_pages = CountOf(**db, "PRAGMA freelist_count");
+      if (!free_pages.ok() || *free_pages == 0) break;
+      if (!(*db)->Execute(step).ok()) break;
+      // A checkpoint that cannot copy everything yet is no failure: the next step's may.
+      (void)(*db)->Execute("PRAGMA wal_checkpoint(PASSIVE)");
+    }
+    // The WAL file keeps its largest size until emptied; on a full disk that is the room.
+    (void)(*db)->CheckpointWithoutWaiting();
+  }
+
   core::Result<ModelRecord> ModelById(Connection& db, const std::string& id) {
     POSEDB_ASSIGN_OR_RETURN(
         Statement s, db.Prepare(Sql("SELECT ", kModelColumns, " FROM models WHERE id = ?1")));
@@ -980,7 +1026,12 @@ class SqliteStore final : public Store {
     return count;
   }
 
+  // 128 pages of 4 KiB: half a megabyte of WAL a step; 4,096 steps: 2 GiB a delete at most.
+  static constexpr int kReclaimPagesPerStep = 128;
+  static constexpr int kMaxReclaimSteps = 4096;
+
   ConnectionPool<Connection> pool_;
+  sqlite::DiskReserve reserve_;
 };
 
 }  // namespace
@@ -991,6 +1042,7 @@ core::Result<std::unique_ptr<Store>> OpenSqliteStore(const std::string& path,
                                                      const SqliteOptions& options) {
   auto store = std::make_unique<SqliteStore>(path, options);
   POSEDB_RETURN_IF_ERROR(store->Migrate());
+  store->RestoreReserve();
   return std::unique_ptr<Store>(std::move(store));
 }
 

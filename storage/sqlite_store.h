@@ -1,5 +1,6 @@
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -13,6 +14,8 @@ namespace posedb::storage {
 struct SqliteOptions {
   int busy_timeout_ms = 5000;
   int max_connections = 8;  // readers run in parallel; SQLite serialises the writers
+  // Room kept beside the database (`<path>-reserve`) for deletes on a full disk; 0: none.
+  std::int64_t reserve_bytes = 1 << 20;
 };
 
 // The schema version this binary writes.

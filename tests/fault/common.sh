@@ -74,3 +74,15 @@ bad_answers() {
 }
 
 integrity() { sqlite3 "$1" "PRAGMA integrity_check;"; }
+
+# free_bytes DIR: the bytes an unprivileged writer may still write on DIR's file system.
+free_bytes() { echo $(($(stat -f -c '%a * %S' "$1"))); }
+
+# allocated_bytes FILE...: the bytes the files occupy on disk (missing files: 0).
+allocated_bytes() {
+  local total=0 f
+  for f in "$@"; do
+    [[ -e "$f" ]] && total=$((total + $(stat -c '%b * %B' "$f")))
+  done
+  echo "$total"
+}

@@ -4,7 +4,9 @@
 # problem+json, never another 5xx; the server must stay up; every model acknowledged before
 # the disk filled must stay readable; PRAGMA integrity_check must pass; and once there is room
 # again (deletes, then a bigger tmpfs), uploads must succeed and every job must end succeeded
-# (a job attempt that found the disk full is retried). KEEP=1 keeps the logs, not the tmpfs.
+# (a job attempt that found the disk full is retried). Deletes on the full disk must succeed
+# and free space, and an upload after them must be acknowledged. KEEP=1 keeps the logs, not
+# the tmpfs.
 # Usage: POSEDB_BINARY=... tests/fault/disk_full.sh [size]   (tmpfs size, default 3m)
 # Exit 77 (skipped) where tmpfs cannot be mounted.
 source "$(dirname "$0")/common.sh"
@@ -67,8 +69,13 @@ healthz_while_full="$(call "$answers" "$base/healthz" | grep -c '"status":"ok"' 
 kill -0 "$pid" 2>/dev/null && alive_while_full=1 || alive_while_full=0
 integrity_while_full="$(integrity "$db")"
 
-# Free space by deleting two models: in WAL mode this may itself need room, so 507 is a fair
-# answer; then grow the disk, which must always work.
+# Free space by deleting two models: on the full disk, with the reserve beside the database
+# released for them (issue 19). Both must succeed, give the file system back at least their
+# uploads' bytes (the database and its WAL shrink; the volume's free space grows), and leave
+# the file sound.
+free_before_delete=$(free_bytes "$dir/fs")
+db_before_delete=$(allocated_bytes "$db" "$db-wal")
+reserve_before_delete=$(allocated_bytes "$db-reserve")
 deleted=0
 for id in $(head -2 "$dir/acked"); do
   call "$answers" -X DELETE "$base/v1/models/$id" > /dev/null
@@ -77,6 +84,10 @@ for id in $(head -2 "$dir/acked"); do
     sed -i "/^$id\$/d" "$dir/acked"
   fi
 done
+db_shrank_by=$((db_before_delete - $(allocated_bytes "$db" "$db-wal")))
+disk_freed=$(($(free_bytes "$dir/fs") - free_before_delete))
+integrity_after_delete="$(integrity "$db")"
+two_uploads=$((2 * $(stat -c %s "$part")))
 after_delete="$(upload_part 1000)"
 # A little room: jobs claim again, and their results may not fit; then plenty of room.
 mount -o remount,size=$(($(df -k --output=size "$dir/fs" | tail -1) + 384))k "$dir/fs"
@@ -87,6 +98,8 @@ for k in 1 2 3; do
   [[ "$(upload_part $((2000 + k)))" == 202 ]] && after_grow=$((after_grow + 1))
 done
 wait_all_jobs_final 50 || { echo "jobs did not finish"; tail -20 "$SERVER_LOG"; exit 1; }
+# With room again, the reserve the deletes used is back.
+reserve_after_grow=$(allocated_bytes "$db-reserve")
 
 # Afterwards: every acknowledged model that was not deleted is there and ready.
 lost=0
@@ -115,7 +128,10 @@ echo "tmpfs=$size uploads=$((n + 4)) acked_before_full=$acked_before_full answer
      "bad_5xx=$bad unexpected_answers=$unexpected wrong_507_reason=$wrong_507" \
      "job_attempts_hit_full=$hit_full readable_while_full=$readable/$acked_before_full" \
      "healthz_while_full=$healthz_while_full alive_while_full=$alive_while_full" \
-     "integrity_while_full=$integrity_while_full deleted_while_full=$deleted" \
+     "integrity_while_full=$integrity_while_full deleted_while_full=$deleted/2" \
+     "reserve_before_delete=$reserve_before_delete db_shrank_by=$db_shrank_by" \
+     "disk_freed=$disk_freed two_uploads=$two_uploads" \
+     "integrity_after_delete=$integrity_after_delete reserve_after_grow=$reserve_after_grow" \
      "upload_after_delete=$after_delete uploads_after_grow=$after_grow/3 lost=$lost" \
      "not_ready=$not_ready failed_jobs=$failed_jobs alive=$alive exit=$exit_code" \
      "final_integrity=$final_integrity"
@@ -123,5 +139,8 @@ echo "tmpfs=$size uploads=$((n + 4)) acked_before_full=$acked_before_full answer
 [[ $full_507 -gt 0 && $bad -eq 0 && $unexpected -eq 0 && $wrong_507 -eq 0 &&
    $readable -eq $acked_before_full &&
    $healthz_while_full -eq 1 && $alive_while_full -eq 1 && $integrity_while_full == ok &&
+   $deleted -eq 2 && $db_shrank_by -ge $two_uploads && $disk_freed -ge $two_uploads &&
+   $integrity_after_delete == ok && $after_delete == 202 &&
+   $reserve_after_grow -eq $reserve_before_delete && $reserve_before_delete -gt 0 &&
    $after_grow -eq 3 && $lost -eq 0 && $not_ready -eq 0 && $failed_jobs -eq 0 &&
    $alive -eq 1 && $exit_code -eq 0 && $final_integrity == ok ]]

@@ -1,6 +1,8 @@
 #include "storage/sqlite_store.h"
 
 #include <sqlite3.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <set>
 
@@ -93,6 +95,51 @@ TEST_F(SqliteStoreTest, DatabaseFromANewerBinaryRefusesToOpen) {
   auto store = OpenSqliteStore(path_);
   ASSERT_FALSE(store.ok());
   EXPECT_EQ(store.status().reason(), "schema_too_new");
+}
+
+std::int64_t AllocatedBytes(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return 0;
+  return static_cast<std::int64_t>(st.st_blocks) * 512;
+}
+
+// A model with `bytes` of upload (incompressible, so its pages are its size).
+NewModel ModelOfSize(size_t bytes) {
+  NewModel in;
+  in.model.id = in.job.model_id = in.model.sha256 = NewId("m");
+  in.job.id = NewId("j");
+  std::uint32_t x = 12345;
+  in.original.resize(bytes);
+  for (char& c : in.original) c = static_cast<char>((x = x * 1664525u + 1013904223u) >> 24);
+  in.model.size_bytes = static_cast<std::int64_t>(bytes);
+  return in;
+}
+
+// Issue 19: deletes hand their pages back to the file system (incremental auto-vacuum and a
+// truncated WAL), and a reserve of room is kept beside the database for deletes on a full
+// disk (tests/fault/disk_full.sh fills one).
+TEST_F(SqliteStoreTest, DeletingAModelShrinksTheDatabaseAndItsWalByItsSize) {
+  constexpr size_t kUpload = 4 << 20;
+  const auto kept = store_->CreateModel(ModelOfSize(64 << 10));
+  const auto big = store_->CreateModel(ModelOfSize(kUpload));
+  ASSERT_TRUE(kept.ok() && big.ok());
+  ASSERT_TRUE(store_->Checkpoint().ok());
+  const std::int64_t before = AllocatedBytes(path_) + AllocatedBytes(path_ + "-wal");
+  ASSERT_TRUE(store_->DeleteModel(big->model.id).ok());
+  const std::int64_t after = AllocatedBytes(path_) + AllocatedBytes(path_ + "-wal");
+  EXPECT_GE(before - after, static_cast<std::int64_t>(kUpload)) << before << " -> " << after;
+  EXPECT_TRUE(store_->GetModel(kept->model.id).ok());
+  EXPECT_EQ(AllocatedBytes(path_ + "-reserve"), SqliteOptions{}.reserve_bytes);
+}
+
+TEST_F(SqliteStoreTest, TheReserveComesBackWhenRemoved) {
+  const std::string reserve = path_ + "-reserve";
+  ASSERT_EQ(AllocatedBytes(reserve), SqliteOptions{}.reserve_bytes);
+  ASSERT_EQ(::unlink(reserve.c_str()), 0);
+  store_.reset();
+  auto again = OpenSqliteStore(path_);
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(AllocatedBytes(reserve), SqliteOptions{}.reserve_bytes);
 }
 
 TEST(NewIdTest, IdsArePrefixedAndDistinct) {
