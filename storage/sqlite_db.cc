@@ -52,6 +52,10 @@ core::Result<std::unique_ptr<Connection>> Connection::Open(const std::string& pa
   POSEDB_RETURN_IF_ERROR(db->Execute("PRAGMA auto_vacuum=INCREMENTAL"));
   POSEDB_RETURN_IF_ERROR(db->Execute("PRAGMA journal_mode=WAL"));
   POSEDB_RETURN_IF_ERROR(db->Execute("PRAGMA synchronous=NORMAL"));
+  // Checkpoints every 1 MiB of WAL (SQLite's default: 4 MiB), the size of the disk reserve
+  // (storage/sqlite_reserve.h): on a full disk the pages past the file's end that the WAL
+  // still holds must fit in the reserve for a delete's checkpoint to give any room back.
+  POSEDB_RETURN_IF_ERROR(db->Execute("PRAGMA wal_autocheckpoint=256"));
   POSEDB_RETURN_IF_ERROR(db->Execute("PRAGMA foreign_keys=ON"));
   return db;
 }
