@@ -362,13 +362,17 @@ bool HttpServer::process_and_close_socket(socket_t sock) {
       if (idle && fds[1].revents != 0) return false;
     }
   };
-  if (tls_ && await(Clock::now() + limits_.head_timeout, /*idle=*/false)) {
+  // With TLS the first byte and the whole handshake share one head deadline from the accept:
+  // a handshake begun late gets no time of its own, so a connection holds its thread for at
+  // most that deadline before its first request begins (which then has its own).
+  const Deadline handshake_deadline = Clock::now() + limits_.head_timeout;
+  if (tls_ && await(handshake_deadline, /*idle=*/false)) {
     // A TLS connection starts with a handshake record (0x16); anything else is most likely
     // plain HTTP sent to the HTTPS port, which hears so in plain HTTP and never reaches the API.
     unsigned char first = 0;
     const ssize_t peeked = ::recv(sock, &first, 1, MSG_PEEK);
     if (peeked == 1 && first == 0x16) {
-      auto accepted = tls_->Accept(sock, Clock::now() + limits_.head_timeout);
+      auto accepted = tls_->Accept(sock, handshake_deadline);
       if (accepted.ok()) session = std::move(*accepted);
     } else if (peeked == 1) {
       RefuseRaw(sock, 400, "https_required",

@@ -29,6 +29,7 @@ posedb_test(NAME tls_tests
 posedb_test(NAME slow_client_tests
   SRCS slow_clients_test.cc
   DEPS posedb_vision_synthetic posedb::test_support nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
+       OpenSSL::SSL OpenSSL::Crypto
   LABELS integration slow)
 
 # Two API nodes and a `posedb worker` process on one PostgreSQL database (issue 17), on the

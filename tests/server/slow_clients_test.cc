@@ -22,6 +22,7 @@
 #include <cmath>
 
 #include <gtest/gtest.h>
+#include <openssl/ssl.h>
 
 #include "core/png.h"
 #include "tests/support/job_wait.h"
@@ -29,6 +30,7 @@
 #include "tests/support/shapes.h"
 #include "tests/support/stl_writer.h"
 #include "tests/support/test_paths.h"
+#include "tests/support/test_pki.h"
 #include "tests/vision/synthetic.h"
 
 #include <nlohmann/json.hpp>
@@ -72,6 +74,54 @@ bool Closed(int fd) {
   }
 }
 
+// One client connection from `source`: plain, or TLS verified against the test CA when `tls`
+// is set. Reads wait at most 5 s.
+class Link {
+ public:
+  Link(const char* source, int port, SSL_CTX* tls) : fd_(ConnectFrom(source, port)) {
+    if (fd_ < 0) return;
+    const int one = 1;
+    ::setsockopt(fd_, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+    timeval timeout{5, 0};
+    ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+    if (tls == nullptr) {
+      ok_ = true;
+      return;
+    }
+    ssl_ = SSL_new(tls);
+    SSL_set_fd(ssl_, fd_);
+    SSL_set1_host(ssl_, "127.0.0.1");
+    ok_ = SSL_connect(ssl_) == 1;
+  }
+  ~Link() {
+    if (ssl_ != nullptr) SSL_free(ssl_);
+    if (fd_ >= 0) ::close(fd_);
+  }
+  Link(const Link&) = delete;
+  Link& operator=(const Link&) = delete;
+
+  bool ok() const { return ok_; }
+  int fd() const { return fd_; }
+  bool Send(const std::string& bytes) {
+    if (ssl_ != nullptr) {
+      return SSL_write(ssl_, bytes.data(), static_cast<int>(bytes.size())) ==
+             static_cast<int>(bytes.size());
+    }
+    return ::send(fd_, bytes.data(), bytes.size(), MSG_NOSIGNAL) ==
+           static_cast<ssize_t>(bytes.size());
+  }
+  // Up to `size` bytes; 0 at the end, negative on an error or after 5 s.
+  long Recv(char* buffer, std::size_t size) {
+    if (ssl_ != nullptr) return SSL_read(ssl_, buffer, static_cast<int>(size));
+    return ::recv(fd_, buffer, size, 0);
+  }
+
+ private:
+  const int fd_;
+  SSL* ssl_ = nullptr;
+  bool ok_ = false;
+};
+
 struct Percentiles {
   double p50 = 0, p99 = 0, max = 0;
 };
@@ -94,7 +144,10 @@ class Slowloris {
     Clock::time_point next_line;
   };
 
-  Slowloris(int port, std::vector<std::pair<const char*, int>> sources) : port_(port) {
+  // `tls`: each connection opens a TLS handshake (a ClientHello record's header announcing
+  // 512 bytes) and then sends one byte of it every 2 s, so the handshake never ends.
+  Slowloris(int port, std::vector<std::pair<const char*, int>> sources, bool tls = false)
+      : port_(port), tls_(tls) {
     for (const auto& [source, count] : sources) {
       for (int i = 0; i < count; ++i) slots_.push_back({source, -1, {}, {}});
     }
@@ -121,8 +174,12 @@ class Slowloris {
 
  private:
   void Run() {
-    static const char kLine[] = "GET /healthz HTTP/1.1\r\nHost: x\r\n";
-    static const char kHeader[] = "X-Slow: 1\r\n";
+    static const std::string kPlainStart = "GET /healthz HTTP/1.1\r\nHost: x\r\n";
+    static const std::string kPlainNext = "X-Slow: 1\r\n";
+    static const std::string kTlsStart = std::string("\x16\x03\x01\x02\x00", 5);
+    static const std::string kTlsNext = std::string("\x01", 1);
+    const std::string& start = tls_ ? kTlsStart : kPlainStart;
+    const std::string& next = tls_ ? kTlsNext : kPlainNext;
     while (!stop_) {
       const auto now = Clock::now();
       for (Slot& slot : slots_) {
@@ -140,11 +197,11 @@ class Slowloris {
         if (slot.fd < 0) {
           slot.fd = ConnectFrom(slot.source, port_);
           if (slot.fd < 0) continue;
-          ::send(slot.fd, kLine, sizeof kLine - 1, MSG_NOSIGNAL);
+          ::send(slot.fd, start.data(), start.size(), MSG_NOSIGNAL);
           slot.opened = now;
           slot.next_line = now + std::chrono::seconds(2);
         } else if (now >= slot.next_line) {
-          ::send(slot.fd, kHeader, sizeof kHeader - 1, MSG_NOSIGNAL);
+          ::send(slot.fd, next.data(), next.size(), MSG_NOSIGNAL);
           slot.next_line = now + std::chrono::seconds(2);
         }
       }
@@ -153,6 +210,7 @@ class Slowloris {
   }
 
   const int port_;
+  const bool tls_;
   std::vector<Slot> slots_;
   std::atomic<bool> stop_{false};
   std::atomic<int> drops_{0};
@@ -161,22 +219,18 @@ class Slowloris {
   std::thread thread_;
 };
 
-// GET /healthz on a new connection from `source`: the milliseconds to the whole answer, or -1
-// when it was not a 200.
-double TimedHealth(const char* source, int port) {
+// GET /healthz on a new connection from `source` (TLS with `tls`): the milliseconds to the
+// whole answer, handshake included, or -1 when it was not a 200.
+double TimedHealth(const char* source, int port, SSL_CTX* tls = nullptr) {
   const auto start = Clock::now();
-  const int fd = ConnectFrom(source, port);
-  if (fd < 0) return -1;
-  const int one = 1;
-  ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-  timeval timeout{5, 0};
-  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
-  static const char kRequest[] = "GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n";
-  ::send(fd, kRequest, sizeof kRequest - 1, MSG_NOSIGNAL);
+  Link link(source, port, tls);
+  if (!link.ok()) return -1;
+  link.Send("GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
   std::string answer;
   char buffer[4096];
-  for (ssize_t n; (n = ::recv(fd, buffer, sizeof buffer, 0)) > 0;) answer.append(buffer, n);
-  ::close(fd);
+  for (long n; (n = link.Recv(buffer, sizeof buffer)) > 0;) {
+    answer.append(buffer, static_cast<std::size_t>(n));
+  }
   if (answer.rfind("HTTP/1.1 200", 0) == 0) return MsSince(start);
   std::printf("healthz from %s after %.0f ms: '%s'\n", source, MsSince(start),
               answer.substr(0, 200).c_str());
@@ -187,23 +241,19 @@ double TimedHealth(const char* source, int port) {
 // when the server closes it (an idle keep-alive connection may be closed to make way).
 class Camera {
  public:
-  Camera(const char* source, int port, std::string frame)
-      : source_(source), port_(port), frame_(std::move(frame)) {}
-  ~Camera() {
-    if (fd_ >= 0) ::close(fd_);
-  }
+  Camera(const char* source, int port, std::string frame, SSL_CTX* tls = nullptr)
+      : source_(source), port_(port), frame_(std::move(frame)), tls_(tls) {}
   // One match: the milliseconds to the whole 200 answer, or -1.
   double Match() {
     const auto start = Clock::now();
     for (int attempt = 0; attempt < 2; ++attempt) {
-      if (fd_ < 0) {
-        fd_ = ConnectFrom(source_, port_);
-        if (fd_ < 0) return -1;
-        const int one = 1;
-        ::setsockopt(fd_, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-        timeval timeout{5, 0};
-        ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+      if (link_ == nullptr) {
+        link_ = std::make_unique<Link>(source_, port_, tls_);
         ++connections_;
+        if (!link_->ok()) {
+          link_.reset();
+          return -1;
+        }
       }
       const std::string request =
           "POST /v1/match?camera=cell-1 HTTP/1.1\r\nHost: x\r\nContent-Type: image/png\r\n"
@@ -211,8 +261,7 @@ class Camera {
           std::to_string(frame_.size()) + "\r\n\r\n" + frame_;
       const std::string answer = Exchange(request);
       if (answer.rfind("HTTP/1.1 200", 0) == 0) return MsSince(start);
-      ::close(fd_);
-      fd_ = -1;
+      link_.reset();
       if (!answer.empty()) return -1;  // an answer, not a closed connection
     }
     return -1;
@@ -223,14 +272,11 @@ class Camera {
   // Sends `request` and reads one answer (head and Content-Length body); "" when the
   // connection was closed.
   std::string Exchange(const std::string& request) {
-    if (::send(fd_, request.data(), request.size(), MSG_NOSIGNAL) !=
-        static_cast<ssize_t>(request.size())) {
-      return "";
-    }
+    if (!link_->Send(request)) return "";
     std::string answer;
     char buffer[16384];
     for (;;) {
-      const ssize_t n = ::recv(fd_, buffer, sizeof buffer, 0);
+      const long n = link_->Recv(buffer, sizeof buffer);
       if (n <= 0) return "";
       answer.append(buffer, static_cast<std::size_t>(n));
       const auto head_end = answer.find("\r\n\r\n");
@@ -245,13 +291,17 @@ class Camera {
   const char* const source_;
   const int port_;
   const std::string frame_;
-  int fd_ = -1;
+  SSL_CTX* const tls_;
+  std::unique_ptr<Link> link_;
   int connections_ = 0;
 };
 
 // The server with the L bracket computed and camera cell-1; returns a PNG frame of the part.
-std::string SetUpCell(int port) {
-  httplib::Client client("127.0.0.1", port);
+// `ca`: the server speaks HTTPS with a certificate of this CA.
+std::string SetUpCell(int port, const std::string& ca = "") {
+  httplib::Client client((ca.empty() ? "http://127.0.0.1:" : "https://127.0.0.1:") +
+                         std::to_string(port));
+  if (!ca.empty()) client.set_ca_cert_path(ca);
   client.set_read_timeout(60, 0);
   const auto bracket = testing::LBracket(50, 30, 5, 20);
   auto res = client.Post("/v1/models?name=bracket&unit=mm", testing::EncodeBinaryStl(bracket),
@@ -278,14 +328,34 @@ std::string SetUpCell(int port) {
   return png;
 }
 
-TEST(SlowClientsTest, SlowlorisFromManyConnectionsLeavesHealthzAndMatchesFast) {
+// The client side of TLS: the test CA trusted, peers verified.
+struct ClientTls {
+  explicit ClientTls(const std::string& ca) : ctx(SSL_CTX_new(TLS_client_method())) {
+    SSL_CTX_load_verify_locations(ctx, ca.c_str(), nullptr);
+    SSL_CTX_set_verify(ctx, SSL_VERIFY_PEER, nullptr);
+  }
+  ~ClientTls() { SSL_CTX_free(ctx); }
+  SSL_CTX* ctx;
+};
+
+// The attack and the measurements, over HTTPS when `https`.
+void RunSlowloris(bool https) {
   testing::TempDir dir;
-  ServerProcess server(dir.File("posedb.sqlite"));
+  std::vector<std::string> args;
+  std::string ca;
+  if (https) {
+    const testing::TestPki pki = testing::MakeTestPki(dir.path());
+    args = {"--tls-cert", pki.server_cert, "--tls-key", pki.server_key};
+    ca = pki.ca;
+  }
+  const ClientTls client_tls(https ? ca : "");
+  SSL_CTX* const tls = https ? client_tls.ctx : nullptr;
+  ServerProcess server(dir.File("posedb.sqlite"), args);
   const int port = server.port();
-  Camera camera("127.0.0.7", port, SetUpCell(port));
+  Camera camera("127.0.0.7", port, SetUpCell(port, ca), tls);
 
   std::vector<double> idle;
-  for (int i = 0; i < 40; ++i) idle.push_back(TimedHealth("127.0.0.9", port));
+  for (int i = 0; i < 40; ++i) idle.push_back(TimedHealth("127.0.0.9", port, tls));
   std::vector<double> idle_matches;
   for (int i = 0; i < 100; ++i) idle_matches.push_back(camera.Match());
   ASSERT_GT(*std::min_element(idle_matches.begin(), idle_matches.end()), 0);
@@ -308,21 +378,18 @@ TEST(SlowClientsTest, SlowlorisFromManyConnectionsLeavesHealthzAndMatchesFast) {
 
   // A body trickled at 1 KiB/s: below the minimum rate once the 10 s grace is over.
   std::atomic<double> upload_cut_s{-1};
-  std::thread upload([port, &upload_cut_s] {
-    const int fd = ConnectFrom("127.0.0.8", port);
-    const std::string head =
-        "POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 1000000\r\n\r\n";
-    ::send(fd, head.data(), head.size(), MSG_NOSIGNAL);
+  std::thread upload([port, tls, &upload_cut_s] {
+    Link link("127.0.0.8", port, tls);
+    link.Send("POST /v1/models HTTP/1.1\r\nHost: x\r\nContent-Length: 1000000\r\n\r\n");
     const auto start = Clock::now();
     const std::string chunk(256, 'x');
     while (MsSince(start) < 20000) {
-      if (::send(fd, chunk.data(), chunk.size(), MSG_NOSIGNAL) < 0 || Closed(fd)) {
+      if (!link.Send(chunk) || Closed(link.fd())) {
         upload_cut_s = MsSince(start) / 1000;
         break;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(250));
     }
-    ::close(fd);
   });
 
   std::vector<double> loaded;
@@ -330,16 +397,18 @@ TEST(SlowClientsTest, SlowlorisFromManyConnectionsLeavesHealthzAndMatchesFast) {
   int drops = 0;
   std::vector<double> held;
   {
-    Slowloris attack(port, {{"127.0.0.1", 500},
-                            {"127.0.0.2", 25},
-                            {"127.0.0.3", 25},
-                            {"127.0.0.4", 25},
-                            {"127.0.0.5", 25}});
+    Slowloris attack(port,
+                     {{"127.0.0.1", 500},
+                      {"127.0.0.2", 25},
+                      {"127.0.0.3", 25},
+                      {"127.0.0.4", 25},
+                      {"127.0.0.5", 25}},
+                     https);
     std::this_thread::sleep_for(std::chrono::seconds(1));
     // 14 s: every held slowloris connection reaches its head deadline at least twice.
     const auto start = Clock::now();
     while (MsSince(start) < 14000) {
-      const double ms = TimedHealth("127.0.0.9", port);
+      const double ms = TimedHealth("127.0.0.9", port, tls);
       if (ms < 0) {
         ++failed;
       } else {
@@ -359,6 +428,7 @@ TEST(SlowClientsTest, SlowlorisFromManyConnectionsLeavesHealthzAndMatchesFast) {
   const Percentiles lifetimes = PercentilesOf(held);
   const Percentiles matches_before = PercentilesOf(idle_matches);
   const Percentiles matches_during = PercentilesOf(loaded_matches);
+  std::printf("%s\n", https ? "HTTPS" : "HTTP");
   std::printf(
       "matches idle p50 %.2f p99 %.2f max %.2f ms; during the attack (%zu, %d failed, %d "
       "connections) p50 %.2f p99 %.2f max %.2f ms\n",
@@ -393,7 +463,16 @@ TEST(SlowClientsTest, SlowlorisFromManyConnectionsLeavesHealthzAndMatchesFast) {
   EXPECT_GT(upload_cut_s.load(), 9.0);
   EXPECT_LT(upload_cut_s.load(), 13.0);
   // And the server serves on.
-  EXPECT_GT(TimedHealth("127.0.0.1", port), 0);
+  EXPECT_GT(TimedHealth("127.0.0.1", port, tls), 0);
+}
+
+TEST(SlowClientsTest, SlowlorisFromManyConnectionsLeavesHealthzAndMatchesFast) {
+  RunSlowloris(/*https=*/false);
+}
+
+// Issue 19: the same attack on an HTTPS server, each slow connection inside its handshake.
+TEST(SlowClientsTest, OverTlsHandshakesThatNeverEndLeaveHealthzAndMatchesFast) {
+  RunSlowloris(/*https=*/true);
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <string>
 #include <thread>
@@ -276,6 +277,37 @@ TEST(TransportTest, PlainHttpOnANonLoopbackAddressWarnsOnceAndHealthzSaysSo) {
   ASSERT_TRUE(res);
   EXPECT_EQ(json::parse(res->body)["plaintext_exposed"], false);
   EXPECT_EQ(local.Log().find("plain HTTP on"), std::string::npos);
+}
+
+// Issue 19: the first byte and the handshake share the connection's one head deadline (5 s),
+// so a handshake begun 4 s after the connect, then trickled a byte every 200 ms, is closed 5 s
+// after the connect; it was given 5 s of its own (closed after 9 s).
+TEST_F(TlsTest, AHandshakeBegunLateGetsNoTimeOfItsOwn) {
+  Start();
+  const int fd = testing::ConnectLoopback(server_->port(), 0.2);
+  ASSERT_GE(fd, 0);
+  const auto connected = std::chrono::steady_clock::now();
+  std::this_thread::sleep_for(std::chrono::seconds(4));
+  // A ClientHello record's header announcing 512 bytes, then one byte at a time.
+  const char record[] = {0x16, 0x03, 0x01, 0x02, 0x00};
+  ASSERT_EQ(::send(fd, record, sizeof record, MSG_NOSIGNAL), 5);
+  double closed_after_s = -1;
+  while (closed_after_s < 0) {
+    const double lived =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - connected).count();
+    char buffer[256];
+    const ssize_t n = ::recv(fd, buffer, sizeof buffer, 0);  // waits up to 0.2 s
+    const char one = 1;
+    if (n == 0 || (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK) ||
+        ::send(fd, &one, 1, MSG_NOSIGNAL) < 0 || lived > 15) {
+      closed_after_s = lived;
+    }
+  }
+  ::close(fd);
+  EXPECT_GT(closed_after_s, 4.5);
+  EXPECT_LT(closed_after_s, 6.5);
+  // And the server serves on.
+  EXPECT_EQ(Curl({"--cacert", pki_.ca, "--output", "/dev/null", Url("/healthz")}).exit_code, 0);
 }
 
 }  // namespace
