@@ -162,18 +162,6 @@ ALTER TABLE poses ADD COLUMN probability_ci_high REAL NOT NULL DEFAULT 0;
 UPDATE poses SET probability_quasi_static = probability, probability_ci_low = probability,
   probability_ci_high = probability;
 )sql",
-      // 6: the upload's bytes in a table of their own. SQLite rewrites a whole row on any
-      // UPDATE, so every status change of a model (a job's claim, its end) copied its upload,
-      // megabytes, into the WAL while holding the write lock: 13 ms of CPU for 2 MB, seconds
-      // for a niced worker under load, while every other writer waited (issue 19).
-      R"sql(
-CREATE TABLE model_originals (
-  model_id TEXT PRIMARY KEY REFERENCES models (id) ON DELETE CASCADE,
-  bytes BLOB NOT NULL
-);
-INSERT INTO model_originals (model_id, bytes) SELECT id, original FROM models;
-ALTER TABLE models DROP COLUMN original;
-)sql",
   };
   return migrations;
 }

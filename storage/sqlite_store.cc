@@ -211,16 +211,13 @@ class SqliteStore final : public Store {
     POSEDB_ASSIGN_OR_RETURN(
         Statement insert,
         db->Prepare("INSERT INTO models (id, name, status, format, unit, options_json, sha256, "
-                    "size_bytes, created_ms, updated_ms, owner_key_id) VALUES "
-                    "(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?9, ?10)"));
+                    "size_bytes, original, created_ms, updated_ms, owner_key_id) VALUES "
+                    "(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?10, ?11)"));
     insert.Bind(1, m.id).Bind(2, m.name).Bind(3, ModelStatusName(ModelStatus::kQueued));
     insert.Bind(4, m.format).Bind(5, m.unit).Bind(6, m.options_json).Bind(7, m.sha256);
-    insert.Bind(8, static_cast<std::int64_t>(in.original.size()));
-    POSEDB_RETURN_IF_ERROR(insert.Bind(9, m.created_ms).Bind(10, m.owner_key_id).Run());
-    POSEDB_ASSIGN_OR_RETURN(
-        Statement original,
-        db->Prepare("INSERT INTO model_originals (model_id, bytes) VALUES (?1, ?2)"));
-    POSEDB_RETURN_IF_ERROR(original.Bind(1, m.id).BindBlob(2, in.original).Run());
+    insert.Bind(8, static_cast<std::int64_t>(in.original.size())).BindBlob(9, in.original);
+    insert.Bind(10, m.created_ms).Bind(11, m.owner_key_id);
+    POSEDB_RETURN_IF_ERROR(insert.Run());
     POSEDB_RETURN_IF_ERROR(InsertJob(*db, in.job));
     POSEDB_RETURN_IF_ERROR(tx.Commit());
     CreatedModel out;
@@ -271,8 +268,7 @@ class SqliteStore final : public Store {
 
   core::Result<std::string> GetOriginal(const std::string& model_id) override {
     POSEDB_ASSIGN_OR_RETURN(auto db, pool_.Acquire());
-    POSEDB_ASSIGN_OR_RETURN(Statement s,
-                            db->Prepare("SELECT bytes FROM model_originals WHERE model_id = ?1"));
+    POSEDB_ASSIGN_OR_RETURN(Statement s, db->Prepare("SELECT original FROM models WHERE id = ?1"));
     s.Bind(1, model_id);
     POSEDB_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) return NotFound("model", model_id);

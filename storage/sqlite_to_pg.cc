@@ -18,19 +18,13 @@ namespace {
 
 // The tables in an order their foreign keys allow, each with its key order on either side:
 // PostgreSQL's text keys in byte order ("C"), as SQLite's BINARY collation has them.
-// `sqlite_source`: where SQLite keeps the table's rows when not in a table of its name.
 struct Table {
   std::string_view name;
   std::string_view sqlite_order;
   std::string_view pg_order;
-  std::string_view sqlite_source = {};
-  std::string Source() const { return std::string(sqlite_source.empty() ? name : sqlite_source); }
 };
 constexpr Table kTables[] = {
-    // SQLite keeps a model's upload apart (its schema 6); PostgreSQL in the row, TOASTed.
-    {"models", "id", "id COLLATE \"C\"",
-     "(SELECT models.*, model_originals.bytes AS original FROM models JOIN model_originals ON "
-     "model_originals.model_id = models.id)"},
+    {"models", "id", "id COLLATE \"C\""},
     {"jobs", "id", "id COLLATE \"C\""},
     {"poses", "model_id, idx", "model_id COLLATE \"C\", idx"},
     {"renders", "model_id, pose_index, kind",
@@ -62,9 +56,9 @@ std::string_view SqliteBytes(sqlite3_stmt* stmt, int column) {
 }
 
 // The column names of `table` on SQLite, which PostgreSQL's migration 1 has too.
-core::Result<std::string> ColumnList(sqlite::Connection& db, const Table& table) {
+core::Result<std::string> ColumnList(sqlite::Connection& db, std::string_view table) {
   POSEDB_ASSIGN_OR_RETURN(SqliteStatement stmt,
-                          Prepare(db, "SELECT * FROM " + table.Source() + " LIMIT 0"));
+                          Prepare(db, "SELECT * FROM " + std::string(table) + " LIMIT 0"));
   std::string columns;
   for (int c = 0; c < sqlite3_column_count(stmt.get()); ++c) {
     columns.append(c == 0 ? "" : ", ").append(sqlite3_column_name(stmt.get(), c));
@@ -75,7 +69,7 @@ core::Result<std::string> ColumnList(sqlite::Connection& db, const Table& table)
 core::Result<std::int64_t> CopyTable(sqlite::Connection& from, pg::Connection& to,
                                      const Table& table, const std::string& columns) {
   POSEDB_ASSIGN_OR_RETURN(SqliteStatement stmt,
-                          Prepare(from, "SELECT " + columns + " FROM " + table.Source()));
+                          Prepare(from, "SELECT " + columns + " FROM " + std::string(table.name)));
   const int n = sqlite3_column_count(stmt.get());
   std::string insert = "INSERT INTO " + std::string(table.name) + " (" + columns + ") VALUES (";
   for (int c = 0; c < n; ++c) insert.append(c == 0 ? "$" : ", $").append(std::to_string(c + 1));
@@ -143,8 +137,8 @@ core::Result<TableCopy> Compare(sqlite::Connection& from, pg::Connection& to, co
                                 const std::string& columns) {
   const std::string name(table.name);
   POSEDB_ASSIGN_OR_RETURN(SqliteStatement stmt,
-                          Prepare(from, "SELECT " + columns + " FROM " + table.Source() +
-                                            " ORDER BY " + std::string(table.sqlite_order)));
+                          Prepare(from, "SELECT " + columns + " FROM " + name + " ORDER BY " +
+                                            std::string(table.sqlite_order)));
   const int n = sqlite3_column_count(stmt.get());
   POSEDB_ASSIGN_OR_RETURN(pg::Transaction tx, pg::Transaction::Begin(to));
   POSEDB_RETURN_IF_ERROR(to.Execute("DECLARE copy_check BINARY CURSOR FOR SELECT " + columns +
@@ -241,7 +235,7 @@ core::Result<std::vector<TableCopy>> CopySqliteToPostgres(const std::string& sql
     POSEDB_ASSIGN_OR_RETURN(pg::Transaction tx, pg::Transaction::Begin(*to));
     POSEDB_RETURN_IF_ERROR(PrepareTarget(*to, pg_url, options.replace));
     for (const Table& table : kTables) {
-      POSEDB_ASSIGN_OR_RETURN(columns.emplace_back(), ColumnList(*from, table));
+      POSEDB_ASSIGN_OR_RETURN(columns.emplace_back(), ColumnList(*from, table.name));
       POSEDB_RETURN_IF_ERROR(CopyTable(*from, *to, table, columns.back()).status());
     }
     POSEDB_RETURN_IF_ERROR(tx.Commit());
