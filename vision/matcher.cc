@@ -358,11 +358,11 @@ class Scorer {
   // Projected: where h's angle is weakly tied to its silhouette's orientation, turns it about
   // the measured centroid by first_step_deg while the score improves, then by half that, and
   // so on down to last_step_deg (at most 16 trials). h's score must be this scorer's.
-  void SearchAngle(Hypothesis* h, double first_step_deg = 8, double last_step_deg = 1) {
+  void SearchAngle(Hypothesis* h, double first_step_deg = 8, double last_step_deg = 1,
+                   int max_trials = 16) {
     if (!SearchesAngle(*h)) return;
-    constexpr int kMaxTrials = 16;
     double step_deg = first_step_deg;
-    for (int trials = 0; step_deg >= last_step_deg && trials < kMaxTrials;) {
+    for (int trials = 0; step_deg >= last_step_deg && trials < max_trials;) {
       bool better = false;
       for (const double sign : {1.0, -1.0}) {
         Hypothesis trial = *h;
@@ -551,6 +551,9 @@ constexpr size_t kPolished = 3;
 // true pose came fourth at 1.5 times the best's misfit, and won once refined).
 constexpr size_t kPolishedClose = 2;
 constexpr double kGlanceClose = 1.6;
+// The fine grid's angle search (MatchFrame): 16 trials cost 40 % of a frame's time at p50,
+// 6 about 15 %, and still bring a 58 mm tall part's 2.1 degrees down to 0.05.
+constexpr int kFineAngleTrials = 6;
 
 // The finest difference between two poses' silhouettes that the camera resolves here: poses
 // closer than that are twins (ModelIndex::TwinsOf).
@@ -1236,16 +1239,16 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
       // so that the wrong twin's leftover is not taken for a neighbour.
       // Where the walls dominate, the middle grid's angle search lands a degree or two off
       // (a 58 mm tall printer part 2.1 degrees, 0.9 mm at its ends); on the fine grid the true
-      // angle scores better, so the best and its twins are searched there, in steps down to
-      // the turn that moves the part's ends by half a pixel. A small part is left alone: a
-      // turn it cannot show would follow the noise; so is a piece of a split blob, whose
-      // coverage is only what the other piece's fit leaves (searched, an L bracket came to
-      // span a corner bracket and a box at IoU 0.86).
+      // angle scores better, so the best is searched there, in steps down to the turn that
+      // moves the part's ends by half a pixel, in at most kFineAngleTrials trials. A small
+      // part is left alone: a turn it cannot show would follow the noise; so is a piece of a
+      // split blob, whose coverage is only what the other piece's fit leaves (searched, an L
+      // bracket came to span a corner bracket and a box at IoU 0.86).
       const auto search_fine_angle = [&](Hypothesis* h) {
         const double extent_mm = 2 * std::sqrt(h->pose->area_mm2 / kPi);
         const double last_step_deg = 0.5 * part.mm_per_px / extent_mm * 180 / kPi;
         if (may_split && last_step_deg <= 0.5) {
-          scorer.SearchAngle(h, 1, std::max(0.25, last_step_deg));
+          scorer.SearchAngle(h, 1, std::max(0.25, last_step_deg), kFineAngleTrials);
         }
       };
       std::vector<Hypothesis> twins;
@@ -1261,7 +1264,6 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
               CoarseCandidates(part, centre_T, AtMomentAngles(part, {h}), *coverage, 0, 1);
           if (trials.empty()) continue;
           scorer.Polish(&trials.front(), 1);
-          search_fine_angle(&trials.front());
           twins.push_back(trials.front());
         }
         const auto better = std::min_element(twins.begin(), twins.end(), ByMisfit);

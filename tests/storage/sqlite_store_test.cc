@@ -92,6 +92,10 @@ TEST(SqliteMigrationTest, PosesOfAVersion4DatabaseKeepTheirProbabilityAsQuasiSta
   EXPECT_EQ((*poses)[0].probability_quasi_static, 0.25);
   EXPECT_EQ((*poses)[0].probability_ci95_lo, 0.25);
   EXPECT_EQ((*poses)[0].probability_ci95_hi, 0.25);
+  // Migration 6 moved the upload into its own table.
+  auto original = (*store)->GetOriginal("m_old");
+  ASSERT_TRUE(original.ok()) << original.status();
+  EXPECT_EQ(*original, std::string("\x01\x02\x03"));
 }
 
 // Migration 6: the bytes of a version-5 database move into the blob table under their own
@@ -160,6 +164,22 @@ TEST_F(SqliteStoreTest, DeletingAModelShrinksTheDatabaseAndItsWalByItsSize) {
   EXPECT_GE(before - after, static_cast<std::int64_t>(kUpload)) << before << " -> " << after;
   EXPECT_TRUE(store_->GetModel(kept->model.id).ok());
   EXPECT_EQ(AllocatedBytes(path_ + "-reserve"), SqliteOptions{}.reserve_bytes);
+}
+
+// Issue 19: SQLite rewrites a whole row on UPDATE; with the upload in the model's row every
+// claim (and every end of a job) copied it into the WAL under the write lock, which a niced
+// worker under load held for seconds (FaultDrain: a claim at SIGTERM waited 9 s).
+TEST_F(SqliteStoreTest, ClaimingTheJobOfALargeUploadWritesLittleToTheWal) {
+  constexpr size_t kUpload = 4 << 20;
+  ASSERT_TRUE(store_->CreateModel(ModelOfSize(kUpload)).ok());
+  ASSERT_TRUE(store_->Checkpoint().ok());
+  ASSERT_EQ(AllocatedBytes(path_ + "-wal"), 0);
+  auto lease = store_->ClaimJob("worker", 1000, 60000);
+  ASSERT_TRUE(lease.ok() && lease->has_value()) << lease.status();
+  EXPECT_LT(AllocatedBytes(path_ + "-wal"), 256 << 10);
+  auto original = store_->GetOriginal((*lease)->job.model_id);
+  ASSERT_TRUE(original.ok());
+  EXPECT_EQ(original->size(), kUpload);
 }
 
 TEST_F(SqliteStoreTest, TheReserveComesBackWhenRemoved) {
