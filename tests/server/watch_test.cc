@@ -210,6 +210,7 @@ class WatchTest : public ::testing::Test {
     EXPECT_TRUE(p["ambiguous_with"].is_array());
     EXPECT_EQ(line["unmatched"], 0);
     EXPECT_GT(line["timing_ms"]["total"].get<double>(), 0);
+    EXPECT_FALSE(line["timing_ms"].contains("outline")) << "the server drew an outline unasked";
     EXPECT_GT(line["latency_ms"].get<double>(), line["timing_ms"]["total"].get<double>());
   }
 

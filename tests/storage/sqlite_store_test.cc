@@ -92,7 +92,7 @@ TEST(SqliteMigrationTest, PosesOfAVersion4DatabaseKeepTheirProbabilityAsQuasiSta
   EXPECT_EQ((*poses)[0].probability_quasi_static, 0.25);
   EXPECT_EQ((*poses)[0].probability_ci95_lo, 0.25);
   EXPECT_EQ((*poses)[0].probability_ci95_hi, 0.25);
-  // Migration 6 moved the upload into its own table.
+  // Migration 6 moved the upload into the blob table, under its own hash.
   auto original = (*store)->GetOriginal("m_old");
   ASSERT_TRUE(original.ok()) << original.status();
   EXPECT_EQ(*original, std::string("\x01\x02\x03"));
@@ -168,7 +168,8 @@ TEST_F(SqliteStoreTest, DeletingAModelShrinksTheDatabaseAndItsWalByItsSize) {
 
 // Issue 19: SQLite rewrites a whole row on UPDATE; with the upload in the model's row every
 // claim (and every end of a job) copied it into the WAL under the write lock, which a niced
-// worker under load held for seconds (FaultDrain: a claim at SIGTERM waited 9 s).
+// worker under load held for seconds (FaultDrain: a claim at SIGTERM waited 9 s). The upload
+// is a row of the blob table now (schema 6), and the model's row holds its hash.
 TEST_F(SqliteStoreTest, ClaimingTheJobOfALargeUploadWritesLittleToTheWal) {
   constexpr size_t kUpload = 4 << 20;
   ASSERT_TRUE(store_->CreateModel(ModelOfSize(kUpload)).ok());
