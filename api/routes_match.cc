@@ -79,7 +79,9 @@ core::Result<std::vector<std::vector<Eigen::Vector2d>>> OutlinesOf(
     const vision::PoseTemplate* t = model->second->Pose(part.pose_index);
     if (t == nullptr) continue;
     const vision::TablePose pose{{part.x_mm, part.y_mm}, part.theta_deg * M_PI / 180};
-    POSEDB_ASSIGN_OR_RETURN(outlines[i], vision::ProjectedOutlinePx(*t, pose, camera));
+    vision::OutlineOptions options;
+    options.lattices = model->second->lattices.get();
+    POSEDB_ASSIGN_OR_RETURN(outlines[i], vision::ProjectedOutlinePx(*t, pose, camera, options));
   }
   return outlines;
 }

@@ -36,5 +36,5 @@ echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -
 python3 "$root/bench/match_cell_server.py" "$port" "$scenes" "$(IFS=,; echo "${ids[*]}")" \
   "$repeat" "$query"
 echo "in-process (match_scene_benchmark on the same frames, MatchResult::timing.total_ms):"
-grep -E "^### |Match time" "$dir/in_process.txt"
+grep -E "^### |Match time|^\| all|^Missed" "$dir/in_process.txt"
 echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)"

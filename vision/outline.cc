@@ -128,7 +128,7 @@ core::Result<std::vector<Eigen::Vector2d>> ProjectedOutlinePx(const PoseTemplate
     region.width = static_cast<int>(std::ceil(box.sizes().x() / cell_mm)) + 2 * kBorderCells;
     region.height = static_cast<int>(std::ceil(box.sizes().y() / cell_mm)) + 2 * kBorderCells;
     ProjectedSilhouette silhouette;
-    ProjectSilhouette(t, pose, centre_T, region, &silhouette);
+    ProjectSilhouette(t, pose, centre_T, region, &silhouette, options.lattices);
     // Through the boundary cells' centres: the mask is biased outwards by under half a cell
     // (projection.h), the centres lie half a cell inside; they step by a cell, which the
     // simplification tolerates.

@@ -20,6 +20,9 @@ struct OutlineOptions {
   // Through a camera centre: the silhouette is drawn from at most about this many template
   // samples (the cost: some tens of ns each), on cells coarser than half a pixel where needed.
   int max_samples = 20000;
+  // The template's model's lattices (ModelIndex::lattices), so that a pose outlined frame after
+  // frame builds its columns once; none: built for this outline alone.
+  ColumnLatticeStore* lattices = nullptr;
 };
 
 // The outline of template `t` placed at `pose` (rest-frame origin on the table, mm; turned by

@@ -97,6 +97,16 @@ TEST(ProjectedOutlineTest, ATallBoxThroughATiltedPinholeIsItsCornersHull) {
   std::vector<cv::Point2f> hull;
   cv::convexHull(corners, hull);
   ExpectSameOutline(Polygon(*outline), hull, 1.0);
+
+  // With a lattice store, as the server outlines frame after frame: the same points, built once.
+  ColumnLatticeStore lattices;
+  OutlineOptions stored;
+  stored.lattices = &lattices;
+  for (int k = 0; k < 2; ++k) {
+    const auto again = ProjectedOutlinePx(t, pose, *camera, stored);
+    ASSERT_TRUE(again.ok()) << again.status().message();
+    EXPECT_EQ(*again, *outline) << "outline " << k << " from the stored lattice";
+  }
 }
 
 TEST(ProjectedOutlineTest, AScaleCameraShowsTheFootprint) {
