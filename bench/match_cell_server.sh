@@ -4,8 +4,10 @@
 # distortion, 1 to 8 parts of 9 models): the models uploaded as STL and analysed by the server's
 # own poses jobs, each frame's camera created through the API with its lens, pose and empty
 # table, the frames sent as PNG, JPEG and raw gray (bench/match_cell_server.py).
-# Usage: bench/match_cell_server.sh [build dir] [frames per camera] [repeat] [query]
-#   query: extra /v1/match parameters, for example outline=0 (a robot needs no outline).
+# Usage: bench/match_cell_server.sh [build dir] [frames per camera] [repeat] [queries]
+#   queries: extra /v1/match parameters, for example outline=0 (a robot needs no outline);
+#   several, space-separated, are measured one after the other on the same server and frames
+#   ("outline=1 outline=0").
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build="${1:-$root/build}"
@@ -33,8 +35,13 @@ for id in "${ids[@]}"; do
 done
 echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)," \
   "load $(cut -d' ' -f1-3 /proc/loadavg), $(date -u '+%Y-%m-%d %H:%M UTC')"
-python3 "$root/bench/match_cell_server.py" "$port" "$scenes" "$(IFS=,; echo "${ids[*]}")" \
-  "$repeat" "$query"
+# Each query in turn against the same server and frames (space-separated; "" for the defaults).
+read -r -a queries <<< "$query"
+[[ ${#queries[@]} -gt 0 ]] || queries=("")
+for q in "${queries[@]}"; do
+  python3 "$root/bench/match_cell_server.py" "$port" "$scenes" "$(IFS=,; echo "${ids[*]}")" \
+    "$repeat" "$q"
+done
 echo "in-process (match_scene_benchmark on the same frames, MatchResult::timing.total_ms):"
 grep -E "^### |Match time|^\| all|^Missed" "$dir/in_process.txt"
 echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)"
