@@ -473,8 +473,7 @@ class Watcher {
  public:
   Watcher(const WatchOptions& options, MatchClient& client, vision::FrameSource& source)
       : options_(options), client_(client), source_(source) {
-    // The lines carry no outline: the server is not asked to draw one (about 7 ms of a
-    // 1280 x 960 frame's p50 through a perspective camera, bench/RESULTS.md).
+    // The lines carry no outline, so the server is not asked to draw one.
     match_path_ = "/v1/match?outline=0&camera=" + QueryValue(options.camera);
     if (!options.models.empty()) match_path_ += "&model=" + QueryValue(options.models);
     live_ = source.kind() == vision::SourceKind::kDevice ||

@@ -357,7 +357,7 @@ class Scorer {
 
   // Projected: where h's angle is weakly tied to its silhouette's orientation, turns it about
   // the measured centroid by first_step_deg while the score improves, then by half that, and
-  // so on down to last_step_deg (at most 16 trials). h's score must be this scorer's.
+  // so on down to last_step_deg (at most max_trials trials). h's score must be this scorer's.
   void SearchAngle(Hypothesis* h, double first_step_deg = 8, double last_step_deg = 1,
                    int max_trials = 16) {
     if (!SearchesAngle(*h)) return;
@@ -1234,9 +1234,6 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
       Hypothesis best = hypotheses.front();
       if (stride != 1) ScorePlacement(part, &best, 1);
       const double resolution_mm = TwinResolutionMm(part);
-      // Through the camera the walls may fit a twin where they do not fit the best from above
-      // (a corner bracket and its mirror image): each twin is placed before the fit is judged,
-      // so that the wrong twin's leftover is not taken for a neighbour.
       // Where the walls dominate, the middle grid's angle search lands a degree or two off
       // (a 58 mm tall printer part 2.1 degrees, 0.9 mm at its ends); on the fine grid the true
       // angle scores better, so the best is searched there, in steps down to the turn that
@@ -1251,6 +1248,9 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
           scorer.SearchAngle(h, 1, std::max(0.25, last_step_deg), kFineAngleTrials);
         }
       };
+      // Through the camera the walls may fit a twin where they do not fit the best from above
+      // (a corner bracket and its mirror image): each twin is placed before the fit is judged,
+      // so that the wrong twin's leftover is not taken for a neighbour.
       std::vector<Hypothesis> twins;
       if (scorer.projects()) {
         for (int twin : best.model->TwinsOf(best.pose->pose_index, resolution_mm)) {
@@ -1286,11 +1286,6 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
         leftover_mm2 = LeftoverOf(*coverage, fitted).area_px * std::abs(part.A.determinant());
       }
       const bool another_part = leftover_mm2 >= min_part_mm2;
-      std::fprintf(
-          stderr,
-          "DBG %s/%d iou %.4f excess %.2f deficit %.2f leftover %.1f min %.1f may_split %d\n",
-          best.model->model_id.c_str(), best.pose->pose_index, best.iou, excess_px, deficit_px,
-          leftover_mm2, min_part_mm2, may_split);
       const bool split_first = may_split && deficit_px <= kOnePartDeficitPx && another_part;
       // A fit this close is the part's own answer should its leftover explain nothing: it is
       // then the columns' error along a tall part's walls, not a neighbour. The answer is built
@@ -1324,9 +1319,11 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
       // error (half a pixel along the outline): a wider tie, so that placements it cannot
       // separate stay alternatives rather than a confident guess.
       const double tie_px2 = ((scorer.projects() ? 0.3 : 0.1) * outline_px + 4) * stride * stride;
-      std::vector<Hypothesis> tied = std::move(twins);
-      for (int twin : best.model->TwinsOf(best.pose->pose_index, resolution_mm)) {
-        if (scorer.projects()) break;  // placed above
+      std::vector<Hypothesis> tied = std::move(twins);  // through the camera: placed above
+      const std::vector<int> unplaced_twins =
+          scorer.projects() ? std::vector<int>()
+                            : best.model->TwinsOf(best.pose->pose_index, resolution_mm);
+      for (int twin : unplaced_twins) {
         const PoseTemplate* t = best.model->Pose(twin);
         if (t == nullptr) continue;
         Hypothesis h;

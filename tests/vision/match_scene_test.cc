@@ -210,12 +210,11 @@ TEST(MatchSceneTest, TouchingPairsAreSplitOrReportedNeverConfidentlyWrong) {
 }
 
 // Tall parts far off the axis of the 10-degree camera, where the walls decide the pose: each
-// was answered in another pose or refused by match_scene_benchmark (stop 19), for three causes
-// that are now fixed in vision/matcher.cc. The screw standing on its head, 13 mm tall in the
-// frame's corner, lost to its twin on its tip (inner edges outvoted the projection); the
-// printer part's true pose glanced fourth and was not refined; the corner bracket's true pose,
-// first by its invariants, was never scanned over angles and its wrong look-alike's leftover
-// read as a neighbour.
+// was answered in another pose or refused by match_scene_benchmark (stop 19). The screw
+// standing on its head, 13 mm tall in the frame's corner, lost to its twin on its tip (inner
+// edges outvoted the projection); the printer part's true pose glanced fourth and was not
+// refined; the corner bracket's true pose, first by its invariants, was never scanned over
+// angles, and its mirror twin's leftover read as a neighbour (bench/RESULTS.md, stop 20).
 TEST(MatchSceneTest, TallPartsFarOffAxisAreAnsweredInTheirOwnPose) {
   vision::RunOpenCvOnCallerThreads();  // as the server runs
   std::vector<SceneModel> models;
