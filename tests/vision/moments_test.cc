@@ -72,6 +72,38 @@ TEST(MomentsTest, RowSumsEqualTheDirectDefinition) {
   EXPECT_NEAR(std::abs(s.c[1]), 0, 1e-6 * s.area);  // central
 }
 
+// The mask's moments come from runs of set pixels and tables of column powers: they must be
+// the per-pixel sums, for rows of several runs (an L with holes, a ring), a single pixel, a
+// row that is set to its last pixel, and inside a larger image (stride and offset).
+TEST(MomentsTest, MaskMomentsFromRunsEqualThePixelSums) {
+  cv::Mat mask(90, 120, CV_8U, cv::Scalar(0));
+  const cv::Mat l = DrawL(23, 60, 45, 90) > 0.5f;  // 90 x 90
+  l.copyTo(mask(cv::Rect(0, 0, 90, 90)));
+  cv::circle(mask, {100, 30}, 15, cv::Scalar(7), 4);  // a ring: two runs per row, value 7
+  cv::rectangle(mask, {40, 40}, {50, 52}, cv::Scalar(0), cv::FILLED);  // a hole in the L
+  mask.at<std::uint8_t>(85, 3) = 1;                                    // a lone pixel
+  mask.row(70).colRange(110, 120).setTo(1);                            // set to the row's end
+  cv::Mat weights;
+  mask.convertTo(weights, CV_32F);
+  weights = cv::min(weights, 1.0f);
+  const cv::Rect roi(2, 1, 118, 88);
+  const cv::Mat mask_roi = mask(roi), weight_roi = weights(roi);
+  for (int order : {0, 2, 6, kMaxMomentOrder}) {
+    const Silhouette runs = MomentsOfMask(mask_roi.ptr<std::uint8_t>(), roi.width, roi.height,
+                                          static_cast<int>(mask.step1()), {2, 1}, order);
+    const Silhouette pixels = MomentsOf(weight_roi.ptr<float>(), roi.width, roi.height,
+                                        static_cast<int>(weights.step1()), {2, 1}, order);
+    EXPECT_EQ(runs.area, pixels.area) << order;
+    EXPECT_NEAR((runs.centroid - pixels.centroid).norm(), 0, 1e-12) << order;
+    for (int k = 0; k <= kMaxMomentOrder; ++k) {
+      EXPECT_LT(std::abs(runs.c[k] - pixels.c[k]), 1e-9 * std::max(1.0, std::abs(pixels.c[k])))
+          << "order " << order << " k " << k;
+    }
+  }
+  const cv::Mat empty(5, 5, CV_8U, cv::Scalar(0));
+  EXPECT_EQ(MomentsOfMask(empty.ptr<std::uint8_t>(), 5, 5, 5, {0, 0}, 4).area, 0);
+}
+
 TEST(MomentsTest, RotationMultipliesByPhaseAndBlurChangesNothing) {
   const Silhouette a = Of(DrawL(0, 100, 100));
   const Silhouette b = Of(DrawL(35, 100.3, 99.6, 200, 1.2));
