@@ -12,8 +12,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -23,26 +21,6 @@
 #include "tests/support/test_paths.h"
 
 namespace {
-
-struct Row {
-  double x_over_y = 0;
-  double measured = 0;
-};
-
-std::vector<Row> ReadSeries() {
-  std::ifstream in(posedb::testing::TestDataFile("landing/cuboid_rolls.csv"));
-  std::vector<Row> rows;
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#' || line[0] == 'x') continue;
-    std::istringstream fields(line);
-    Row row;
-    char comma = 0;
-    fields >> row.x_over_y >> comma >> row.measured;
-    rows.push_back(row);
-  }
-  return rows;
-}
 
 // The summed probability of the poses whose normal lies along the cuboid's length (z).
 template <typename Get>
@@ -90,8 +68,8 @@ int main(int argc, char** argv) {
   options.threads = threads;
   std::printf("x_over_y,measured,quasi_static,estimate,ci95_half_width,seconds\n");
   double qs_sum = 0, qs_worst = 0, est_sum = 0, est_worst = 0;
-  const std::vector<Row> rows = ReadSeries();
-  for (const Row& row : rows) {
+  const std::vector<posedb::testing::CuboidRollRow> rows = posedb::testing::ReadCuboidRollSeries();
+  for (const posedb::testing::CuboidRollRow& row : rows) {
     posedb::geometry::LoadedMesh loaded;
     loaded.mesh = posedb::testing::Box(size_mm, size_mm, row.x_over_y * size_mm);
     auto part = posedb::geometry::AnalyzePart(std::move(loaded), {});

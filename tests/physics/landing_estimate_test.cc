@@ -4,8 +4,6 @@
 // protocol.
 #include <algorithm>
 #include <cmath>
-#include <fstream>
-#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -174,26 +172,6 @@ TEST(LandingEstimate, ARolledThickCoinEndsOnItsRimMoreOftenThanADroppedOne) {
       << "faces dropped " << drop_faces << ", rolled " << roll_faces;
 }
 
-struct CuboidRow {
-  double x_over_y = 0;
-  double measured = 0;
-};
-
-std::vector<CuboidRow> CuboidSeries() {
-  std::ifstream in(posedb::testing::TestDataFile("landing/cuboid_rolls.csv"));
-  std::vector<CuboidRow> rows;
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#' || line[0] == 'x') continue;
-    std::istringstream fields(line);
-    CuboidRow row;
-    char comma = 0;
-    fields >> row.x_over_y >> comma >> row.measured;
-    rows.push_back(row);
-  }
-  return rows;
-}
-
 // posedb's P(square face) for the 15 cuboids of the series under `protocol` against the
 // measurements: the mean and worst |error|, and their sampling slack. 15 steel square cuboids,
 // square face 16 x 16 mm, length x (the note's dice were cut from a bar; their absolute size
@@ -211,11 +189,11 @@ struct SeriesMiss {
 SeriesMiss MissOfTheCuboidSeries(const DropParams& protocol) {
   constexpr int kDrops = 800;
   constexpr double kY = 16;
-  const std::vector<CuboidRow> rows = CuboidSeries();
+  const std::vector<posedb::testing::CuboidRollRow> rows = posedb::testing::ReadCuboidRollSeries();
   EXPECT_EQ(rows.size(), 15u);
   SeriesMiss miss;
   double variance = 0;
-  for (const CuboidRow& row : rows) {
+  for (const posedb::testing::CuboidRollRow& row : rows) {
     const geometry::PartAnalysis part = Analyzed(posedb::testing::Box(kY, kY, row.x_over_y * kY));
     auto estimate = EstimateLandingFrequencies(part.hull, part.mass, part.poses.poses, protocol,
                                                Fixed(kDrops, kDrops));

@@ -102,6 +102,21 @@ std::vector<ManifestRow> ReadManifest() {
   return rows;
 }
 
+std::vector<CuboidRollRow> ReadCuboidRollSeries() {
+  std::ifstream in(TestDataFile("landing/cuboid_rolls.csv"));
+  std::vector<CuboidRollRow> rows;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || line[0] == 'x') continue;  // comments, the header
+    std::istringstream fields(line);
+    CuboidRollRow row;
+    char comma = 0;
+    fields >> row.x_over_y >> comma >> row.measured;
+    rows.push_back(row);
+  }
+  return rows;
+}
+
 }  // namespace posedb::testing
 
 namespace posedb::testing::cad_parts {

@@ -59,4 +59,13 @@ struct ManifestRow {
 
 std::vector<ManifestRow> ReadManifest();
 
+// One cuboid of the measured series in tests/data/landing/cuboid_rolls.csv: square cross
+// section y x y, length x; the measured frequency of landing on a square face.
+struct CuboidRollRow {
+  double x_over_y = 0;
+  double measured = 0;
+};
+
+std::vector<CuboidRollRow> ReadCuboidRollSeries();
+
 }  // namespace posedb::testing
