@@ -220,6 +220,10 @@ struct Stats {
   Group flat, tall;
   std::map<std::string, int> missed_reasons;  // per missed true part
   std::map<std::string, int> unmatched;       // every unmatched blob's reason
+  // Isolated frames: answers that are no true part's (none is found by them), and of those
+  // the ones offered as ambiguous.
+  int phantoms = 0;
+  int phantoms_ambiguous = 0;
   std::vector<double> total_ms;
   std::vector<double> segment_ms, measure_ms, classify_ms;
   std::vector<double> giga_instructions;  // per match (negative: no counter here)
@@ -320,10 +324,17 @@ std::string FrameNote(const std::vector<SceneModel>& models, const CellSetup& se
   for (const vision::PartMatch& m : result.parts) {
     char line[256];
     std::snprintf(line, sizeof line,
-                  "answer: %s pose %d at (%.1f, %.1f) mm, score %.3f, margin %.3f, scale %.3f%s\n",
-                  m.model_id.c_str(), m.pose_index, m.x_mm, m.y_mm, m.score, m.margin, m.scale,
-                  m.ambiguous ? " (ambiguous)" : "");
+                  "answer: %s pose %d at (%.1f, %.1f) mm, theta %.1f deg, score %.3f, margin %.3f, "
+                  "scale %.3f%s\n",
+                  m.model_id.c_str(), m.pose_index, m.x_mm, m.y_mm, m.theta_deg, m.score, m.margin,
+                  m.scale, m.ambiguous ? " (ambiguous)" : "");
     note += line;
+    for (const vision::PoseAlternative& a : m.alternatives) {
+      std::snprintf(line, sizeof line,
+                    "  or: %s pose %d at (%.1f, %.1f) mm, theta %.1f deg, score %.3f\n",
+                    a.model_id.c_str(), a.pose_index, a.x_mm, a.y_mm, a.theta_deg, a.score);
+      note += line;
+    }
   }
   for (const vision::UnmatchedBlob& u : result.unmatched) {
     note += "unmatched: " + u.reason + ", best score " + std::to_string(u.best_score) + "\n";
@@ -394,6 +405,16 @@ void IsolatedFrames(const std::vector<SceneModel>& models, const vision::IndexSn
       Add(m.height_mm[static_cast<size_t>(t.pose)] > kTallMm ? stats.tall : stats.flat, o, twin);
       if (!o.match) ++stats.missed_reasons[o.unmatched_reason];
       if (Failed(o)) notes += Note(models, setup, t, o);
+    }
+    for (const vision::PartMatch& answer : result->parts) {
+      const bool found_a_part =
+          std::any_of(outcomes.begin(), outcomes.end(),
+                      [&](const PartOutcome& o) { return o.match == &answer; });
+      if (found_a_part) continue;
+      ++stats.phantoms;
+      stats.phantoms_ambiguous += answer.ambiguous;
+      notes += "answer with no true part: " + answer.model_id + " pose " +
+               std::to_string(answer.pose_index) + (answer.ambiguous ? " (ambiguous)\n" : "\n");
     }
     if (!notes.empty() && !options.failures_dir.empty()) {
       const std::string base = options.failures_dir + "/" + name + "_" + std::to_string(f);
@@ -493,6 +514,8 @@ void Report(const std::string& name, const Stats& s) {
   for (const auto& [model, g] : s.by_model) PrintGroupRow(model, g);
   std::printf("\nMissed parts by reason: %s. Unmatched blobs by reason: %s.\n",
               Histogram(s.missed_reasons).c_str(), Histogram(s.unmatched).c_str());
+  std::printf("Answers in isolated frames that are no true part: %d (%d of them ambiguous).\n",
+              s.phantoms, s.phantoms_ambiguous);
   std::printf(
       "Touching: %d frames of 2 parts, %d reported parts (%d ambiguous), %d confidently wrong; "
       "unmatched blobs: %s.\n",

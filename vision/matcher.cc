@@ -26,6 +26,12 @@ constexpr double kPi = std::numbers::pi;
 constexpr int kInvariantOrder = 8;  // rotation invariants compared up to this order
 constexpr int kCandidates = 8;      // poses kept after the invariants
 constexpr int kScored = 4;          // (pose, angle) hypotheses scored by placement
+// Through the camera, poses whose walls sweep farther than this times the square root of their
+// top view's area are scanned over their angles (Scorer::WallsDominate): at 0.3 a 30 mm tall
+// box 120 mm off the nadir qualifies, a 6 mm plate anywhere in the field does not.
+constexpr double kWallsDominateSweep = 0.3;
+// A refinement that lowers a placement's IoU by more than this went astray (MatchFrame).
+constexpr double kOvershootIou = 0.05;
 // A blob that splits into plausible pieces (BlobReason::kTouching) is matched whole only when
 // its silhouette fits this well, or its misfit is no more than kWholeTouchingMisfitPx along
 // the model's outline; otherwise it is reported touching. The second lets through a part
@@ -350,6 +356,14 @@ class Scorer {
     return WallSweep(t) > 0.05 * std::sqrt(t.area_mm2);
   }
 
+  // Whether t's walls sweep so far here that its silhouette's moments do not give its angle:
+  // a 30 mm tall box standing on its end in a frame's corner glanced 30 degrees off at its
+  // moment angles and ranked 31st; a 50 mm tall L bracket on its end was not among the best
+  // nine. Such poses are scanned over their angles whatever their glance (CoarseCandidates).
+  bool WallsDominate(const PoseTemplate& t) const {
+    return projects() && WallSweep(t) > kWallsDominateSweep * std::sqrt(t.area_mm2);
+  }
+
   // Whether SearchAngle would search h's angle.
   bool SearchesAngle(const Hypothesis& h) const {
     return h.weak_angle && h.pose->silhouette_order != 0 && ShowsWalls(*h.pose);
@@ -604,6 +618,9 @@ std::vector<Hypothesis> CoarseCandidates(const TablePart& part,
   // pose can glance worse than look-alikes (a 21 mm tall corner bracket at the frame's edge,
   // first by its invariants, was not among the glance's best dozen).
   constexpr size_t kScanByInvariants = 2;
+  // And the best few whose walls dominate their silhouette (Scorer::WallsDominate), each scan
+  // being 4 to 16 glances: all of them cost 31 % of a tilted frame's instructions, these 7 %.
+  constexpr size_t kScanDominated = 4;
   Scorer glance(part, centre_T, FactorFor(coverage, kGlanceCells));
   std::vector<Hypothesis> out = std::move(at_angles);
   for (Hypothesis& h : out) glance.Glance(&h);
@@ -633,6 +650,12 @@ std::vector<Hypothesis> CoarseCandidates(const TablePart& part,
     }
   };
   for (size_t k = 0, n = out.size(); k < n && scanned.size() < kScanPoses; ++k) scan(out[k]);
+  if (kScanPoses > 0) {
+    const size_t before = scanned.size();
+    for (size_t k = 0, n = out.size(); k < n && scanned.size() < before + kScanDominated; ++k) {
+      if (glance.WallsDominate(*out[k].pose)) scan(out[k]);
+    }
+  }
   const size_t by_glance = scanned.size();
   for (size_t k = 0; k < by_invariants.size() && scanned.size() < by_glance + kScanByInvariants;
        ++k) {
@@ -1218,7 +1241,15 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
       if (scorer.projects()) {
         hypotheses = CoarseCandidates(part, centre_T, std::move(hypotheses), *coverage);
         for (size_t k = 0; k < std::min(hypotheses.size(), scored); ++k) {
+          // Where walls dominate the orientation a step on the fine grid can overshoot (a box
+          // on its end from IoU 0.95 on the coarse grid to 0.85, 9 degrees off, and offered so
+          // as its twin's alternative): the coarse placement is then kept.
+          const Hypothesis coarse = hypotheses[k];
           scorer.Polish(&hypotheses[k], 1);
+          if (hypotheses[k].iou < coarse.iou - kOvershootIou) {
+            hypotheses[k] = coarse;
+            scorer.Polish(&hypotheses[k], 0);
+          }
         }
       } else {
         std::sort(hypotheses.begin(), hypotheses.end(),

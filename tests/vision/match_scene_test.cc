@@ -249,5 +249,48 @@ TEST(MatchSceneTest, TallPartsFarOffAxisAreAnsweredInTheirOwnPose) {
   }
 }
 
+// Far off the axis a tall part's walls may outweigh its top in the silhouette, whose moments
+// then give its angle 30 degrees off: the box standing on its end in the frame's corner
+// glanced 31st and was refused as touching (a corner bracket fitted at IoU 0.80, its leftover
+// taken for a neighbour), and the 50 mm tall L bracket was split into itself and a phantom
+// screw. Such poses are scanned over their angles (Scorer::WallsDominate).
+TEST(MatchSceneTest, TallPartsWhoseWallsOutweighTheirTopAreFoundAtTheirAngle) {
+  vision::RunOpenCvOnCallerThreads();
+  std::vector<SceneModel> models;
+  models.push_back(SceneModelOf("box_30x20x10", RenderMesh(Box(30, 20, 10))));
+  models.push_back(SceneModelOf("lbracket_50x30", RenderMesh(LBracket(50, 30, 5, 20))));
+  models.push_back(SceneModelOf(
+      "m3x10_screw", RenderMeshFile(CorpusMesh("debian-prusaslicer-shapes/M3x10_screw.stl"))));
+  models.push_back(SceneModelOf(
+      "corner_bracket", RenderMeshFile(CorpusMesh("openbuilds-generated/corner_bracket.stl"))));
+  models.push_back(SceneModelOf("openbeam_brace", RenderMeshFile(TestDataFile("lbracket.stl"))));
+  const vision::IndexSnapshot snapshot = SnapshotOf(models);
+  const CellSetup setup = CellSetupOf(500, 10, -0.25);
+  const double deg = M_PI / 180;
+  const std::vector<TruePart> parts = {Placed(models, 0, 4, 91.5, -75.4, 52.7 * deg),
+                                       Placed(models, 1, 4, 54.4, 59.2, 65.8 * deg)};
+  for (size_t k = 0; k < parts.size(); ++k) {
+    const TruePart& part = parts[k];
+    SCOPED_TRACE(models[part.model].name + " pose " + std::to_string(part.pose));
+    const SceneLook look;
+    const CellFrame frame = SceneFrame(models, setup, {part}, look, 900 + k);
+    vision::MatchOptions options;
+    const vision::GrayImage table = EmptyTable(setup, look, 950 + k);
+    options.background = table;
+    const auto result = vision::MatchFrame(snapshot, setup.model, frame.image, options);
+    ASSERT_TRUE(result.ok()) << result.status();
+    const auto outcomes = Evaluate(models, setup, {part}, *result);
+    ASSERT_NE(outcomes[0].match, nullptr) << outcomes[0].unmatched_reason;
+    EXPECT_TRUE(outcomes[0].right_model);
+    EXPECT_TRUE(outcomes[0].pose_right) << "answered pose " << outcomes[0].match->pose_index;
+    // 1 mm and 1 degree: where the walls dominate, the angle is the one figure the silhouette
+    // pins least (the benchmark's p95 is under 0.5 degrees, its worst 2 degrees).
+    EXPECT_LT(outcomes[0].com_error_mm, 1.0);
+    EXPECT_LT(outcomes[0].angle_error_deg, 2.5);
+    EXPECT_EQ(result->parts.size(), 1u) << "an answer that is no part";
+    EXPECT_EQ(ConfidentWrong(models, {part}, *result, 2), 0);
+  }
+}
+
 }  // namespace
 }  // namespace posedb::testing
