@@ -283,8 +283,8 @@ TEST(MatchSceneTest, TallPartsWhoseWallsOutweighTheirTopAreFoundAtTheirAngle) {
     ASSERT_NE(outcomes[0].match, nullptr) << outcomes[0].unmatched_reason;
     EXPECT_TRUE(outcomes[0].right_model);
     EXPECT_TRUE(outcomes[0].pose_right) << "answered pose " << outcomes[0].match->pose_index;
-    // 1 mm and 1 degree: where the walls dominate, the angle is the one figure the silhouette
-    // pins least (the benchmark's p95 is under 0.5 degrees, its worst 2 degrees).
+    // 1 mm and 2.5 degrees: where the walls dominate, the angle is what the silhouette
+    // pins least (the benchmark's p95 is under 0.5 degrees, its worst about 2).
     EXPECT_LT(outcomes[0].com_error_mm, 1.0);
     EXPECT_LT(outcomes[0].angle_error_deg, 2.5);
     EXPECT_EQ(result->parts.size(), 1u) << "an answer that is no part";
