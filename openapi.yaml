@@ -209,12 +209,18 @@ paths:
       - $ref: '#/components/parameters/PoseIndex'
       - name: kind
         in: query
-        schema: {type: string, enum: [shaded, mask, height, bottom], default: shaded}
+        schema:
+          type: string
+          enum: [shaded, mask, height, bottom, gap-low, gap-high]
+          default: shaded
         description: >-
           shaded (8-bit gray), mask (8-bit 0/255), height (16-bit, 0.01 mm per unit: the top
           surface above the table), bottom (16-bit, the same units: the part's underside in each
           pixel's column seen from below, 0 where it stands on the table; models computed before
-          it was drawn have none).
+          it was drawn have none), gap-low and gap-high (16-bit, the same units: the largest gap
+          in each pixel's column of material, a window through a standing wall, from the top of
+          the layer below it to the underside of the layer above; 0 and 0 where the column has
+          none; models computed before they were drawn have neither).
     get:
       tags: [poses]
       operationId: getPoseImage
@@ -1111,6 +1117,8 @@ components:
             mask: {type: string}
             height: {type: string}
             bottom: {type: string}
+            gap-low: {type: string}
+            gap-high: {type: string}
         render:
           type: object
           required: [width, height, px_per_mm, origin_px]

@@ -286,9 +286,11 @@ void InstallModelRoutes(httplib::Server& http, RouteContext& ctx) {
       R"(/v1/models/([A-Za-z0-9_]+)/poses/([0-9]{1,6})/image\.png)",
       Wrap("/v1/models/{id}/poses/{index}/image.png", [&ctx](const Request& req, Response& res) {
         const std::string kind = Param(req, "kind").value_or("shaded");
-        if (kind != "shaded" && kind != "mask" && kind != "height" && kind != "bottom") {
+        if (kind != "shaded" && kind != "mask" && kind != "height" && kind != "bottom" &&
+            kind != "gap-low" && kind != "gap-high") {
           return core::InvalidArgumentError(
-              "kind", "query parameter 'kind' must be shaded, mask, height or bottom");
+              "kind",
+              "query parameter 'kind' must be shaded, mask, height, bottom, gap-low or gap-high");
         }
         return Image(ctx, req, res, req.matches[1], std::stoi(req.matches[2]), kind);
       }));

@@ -43,7 +43,7 @@ storage::PoseRecord PoseRecordOf(const std::string& model_id, const geometry::Po
   return record;
 }
 
-// The part's pictures: as drawn, and as records (four per pose, the overview and the contact
+// The part's pictures: as drawn, and as records (six per pose, the overview and the contact
 // sheet).
 struct Pictures {
   render::PartRenders renders;
@@ -66,6 +66,10 @@ core::Result<Pictures> RenderPictures(const std::string& model_id,
     records.push_back(RenderRecordOf(model_id, index, "mask", std::move(pose.mask), pose.info));
     records.push_back(RenderRecordOf(model_id, index, "height", std::move(pose.height), pose.info));
     records.push_back(RenderRecordOf(model_id, index, "bottom", std::move(pose.bottom), pose.info));
+    records.push_back(
+        RenderRecordOf(model_id, index, "gap-low", std::move(pose.gap_low), pose.info));
+    records.push_back(
+        RenderRecordOf(model_id, index, "gap-high", std::move(pose.gap_high), pose.info));
   }
   render::RenderInfo overview;
   overview.width_px = renders.overview.width;
@@ -111,6 +115,11 @@ core::Result<storage::MatchIndexRecord> MatchIndexOf(
       in.top_height_mm = top * 0.01;
       in.height = std::move(view.height.pixels);
       if (view.bottom.pixels.size() == in.height.size()) in.bottom = std::move(view.bottom.pixels);
+      if (view.gap_low.pixels.size() == in.height.size() &&
+          view.gap_high.pixels.size() == in.height.size()) {
+        in.gap_low = std::move(view.gap_low.pixels);
+        in.gap_high = std::move(view.gap_high.pixels);
+      }
     }
     in.mask = std::move(view.mask);
     in.shaded = std::move(view.shaded);

@@ -12,11 +12,37 @@
 
 namespace posedb::matching {
 
+namespace {
+
+using RenderKeys = std::map<std::pair<int, std::string>, const storage::RenderRecord*>;
+
+// The pose's gap renders into `in` when both are stored at the height map's size (a model
+// rendered before they were drawn has none: its columns have no gaps).
+core::Status ReadGaps(storage::Store& store, const std::string& model_id, int pose,
+                      const RenderKeys& by_key, vision::PoseRenders* in) {
+  if (in->height.empty() || !by_key.count({pose, "gap-low"}) || !by_key.count({pose, "gap-high"})) {
+    return core::OkStatus();
+  }
+  std::vector<std::uint16_t> gaps[2];
+  const char* kinds[2] = {"gap-low", "gap-high"};
+  for (int k = 0; k < 2; ++k) {
+    POSEDB_ASSIGN_OR_RETURN(const auto render, store.GetRender(model_id, pose, kinds[k]));
+    POSEDB_ASSIGN_OR_RETURN(const core::Gray16Image g, vision::DecodeGray16(render.png));
+    if (g.pixels.size() != in->height.size()) return core::OkStatus();
+    gaps[k] = g.pixels;
+  }
+  in->gap_low = std::move(gaps[0]);
+  in->gap_high = std::move(gaps[1]);
+  return core::OkStatus();
+}
+
+}  // namespace
+
 core::Result<vision::ModelIndex> ModelIndexFromStoredRenders(storage::Store& store,
                                                              const std::string& model_id) {
   POSEDB_ASSIGN_OR_RETURN(const auto poses, store.ListPoses(model_id));
   POSEDB_ASSIGN_OR_RETURN(const auto renders, store.ListRenders(model_id));
-  std::map<std::pair<int, std::string>, const storage::RenderRecord*> by_key;
+  RenderKeys by_key;
   for (const storage::RenderRecord& r : renders) {
     if (r.pose_index >= 0) by_key[{r.pose_index, r.kind}] = &r;
   }
@@ -59,6 +85,7 @@ core::Result<vision::ModelIndex> ModelIndexFromStoredRenders(storage::Store& sto
       POSEDB_ASSIGN_OR_RETURN(const core::Gray16Image b, vision::DecodeGray16(bottom.png));
       if (b.pixels.size() == in.height.size()) in.bottom = b.pixels;
     }
+    POSEDB_RETURN_IF_ERROR(ReadGaps(store, model_id, pose.index, by_key, &in));
     inputs.push_back(std::move(in));
   }
   return vision::BuildModelIndex(model_id, storage::MatchIndexSourceSha256(renders), inputs);

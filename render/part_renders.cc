@@ -24,6 +24,7 @@ core::Result<PartRenders> DrawAll(Renderer& renderer, const MeshHandle& mesh,
   for (size_t i = 0; i < poses.size(); ++i) {
     POSEDB_RETURN_IF_ERROR(CheckNotCancelled(options.cancelled));
     POSEDB_ASSIGN_OR_RETURN(TopView view, RenderTopView(renderer, mesh, poses[i].X_RM, infos[i]));
+    AddColumnGaps(analysis.loaded.mesh, poses[i].X_RM, &view);
     renders.poses.push_back(std::move(view));
   }
   POSEDB_RETURN_IF_ERROR(CheckNotCancelled(options.cancelled));
@@ -61,6 +62,8 @@ core::Result<PartPngs> EncodePartRenders(const PartRenders& renders,
     POSEDB_ASSIGN_OR_RETURN(pose.mask, EncodePng(view.mask));
     POSEDB_ASSIGN_OR_RETURN(pose.height, EncodePng(view.height));
     POSEDB_ASSIGN_OR_RETURN(pose.bottom, EncodePng(view.bottom));
+    POSEDB_ASSIGN_OR_RETURN(pose.gap_low, EncodePng(view.gap_low));
+    POSEDB_ASSIGN_OR_RETURN(pose.gap_high, EncodePng(view.gap_high));
     pngs.poses.push_back(std::move(pose));
   }
   POSEDB_ASSIGN_OR_RETURN(pngs.overview, EncodePng(renders.overview));

@@ -43,7 +43,9 @@ struct PosePngs {
   std::string shaded;
   std::string mask;
   std::string height;
-  std::string bottom;  // 16-bit, as height (TopView::bottom)
+  std::string bottom;   // 16-bit, as height (TopView::bottom)
+  std::string gap_low;  // 16-bit, as height (TopView::gap_low and gap_high)
+  std::string gap_high;
 };
 struct PartPngs {
   std::vector<PosePngs> poses;

@@ -1,8 +1,11 @@
 #include "render/top_view.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
 #include <string>
+#include <tuple>
 
 namespace posedb::render {
 namespace {
@@ -79,6 +82,121 @@ std::uint16_t BottomCode(double z_mm) {
   const double hundredths = z_mm * 100;
   if (!(hundredths >= 0.5)) return 0;
   return hundredths >= 65535 ? 65535 : static_cast<std::uint16_t>(hundredths + 0.5);
+}
+
+// Where a pixel centre's vertical line crosses the part's surface (AddColumnGaps).
+struct Crossing {
+  std::uint32_t pixel = 0;
+  double z_mm = 0;
+  int enters = 0;  // +1: a face turned down (the line enters material going up), -1: one turned up
+  bool operator<(const Crossing& o) const {
+    return std::tie(pixel, z_mm) < std::tie(o.pixel, o.z_mm);
+  }
+};
+
+// The side of edge (a, b) that p lies on, computed with the end points in one fixed order, so
+// that the two triangles sharing an edge get exactly opposite values for p.
+double CanonicalEdgeSide(const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                         const Eigen::Vector2d& p) {
+  const bool ordered = std::tie(a.x(), a.y()) < std::tie(b.x(), b.y());
+  const Eigen::Vector2d& lo = ordered ? a : b;
+  const Eigen::Vector2d& hi = ordered ? b : a;
+  return (hi.x() - lo.x()) * (p.y() - lo.y()) - (hi.y() - lo.y()) * (p.x() - lo.x());
+}
+
+// A triangle in image pixels, with its heights, for testing pixel centres against it.
+struct ImageTriangle {
+  std::array<Eigen::Vector2d, 3> p;
+  std::array<double, 3> z;
+  std::array<double, 3> interior{};  // per edge (k, k+1): the sign of its inner side
+
+  // Whether p lies inside: on the inner side of every edge, a point on an edge going to the
+  // triangle whose inner side is the edge's positive one (each point to exactly one of two
+  // neighbours).
+  bool Covers(const Eigen::Vector2d& q) const {
+    for (int k = 0; k < 3; ++k) {
+      const double e = CanonicalEdgeSide(p[k], p[(k + 1) % 3], q);
+      if (e * interior[k] < 0 || (e == 0 && interior[k] < 0)) return false;
+    }
+    return true;
+  }
+  double HeightAt(const Eigen::Vector2d& q) const {
+    auto cross = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) {
+      return u.x() * v.y() - u.y() * v.x();
+    };
+    const double area = cross(p[1] - p[0], p[2] - p[0]);
+    const double w1 = cross(q - p[0], p[2] - p[0]) / area;
+    const double w2 = cross(p[1] - p[0], q - p[0]) / area;
+    return z[0] + w1 * (z[1] - z[0]) + w2 * (z[2] - z[0]);
+  }
+};
+
+// Every crossing of the covered pixels' centre lines with the mesh's faces that are not
+// vertical.
+std::vector<Crossing> CrossingsOf(const geometry::TriangleMesh& mesh_M,
+                                  const Eigen::Isometry3d& X_RM, const TopView& view) {
+  const RenderInfo& info = view.info;
+  std::vector<Eigen::Vector3d> p_R;
+  p_R.reserve(mesh_M.vertices.size());
+  for (const Eigen::Vector3d& p : mesh_M.vertices) p_R.push_back(X_RM * p);
+  std::vector<Crossing> crossings;
+  for (const geometry::Triangle& tri : mesh_M.triangles) {
+    ImageTriangle t;
+    for (int k = 0; k < 3; ++k) {
+      t.p[k] = PixelOf(info, p_R[static_cast<size_t>(tri[k])]);
+      t.z[k] = p_R[static_cast<size_t>(tri[k])].z();
+    }
+    const Eigen::Vector3d& a = p_R[static_cast<size_t>(tri[0])];
+    const double normal_z =
+        (p_R[static_cast<size_t>(tri[1])] - a).cross(p_R[static_cast<size_t>(tri[2])] - a).z();
+    bool flat = false;
+    for (int k = 0; k < 3; ++k) {
+      const double inner = CanonicalEdgeSide(t.p[k], t.p[(k + 1) % 3], t.p[(k + 2) % 3]);
+      flat = flat || inner == 0;
+      t.interior[k] = inner > 0 ? 1 : -1;
+    }
+    if (flat || normal_z == 0) continue;  // a vertical face: no pixel centre line crosses it
+    const int enters = normal_z < 0 ? 1 : -1;
+    Eigen::AlignedBox2d box;
+    for (const Eigen::Vector2d& q : t.p) box.extend(q);
+    // Pixels whose centres (i + 0.5, j + 0.5) can lie in the box.
+    const int i0 = std::max(0, static_cast<int>(std::ceil(box.min().x() - 0.5)));
+    const int i1 = std::min(info.width_px - 1, static_cast<int>(std::floor(box.max().x() - 0.5)));
+    const int j0 = std::max(0, static_cast<int>(std::ceil(box.min().y() - 0.5)));
+    const int j1 = std::min(info.height_px - 1, static_cast<int>(std::floor(box.max().y() - 0.5)));
+    for (int j = j0; j <= j1; ++j) {
+      for (int i = i0; i <= i1; ++i) {
+        const auto pixel = static_cast<std::uint32_t>(j * info.width_px + i);
+        if (!view.mask.pixels[pixel]) continue;
+        const Eigen::Vector2d centre(i + 0.5, j + 0.5);
+        if (!t.Covers(centre)) continue;
+        crossings.push_back({pixel, t.HeightAt(centre), enters});
+      }
+    }
+  }
+  std::sort(crossings.begin(), crossings.end());
+  return crossings;
+}
+
+// The widest gap between two intervals of material along one pixel's crossings (sorted by
+// height), as (top of the lower, underside of the upper) in mm; (0, 0) without one.
+std::pair<double, double> WidestGap(const Crossing* begin, const Crossing* end) {
+  std::pair<double, double> widest{0, 0};
+  int depth = 0;
+  double left_at = 0;
+  bool left = false;  // material was entered and left again below
+  for (const Crossing* c = begin; c != end; ++c) {
+    const int before = depth;
+    depth += c->enters;
+    if (before > 0 && depth <= 0) {
+      left_at = c->z_mm;
+      left = true;
+    } else if (before <= 0 && depth > 0 && left &&
+               c->z_mm - left_at > widest.second - widest.first) {
+      widest = {left_at, c->z_mm};
+    }
+  }
+  return widest;
 }
 
 }  // namespace
@@ -222,6 +340,30 @@ core::Result<TopView> RenderTopView(Renderer& renderer, const MeshHandle& mesh,
   }
   if (frame.depth.size() > kKeptFramePixels) frame = Frame();  // not megabytes held for good
   return view;
+}
+
+void AddColumnGaps(const geometry::TriangleMesh& mesh_M, const Eigen::Isometry3d& X_RM,
+                   TopView* view) {
+  const int w = view->info.width_px, h = view->info.height_px;
+  view->gap_low = HeightImage(w, h);
+  view->gap_high = HeightImage(w, h);
+  if (view->mask.pixels.size() != static_cast<size_t>(w) * h) return;
+  const std::vector<Crossing> crossings = CrossingsOf(mesh_M, X_RM, *view);
+  constexpr int kLeastGapCmm = 5;
+  for (size_t a = 0; a < crossings.size();) {
+    size_t b = a;
+    while (b < crossings.size() && crossings[b].pixel == crossings[a].pixel) ++b;
+    const auto [low_mm, high_mm] = WidestGap(&crossings[a], crossings.data() + b);
+    const std::uint32_t pixel = crossings[a].pixel;
+    a = b;
+    if (high_mm <= low_mm) continue;
+    // Within the column the renders saw: the codes of the same rounding as theirs.
+    const int low = std::max<int>(BottomCode(low_mm), view->bottom.pixels[pixel]);
+    const int high = std::min<int>(HeightCode(high_mm), view->height.pixels[pixel]);
+    if (low <= 0 || high - low < kLeastGapCmm) continue;
+    view->gap_low.pixels[pixel] = static_cast<std::uint16_t>(low);
+    view->gap_high.pixels[pixel] = static_cast<std::uint16_t>(high);
+  }
 }
 
 }  // namespace posedb::render

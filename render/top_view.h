@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 
 #include "core/result.h"
+#include "geometry/mesh.h"
 #include "geometry/stable_poses.h"
 #include "render/image.h"
 #include "render/renderer.h"
@@ -79,11 +80,26 @@ struct TopView {
   // lies on, rising to half its width under its widest edge). With `height`, the column of
   // material a camera off to the side sees (vision/projection.h).
   HeightImage bottom;
+  // The largest gap in each pixel's column of material, the same units: the column is
+  // [bottom, gap_low] U [gap_high, height] (a standing wall with windows, a bridge over a slot:
+  // the camera off to the side sees the table through the gap). Both 0 where the column has no
+  // gap (and where `mask` is 0). Empty until AddColumnGaps fills them.
+  HeightImage gap_low;
+  HeightImage gap_high;
 };
 
 // Draws `mesh` (uploaded to `renderer`) moved into the rest frame by X_RM, from above and (for
 // `bottom`) from below. Errors as Renderer::Draw. Thread-safety: the renderer's (renderer.h).
 core::Result<TopView> RenderTopView(Renderer& renderer, const MeshHandle& mesh,
                                     const Eigen::Isometry3d& X_RM, const RenderInfo& info);
+
+// Fills view->gap_low and gap_high from `mesh_M` moved into the rest frame by X_RM: at each
+// pixel centre the mask covers, the vertical line's crossings with the triangles, sorted by
+// height, pair up into the column's intervals of material (a face turned down enters it, one
+// turned up leaves it: exact for a closed, outward mesh), and the widest gap between two of
+// them inside [bottom, height] is kept; gaps under 0.05 mm are none (the codes' rounding).
+// Deterministic. Thread-safe.
+void AddColumnGaps(const geometry::TriangleMesh& mesh_M, const Eigen::Isometry3d& X_RM,
+                   TopView* view);
 
 }  // namespace posedb::render

@@ -3,6 +3,7 @@
 // order, so indexes stored then read unchanged.
 #include <cstring>
 #include <string>
+#include <vector>
 
 #include "core/bytes.h"
 #include "vision/pose_index.h"
@@ -39,6 +40,20 @@ bool GetMatrix(ByteReader& r, Eigen::Isometry3d* X) {
 core::Status Bad(const std::string& what) {
   return core::DataLossError("bad_index", "the stored pose index is unreadable (" + what +
                                               "); it is rebuilt from the renders");
+}
+
+// Version 4's gaps: a flag, then gap_low and gap_high, mask-sized each (only with heights).
+bool GetGaps(ByteReader& r, std::uint8_t has_height, size_t pixels, PoseTemplate* t) {
+  std::uint8_t has_gaps = 0;
+  if (!r.Get(&has_gaps) || has_gaps > has_height) return false;
+  if (!has_gaps) return true;
+  for (std::vector<std::uint16_t>* gaps : {&t->gap_low_cmm, &t->gap_high_cmm}) {
+    gaps->resize(pixels);
+    for (std::uint16_t& g : *gaps) {
+      if (!r.Get(&g)) return false;
+    }
+  }
+  return true;
 }
 
 }  // namespace
@@ -82,6 +97,9 @@ std::string SerializeModelIndex(const ModelIndex& index) {
     for (std::uint16_t h : t.height_cmm) w.Put<std::uint16_t>(h);
     w.Put<std::uint8_t>(t.bottom_cmm.empty() ? 0 : 1);
     for (std::uint16_t b : t.bottom_cmm) w.Put<std::uint16_t>(b);
+    w.Put<std::uint8_t>(t.gap_low_cmm.empty() ? 0 : 1);
+    for (std::uint16_t g : t.gap_low_cmm) w.Put<std::uint16_t>(g);
+    for (std::uint16_t g : t.gap_high_cmm) w.Put<std::uint16_t>(g);
     w.Put<std::uint32_t>(static_cast<std::uint32_t>(t.inner_edges_R.size()));
     for (const Eigen::Vector2f& p : t.inner_edges_R) {
       w.Put<float>(p.x());
@@ -104,7 +122,10 @@ core::Result<ModelIndex> DeserializeModelIndex(std::string_view bytes) {
   char magic[4];
   std::int32_t version = 0;
   if (!r.GetBytes(magic, 4) || std::memcmp(magic, kMagic, 4) != 0) return Bad("no magic");
-  if (!r.Get(&version) || version != kIndexFormatVersion) return Bad("format version");
+  // Version 3 is version 4 without the gaps: its poses are read as having none.
+  if (!r.Get(&version) || (version != kIndexFormatVersion && version != kIndexFormatVersion - 1)) {
+    return Bad("format version");
+  }
   ModelIndex index;
   index.lattices = std::make_shared<ColumnLatticeStore>();
   std::uint32_t n = 0;
@@ -155,6 +176,7 @@ core::Result<ModelIndex> DeserializeModelIndex(std::string_view bytes) {
         if (!r.Get(&b)) return Bad("underside");
       }
     }
+    if (version >= 4 && !GetGaps(r, has_height, pixels, &t)) return Bad("gaps");
     std::uint32_t edges = 0;
     if (!r.Get(&edges) || edges > 10'000'000) return Bad("inner edges");
     t.inner_edges_R.resize(edges);

@@ -239,6 +239,38 @@ core::Status CropUnderside(const PoseRenders& r, const cv::Rect& crop, PoseTempl
   return core::OkStatus();
 }
 
+// The gaps over the cropped mask, each inside its column ([bottom, height]), or none where no
+// column has one.
+core::Status CropGaps(const PoseRenders& r, const cv::Rect& crop, PoseTemplate* t) {
+  if (r.gap_low.empty() || r.gap_high.empty() || t->height_cmm.empty()) return core::OkStatus();
+  if (r.gap_low.size() != r.mask.pixels.size() || r.gap_high.size() != r.mask.pixels.size()) {
+    return core::InvalidArgumentError(
+        "bad_render", "pose " + std::to_string(r.pose_index) + ": gap and mask sizes differ");
+  }
+  std::vector<std::uint16_t> low(static_cast<size_t>(crop.area()), 0);
+  std::vector<std::uint16_t> high(low.size(), 0);
+  bool any = false;
+  for (int j = 0; j < crop.height; ++j) {
+    for (int i = 0; i < crop.width; ++i) {
+      const size_t k = static_cast<size_t>(j) * crop.width + i;
+      if (!t->mask[k]) continue;
+      const size_t from = static_cast<size_t>(crop.y + j) * r.mask.width + crop.x + i;
+      const int bottom = t->bottom_cmm.empty() ? 0 : t->bottom_cmm[k];
+      const int lo = std::max<int>(r.gap_low[from], bottom);
+      const int hi = std::min<int>(r.gap_high[from], t->height_cmm[k]);
+      if (r.gap_low[from] == 0 || lo >= hi) continue;
+      low[k] = static_cast<std::uint16_t>(lo);
+      high[k] = static_cast<std::uint16_t>(hi);
+      any = true;
+    }
+  }
+  if (any) {
+    t->gap_low_cmm = std::move(low);
+    t->gap_high_cmm = std::move(high);
+  }
+  return core::OkStatus();
+}
+
 core::Result<Work> BuildPose(const PoseRenders& r, const IndexOptions& options) {
   POSEDB_RETURN_IF_ERROR(CheckRenders(r));
   Work w;
@@ -322,6 +354,7 @@ core::Result<Work> BuildPose(const PoseRenders& r, const IndexOptions& options) 
     t.mean_height_mm = MeanHeightMm(t);
   }
   POSEDB_RETURN_IF_ERROR(CropUnderside(r, crop, &t));
+  POSEDB_RETURN_IF_ERROR(CropGaps(r, crop, &t));
   t.silhouette_order = SymmetryOrder(w, options.max_symmetry_order);
   t.symmetry_order = VisibleOrder(w);
   t.orientation_order = OrientationOrder(w);

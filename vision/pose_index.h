@@ -33,6 +33,11 @@ struct PoseRenders {
   // Optional (empty): the underside, mask-sized, the same units (render/top_view.h TopView::
   // bottom); without it every column stands on the table.
   std::vector<std::uint16_t> bottom;
+  // Optional (empty): the largest gap in each column, mask-sized, the same units (TopView::
+  // gap_low and gap_high): the material is [bottom, gap_low] U [gap_high, height]; 0 and 0
+  // where a column has none.
+  std::vector<std::uint16_t> gap_low;
+  std::vector<std::uint16_t> gap_high;
   double top_height_mm = 0;  // highest point of the part in this pose (from the height map)
 };
 
@@ -79,6 +84,12 @@ struct PoseTemplate {
   // height_cmm. Empty (every column from the table) without an underside render, or where the
   // part stands on the table everywhere (most parts: kept small).
   std::vector<std::uint16_t> bottom_cmm;
+  // The largest gap in each column, the same units: the column's material is [bottom,
+  // gap_low] U [gap_high, height] (a standing wall with windows: the camera sees the table
+  // through them); gap_low = gap_high = 0 where it has none. Both empty without gap renders or
+  // where no column has a gap (most poses: kept small).
+  std::vector<std::uint16_t> gap_low_cmm;
+  std::vector<std::uint16_t> gap_high_cmm;
   double mean_height_mm = 0;  // of the top surface over the silhouette (0 without heights)
 
   // Inner edges of the shaded render (crease lines, holes' rims inside the outline), rest
@@ -151,8 +162,10 @@ core::Result<ModelIndex> BuildModelIndex(std::string model_id, std::string sourc
                                          const IndexOptions& options = {});
 
 // The index as bytes and back (the match_index table). Deserialize answers kDataLoss
-// "bad_index" for bytes that are not an index of this version (rebuild it then).
-inline constexpr int kIndexFormatVersion = 3;  // 2: height_cmm; 3: bottom_cmm
+// "bad_index" for bytes that are not an index of this version or the one before (rebuild it
+// then).
+// Version 3 (bottom_cmm, no gaps) is still read: its poses have no gaps.
+inline constexpr int kIndexFormatVersion = 4;  // 2: height_cmm; 3: bottom_cmm; 4: gaps
 std::string SerializeModelIndex(const ModelIndex& index);
 core::Result<ModelIndex> DeserializeModelIndex(std::string_view bytes);
 

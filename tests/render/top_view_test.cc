@@ -390,5 +390,201 @@ TEST(TopViewCameraTest, MapsRestPointsToTheirDocumentedPixels) {
   EXPECT_NEAR((clip.z() / clip.w() + 1) / 2, (9 - 4) / 10.0, 1e-12);  // depth 0 at the top
 }
 
+// A square tube: outer x in [-a, a], z in [0, height], a hole x in (-b, b), z in (z0, z1)
+// straight through it along y, from y = 0 to `length`. Each face's triangles are wound by its
+// outward normal.
+geometry::TriangleMesh SquareTube(double a, double height, double b, double z0, double z1,
+                                  double length) {
+  using V = Eigen::Vector3d;
+  geometry::TriangleMesh mesh;
+  auto quad = [&](V p0, V p1, V p2, V p3, const V& outward) {
+    if ((p1 - p0).cross(p2 - p0).dot(outward) < 0) std::swap(p1, p3);
+    const int n = static_cast<int>(mesh.vertices.size());
+    mesh.vertices.insert(mesh.vertices.end(), {p0, p1, p2, p3});
+    mesh.triangles.push_back({n, n + 1, n + 2});
+    mesh.triangles.push_back({n, n + 2, n + 3});
+  };
+  // A face along the tube through the section's points (x, z) p and q.
+  auto side = [&](Eigen::Vector2d p, Eigen::Vector2d q, const V& outward) {
+    quad(V(p.x(), 0, p.y()), V(q.x(), 0, q.y()), V(q.x(), length, q.y()), V(p.x(), length, p.y()),
+         outward);
+  };
+  side({-a, 0}, {a, 0}, -V::UnitZ());
+  side({a, 0}, {a, height}, V::UnitX());
+  side({a, height}, {-a, height}, V::UnitZ());
+  side({-a, height}, {-a, 0}, -V::UnitX());
+  side({-b, z0}, {b, z0}, V::UnitZ());  // the hole's faces look into it
+  side({b, z0}, {b, z1}, -V::UnitX());
+  side({b, z1}, {-b, z1}, -V::UnitZ());
+  side({-b, z1}, {-b, z0}, V::UnitX());
+  // The two ends: the ring between the outer and the hole's rectangles, in four trapezoids.
+  const Eigen::Vector2d outer[4] = {{-a, 0}, {a, 0}, {a, height}, {-a, height}};
+  const Eigen::Vector2d inner[4] = {{-b, z0}, {b, z0}, {b, z1}, {-b, z1}};
+  for (const double y : {0.0, length}) {
+    const V outward = V(0, y == 0 ? -1 : 1, 0);
+    for (int k = 0; k < 4; ++k) {
+      const int m = (k + 1) % 4;
+      quad(V(outer[k].x(), y, outer[k].y()), V(outer[m].x(), y, outer[m].y()),
+           V(inner[m].x(), y, inner[m].y()), V(inner[k].x(), y, inner[k].y()), outward);
+    }
+  }
+  return mesh;
+}
+
+int GapPixels(const TopView& v) {
+  return static_cast<int>(std::count_if(v.gap_low.pixels.begin(), v.gap_low.pixels.end(),
+                                        [](std::uint16_t g) { return g != 0; }));
+}
+
+// Every pose of `analysis` drawn as RenderPart draws it: with the columns' gaps.
+std::vector<TopView> RenderAllWithGaps(Renderer& renderer, const geometry::PartAnalysis& analysis,
+                                       const TopViewOptions& options) {
+  std::vector<TopView> views = RenderAll(renderer, analysis, options);
+  for (size_t i = 0; i < views.size(); ++i) {
+    AddColumnGaps(analysis.loaded.mesh, analysis.poses.poses[i].X_RM, &views[i]);
+  }
+  return views;
+}
+
+// The rest-frame point at pixel (u, v)'s centre, at height z.
+Eigen::Vector3d RestPointAt(const RenderInfo& info, int u, int v, double z_mm) {
+  return {(u + 0.5 - info.origin_px.x()) / info.px_per_mm,
+          (info.origin_px.y() - (v + 0.5)) / info.px_per_mm, z_mm};
+}
+
+// The tube lying with its hole horizontal: a column through the hole has the hole as its gap,
+// within a render pixel's worth of height; one beside it (a render pixel clear) has none. On
+// its end the hole is vertical and no column has a gap.
+TEST(TopViewGapsTest, ATubeLyingOnItsSideHasItsHoleAsTheGap) {
+  constexpr double a = 10, height = 16, b = 5, z0 = 4, z1 = 12, length = 30;
+  const geometry::PartAnalysis tube = AnalyzeShape(SquareTube(a, height, b, z0, z1, length));
+  auto renderer = testing::NewRenderer();
+  ASSERT_NE(renderer, nullptr);
+  const std::vector<TopView> views = RenderAllWithGaps(*renderer, tube, {.px_per_mm = 8});
+  ASSERT_EQ(views.size(), tube.poses.poses.size());
+  const Eigen::AlignedBox3d hole_M(Eigen::Vector3d(-b, 0, z0), Eigen::Vector3d(b, length, z1));
+  int lying = 0;
+  for (size_t i = 0; i < views.size(); ++i) {
+    SCOPED_TRACE("pose " + std::to_string(i));
+    const Eigen::Isometry3d& X_RM = tube.poses.poses[i].X_RM;
+    const TopView& v = views[i];
+    const double px_mm = 1 / v.info.px_per_mm;
+    const Eigen::Vector3d along_R = X_RM.linear() * Eigen::Vector3d::UnitY();
+    if (std::abs(along_R.z()) > 0.99) {  // on an end
+      EXPECT_EQ(GapPixels(v), 0);
+      continue;
+    }
+    ++lying;
+    // The hole in the rest frame: its height range, and which columns pass through it.
+    Eigen::AlignedBox3d hole_R;
+    for (int k = 0; k < 8; ++k)
+      hole_R.extend(X_RM * hole_M.corner(Eigen::AlignedBox3d::CornerType(k)));
+    const Eigen::AlignedBox3d inner_M(hole_M.min() + Eigen::Vector3d::Constant(px_mm),
+                                      hole_M.max() - Eigen::Vector3d::Constant(px_mm));
+    const Eigen::AlignedBox3d outer_M(hole_M.min() - Eigen::Vector3d::Constant(px_mm),
+                                      hole_M.max() + Eigen::Vector3d::Constant(px_mm));
+    int through = 0, gap_right = 0, beside = 0, gap_beside = 0;
+    for (int row = 0; row < v.info.height_px; ++row) {
+      for (int col = 0; col < v.info.width_px; ++col) {
+        if (!v.mask.at(col, row)) continue;
+        const Eigen::Vector3d mid_M =
+            X_RM.inverse() * RestPointAt(v.info, col, row, hole_R.center().z());
+        const int low = v.gap_low.at(col, row), high = v.gap_high.at(col, row);
+        if (inner_M.contains(mid_M)) {
+          ++through;
+          gap_right += std::abs(0.01 * low - hole_R.min().z()) <= px_mm &&
+                       std::abs(0.01 * high - hole_R.max().z()) <= px_mm;
+        } else if (!outer_M.contains(mid_M)) {
+          ++beside;
+          gap_beside += low != 0 || high != 0;
+        }
+      }
+    }
+    // The hole's cross-section seen from above: its volume over its height in the pose.
+    const Eigen::Vector3d inner = inner_M.sizes();
+    const double inner_height = (X_RM.linear().row(2).transpose().cwiseAbs()).dot(inner);
+    const double s = v.info.px_per_mm;
+    EXPECT_GT(through, 0.95 * inner.prod() / inner_height * s * s);
+    EXPECT_EQ(gap_right, through);
+    EXPECT_GT(beside, 1000);
+    EXPECT_EQ(gap_beside, 0);
+  }
+  EXPECT_GE(lying, 2);
+}
+
+// Twice the signed solid angle that the mesh subtends at p over 4 pi: its winding number
+// about p (1 inside a closed outward mesh, 0 outside), independent of any ray.
+double WindingNumber(const geometry::TriangleMesh& mesh, const Eigen::Isometry3d& X_RM,
+                     const Eigen::Vector3d& p_R) {
+  double sum = 0;
+  for (const geometry::Triangle& t : mesh.triangles) {
+    const Eigen::Vector3d a = X_RM * mesh.vertices[static_cast<size_t>(t[0])] - p_R;
+    const Eigen::Vector3d b = X_RM * mesh.vertices[static_cast<size_t>(t[1])] - p_R;
+    const Eigen::Vector3d c = X_RM * mesh.vertices[static_cast<size_t>(t[2])] - p_R;
+    const double la = a.norm(), lb = b.norm(), lc = c.norm();
+    const double num = a.dot(b.cross(c));
+    const double den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+    sum += 2 * std::atan2(num, den);
+  }
+  return sum / (4 * std::numbers::pi);
+}
+
+// The Prusa raspberry cover (a 6.5 mm plate with a grille of windows) standing on its edge:
+// the camera sees through the windows, and the columns there have gaps. Each gap is empty and
+// the material below and above it solid, as the mesh's winding number says at their middles.
+TEST(TopViewGapsTest, TheRaspberryCoverOnItsEdgeHasItsWindowsAsGaps) {
+  auto loaded =
+      geometry::ReadMeshFile(posedb::testing::CorpusMesh("prusa-i3-mk3s/raspberry_cover.stl"), {});
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  auto analysis = geometry::AnalyzePart(std::move(*loaded), geometry::PartOptions{});
+  ASSERT_TRUE(analysis.ok()) << analysis.status();
+  auto renderer = testing::NewRenderer();
+  ASSERT_NE(renderer, nullptr);
+  const std::vector<TopView> views = RenderAllWithGaps(*renderer, *analysis, {.px_per_mm = 5});
+  int standing = 0;
+  for (size_t i = 0; i < views.size(); ++i) {
+    SCOPED_TRACE("pose " + std::to_string(i));
+    const TopView& v = views[i];
+    const Eigen::Isometry3d& X_RM = analysis->poses.poses[i].X_RM;
+    int highest = 0;
+    for (std::uint16_t h : v.height.pixels) highest = std::max<int>(highest, h);
+    const int gaps = GapPixels(v);
+    if (highest < 3000) {  // lying: the windows are vertical, the columns have none
+      EXPECT_LT(gaps, 0.01 * CountNonZero(v.mask));
+      continue;
+    }
+    ++standing;
+    EXPECT_GT(gaps, 200);  // 0.04 mm^2 a pixel: several windows' worth
+    // Every 7th gap checked: its middle empty, its two layers' middles solid.
+    int checked = 0, empty = 0, solid = 0, seen = 0;
+    for (int row = 0; row < v.info.height_px; ++row) {
+      for (int col = 0; col < v.info.width_px; ++col) {
+        const int low = v.gap_low.at(col, row), high = v.gap_high.at(col, row);
+        if (low == 0 || seen++ % 7 != 0) continue;
+        const int bottom = v.bottom.at(col, row), top = v.height.at(col, row);
+        EXPECT_LE(bottom, low);
+        EXPECT_LT(low, high);
+        EXPECT_LE(high, top);
+        auto winding = [&](double z_cmm) {
+          return WindingNumber(analysis->loaded.mesh, X_RM,
+                               RestPointAt(v.info, col, row, 0.01 * z_cmm));
+        };
+        ++checked;
+        empty += std::abs(winding(0.5 * (low + high))) < 0.1;
+        solid += std::abs(winding(0.5 * (bottom + low)) - 1) < 0.1 &&
+                 std::abs(winding(0.5 * (high + top)) - 1) < 0.1;
+      }
+    }
+    std::printf(
+        "raspberry cover pose %zu: %d of %d pixels with a gap; of %d checked, %d empty "
+        "in the gap and %d solid in both layers\n",
+        i, gaps, CountNonZero(v.mask), checked, empty, solid);
+    ASSERT_GT(checked, 20);
+    EXPECT_EQ(empty, checked);
+    EXPECT_GE(solid, 0.98 * checked);  // a layer thinner than the codes' rounding may miss
+  }
+  EXPECT_GT(standing, 0);
+}
+
 }  // namespace
 }  // namespace posedb::render

@@ -223,7 +223,7 @@ TEST_F(ServerTest, EveryImageDecodesWithItsDeclaredSize) {
   for (const json& pose : poses) {
     const json& render = pose["render"];
     EXPECT_GT(render["px_per_mm"].get<double>(), 0);
-    for (const char* kind : {"shaded", "mask", "height", "bottom"}) {
+    for (const char* kind : {"shaded", "mask", "height", "bottom", "gap-low", "gap-high"}) {
       const std::string url = pose["images"][kind];
       auto res = client_->Get(url);
       ASSERT_TRUE(res);
@@ -234,7 +234,7 @@ TEST_F(ServerTest, EveryImageDecodesWithItsDeclaredSize) {
       ASSERT_FALSE(image.empty()) << url;
       EXPECT_EQ(image.cols, render["width"]);
       EXPECT_EQ(image.rows, render["height"]);
-      const bool heights = std::string(kind) == "height" || std::string(kind) == "bottom";
+      const bool heights = std::string(kind) != "shaded" && std::string(kind) != "mask";
       EXPECT_EQ(image.depth(), heights ? CV_16U : CV_8U) << kind;
       if (std::string(kind) == "mask") {
         // The mask is exact: 0 or 255, and the part covers some of it.

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "tests/support/shapes.h"
+#include "tests/support/test_paths.h"
 #include "tests/vision/synthetic.h"
 
 namespace posedb::vision {
@@ -176,7 +177,7 @@ TEST(PoseIndexTest, SerializedIndexIsLittleEndian) {
   index.model_id = "m_x";
   index.source_sha256 = "ab";
   index.pairs.push_back({1, 258, 0.5, 0.25, true});
-  const std::string expected = "PDBX"s + "\x03\0\0\0"s +             // format version 3
+  const std::string expected = "PDBX"s + "\x04\0\0\0"s +             // format version 4
                                "\x03\0\0\0m_x"s + "\x02\0\0\0ab"s +  // the model id and the digest
                                "\0\0\0\0"s +                         // no poses
                                "\x01\0\0\0"s +  // one pair: 1, 258, 0.5, 0.25, distinguishable
@@ -188,6 +189,78 @@ TEST(PoseIndexTest, SerializedIndexIsLittleEndian) {
   ASSERT_EQ(back->pairs.size(), 1u);
   EXPECT_EQ(back->pairs[0].b, 258);
   EXPECT_EQ(back->pairs[0].mirror_difference_mm, 0.25);
+  // Version 3's bytes, the same without poses, still read.
+  std::string v3 = expected;
+  v3[4] = '\x03';
+  EXPECT_TRUE(DeserializeModelIndex(v3).ok());
+}
+
+// The raspberry cover standing on its edge keeps its windows as its columns' gaps (inside each
+// column); lying, it has none; and the gaps come back from the bytes.
+TEST(PoseIndexTest, StandingWallWithWindowsKeepsItsGaps) {
+  const ModelIndex index = testing::IndexOf(
+      testing::RenderMeshFile(testing::CorpusMesh("prusa-i3-mk3s/raspberry_cover.stl")), "m_cover");
+  const auto back = DeserializeModelIndex(SerializeModelIndex(index));
+  ASSERT_TRUE(back.ok()) << back.status();
+  int standing = 0;
+  for (size_t i = 0; i < index.poses.size(); ++i) {
+    const PoseTemplate& t = index.poses[i];
+    SCOPED_TRACE("pose " + std::to_string(t.pose_index));
+    EXPECT_EQ(back->poses[i].gap_low_cmm, t.gap_low_cmm);
+    EXPECT_EQ(back->poses[i].gap_high_cmm, t.gap_high_cmm);
+    if (t.top_height_mm < 30) continue;
+    ++standing;
+    ASSERT_EQ(t.gap_low_cmm.size(), t.mask.size());
+    ASSERT_EQ(t.gap_high_cmm.size(), t.mask.size());
+    int gaps = 0;
+    for (size_t k = 0; k < t.mask.size(); ++k) {
+      if (t.gap_low_cmm[k] == 0) continue;
+      ++gaps;
+      EXPECT_TRUE(t.mask[k]);
+      EXPECT_LE(t.bottom_cmm.empty() ? 0 : t.bottom_cmm[k], t.gap_low_cmm[k]);
+      EXPECT_LT(t.gap_low_cmm[k], t.gap_high_cmm[k]);
+      EXPECT_LE(t.gap_high_cmm[k], t.height_cmm[k]);
+    }
+    EXPECT_GT(gaps, 1000);
+  }
+  EXPECT_GT(standing, 0);
+}
+
+// An index written by version 3 (before gaps) still reads, as the same index without gaps.
+// Its bytes are made here as version 3 wrote them: one pose without inner edges and no pairs,
+// whose version 4 bytes end in the pose's gap flag, its edge count and the pair count; version
+// 3 had no gap flag.
+TEST(PoseIndexTest, AnIndexOfVersionThreeStillReads) {
+  ModelIndex index;
+  index.model_id = "m_old";
+  index.source_sha256 = "cd";
+  PoseTemplate t = testing::BoxTemplate(4, 3, 2, 4);
+  t.bottom_cmm.assign(t.mask.size(), 0);
+  for (size_t k = 0; k < t.mask.size(); ++k) {
+    if (t.mask[k]) t.bottom_cmm[k] = static_cast<std::uint16_t>(50 + k % 7);  // lifted
+  }
+  index.poses.push_back(t);
+  const std::string v4 = SerializeModelIndex(index);
+  constexpr size_t kGapFlagFromEnd = 1 + 4 + 4;
+  ASSERT_EQ(v4[v4.size() - kGapFlagFromEnd], '\0');  // no gaps
+  std::string v3 = v4;
+  v3.erase(v3.size() - kGapFlagFromEnd, 1);
+  ASSERT_EQ(v3[4], '\x04');
+  v3[4] = '\x03';
+  const auto back = DeserializeModelIndex(v3);
+  ASSERT_TRUE(back.ok()) << back.status();
+  ASSERT_EQ(back->poses.size(), 1u);
+  EXPECT_EQ(back->model_id, "m_old");
+  EXPECT_EQ(back->poses[0].mask, t.mask);
+  EXPECT_EQ(back->poses[0].height_cmm, t.height_cmm);
+  EXPECT_EQ(back->poses[0].bottom_cmm, t.bottom_cmm);
+  EXPECT_TRUE(back->poses[0].gap_low_cmm.empty());
+  EXPECT_TRUE(back->poses[0].gap_high_cmm.empty());
+  EXPECT_EQ(SerializeModelIndex(*back), v4);
+  // Version 4's reader takes no version 3 bytes as its own, nor the reverse.
+  EXPECT_FALSE(DeserializeModelIndex(v3.substr(0, 4) + "\x04"s + v3.substr(5)).ok());
+  EXPECT_FALSE(DeserializeModelIndex(v4.substr(0, 4) + "\x03"s + v4.substr(5)).ok());
+  EXPECT_FALSE(DeserializeModelIndex(v4.substr(0, 4) + "\x05"s + v4.substr(5)).ok());
 }
 
 TEST(PoseIndexTest, RendersWithoutMaskAreRefused) {

@@ -103,6 +103,8 @@ vision::PoseRenders PoseRendersOf(const geometry::Pose& pose, const render::TopV
   r.shaded = view.shaded;
   r.height = view.height.pixels;
   r.bottom = view.bottom.pixels;
+  r.gap_low = view.gap_low.pixels;
+  r.gap_high = view.gap_high.pixels;
   std::uint16_t top = 0;
   for (std::uint16_t h : view.height.pixels) top = std::max(top, h);
   r.top_height_mm = top * 0.01;
