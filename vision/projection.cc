@@ -63,6 +63,45 @@ double OperatorNorm(const Eigen::Matrix2d& M) {
   return std::sqrt(mean + spread);
 }
 
+// One block's column of material: up to two intervals [low, high], 0.01 mm, lowest first;
+// none outside the silhouette.
+struct BlockColumn {
+  std::array<std::array<int, 2>, 2> intervals{};
+  int count = 0;
+  int top() const { return count > 0 ? intervals[count - 1][1] : -1; }
+};
+
+// The block's sample (its centre pixel) as a column: from its underside (the table without
+// one) to its top, less its gap where it has one.
+BlockColumn ColumnAt(const PoseTemplate& t, size_t index, bool heights, bool bottoms, bool gaps) {
+  BlockColumn c;
+  const int top = heights ? t.height_cmm[index] : 0;
+  const int bottom = bottoms ? t.bottom_cmm[index] : 0;
+  const int gap_low = gaps ? t.gap_low_cmm[index] : 0;
+  const int gap_high = gaps ? t.gap_high_cmm[index] : 0;
+  if (gap_low < gap_high && bottom < gap_low && gap_high < top) {
+    c.intervals[0] = {bottom, gap_low};
+    c.intervals[1] = {gap_high, top};
+    c.count = 2;
+  } else {
+    c.intervals[0] = {bottom, top};
+    c.count = 1;
+  }
+  return c;
+}
+
+// Calls emit(low, high) for each piece of [low, high] that `next`'s material does not cover.
+template <typename Emit>
+void Uncovered(int low, int high, const BlockColumn& next, Emit emit) {
+  int from = low;
+  for (int k = 0; k < next.count && from < high; ++k) {
+    const auto [n_low, n_high] = next.intervals[k];
+    if (n_low > from) emit(from, std::min(high, n_low));
+    from = std::max(from, n_high);
+  }
+  if (from < high) emit(from, high);
+}
+
 }  // namespace
 
 ColumnLattice BuildColumnLattice(const PoseTemplate& t, int step) {
@@ -71,60 +110,57 @@ ColumnLattice BuildColumnLattice(const PoseTemplate& t, int step) {
   const int k = std::max(1, step);
   const bool heights = t.height_cmm.size() == t.mask.size();
   const bool bottoms = heights && t.bottom_cmm.size() == t.mask.size();
+  const bool gaps =
+      heights && t.gap_low_cmm.size() == t.mask.size() && t.gap_high_cmm.size() == t.mask.size();
   const int w = t.mask_width;
   const int h = t.mask_height;
   const int blocks_x = (w + k - 1) / k;
   const int blocks_y = (h + k - 1) / k;
-  // Each block's sample (its centre pixel) as a height in 0.01 mm, -1 outside the silhouette,
-  // with a border of -1; with an underside, each block's bottom too (else every column stands
-  // on the table).
-  std::vector<int> top(static_cast<size_t>(blocks_x + 2) * (blocks_y + 2), -1);
-  std::vector<int> bottom(bottoms ? top.size() : 0, 0);
+  // Each block's column, with a border of empty ones.
+  std::vector<BlockColumn> blocks(static_cast<size_t>(blocks_x + 2) * (blocks_y + 2));
   auto cell = [&](int bi, int bj) {
     return static_cast<size_t>(bj + 1) * (blocks_x + 2) + (bi + 1);
   };
-  auto bottom_of = [&](int bi, int bj) { return bottoms ? bottom[cell(bi, bj)] : 0; };
   for (int bj = 0; bj < blocks_y; ++bj) {
     const int j = std::min(h - 1, bj * k + k / 2);
     for (int bi = 0; bi < blocks_x; ++bi) {
       const int i = std::min(w - 1, bi * k + k / 2);
       const size_t index = static_cast<size_t>(j) * w + i;
-      if (!t.mask[index]) continue;
-      top[cell(bi, bj)] = heights ? t.height_cmm[index] : 0;
-      if (bottoms) bottom[cell(bi, bj)] = t.bottom_cmm[index];
+      if (t.mask[index]) blocks[cell(bi, bj)] = ColumnAt(t, index, heights, bottoms, gaps);
     }
   }
+  // The tops of lower layers (under a gap) follow the row-major columns: drawn the same way,
+  // they cost nothing where no column has a gap.
+  std::vector<ColumnLattice::Column> lower_tops;
   const std::pair<int, int> neighbours[4] = {{-1, 0}, {1, 0}, {0, -1}, {0, 1}};
   for (int bj = 0; bj < blocks_y; ++bj) {
     for (int bi = 0; bi < blocks_x; ++bi) {
-      const int z = top[cell(bi, bj)];
+      const BlockColumn& here = blocks[cell(bi, bj)];
+      const int z = here.top();
       if (z < 0) continue;
       const auto column = static_cast<std::int32_t>(lattice.columns.size());
-      lattice.columns.push_back({static_cast<std::int16_t>(bi), static_cast<std::int16_t>(bj),
-                                 static_cast<std::uint16_t>(z)});
+      const auto i16 = static_cast<std::int16_t>(bi);
+      const auto j16 = static_cast<std::int16_t>(bj);
+      lattice.columns.push_back({i16, j16, static_cast<std::uint16_t>(z)});
       if (z == 0) continue;
-      const int b = bottom_of(bi, bj);
-      // The column [b, z] shows a wall towards each neighbour where the neighbour's column
-      // does not cover it: above the neighbour's top, and below its bottom (under an
-      // overhang).
+      if (here.count == 2) {
+        lower_tops.push_back({i16, j16, static_cast<std::uint16_t>(here.intervals[0][1])});
+      }
+      // Each interval shows a wall towards each neighbour where the neighbour's material does
+      // not cover it: above the neighbour's top, below its underside (an overhang), and in
+      // front of its gap (a window's jamb).
       for (std::uint8_t n = 0; n < 4; ++n) {
-        auto wall = [&](int low, int high) {
-          if (low >= high) return;
-          lattice.walls.push_back(
-              {column, n, static_cast<std::uint16_t>(low), static_cast<std::uint16_t>(high)});
-        };
-        const int ni = bi + neighbours[n].first;
-        const int nj = bj + neighbours[n].second;
-        const int z_next = top[cell(ni, nj)];
-        if (z_next < 0) {
-          wall(b, z);
-          continue;
+        const BlockColumn& next = blocks[cell(bi + neighbours[n].first, bj + neighbours[n].second)];
+        for (int m = 0; m < here.count; ++m) {
+          Uncovered(here.intervals[m][0], here.intervals[m][1], next, [&](int low, int high) {
+            lattice.walls.push_back(
+                {column, n, static_cast<std::uint16_t>(low), static_cast<std::uint16_t>(high)});
+          });
         }
-        wall(std::max(b, z_next), z);
-        wall(b, std::min(z, bottom_of(ni, nj)));
       }
     }
   }
+  lattice.columns.insert(lattice.columns.end(), lower_tops.begin(), lower_tops.end());
   // Tallest first: a projection stops at the first wall too short to show (ProjectSilhouette).
   std::stable_sort(lattice.walls.begin(), lattice.walls.end(),
                    [](const ColumnLattice::Wall& a, const ColumnLattice::Wall& b) {

@@ -12,11 +12,12 @@
 
 // The silhouette a part casts in a real camera (docs/ALGORITHMS.md section 7, "Verification
 // through the projection"): a pose template placed on the table, each of its pixels a column
-// from the table up to the top surface's height there, seen from the camera's centre of
-// projection C. Everything happens on the table plane: a point X at height z is seen at the
-// same pixel as the table point where the ray from C through X meets the table,
-// C + (X - C) Cz / (Cz - z), whatever the lens and its distortion do to that ray afterwards; so
-// the prediction holds for every camera mapping whose centre is known.
+// of material from its underside (the table without one) up to the top surface's height there,
+// less its gap where it has one (two layers: a wall with windows), seen from the camera's
+// centre of projection C. Everything happens on the table plane: a point X at height z is seen at
+// the same pixel as the table point where the ray from C through X meets the table, C + (X - C) Cz
+// / (Cz - z), whatever the lens and its distortion do to that ray afterwards; so the prediction
+// holds for every camera mapping whose centre is known.
 namespace posedb::vision {
 
 // A region of the frame as the matcher measures it: its continuous pixel p (top-left corner
@@ -46,15 +47,17 @@ struct ProjectedSilhouette {
   int bounds_width = 0;         // the region width they refer to
 };
 
-// Predicts which region pixels see the part: the tops of its columns and, where a column is
-// not covered by its neighbour's (above the neighbour's top, below its bottom under an
-// overhang, or at the silhouette's edge), the wall between them if it faces the camera (the
-// others are hidden behind the part), drawn as points no more than 0.7 region pixels apart,
+// Predicts which region pixels see the part: the tops of its columns' layers and, where a
+// layer is not covered by its neighbour's material (above the neighbour's top, below its bottom
+// under an overhang, in front of its gap, or at the silhouette's edge), the wall between them
+// if it faces the camera (the others are hidden behind the part): the union of the layers'
+// projections, drawn as points no more than 0.7 region pixels apart,
 // so the prediction has no holes. A pixel counts when any point falls in it: the outline is
 // biased outwards by under half a pixel, evenly. The template is sampled every few pixels when
 // it is finer than the region. Without heights in `t` the columns have no height (the
-// footprint); without an underside each stands on the table. `centre_T` must lie above the
-// part's top; none gives the orthographic view. `out` is reused (see its bounds). Thread-safe.
+// footprint); without an underside each stands on the table; without gaps each is one layer.
+// `centre_T` must lie above the part's top; none gives the orthographic view. `out` is reused (see
+// its bounds). Thread-safe.
 void ProjectSilhouette(const PoseTemplate& t, const TablePose& pose,
                        const Eigen::Vector3d* centre_T, const RegionGeometry& region,
                        ProjectedSilhouette* out);
@@ -78,9 +81,11 @@ struct ColumnLattice {
     std::uint16_t high_cmm = 0;
   };
   int step = 0;
-  std::vector<Column> columns;  // row-major
-  std::vector<Wall> walls;      // tallest first; empty without heights
-  double radius_px = 0;         // template px: no column's edge lies farther from the origin
+  // Row-major, one per block, at its top; then one per block with a gap, at its lower
+  // layer's top.
+  std::vector<Column> columns;
+  std::vector<Wall> walls;  // tallest first; empty without heights
+  double radius_px = 0;     // template px: no column's edge lies farther from the origin
   // Template px: every column's cell, and every wall's edge, lies in [min, max].
   Eigen::Vector2d min_px = Eigen::Vector2d::Zero();
   Eigen::Vector2d max_px = Eigen::Vector2d::Zero();

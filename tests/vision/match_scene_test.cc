@@ -215,6 +215,27 @@ TEST(MatchSceneTest, TouchingPairsAreSplitOrReportedNeverConfidentlyWrong) {
 // edges outvoted the projection); the printer part's true pose glanced fourth and was not
 // refined; the corner bracket's true pose, first by its invariants, was never scanned over
 // angles, and its mirror twin's leftover read as a neighbour (bench/RESULTS.md, stop 20).
+// `part` alone in a frame of `setup` (its look's noise from `seed`), matched with the empty
+// table registered: answered with the right model in its own pose, nothing confidently wrong;
+// its COM error into *com_error_mm.
+void ExpectAnsweredInItsPose(const std::vector<SceneModel>& models,
+                             const vision::IndexSnapshot& snapshot, const CellSetup& setup,
+                             const TruePart& part, std::uint32_t seed, double* com_error_mm) {
+  const SceneLook look;
+  const CellFrame frame = SceneFrame(models, setup, {part}, look, 700 + seed);
+  vision::MatchOptions options;
+  const vision::GrayImage table = EmptyTable(setup, look, 800 + seed);
+  options.background = table;
+  const auto result = vision::MatchFrame(snapshot, setup.model, frame.image, options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  const auto outcomes = Evaluate(models, setup, {part}, *result);
+  ASSERT_NE(outcomes[0].match, nullptr) << outcomes[0].unmatched_reason;
+  EXPECT_TRUE(outcomes[0].right_model);
+  EXPECT_TRUE(outcomes[0].pose_right) << "answered pose " << outcomes[0].match->pose_index;
+  EXPECT_EQ(ConfidentWrong(models, {part}, *result, 2), 0);
+  *com_error_mm = outcomes[0].com_error_mm;
+}
+
 TEST(MatchSceneTest, TallPartsFarOffAxisAreAnsweredInTheirOwnPose) {
   vision::RunOpenCvOnCallerThreads();  // as the server runs
   std::vector<SceneModel> models;
@@ -234,19 +255,29 @@ TEST(MatchSceneTest, TallPartsFarOffAxisAreAnsweredInTheirOwnPose) {
   for (size_t k = 0; k < parts.size(); ++k) {
     const TruePart& part = parts[k];
     SCOPED_TRACE(models[part.model].name + " pose " + std::to_string(part.pose));
-    const SceneLook look;
-    const CellFrame frame = SceneFrame(models, setup, {part}, look, 700 + k);
-    vision::MatchOptions options;
-    const vision::GrayImage table = EmptyTable(setup, look, 800 + k);
-    options.background = table;
-    const auto result = vision::MatchFrame(snapshot, setup.model, frame.image, options);
-    ASSERT_TRUE(result.ok()) << result.status();
-    const auto outcomes = Evaluate(models, setup, {part}, *result);
-    ASSERT_NE(outcomes[0].match, nullptr) << outcomes[0].unmatched_reason;
-    EXPECT_TRUE(outcomes[0].right_model);
-    EXPECT_TRUE(outcomes[0].pose_right) << "answered pose " << outcomes[0].match->pose_index;
-    EXPECT_EQ(ConfidentWrong(models, {part}, *result, 2), 0);
+    double com_error_mm = 0;
+    ExpectAnsweredInItsPose(models, snapshot, setup, part, static_cast<std::uint32_t>(k),
+                            &com_error_mm);
   }
+}
+
+// The raspberry cover (a 6.5 mm plate with a grille of windows) standing 38 mm tall on its
+// edge at the frame's edge, where the camera tilted 10 degrees sees the table through its
+// windows (match_scene_benchmark --camera 1, the one part it refused): with one interval a
+// column the windows were filled in, the true placement scored IoU 0.69 and the part was
+// refused (low_score); with two layers a column it is answered in its pose.
+TEST(MatchSceneTest, AStandingWallWithWindowsFarOffAxisIsAnsweredInItsPose) {
+  vision::RunOpenCvOnCallerThreads();
+  std::vector<SceneModel> models;
+  models.push_back(SceneModelOf("raspberry_cover",
+                                RenderMeshFile(CorpusMesh("prusa-i3-mk3s/raspberry_cover.stl"))));
+  const vision::IndexSnapshot snapshot = SnapshotOf(models);
+  const CellSetup setup = CellSetupOf(500, 10, -0.25);
+  const TruePart part = Placed(models, 0, 2, 106.3, -9.7, -94.4 * M_PI / 180);
+  ASSERT_GT(models[0].height_mm[2], 37);  // on its edge
+  double com_error_mm = 0;
+  ExpectAnsweredInItsPose(models, snapshot, setup, part, 10, &com_error_mm);
+  EXPECT_LT(com_error_mm, ComToleranceMm(setup, models[0], part));
 }
 
 }  // namespace

@@ -203,6 +203,121 @@ TEST(ProjectionTest, ALyingHexPrismWithItsUndersideCastsItsClosedFormSilhouette)
   EXPECT_GT(from_the_table, 3 * with_underside);
 }
 
+// The z range [lo, hi] over which c + d z / cz lies in [low, high] (a ray's coordinate).
+std::pair<double, double> RangeWithin(double c, double d, double cz, double low, double high) {
+  if (d == 0) {
+    return c >= low && c <= high ? std::pair{-HUGE_VAL, HUGE_VAL} : std::pair{1.0, 0.0};
+  }
+  const double a = (low - c) * cz / d, b = (high - c) * cz / d;
+  return {std::min(a, b), std::max(a, b)};
+}
+
+// A wall sx x sy x height (rest x, y, z) with a window through it along y: |x| < wx / 2 and
+// z0 < z < z1, whatever y. Whether the ray from table point q (rest frame) to the centre C
+// (rest frame) meets its material, in closed form: the heights at which the ray is over the
+// wall's footprint form an interval, and it meets nothing only if that interval lies inside
+// the one where it is in the window (or is empty). With `window` false, as a solid box.
+bool RayMeetsWall(const Vector2d& q, const Vector3d& C, double sx, double sy, double height,
+                  double wx, double z0, double z1, bool window) {
+  const Vector2d d = C.head<2>() - q;
+  const auto [xa, xb] = RangeWithin(q.x(), d.x(), C.z(), -sx / 2, sx / 2);
+  const auto [ya, yb] = RangeWithin(q.y(), d.y(), C.z(), -sy / 2, sy / 2);
+  const double lo = std::max({xa, ya, 0.0}), hi = std::min({xb, yb, height});
+  if (lo >= hi) return false;
+  if (!window) return true;
+  const auto [wa, wb] = RangeWithin(q.x(), d.x(), C.z(), -wx / 2, wx / 2);
+  return lo < std::max(wa, z0) || hi > std::min(wb, z1);
+}
+
+// A standing wall with a window, seen from far off to its side along the window's axis: the
+// camera sees the table through the window. With the columns' gaps the prediction shows it
+// where the rays pass, the closed form within the band along its outlines; without them (one
+// interval a column, as before gaps) the window is filled in.
+TEST(ProjectionTest, AWallWithAWindowShowsTheTableThroughItOffTheAxis) {
+  constexpr double sx = 30, sy = 10, height = 40, wx = 12, z0 = 10, z1 = 30, s = 8;
+  PoseTemplate t = BoxTemplate(sx, sy, height, s);
+  t.gap_low_cmm.assign(t.mask.size(), 0);
+  t.gap_high_cmm.assign(t.mask.size(), 0);
+  for (int j = 0; j < t.mask_height; ++j) {
+    for (int i = 0; i < t.mask_width; ++i) {
+      const size_t k = static_cast<size_t>(j) * t.mask_width + i;
+      if (t.mask[k] && std::abs((i + 0.5 - t.origin_px.x()) / s) < wx / 2) {
+        t.gap_low_cmm[k] = static_cast<std::uint16_t>(z0 * 100);
+        t.gap_high_cmm[k] = static_cast<std::uint16_t>(z1 * 100);
+      }
+    }
+  }
+  const TablePose pose{{20, -10}, 20 * kDeg};
+  const Eigen::Rotation2Dd R(pose.theta);
+  // 400 mm off along the window's axis: a ray through it drops 12.5 mm across the wall, so
+  // the table shows through a band of 7.5 mm of its 20.
+  const Vector2d centre_R(0, -400);
+  const Vector3d C((pose.origin_T + R * centre_R).x(), (pose.origin_T + R * centre_R).y(), 500);
+  RegionGeometry region;
+  region.A << 0.2, 0, 0, -0.2;
+  region.b = pose.origin_T + Vector2d(-55, 55);
+  region.width = 550;
+  region.height = 550;
+  std::vector<std::uint8_t> exact(static_cast<size_t>(region.width) * region.height, 0);
+  std::vector<std::uint8_t> window(exact.size(), 0);  // table seen through the window
+  for (int j = 0; j < region.height; ++j) {
+    for (int i = 0; i < region.width; ++i) {
+      const Vector2d q_T = region.A * Vector2d(i + 0.5, j + 0.5) + region.b;
+      const Vector2d q = R.inverse() * (q_T - pose.origin_T);
+      const size_t k = static_cast<size_t>(j) * region.width + i;
+      exact[k] = RayMeetsWall(q, Vector3d(centre_R.x(), centre_R.y(), C.z()), sx, sy, height, wx,
+                              z0, z1, true);
+      window[k] = !exact[k] && RayMeetsWall(q, Vector3d(centre_R.x(), centre_R.y(), C.z()), sx, sy,
+                                            height, wx, z0, z1, false);
+    }
+  }
+  // The window's pixels a pixel clear of its edge, and the outline's pixels (both masks').
+  auto interior = [&](const std::vector<std::uint8_t>& m, int i, int j) {
+    for (int dj = -1; dj <= 1; ++dj) {
+      for (int di = -1; di <= 1; ++di) {
+        if (!m[static_cast<size_t>(j + dj) * region.width + i + di]) return false;
+      }
+    }
+    return true;
+  };
+  int window_px = 0, outline_px = 0;
+  for (int j = 1; j + 1 < region.height; ++j) {
+    for (int i = 1; i + 1 < region.width; ++i) {
+      const size_t k = static_cast<size_t>(j) * region.width + i;
+      window_px += interior(window, i, j);
+      outline_px += exact[k] && !interior(exact, i, j);
+    }
+  }
+  ASSERT_GT(window_px, 1000);  // about 6 x 12 mm of table
+  auto project = [&](const PoseTemplate& with) {
+    ProjectedSilhouette projected;
+    ProjectSilhouette(with, pose, &C, region, &projected);
+    EXPECT_EQ(projected.outside_px, 0);
+    int differ = 0, in_window = 0;
+    for (int j = 1; j + 1 < region.height; ++j) {
+      for (int i = 1; i + 1 < region.width; ++i) {
+        const size_t k = static_cast<size_t>(j) * region.width + i;
+        differ += exact[k] != projected.mask[k];
+        in_window += interior(window, i, j) && projected.mask[k];
+      }
+    }
+    return std::pair{differ, in_window};
+  };
+  const auto [differ, in_window] = project(t);
+  PoseTemplate filled = t;
+  filled.gap_low_cmm.clear();
+  filled.gap_high_cmm.clear();
+  const auto [differ_filled, in_window_filled] = project(filled);
+  std::printf(
+      "wall with a window: %d px of window, outline %d px; %d px differ (%d in the "
+      "window), filled in: %d (%d)\n",
+      window_px, outline_px, differ, in_window, differ_filled, in_window_filled);
+  EXPECT_EQ(in_window, 0);
+  // Under half a pixel along every outline, the window's too.
+  EXPECT_LT(differ, 0.5 * outline_px);
+  EXPECT_EQ(in_window_filled, window_px);
+}
+
 // A region of 0.2 mm cells whose top-left corner shows table point (100, 80) mm.
 RegionGeometry TableRegion(int width, int height) {
   RegionGeometry region;
