@@ -282,15 +282,25 @@ std::vector<SceneModel> Models() {
 }
 
 void PrintModels(const std::vector<SceneModel>& models) {
-  std::printf("| model | poses | twins at 0.3 mm | footprint radius (mm) | height (mm) |\n");
-  std::printf("| --- | ---: | ---: | ---: | ---: |\n");
+  std::printf(
+      "| model | poses | twins at 0.3 mm | with gaps (columns with one) | footprint radius (mm) "
+      "| height (mm) |\n");
+  std::printf("| --- | ---: | ---: | ---: | ---: | ---: |\n");
   for (const SceneModel& m : models) {
-    int twins = 0;
-    for (const auto& t : m.index.poses) twins += !m.index.TwinsOf(t.pose_index, 0.3).empty();
+    int twins = 0, gapped = 0;
+    size_t columns = 0, gaps = 0;
+    for (const auto& t : m.index.poses) {
+      twins += !m.index.TwinsOf(t.pose_index, 0.3).empty();
+      gapped += !t.gap_low_cmm.empty();
+      columns += static_cast<size_t>(std::count(t.mask.begin(), t.mask.end(), 1));
+      gaps += t.gap_low_cmm.size() -
+              static_cast<size_t>(std::count(t.gap_low_cmm.begin(), t.gap_low_cmm.end(), 0));
+    }
     const auto [rlo, rhi] = std::minmax_element(m.radius_mm.begin(), m.radius_mm.end());
     const auto [hlo, hhi] = std::minmax_element(m.height_mm.begin(), m.height_mm.end());
-    std::printf("| %s | %zu | %d | %.1f to %.1f | %.1f to %.1f |\n", m.name.c_str(),
-                m.index.poses.size(), twins, *rlo, *rhi, *hlo, *hhi);
+    std::printf("| %s | %zu | %d | %d (%.0f %%) | %.1f to %.1f | %.1f to %.1f |\n", m.name.c_str(),
+                m.index.poses.size(), twins, gapped, 100.0 * gaps / std::max<size_t>(1, columns),
+                *rlo, *rhi, *hlo, *hhi);
   }
 }
 
