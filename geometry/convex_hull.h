@@ -8,8 +8,8 @@
 #include "core/result.h"
 #include "geometry/mesh.h"
 
-// The convex hull of a point set (CGAL's convex_hull_3 with exact predicates behind this
-// interface: the only file that includes CGAL is convex_hull.cc).
+// The convex hull of a point set (a quickhull over CGAL's exact orientation predicate behind
+// this interface: the only file that includes CGAL is convex_hull.cc).
 namespace posedb::geometry {
 
 struct ConvexHull {
@@ -32,5 +32,15 @@ core::Result<ConvexHull> ConvexHullOf(std::span<const Eigen::Vector3d> points);
 // hull's face planes. kInvalidContent "zero_volume" or "non_finite" as ConvexHullOf.
 // Deterministic for a given input order. Thread-safe.
 core::Result<std::vector<Triangle>> HullSurfaceTriangles(std::span<const Eigen::Vector3d> points);
+
+namespace internal {
+// ConvexHullOf as it was before issue 18's own quickhull: CGAL's hull surface (convex_hull_3,
+// or Triangulation_3 where many points lie on an axis-aligned extreme plane), each triangle
+// judged by its own rounded plane in the corner pass. The tests' reference; same contract.
+core::Result<ConvexHull> ConvexHullOfByCgal(std::span<const Eigen::Vector3d> points);
+// CGAL's hull surface with ConvexHullOf's corner pass (triangles judged by their exactly planar
+// faces): where the old rule was misled by a sliver triangle, the reference for the quickhull.
+core::Result<ConvexHull> ConvexHullOfByCgalWithPlanarFaces(std::span<const Eigen::Vector3d> points);
+}  // namespace internal
 
 }  // namespace posedb::geometry

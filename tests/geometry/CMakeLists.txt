@@ -6,6 +6,7 @@ posedb_test(NAME geometry_tests
     mesh_topology_test.cc
     mass_properties_test.cc
     convex_hull_test.cc
+    convex_hull_equality_test.cc
     polyhedron_test.cc
     stable_poses_test.cc
     pose_properties_test.cc
