@@ -217,10 +217,11 @@ TEST(MatchSceneTest, TouchingPairsAreSplitOrReportedNeverConfidentlyWrong) {
 // angles, and its mirror twin's leftover read as a neighbour (bench/RESULTS.md, stop 20).
 // `part` alone in a frame of `setup` (its look's noise from `seed`), matched with the empty
 // table registered: answered with the right model in its own pose, nothing confidently wrong;
-// its COM error into *com_error_mm.
+// its COM error into *com_error_mm, and where asked its angle error and the number of answers.
 void ExpectAnsweredInItsPose(const std::vector<SceneModel>& models,
                              const vision::IndexSnapshot& snapshot, const CellSetup& setup,
-                             const TruePart& part, std::uint32_t seed, double* com_error_mm) {
+                             const TruePart& part, std::uint32_t seed, double* com_error_mm,
+                             double* angle_error_deg = nullptr, size_t* answers = nullptr) {
   const SceneLook look;
   const CellFrame frame = SceneFrame(models, setup, {part}, look, 700 + seed);
   vision::MatchOptions options;
@@ -234,6 +235,8 @@ void ExpectAnsweredInItsPose(const std::vector<SceneModel>& models,
   EXPECT_TRUE(outcomes[0].pose_right) << "answered pose " << outcomes[0].match->pose_index;
   EXPECT_EQ(ConfidentWrong(models, {part}, *result, 2), 0);
   *com_error_mm = outcomes[0].com_error_mm;
+  if (angle_error_deg != nullptr) *angle_error_deg = outcomes[0].angle_error_deg;
+  if (answers != nullptr) *answers = result->parts.size();
 }
 
 TEST(MatchSceneTest, TallPartsFarOffAxisAreAnsweredInTheirOwnPose) {
@@ -284,23 +287,15 @@ TEST(MatchSceneTest, TallPartsWhoseWallsOutweighTheirTopAreFoundAtTheirAngle) {
   for (size_t k = 0; k < parts.size(); ++k) {
     const TruePart& part = parts[k];
     SCOPED_TRACE(models[part.model].name + " pose " + std::to_string(part.pose));
-    const SceneLook look;
-    const CellFrame frame = SceneFrame(models, setup, {part}, look, 900 + k);
-    vision::MatchOptions options;
-    const vision::GrayImage table = EmptyTable(setup, look, 950 + k);
-    options.background = table;
-    const auto result = vision::MatchFrame(snapshot, setup.model, frame.image, options);
-    ASSERT_TRUE(result.ok()) << result.status();
-    const auto outcomes = Evaluate(models, setup, {part}, *result);
-    ASSERT_NE(outcomes[0].match, nullptr) << outcomes[0].unmatched_reason;
-    EXPECT_TRUE(outcomes[0].right_model);
-    EXPECT_TRUE(outcomes[0].pose_right) << "answered pose " << outcomes[0].match->pose_index;
+    double com_error_mm = 0, angle_error_deg = 0;
+    size_t answers = 0;
+    ExpectAnsweredInItsPose(models, snapshot, setup, part, 200 + static_cast<std::uint32_t>(k),
+                            &com_error_mm, &angle_error_deg, &answers);
     // 1 mm and 2.5 degrees: where the walls dominate, the angle is what the silhouette
     // pins least (the benchmark's p95 is under 0.5 degrees, its worst about 2).
-    EXPECT_LT(outcomes[0].com_error_mm, 1.0);
-    EXPECT_LT(outcomes[0].angle_error_deg, 2.5);
-    EXPECT_EQ(result->parts.size(), 1u) << "an answer that is no part";
-    EXPECT_EQ(ConfidentWrong(models, {part}, *result, 2), 0);
+    EXPECT_LT(com_error_mm, 1.0);
+    EXPECT_LT(angle_error_deg, 2.5);
+    EXPECT_EQ(answers, 1u) << "an answer that is no part";
   }
 }
 
