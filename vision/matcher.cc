@@ -1302,6 +1302,11 @@ core::Result<MatchResult> MatchFrame(const IndexSnapshot& index, const CameraMod
           std::swap(*better, best);
         }
         search_fine_angle(&best);
+        // The closest twin is offered as the first alternative, with its placement, which
+        // deserves the same search (a corner bracket's mirror image came 3 degrees off the
+        // best's); the others, a nut's five other sides, cost too much for what they add.
+        const auto closest = std::min_element(twins.begin(), twins.end(), ByMisfit);
+        if (closest != twins.end()) search_fine_angle(&*closest);
       }
       const double outline_px = best.pose->perimeter_mm * best.scale / part.mm_per_px;
       const bool whole = blob.reason != BlobReason::kTouching || best.iou >= kWholeTouchingScore ||
