@@ -239,21 +239,27 @@ void ExpectAnsweredInItsPose(const std::vector<SceneModel>& models,
   if (answers != nullptr) *answers = result->parts.size();
 }
 
+// The benchmark's models that the tall parts' failures were answered as: a screw, a corner
+// bracket and a brace, appended to `models`.
+void AddTheLookAlikes(std::vector<SceneModel>* models) {
+  models->push_back(SceneModelOf(
+      "m3x10_screw", RenderMeshFile(CorpusMesh("debian-prusaslicer-shapes/M3x10_screw.stl"))));
+  models->push_back(SceneModelOf(
+      "corner_bracket", RenderMeshFile(CorpusMesh("openbuilds-generated/corner_bracket.stl"))));
+  models->push_back(SceneModelOf("openbeam_brace", RenderMeshFile(TestDataFile("lbracket.stl"))));
+}
+
 TEST(MatchSceneTest, TallPartsFarOffAxisAreAnsweredInTheirOwnPose) {
   vision::RunOpenCvOnCallerThreads();  // as the server runs
   std::vector<SceneModel> models;
-  models.push_back(SceneModelOf(
-      "m3x10_screw", RenderMeshFile(CorpusMesh("debian-prusaslicer-shapes/M3x10_screw.stl"))));
   models.push_back(
       SceneModelOf("x_end_idler", RenderMeshFile(CorpusMesh("prusa-i3-mk3s/x-end-idler.stl"))));
-  models.push_back(SceneModelOf(
-      "corner_bracket", RenderMeshFile(CorpusMesh("openbuilds-generated/corner_bracket.stl"))));
-  models.push_back(SceneModelOf("openbeam_brace", RenderMeshFile(TestDataFile("lbracket.stl"))));
+  AddTheLookAlikes(&models);  // screw 1, corner bracket 2, brace 3
   const vision::IndexSnapshot snapshot = SnapshotOf(models);
   const CellSetup setup = CellSetupOf(500, 10, -0.25);
   const double deg = M_PI / 180;
-  const std::vector<TruePart> parts = {Placed(models, 0, 1, 105.9, 69.7, 12.1 * deg),
-                                       Placed(models, 1, 3, 60.1, 1.8, -59.4 * deg),
+  const std::vector<TruePart> parts = {Placed(models, 1, 1, 105.9, 69.7, 12.1 * deg),
+                                       Placed(models, 0, 3, 60.1, 1.8, -59.4 * deg),
                                        Placed(models, 2, 2, 89.6, 17.8, 88.8 * deg)};
   for (size_t k = 0; k < parts.size(); ++k) {
     const TruePart& part = parts[k];
@@ -274,11 +280,7 @@ TEST(MatchSceneTest, TallPartsWhoseWallsOutweighTheirTopAreFoundAtTheirAngle) {
   std::vector<SceneModel> models;
   models.push_back(SceneModelOf("box_30x20x10", RenderMesh(Box(30, 20, 10))));
   models.push_back(SceneModelOf("lbracket_50x30", RenderMesh(LBracket(50, 30, 5, 20))));
-  models.push_back(SceneModelOf(
-      "m3x10_screw", RenderMeshFile(CorpusMesh("debian-prusaslicer-shapes/M3x10_screw.stl"))));
-  models.push_back(SceneModelOf(
-      "corner_bracket", RenderMeshFile(CorpusMesh("openbuilds-generated/corner_bracket.stl"))));
-  models.push_back(SceneModelOf("openbeam_brace", RenderMeshFile(TestDataFile("lbracket.stl"))));
+  AddTheLookAlikes(&models);
   const vision::IndexSnapshot snapshot = SnapshotOf(models);
   const CellSetup setup = CellSetupOf(500, 10, -0.25);
   const double deg = M_PI / 180;
